@@ -1,0 +1,191 @@
+//! Local costs: the boundary between DTW and geometry.
+//!
+//! DTW knows nothing of cameras: it asks a [`LocalCost`] for `dist(i, j)` or, when the cost
+//! depends on the path that reaches a cell (the paper's eq. 6), a [`PathCost`] for the cost
+//! given the predecessor's state and for the state after the step.
+use crate::geometry::sampson;
+use crate::seq::Sequence;
+use crate::CoreError;
+use nalgebra::Matrix3;
+
+/// A path-independent local cost `dist(i, j)` between frame `i` of A and frame `j` of B.
+pub trait LocalCost: Sync {
+    /// `(len A, len B)`.
+    fn shape(&self) -> (usize, usize);
+    /// The cost of matching frame `i` of A with frame `j` of B; finite and ≥ 0.
+    fn cost(&self, i: usize, j: usize) -> f64;
+}
+
+impl<C: LocalCost + ?Sized> LocalCost for &C {
+    fn shape(&self) -> (usize, usize) {
+        (**self).shape()
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        (**self).cost(i, j)
+    }
+}
+
+/// A path-dependent cost: the cost of cell `(i, j)` depends on the best path that reaches it.
+///
+/// DTW keeps one `State` per cell of the current and previous rows: the state of the path
+/// ending at the chosen predecessor is passed to [`PathCost::cost`], and [`PathCost::extend`]
+/// gives the state of the path once `(i, j)` is appended.
+pub trait PathCost: Sync {
+    /// What a path carries (for eq. 6, the moment matrix of the pairs matched so far).
+    type State: Clone + Send;
+    /// `(len A, len B)`.
+    fn shape(&self) -> (usize, usize);
+    /// The state of the empty path.
+    fn initial(&self) -> Self::State;
+    /// The cost of cell `(i, j)` when reached with `state`.
+    fn cost(&self, state: &Self::State, i: usize, j: usize) -> f64;
+    /// The state after appending `(i, j)` to a path with `state`.
+    fn extend(&self, state: &Self::State, i: usize, j: usize) -> Self::State;
+}
+
+/// Any [`LocalCost`] seen as a [`PathCost`] with no state (used to test that the path-dependent
+/// DTW reduces to the plain one).
+#[derive(Debug, Clone, Copy)]
+pub struct Stateless<C>(pub C);
+
+impl<C: LocalCost> PathCost for Stateless<C> {
+    type State = ();
+    fn shape(&self) -> (usize, usize) {
+        self.0.shape()
+    }
+    fn initial(&self) {}
+    fn cost(&self, _: &(), i: usize, j: usize) -> f64 {
+        self.0.cost(i, j)
+    }
+    fn extend(&self, _: &(), _: usize, _: usize) {}
+}
+
+/// A dense precomputed cost matrix (row-major), itself a [`LocalCost`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostMatrix {
+    /// Rows (frames of A).
+    pub n: usize,
+    /// Columns (frames of B).
+    pub m: usize,
+    /// `n·m` costs, row-major.
+    pub data: Vec<f64>,
+}
+
+impl CostMatrix {
+    /// Evaluates `cost` on every cell.
+    pub fn from_cost(cost: &impl LocalCost) -> Self {
+        let (n, m) = cost.shape();
+        let mut data = Vec::with_capacity(n * m);
+        for i in 0..n {
+            for j in 0..m {
+                data.push(cost.cost(i, j));
+            }
+        }
+        Self { n, m, data }
+    }
+}
+
+impl LocalCost for CostMatrix {
+    fn shape(&self) -> (usize, usize) {
+        (self.n, self.m)
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        self.data[i * self.m + j]
+    }
+}
+
+pub(crate) fn check_sequences(a: &Sequence, b: &Sequence) -> Result<(), CoreError> {
+    if a.is_empty() {
+        return Err(CoreError::EmptySequence("A"));
+    }
+    if b.is_empty() {
+        return Err(CoreError::EmptySequence("B"));
+    }
+    if a.n_points() != b.n_points() {
+        return Err(CoreError::PointCountMismatch {
+            a: a.n_points(),
+            b: b.n_points(),
+        });
+    }
+    Ok(())
+}
+
+/// Weighted mean of `f(a_p, b_p)` over the points present in both frames (0 when none is).
+#[inline]
+fn mean_over_points(
+    a: &Sequence,
+    b: &Sequence,
+    i: usize,
+    j: usize,
+    f: impl Fn([f64; 2], [f64; 2]) -> f64,
+) -> f64 {
+    let (pa, pb) = (a.frame(i), b.frame(j));
+    let (wa, wb) = (a.frame_weights(i), b.frame_weights(j));
+    let mut s = 0.0;
+    let mut wsum = 0.0;
+    for k in 0..pa.len() {
+        let (p, q) = (pa[k], pb[k]);
+        if p[0].is_finite() && p[1].is_finite() && q[0].is_finite() && q[1].is_finite() {
+            let w = wa[k] * wb[k];
+            s += w * f(p, q);
+            wsum += w;
+        }
+    }
+    if wsum > 0.0 {
+        s / wsum
+    } else {
+        0.0
+    }
+}
+
+/// DTW on raw image coordinates: the mean Euclidean distance between corresponding points.
+/// Not view-invariant — the paper's failing baseline.
+#[derive(Debug, Clone)]
+pub struct Euclidean<'a> {
+    a: &'a Sequence,
+    b: &'a Sequence,
+}
+
+impl<'a> Euclidean<'a> {
+    /// The cost between two sequences with the same points.
+    pub fn new(a: &'a Sequence, b: &'a Sequence) -> Result<Self, CoreError> {
+        check_sequences(a, b)?;
+        Ok(Self { a, b })
+    }
+}
+
+impl LocalCost for Euclidean<'_> {
+    fn shape(&self) -> (usize, usize) {
+        (self.a.len(), self.b.len())
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        mean_over_points(self.a, self.b, i, j, |p, q| (p[0] - q[0]).hypot(p[1] - q[1]))
+    }
+}
+
+/// The mean Sampson distance (pixels) of the corresponding points to the epipolar geometry of a
+/// fixed fundamental matrix (the paper's Table 1 comparison, with `F` from the anchors).
+#[derive(Debug, Clone)]
+pub struct SampsonCost<'a> {
+    a: &'a Sequence,
+    b: &'a Sequence,
+    f: Matrix3<f64>,
+}
+
+impl<'a> SampsonCost<'a> {
+    /// The cost for `ãᵀ F b̃ = 0`.
+    pub fn new(a: &'a Sequence, b: &'a Sequence, f: Matrix3<f64>) -> Result<Self, CoreError> {
+        check_sequences(a, b)?;
+        Ok(Self { a, b, f })
+    }
+}
+
+impl LocalCost for SampsonCost<'_> {
+    fn shape(&self) -> (usize, usize) {
+        (self.a.len(), self.b.len())
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        mean_over_points(self.a, self.b, i, j, |p, q| sampson(&self.f, p, q))
+    }
+}
+

@@ -1,0 +1,500 @@
+//! Dynamic time warping over a window, for path-independent and path-dependent costs.
+//!
+//! The accumulated cost is (sec. 2.2 of the paper, with optional step weights `w` and an
+//! additive penalty `ρ` on non-diagonal steps, both 1 and 0 in the paper):
+//!
+//! ```text
+//! E(0, 0) = d(0, 0)
+//! E(i, j) = min{ E(i−1, j−1) + w_d·d(i, j),
+//!                E(i−1, j)   + w_a·d(i, j) + ρ,     (A advances, B waits)
+//!                E(i, j−1)   + w_b·d(i, j) + ρ }    (B advances, A waits)
+//! ```
+//!
+//! and the path is traced back from `(n−1, m−1)`. Ties prefer the diagonal step, so a sequence
+//! aligned with itself gives the diagonal. Only cells inside a [`Window`] are evaluated; time and
+//! memory are O(cells in the window).
+use crate::cost::{LocalCost, PathCost};
+use crate::CoreError;
+
+/// Per-row inclusive column ranges `[lo_i, hi_i]` of the cells DTW may visit.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Window {
+    m: usize,
+    lo: Vec<usize>,
+    hi: Vec<usize>,
+    offsets: Vec<usize>,
+}
+
+impl Window {
+    /// A window from per-row ranges; checked so that a monotone path from `(0, 0)` to
+    /// `(n−1, m−1)` exists.
+    pub fn new(m: usize, lo: Vec<usize>, hi: Vec<usize>) -> Result<Self, CoreError> {
+        let n = lo.len();
+        if n == 0 || m == 0 || hi.len() != n {
+            return Err(CoreError::InvalidWindow("empty window".into()));
+        }
+        if lo[0] != 0 || hi[n - 1] != m - 1 {
+            return Err(CoreError::InvalidWindow(
+                "the window must contain both (0, 0) and (n-1, m-1)".into(),
+            ));
+        }
+        for i in 0..n {
+            if lo[i] > hi[i] || hi[i] >= m {
+                return Err(CoreError::InvalidWindow(format!("row {i} has range {}..={}", lo[i], hi[i])));
+            }
+            if i > 0 && (lo[i] > hi[i - 1] + 1 || hi[i] < lo[i - 1] || lo[i] < lo[i - 1] || hi[i] < hi[i - 1]) {
+                return Err(CoreError::InvalidWindow(format!("rows {} and {i} are not connected monotonically", i - 1)));
+            }
+        }
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut acc = 0;
+        offsets.push(0);
+        for i in 0..n {
+            acc += hi[i] - lo[i] + 1;
+            offsets.push(acc);
+        }
+        Ok(Self { m, lo, hi, offsets })
+    }
+
+    /// Makes arbitrary (clamped) ranges valid: monotone bounds, connected rows, both corners.
+    fn repaired(n: usize, m: usize, mut lo: Vec<isize>, mut hi: Vec<isize>) -> Self {
+        let top = m as isize - 1;
+        for i in 0..n {
+            lo[i] = lo[i].clamp(0, top);
+            hi[i] = hi[i].clamp(0, top);
+        }
+        lo[0] = 0;
+        hi[n - 1] = top;
+        // Monotone lower bounds from the end, upper bounds from the start.
+        for i in (0..n.saturating_sub(1)).rev() {
+            lo[i] = lo[i].min(lo[i + 1]);
+        }
+        for i in 1..n {
+            hi[i] = hi[i].max(hi[i - 1]);
+        }
+        for i in 0..n {
+            if lo[i] > hi[i] {
+                hi[i] = lo[i];
+            }
+        }
+        for i in 1..n {
+            hi[i] = hi[i].max(hi[i - 1]);
+        }
+        // Connectivity: row i must start at most one column after row i−1 ends.
+        for i in (1..n).rev() {
+            if lo[i] > hi[i - 1] + 1 {
+                lo[i] = hi[i - 1] + 1;
+            }
+            lo[i - 1] = lo[i - 1].min(lo[i]);
+        }
+        let lo = lo.into_iter().map(|v| v as usize).collect();
+        let hi = hi.into_iter().map(|v| v as usize).collect();
+        Self::new(m, lo, hi).expect("repaired window is valid")
+    }
+
+    /// Every cell.
+    pub fn full(n: usize, m: usize) -> Result<Self, CoreError> {
+        if n == 0 || m == 0 {
+            return Err(CoreError::InvalidWindow("empty sequence".into()));
+        }
+        Self::new(m, vec![0; n], vec![m - 1; n])
+    }
+
+    /// A Sakoe–Chiba band for unequal lengths: cells within `radius` columns of the straight line
+    /// from `(0, 0)` to `(n−1, m−1)`, widened where needed to keep rows connected.
+    pub fn sakoe_chiba(n: usize, m: usize, radius: f64) -> Result<Self, CoreError> {
+        if n == 0 || m == 0 {
+            return Err(CoreError::InvalidWindow("empty sequence".into()));
+        }
+        if !(radius >= 0.0) {
+            return Err(CoreError::InvalidOption(format!("band radius must be >= 0, got {radius}")));
+        }
+        let slope = if n > 1 { (m - 1) as f64 / (n - 1) as f64 } else { 0.0 };
+        let lo = (0..n).map(|i| (i as f64 * slope - radius).floor() as isize).collect();
+        let hi = (0..n).map(|i| (i as f64 * slope + radius).ceil() as isize).collect();
+        Ok(Self::repaired(n, m, lo, hi))
+    }
+
+    /// The cells within `radius` of a coarse path projected onto an `n × m` grid (the pyramid's
+    /// constraint on a finer level). `coarse_shape` is the coarse grid `(n_c, m_c)`.
+    pub fn around_path(
+        path: &[(usize, usize)],
+        coarse_shape: (usize, usize),
+        n: usize,
+        m: usize,
+        radius: usize,
+    ) -> Result<Self, CoreError> {
+        let (nc, mc) = coarse_shape;
+        if n == 0 || m == 0 || nc == 0 || mc == 0 || path.is_empty() {
+            return Err(CoreError::InvalidWindow("empty path or grid".into()));
+        }
+        let mut cmin = vec![usize::MAX; nc];
+        let mut cmax = vec![0usize; nc];
+        for &(i, j) in path {
+            if i >= nc || j >= mc {
+                return Err(CoreError::InvalidWindow(format!("path cell ({i}, {j}) outside the coarse grid")));
+            }
+            cmin[i] = cmin[i].min(j);
+            cmax[i] = cmax[i].max(j);
+        }
+        let sa = if n > 1 { (nc - 1) as f64 / (n - 1) as f64 } else { 0.0 };
+        let sb = if mc > 1 { (m - 1) as f64 / (mc - 1) as f64 } else { 0.0 };
+        let r = radius as isize;
+        let mut lo = Vec::with_capacity(n);
+        let mut hi = Vec::with_capacity(n);
+        for i in 0..n {
+            let ci = i as f64 * sa;
+            let (c0, c1) = (ci.floor() as usize, (ci.ceil() as usize).min(nc - 1));
+            let jmin = cmin[c0].min(cmin[c1]);
+            let jmax = cmax[c0].max(cmax[c1]);
+            let jmin = if jmin == usize::MAX { 0 } else { jmin };
+            lo.push((jmin as f64 * sb).floor() as isize - r);
+            hi.push((jmax as f64 * sb).ceil() as isize + r);
+        }
+        Ok(Self::repaired(n, m, lo, hi))
+    }
+
+    /// Rows.
+    pub fn n(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// Columns.
+    pub fn m(&self) -> usize {
+        self.m
+    }
+
+    /// The inclusive column range of row `i`.
+    pub fn range(&self, i: usize) -> (usize, usize) {
+        (self.lo[i], self.hi[i])
+    }
+
+    /// Whether `(i, j)` is inside.
+    pub fn contains(&self, i: usize, j: usize) -> bool {
+        i < self.n() && j >= self.lo[i] && j <= self.hi[i]
+    }
+
+    /// Cells in the window.
+    pub fn cells(&self) -> usize {
+        self.offsets[self.n()]
+    }
+
+    #[inline]
+    fn index(&self, i: usize, j: usize) -> usize {
+        self.offsets[i] + (j - self.lo[i])
+    }
+}
+
+/// Step weights and the temporal prior.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepWeights {
+    /// Weight of the local cost on a diagonal step (1, 1).
+    pub diagonal: f64,
+    /// Weight on a step (1, 0): A advances while B waits.
+    pub a_step: f64,
+    /// Weight on a step (0, 1): B advances while A waits.
+    pub b_step: f64,
+    /// Additive penalty on each non-diagonal step.
+    pub penalty: f64,
+}
+
+impl Default for StepWeights {
+    /// The paper's DTW: all weights 1, no penalty.
+    fn default() -> Self {
+        Self {
+            diagonal: 1.0,
+            a_step: 1.0,
+            b_step: 1.0,
+            penalty: 0.0,
+        }
+    }
+}
+
+impl StepWeights {
+    fn validate(&self) -> Result<(), CoreError> {
+        for (name, v) in [
+            ("diagonal", self.diagonal),
+            ("a_step", self.a_step),
+            ("b_step", self.b_step),
+            ("penalty", self.penalty),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(CoreError::InvalidOption(format!("step weight {name} must be finite and >= 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// DTW options: where to look and how steps are weighted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DtwOptions {
+    /// The cells DTW may visit.
+    pub window: Window,
+    /// Step weights.
+    pub weights: StepWeights,
+}
+
+impl DtwOptions {
+    /// Unconstrained DTW with the paper's weights.
+    ///
+    /// # Panics
+    /// When `n` or `m` is 0 (a programming error: sequences are checked non-empty before).
+    pub fn full(n: usize, m: usize) -> Self {
+        Self {
+            window: Window::full(n, m).expect("non-empty sequences"),
+            weights: StepWeights::default(),
+        }
+    }
+}
+
+/// A warping path with its costs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alignment {
+    /// Cells `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, each step (1,0), (0,1) or (1,1).
+    pub path: Vec<(usize, usize)>,
+    /// The local cost of each path cell (for a path-dependent cost, given the path before it).
+    pub costs: Vec<f64>,
+    /// The accumulated cost `E(n−1, m−1)`.
+    pub total: f64,
+}
+
+const FROM_START: u8 = 0;
+const FROM_DIAG: u8 = 1;
+const FROM_A: u8 = 2; // from (i-1, j)
+const FROM_B: u8 = 3; // from (i, j-1)
+
+fn check_shape(shape: (usize, usize), window: &Window) -> Result<(), CoreError> {
+    if shape != (window.n(), window.m()) {
+        return Err(CoreError::InvalidWindow(format!(
+            "window is {}x{} but the cost is {}x{}",
+            window.n(),
+            window.m(),
+            shape.0,
+            shape.1
+        )));
+    }
+    Ok(())
+}
+
+/// Picks the best predecessor: `(accumulated, direction)`, preferring the diagonal on ties.
+#[inline]
+fn best_step(diag: f64, from_a: f64, from_b: f64) -> (f64, u8) {
+    let mut best = (diag, FROM_DIAG);
+    if from_a < best.0 {
+        best = (from_a, FROM_A);
+    }
+    if from_b < best.0 {
+        best = (from_b, FROM_B);
+    }
+    best
+}
+
+fn backtrack(window: &Window, back: &[u8]) -> Vec<(usize, usize)> {
+    let (mut i, mut j) = (window.n() - 1, window.m() - 1);
+    let mut path = vec![(i, j)];
+    loop {
+        match back[window.index(i, j)] {
+            FROM_DIAG => {
+                i -= 1;
+                j -= 1;
+            }
+            FROM_A => i -= 1,
+            FROM_B => j -= 1,
+            _ => break,
+        }
+        path.push((i, j));
+    }
+    path.reverse();
+    path
+}
+
+/// DTW with a path-independent cost over `opts.window`.
+pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
+    let w = &opts.window;
+    check_shape(cost.shape(), w)?;
+    opts.weights.validate()?;
+    let StepWeights {
+        diagonal: wd,
+        a_step: wa,
+        b_step: wb,
+        penalty: rho,
+    } = opts.weights;
+    let mut acc = vec![f64::INFINITY; w.cells()];
+    let mut back = vec![FROM_START; w.cells()];
+    for i in 0..w.n() {
+        let (lo, hi) = w.range(i);
+        let (plo, phi) = if i > 0 { w.range(i - 1) } else { (1, 0) };
+        for j in lo..=hi {
+            let c = cost.cost(i, j);
+            let k = w.index(i, j);
+            if i == 0 && j == 0 {
+                acc[k] = c;
+                continue;
+            }
+            let prev = |jj: usize| {
+                if i > 0 && jj >= plo && jj <= phi {
+                    acc[w.index(i - 1, jj)]
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let d = if j > 0 { prev(j - 1) } else { f64::INFINITY };
+            let a = prev(j);
+            let b = if j > lo { acc[k - 1] } else { f64::INFINITY };
+            let (e, dir) = best_step(d + wd * c, a + wa * c + rho, b + wb * c + rho);
+            acc[k] = e;
+            back[k] = dir;
+        }
+    }
+    let path = backtrack(w, &back);
+    let costs = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
+    Ok(Alignment {
+        path,
+        costs,
+        total: acc[w.cells() - 1],
+    })
+}
+
+/// DTW with a path-dependent cost over `opts.window`.
+///
+/// For each cell and each of its three predecessors `p`, the candidate is
+/// `E(p) + w·cost(state_p, i, j) (+ ρ)`; the cell keeps the best one and the state
+/// `extend(state_p, i, j)`. States are kept for two rows only.
+pub fn dtw_path_dependent<C: PathCost>(cost: &C, opts: &DtwOptions) -> Result<Alignment, CoreError> {
+    let w = &opts.window;
+    check_shape(cost.shape(), w)?;
+    opts.weights.validate()?;
+    let StepWeights {
+        diagonal: wd,
+        a_step: wa,
+        b_step: wb,
+        penalty: rho,
+    } = opts.weights;
+    let mut acc = vec![f64::INFINITY; w.cells()];
+    let mut back = vec![FROM_START; w.cells()];
+    let mut prev_states: Vec<Option<C::State>> = Vec::new();
+    let mut prev_range = (1usize, 0usize);
+    for i in 0..w.n() {
+        let (lo, hi) = w.range(i);
+        let mut states: Vec<Option<C::State>> = Vec::with_capacity(hi - lo + 1);
+        for j in lo..=hi {
+            let k = w.index(i, j);
+            if i == 0 && j == 0 {
+                let s0 = cost.initial();
+                acc[k] = cost.cost(&s0, 0, 0);
+                states.push(Some(cost.extend(&s0, 0, 0)));
+                continue;
+            }
+            let (plo, phi) = prev_range;
+            let prev = |jj: usize| -> Option<(f64, &C::State)> {
+                if i > 0 && jj >= plo && jj <= phi {
+                    let e = acc[w.index(i - 1, jj)];
+                    prev_states[jj - plo].as_ref().filter(|_| e.is_finite()).map(|s| (e, s))
+                } else {
+                    None
+                }
+            };
+            let mut best: Option<(f64, u8, C::State)> = None;
+            let mut consider = |cand: Option<(f64, &C::State)>, weight: f64, extra: f64, dir: u8| {
+                if let Some((e, s)) = cand {
+                    let total = e + weight * cost.cost(s, i, j) + extra;
+                    if best.as_ref().is_none_or(|b| total < b.0) {
+                        best = Some((total, dir, s.clone()));
+                    }
+                }
+            };
+            consider(if j > 0 { prev(j - 1) } else { None }, wd, 0.0, FROM_DIAG);
+            consider(prev(j), wa, rho, FROM_A);
+            let left = if j > lo {
+                states[j - 1 - lo].as_ref().map(|s| (acc[k - 1], s))
+            } else {
+                None
+            };
+            consider(left, wb, rho, FROM_B);
+            match best {
+                Some((e, dir, s)) => {
+                    acc[k] = e;
+                    back[k] = dir;
+                    states.push(Some(cost.extend(&s, i, j)));
+                }
+                None => states.push(None),
+            }
+        }
+        prev_states = states;
+        prev_range = (lo, hi);
+    }
+    let path = backtrack(w, &back);
+    let mut costs = Vec::with_capacity(path.len());
+    let mut s = cost.initial();
+    for &(i, j) in &path {
+        costs.push(cost.cost(&s, i, j));
+        s = cost.extend(&s, i, j);
+    }
+    Ok(Alignment {
+        path,
+        costs,
+        total: acc[w.cells() - 1],
+    })
+}
+
+/// Plain reference DTW on a full cost matrix (`d[i][j]`), with `INFINITY` meaning "outside".
+/// Returns `(E(n−1, m−1), path)`.
+pub fn dtw_reference(d: &[Vec<f64>], weights: StepWeights) -> (f64, Vec<(usize, usize)>) {
+    let n = d.len();
+    let m = d[0].len();
+    let mut e = vec![vec![f64::INFINITY; m]; n];
+    let mut from = vec![vec![(usize::MAX, usize::MAX); m]; n];
+    for i in 0..n {
+        for j in 0..m {
+            if i == 0 && j == 0 {
+                e[0][0] = d[0][0];
+                continue;
+            }
+            let c = d[i][j];
+            let mut cands = Vec::new();
+            if i > 0 && j > 0 {
+                cands.push((e[i - 1][j - 1] + weights.diagonal * c, (i - 1, j - 1)));
+            }
+            if i > 0 {
+                cands.push((e[i - 1][j] + weights.a_step * c + weights.penalty, (i - 1, j)));
+            }
+            if j > 0 {
+                cands.push((e[i][j - 1] + weights.b_step * c + weights.penalty, (i, j - 1)));
+            }
+            for (v, p) in cands {
+                if v < e[i][j] {
+                    e[i][j] = v;
+                    from[i][j] = p;
+                }
+            }
+        }
+    }
+    let mut path = vec![(n - 1, m - 1)];
+    let (mut i, mut j) = (n - 1, m - 1);
+    while (i, j) != (0, 0) {
+        (i, j) = from[i][j];
+        if i == usize::MAX {
+            break;
+        }
+        path.push((i, j));
+    }
+    path.reverse();
+    (e[n - 1][m - 1], path)
+}
+
+/// Checks that `path` is a valid warping path for an `n × m` problem.
+pub fn validate_path(path: &[(usize, usize)], n: usize, m: usize) -> Result<(), String> {
+    match (path.first(), path.last()) {
+        (Some(&(0, 0)), Some(&(a, b))) if a + 1 == n && b + 1 == m => {}
+        (Some(f), Some(l)) => return Err(format!("path runs from {f:?} to {l:?}, not from (0, 0) to ({}, {})", n - 1, m - 1)),
+        _ => return Err("empty path".into()),
+    }
+    for (k, w) in path.windows(2).enumerate() {
+        let (di, dj) = (w[1].0 as isize - w[0].0 as isize, w[1].1 as isize - w[0].1 as isize);
+        if !matches!((di, dj), (1, 0) | (0, 1) | (1, 1)) {
+            return Err(format!("step {} from {:?} to {:?} is not (1,0), (0,1) or (1,1)", k + 1, w[0], w[1]));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,54 @@
+//! Typed errors of the numeric core.
+use thiserror::Error;
+
+/// Everything that can go wrong in the core on user data.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CoreError {
+    /// Fewer anchor correspondences than the method needs.
+    #[error("need at least {needed} anchor correspondences, got {got}")]
+    TooFewAnchors {
+        /// How many the method needs.
+        needed: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// Anchors that cannot determine epipolar geometry.
+    #[error("degenerate anchors: {0}")]
+    DegenerateAnchors(String),
+    /// A sequence with no frames.
+    #[error("sequence {0} has no frames")]
+    EmptySequence(&'static str),
+    /// Two sequences with different point sets where they must match.
+    #[error("sequences have {a} and {b} points per frame; they must be paired point by point")]
+    PointCountMismatch {
+        /// Points per frame in A.
+        a: usize,
+        /// Points per frame in B.
+        b: usize,
+    },
+    /// A sequence too short for the requested pyramid.
+    #[error(
+        "sequence {which} has {len} frames, too short for a {levels}-level pyramid (the top level needs at least {min} frames, i.e. {needed} frames here)"
+    )]
+    TooShortForPyramid {
+        /// Which sequence ("A" or "B").
+        which: &'static str,
+        /// Its length.
+        len: usize,
+        /// Requested levels.
+        levels: usize,
+        /// Minimum length of the top level.
+        min: usize,
+        /// Length needed at the finest level.
+        needed: usize,
+    },
+    /// A DTW window that admits no monotone path.
+    #[error("invalid DTW window: {0}")]
+    InvalidWindow(String),
+    /// Invalid numeric option.
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+    /// A problem too large for the chosen method.
+    #[error("problem too large: {0}")]
+    TooLarge(String),
+}

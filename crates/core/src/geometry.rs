@@ -1,0 +1,354 @@
+//! Two-view geometry on image points: Hartley normalisation, the normalised eight-point
+//! fundamental matrix, the Sampson distance and homographies.
+//!
+//! Convention used throughout viewsync: a correspondence is `a ↔ b` with `a` a point of view A
+//! (the paper's primed coordinates, trajectory `I`) and `b` a point of view B. The fundamental
+//! matrix satisfies `ãᵀ F b̃ = 0` for homogeneous `ã = (x', y', 1)`, `b̃ = (x, y, 1)`, so that its
+//! row-major entries `f` solve `r · f = 0` with the observation row `r = ã ⊗ b̃` of eq. 5.
+use crate::CoreError;
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+/// 9×9 matrices: moment matrices `MᵀM` of observation matrices.
+pub type Matrix9 = SMatrix<f64, 9, 9>;
+
+/// Relative tolerance below which eigenvalues of a moment matrix count as zero when checking
+/// anchors: eigenvalues are squared singular values, so this is a singular-value ratio of 1e-7,
+/// well above rounding (1e-16 relative) and well below any real configuration's spread.
+const DEGENERATE_EIG_RATIO: f64 = 1e-14;
+
+/// A similarity transform `p ↦ s·(p − c)`: Hartley's normalisation of one view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normalizer {
+    /// Centroid subtracted.
+    pub center: [f64; 2],
+    /// Scale applied after centring.
+    pub scale: f64,
+}
+
+impl Normalizer {
+    /// The identity transform (for reproducing the paper literally, without normalisation).
+    pub fn identity() -> Self {
+        Self {
+            center: [0.0, 0.0],
+            scale: 1.0,
+        }
+    }
+
+    /// Hartley's normalisation: zero mean and mean distance √2 from the origin, over the finite
+    /// points given. Falls back to the identity scale when all points coincide.
+    pub fn hartley<'a>(points: impl IntoIterator<Item = &'a [f64; 2]>) -> Self {
+        let pts: Vec<[f64; 2]> = points
+            .into_iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .copied()
+            .collect();
+        if pts.is_empty() {
+            return Self::identity();
+        }
+        let n = pts.len() as f64;
+        let cx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
+        let cy = pts.iter().map(|p| p[1]).sum::<f64>() / n;
+        let mean_d = pts.iter().map(|p| (p[0] - cx).hypot(p[1] - cy)).sum::<f64>() / n;
+        let scale = if mean_d > 0.0 {
+            std::f64::consts::SQRT_2 / mean_d
+        } else {
+            1.0
+        };
+        Self {
+            center: [cx, cy],
+            scale,
+        }
+    }
+
+    /// Applies the transform.
+    #[inline]
+    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            (p[0] - self.center[0]) * self.scale,
+            (p[1] - self.center[1]) * self.scale,
+        ]
+    }
+
+    /// The transform as a 3×3 homogeneous matrix.
+    pub fn matrix(&self) -> Matrix3<f64> {
+        let s = self.scale;
+        Matrix3::new(
+            s,
+            0.0,
+            -s * self.center[0],
+            0.0,
+            s,
+            -s * self.center[1],
+            0.0,
+            0.0,
+            1.0,
+        )
+    }
+}
+
+/// The observation row of eq. 5 for `a ↔ b`: `[x'x, x'y, x', y'x, y'y, y', x, y, 1]`.
+#[inline]
+pub fn epipolar_row(a: [f64; 2], b: [f64; 2]) -> [f64; 9] {
+    let [xp, yp] = a;
+    let [x, y] = b;
+    [xp * x, xp * y, xp, yp * x, yp * y, yp, x, y, 1.0]
+}
+
+/// Adds `w · r rᵀ` to a moment matrix.
+#[inline]
+pub fn add_outer(m: &mut Matrix9, r: &[f64; 9], w: f64) {
+    for c in 0..9 {
+        let rc = w * r[c];
+        for (rr, &rv) in r.iter().enumerate() {
+            m[(rr, c)] += rc * rv;
+        }
+    }
+}
+
+/// The moment matrix `Σ r rᵀ` of the correspondences.
+pub fn moment_matrix(pairs: &[([f64; 2], [f64; 2])]) -> Matrix9 {
+    let mut m = Matrix9::zeros();
+    for &(a, b) in pairs {
+        add_outer(&mut m, &epipolar_row(a, b), 1.0);
+    }
+    m
+}
+
+/// Checks that anchors can define epipolar geometry: at least 8, no repeated point, not all on
+/// one line in either view, and an observation matrix of rank ≥ 8 (which also rejects, e.g.,
+/// a planar scene seen by two cameras).
+pub fn validate_anchors(a: &[[f64; 2]], b: &[[f64; 2]]) -> Result<(), CoreError> {
+    if a.len() != b.len() {
+        return Err(CoreError::DegenerateAnchors(format!(
+            "{} points in view A but {} in view B",
+            a.len(),
+            b.len()
+        )));
+    }
+    if a.len() < 8 {
+        return Err(CoreError::TooFewAnchors {
+            needed: 8,
+            got: a.len(),
+        });
+    }
+    for (view, pts) in [("A", a), ("B", b)] {
+        if let Some(p) = pts.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(CoreError::DegenerateAnchors(format!(
+                "non-finite coordinate {p:?} in view {view}"
+            )));
+        }
+        let norm = Normalizer::hartley(pts.iter());
+        let q: Vec<[f64; 2]> = pts.iter().map(|&p| norm.apply(p)).collect();
+        for i in 0..q.len() {
+            for j in i + 1..q.len() {
+                if (q[i][0] - q[j][0]).hypot(q[i][1] - q[j][1]) < 1e-9 {
+                    return Err(CoreError::DegenerateAnchors(format!(
+                        "anchors {} and {} are the same point in view {view}",
+                        i + 1,
+                        j + 1
+                    )));
+                }
+            }
+        }
+        let (sxx, sxy, syy) = q.iter().fold((0.0, 0.0, 0.0), |(a, b, c), p| {
+            (a + p[0] * p[0], b + p[0] * p[1], c + p[1] * p[1])
+        });
+        let tr = sxx + syy;
+        let det = sxx * syy - sxy * sxy;
+        if tr <= 0.0 || det / (tr * tr) < 1e-12 {
+            return Err(CoreError::DegenerateAnchors(format!(
+                "all anchors lie on one line in view {view}"
+            )));
+        }
+    }
+    let na = Normalizer::hartley(a.iter());
+    let nb = Normalizer::hartley(b.iter());
+    let pairs: Vec<_> = a
+        .iter()
+        .zip(b)
+        .map(|(&p, &q)| (na.apply(p), nb.apply(q)))
+        .collect();
+    let mut eig: Vec<f64> = moment_matrix(&pairs)
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .collect();
+    eig.sort_by(f64::total_cmp);
+    if eig[1] <= DEGENERATE_EIG_RATIO * eig[8] {
+        return Err(CoreError::DegenerateAnchors(
+            "the anchor observation matrix has rank < 8 (e.g. all anchors on one plane, or too few distinct points)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Eigenvector of the smallest eigenvalue of a symmetric matrix.
+fn smallest_eigenvector(m: &nalgebra::DMatrix<f64>) -> nalgebra::DVector<f64> {
+    let eig = m.clone().symmetric_eigen();
+    let k = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))
+        .map(|(k, _)| k)
+        .unwrap_or(0);
+    eig.eigenvectors.column(k).into_owned()
+}
+
+/// Projects a 3×3 matrix onto the nearest rank-2 matrix (Frobenius norm).
+///
+/// `F = U Σ Vᵀ`; removing the smallest singular component is `F (I − v₃v₃ᵀ)` with `v₃` the
+/// eigenvector of the smallest eigenvalue of `FᵀF`. This avoids a 3×3 SVD of a nearly singular
+/// matrix, where nalgebra's SVD has known accuracy problems.
+pub fn enforce_rank2(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let ftf = f.transpose() * f;
+    let v3 = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(3, 3, ftf.as_slice()));
+    let v3 = Vector3::new(v3[0], v3[1], v3[2]);
+    f * (Matrix3::identity() - v3 * v3.transpose())
+}
+
+/// The fundamental matrix from ≥ 8 correspondences `a ↔ b` by the normalised eight-point
+/// algorithm (Hartley 1997): normalise each view, take `f` as the smallest eigenvector of the
+/// 9×9 moment matrix, enforce rank 2, undo the normalisation (`F = T_aᵀ F̂ T_b`), unit
+/// Frobenius norm. Satisfies `ãᵀ F b̃ ≈ 0`.
+pub fn eight_point(pairs: &[([f64; 2], [f64; 2])]) -> Result<Matrix3<f64>, CoreError> {
+    let (a, b): (Vec<_>, Vec<_>) = pairs.iter().copied().unzip();
+    validate_anchors(&a, &b)?;
+    Ok(eight_point_unchecked(pairs))
+}
+
+/// [`eight_point`] without the degeneracy checks (for robust estimators' minimal samples).
+pub fn eight_point_unchecked(pairs: &[([f64; 2], [f64; 2])]) -> Matrix3<f64> {
+    let na = Normalizer::hartley(pairs.iter().map(|p| &p.0));
+    let nb = Normalizer::hartley(pairs.iter().map(|p| &p.1));
+    let normed: Vec<_> = pairs
+        .iter()
+        .map(|&(a, b)| (na.apply(a), nb.apply(b)))
+        .collect();
+    let mm = moment_matrix(&normed);
+    let f = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, mm.as_slice()));
+    let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
+    let fhat = enforce_rank2(&fhat);
+    let f = na.matrix().transpose() * fhat * nb.matrix();
+    let n = f.norm();
+    if n > 0.0 {
+        f / n
+    } else {
+        f
+    }
+}
+
+/// Sampson's first-order geometric distance (in the images' units) of `a ↔ b` to the
+/// epipolar constraint `ãᵀ F b̃ = 0`:
+/// `d = |ãᵀFb̃| / √((Fb̃)₁² + (Fb̃)₂² + (Fᵀã)₁² + (Fᵀã)₂²)`.
+pub fn sampson(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ah = Vector3::new(a[0], a[1], 1.0);
+    let bh = Vector3::new(b[0], b[1], 1.0);
+    let fb = f * bh;
+    let fta = f.transpose() * ah;
+    let e = ah.dot(&fb);
+    let den = fb[0] * fb[0] + fb[1] * fb[1] + fta[0] * fta[0] + fta[1] * fta[1];
+    if den > 0.0 {
+        e.abs() / den.sqrt()
+    } else {
+        e.abs()
+    }
+}
+
+/// Applies a homography to an image point.
+pub fn apply_homography(h: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
+    let v = h * Vector3::new(p[0], p[1], 1.0);
+    [v[0] / v[2], v[1] / v[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix3x4, Vector4};
+
+    pub(crate) fn camera(yaw: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
+        let (s, c) = yaw.sin_cos();
+        // Camera on a circle looking at the origin; world Z up, camera y down.
+        let center = Vector3::new(dist * c, dist * s, 0.3);
+        let fwd = (-center).normalize();
+        let right = fwd.cross(&Vector3::z()).normalize();
+        let down = fwd.cross(&right);
+        let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
+        let t = -r * center;
+        let k = Matrix3::new(f, 0.0, 320.0, 0.0, f, 240.0, 0.0, 0.0, 1.0);
+        let mut rt = Matrix3x4::zeros();
+        rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+        rt.set_column(3, &t);
+        k * rt
+    }
+
+    pub(crate) fn project(p: &Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
+        let v = p * Vector4::new(x[0], x[1], x[2], 1.0);
+        [v[0] / v[2], v[1] / v[2]]
+    }
+
+    fn scene() -> Vec<[f64; 3]> {
+        (0..20)
+            .map(|k| {
+                let t = k as f64;
+                [(t * 1.3).sin(), (t * 0.7).cos(), (t * 2.1).sin() * 0.8]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn eight_point_matches_known_camera_pair() {
+        let pa = camera(0.2, 6.0, 800.0);
+        let pb = camera(1.4, 5.0, 700.0);
+        let pts = scene();
+        let pairs: Vec<_> = pts.iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
+        let f = eight_point(&pairs[..10]).unwrap();
+        // Held-out points satisfy the epipolar constraint to rounding.
+        for &(a, b) in &pairs[10..] {
+            assert!(sampson(&f, a, b) < 1e-6, "sampson {}", sampson(&f, a, b));
+        }
+        // And F is rank 2: F e_b = 0 for the epipole.
+        let det = f.determinant();
+        assert!(det.abs() < 1e-10, "det {det}");
+        // A point moved 5 px off its epipolar line (along the line's normal) is ~5 px away in
+        // Sampson terms (in one image only, so the first-order distance is slightly below 5).
+        let (a, b) = pairs[12];
+        let l = f * Vector3::new(b[0], b[1], 1.0);
+        let nrm = l[0].hypot(l[1]);
+        let moved = [a[0] + 5.0 * l[0] / nrm, a[1] + 5.0 * l[1] / nrm];
+        let d = sampson(&f, moved, b);
+        assert!(d > 2.5 && d < 5.01, "moved point should be ~5 px off the line: {d}");
+    }
+
+    #[test]
+    fn rank2_projection_is_idempotent_and_rank2() {
+        let m = Matrix3::new(1.0, 2.0, 3.0, 0.5, -1.0, 2.0, 4.0, 0.1, 1.0);
+        let r = enforce_rank2(&m);
+        assert!(r.determinant().abs() < 1e-10);
+        let rr = enforce_rank2(&r);
+        assert!((rr - r).norm() < 1e-10);
+    }
+
+    #[test]
+    fn degenerate_anchors_are_rejected() {
+        let a: Vec<[f64; 2]> = (0..8).map(|k| [k as f64, 2.0 * k as f64 + 1.0]).collect();
+        let b: Vec<[f64; 2]> = (0..8).map(|k| [k as f64 * 1.5, (k * k) as f64]).collect();
+        assert!(matches!(validate_anchors(&a, &b), Err(CoreError::DegenerateAnchors(_))));
+        let pa = camera(0.2, 6.0, 800.0);
+        let pb = camera(1.4, 5.0, 700.0);
+        let mut pairs: Vec<_> = scene().iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
+        pairs.truncate(8);
+        pairs[3] = pairs[2];
+        let (a, b): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
+        let err = validate_anchors(&a, &b).unwrap_err();
+        assert!(err.to_string().contains("same point"), "{err}");
+        assert!(matches!(
+            validate_anchors(&a[..7], &b[..7]),
+            Err(CoreError::TooFewAnchors { .. })
+        ));
+        // Coplanar scene: rank < 8.
+        let planar: Vec<[f64; 3]> = (0..10).map(|k| [(k as f64).sin(), (k as f64 * 0.3).cos(), 0.0]).collect();
+        let (a, b): (Vec<_>, Vec<_>) = planar.iter().map(|&x| (project(&pa, x), project(&pb, x))).unzip();
+        assert!(validate_anchors(&a, &b).is_err());
+    }
+}

@@ -1,0 +1,45 @@
+//! # viewsync-core
+//!
+//! The pure numeric core of viewsync: no I/O, no system libraries, and no panics on user data.
+//!
+//! It implements the view-invariant alignment of Rao, Gritai, Shah & Syeda-Mahmood
+//! (*View-invariant Alignment and Matching of Video Sequences*, ICCV 2003):
+//!
+//! * [`geometry`]: Hartley normalisation, the normalised eight-point fundamental matrix,
+//!   the Sampson distance and homographies.
+//! * [`rank`]: the rank-constraint cost. For anchors `(x'_k, y'_k) ↔ (x_k, y_k)` and a candidate
+//!   pair `(u'_i, v'_i) ↔ (u_j, v_j)` the observation matrix `M_O` (eq. 5) has one row
+//!   `[x'x, x'y, x', y'x, y'y, y', x, y, 1]` per correspondence; two views of one rigid scene
+//!   make `M_O f = 0` solvable (`f` = the fundamental matrix), so the cost
+//!   `dist(i, j) = σ₉(M_O)` is ~0 exactly for true correspondences. The path-accumulated form
+//!   (eq. 6) stacks the rows of every pair matched so far on the warping path.
+//! * [`cost`]: the [`cost::LocalCost`] and [`cost::PathCost`] traits DTW is generic over, and
+//!   the Euclidean and Sampson baselines.
+//! * [`dtw`]: dynamic time warping over a [`dtw::Window`] (full, Sakoe–Chiba band, or the
+//!   neighbourhood of a coarser path) for path-independent and path-dependent costs, each with a
+//!   plain reference implementation beside it.
+//! * [`pyramid`]: spline subsampling and the coarse-to-fine refinement of sec. 2.3.
+//! * [`linear`]: the exhaustive linear warp `C(i) = a·i + b` baseline.
+//!
+//! ```
+//! use viewsync_core::{cost::Euclidean, dtw::{dtw, DtwOptions}, seq::Sequence};
+//! let a = Sequence::single_point(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
+//! let b = Sequence::single_point(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
+//! let cost = Euclidean::new(&a, &b).unwrap();
+//! let al = dtw(&cost, &DtwOptions::full(3, 4)).unwrap();
+//! assert_eq!(al.path.first(), Some(&(0, 0)));
+//! assert_eq!(al.path.last(), Some(&(2, 3)));
+//! assert!(al.total < 1e-12);
+//! ```
+#![deny(missing_docs)]
+
+pub mod cost;
+pub mod dtw;
+pub mod error;
+pub mod geometry;
+pub mod linear;
+pub mod pyramid;
+pub mod rank;
+pub mod seq;
+
+pub use error::CoreError;

@@ -1,0 +1,113 @@
+//! Point sequences: what DTW costs read.
+
+/// A sequence of frames, each with the same `n_points` image points, frame-major.
+///
+/// Missing values are `NaN`; costs skip a point that is missing in either frame. `weights`
+/// holds a per-(frame, point) weight (a tracker's confidence), 1 when absent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sequence {
+    n_frames: usize,
+    n_points: usize,
+    coords: Vec<[f64; 2]>,
+    weights: Vec<f64>,
+}
+
+impl Sequence {
+    /// A sequence from frame-major coordinates (`coords.len() == n_frames * n_points`).
+    ///
+    /// Returns `None` when the lengths disagree.
+    pub fn new(n_points: usize, coords: Vec<[f64; 2]>, weights: Option<Vec<f64>>) -> Option<Self> {
+        if n_points == 0 || coords.len() % n_points != 0 {
+            return None;
+        }
+        let weights = weights.unwrap_or_else(|| vec![1.0; coords.len()]);
+        if weights.len() != coords.len() {
+            return None;
+        }
+        Some(Self {
+            n_frames: coords.len() / n_points,
+            n_points,
+            coords,
+            weights,
+        })
+    }
+
+    /// A single-point sequence.
+    pub fn single_point(coords: &[[f64; 2]]) -> Self {
+        Self {
+            n_frames: coords.len(),
+            n_points: 1,
+            coords: coords.to_vec(),
+            weights: vec![1.0; coords.len()],
+        }
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.n_frames
+    }
+
+    /// True when there are no frames.
+    pub fn is_empty(&self) -> bool {
+        self.n_frames == 0
+    }
+
+    /// Points per frame.
+    pub fn n_points(&self) -> usize {
+        self.n_points
+    }
+
+    /// The points of frame `f`.
+    pub fn frame(&self, f: usize) -> &[[f64; 2]] {
+        &self.coords[f * self.n_points..(f + 1) * self.n_points]
+    }
+
+    /// The weights of frame `f`.
+    pub fn frame_weights(&self, f: usize) -> &[f64] {
+        &self.weights[f * self.n_points..(f + 1) * self.n_points]
+    }
+
+    /// All coordinates, frame-major.
+    pub fn coords(&self) -> &[[f64; 2]] {
+        &self.coords
+    }
+
+    /// The trajectory of point `p` as (x, y) columns.
+    pub fn point_track(&self, p: usize) -> (Vec<f64>, Vec<f64>) {
+        (0..self.n_frames)
+            .map(|f| {
+                let c = self.coords[f * self.n_points + p];
+                (c[0], c[1])
+            })
+            .unzip()
+    }
+
+    /// A copy with every coordinate mapped through `f`.
+    pub fn map_coords(&self, f: impl Fn([f64; 2]) -> [f64; 2]) -> Self {
+        Self {
+            coords: self.coords.iter().map(|&c| f(c)).collect(),
+            ..self.clone()
+        }
+    }
+
+    /// A sequence built point by point from per-point (x, y) columns of equal length.
+    pub fn from_point_tracks(tracks: &[(Vec<f64>, Vec<f64>)], weights: Option<Vec<f64>>) -> Option<Self> {
+        let n_points = tracks.len();
+        let n_frames = tracks.first()?.0.len();
+        if tracks.iter().any(|(x, y)| x.len() != n_frames || y.len() != n_frames) {
+            return None;
+        }
+        let mut coords = Vec::with_capacity(n_frames * n_points);
+        for f in 0..n_frames {
+            for (x, y) in tracks {
+                coords.push([x[f], y[f]]);
+            }
+        }
+        Self::new(n_points, coords, weights)
+    }
+
+    /// Per-(frame, point) weights, frame-major.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+}

@@ -1,0 +1,261 @@
+//! Property tests: every fast path against its plain reference, and the domain invariants.
+use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+use proptest::prelude::*;
+use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
+use viewsync_core::dtw::{dtw, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, StepWeights, Window};
+use viewsync_core::geometry::apply_homography;
+use viewsync_core::rank::{normalize_problem, rank_cost_reference, AccumulatedRankCost, RankCost};
+use viewsync_core::seq::Sequence;
+
+fn camera(yaw: f64, elev: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
+    let center = Vector3::new(dist * yaw.cos() * elev.cos(), dist * yaw.sin() * elev.cos(), dist * elev.sin());
+    let fwd = (-center).normalize();
+    let right = fwd.cross(&Vector3::z()).normalize();
+    let down = fwd.cross(&right);
+    let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
+    let t = -r * center;
+    let k = Matrix3::new(f, 0.0, 320.0, 0.0, f, 240.0, 0.0, 0.0, 1.0);
+    let mut rt = Matrix3x4::zeros();
+    rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    rt.set_column(3, &t);
+    k * rt
+}
+
+fn project(p: &Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
+    let v = p * Vector4::new(x[0], x[1], x[2], 1.0);
+    [v[0] / v[2], v[1] / v[2]]
+}
+
+fn curve(t: f64) -> [f64; 3] {
+    [0.8 * (2.0 * t).sin(), 0.6 * (3.1 * t + 0.4).cos(), 0.5 * (1.3 * t).sin() + 0.2 * t.cos()]
+}
+
+fn anchors3d() -> Vec<[f64; 3]> {
+    (0..10)
+        .map(|k| {
+            let t = k as f64;
+            [1.2 * (t * 2.3).sin(), 1.1 * (t * 1.7 + 0.5).cos(), 0.9 * (t * 0.9).sin()]
+        })
+        .collect()
+}
+
+/// A noise-free two-view case with the same timing in both views.
+struct Case {
+    a: Sequence,
+    b: Sequence,
+    anchors_a: Vec<[f64; 2]>,
+    anchors_b: Vec<[f64; 2]>,
+}
+
+fn case(n: usize, yaw_b: f64) -> Case {
+    let pa = camera(0.3, 0.2, 6.0, 800.0);
+    let pb = camera(0.3 + yaw_b, 0.35, 5.0, 700.0);
+    let pts: Vec<[f64; 3]> = (0..n).map(|k| curve(k as f64 * 0.11)).collect();
+    let a = Sequence::single_point(&pts.iter().map(|&x| project(&pa, x)).collect::<Vec<_>>());
+    let b = Sequence::single_point(&pts.iter().map(|&x| project(&pb, x)).collect::<Vec<_>>());
+    let an = anchors3d();
+    Case {
+        a,
+        b,
+        anchors_a: an.iter().map(|&x| project(&pa, x)).collect(),
+        anchors_b: an.iter().map(|&x| project(&pb, x)).collect(),
+    }
+}
+
+fn matrix_from(v: &[f64], n: usize, m: usize) -> CostMatrix {
+    CostMatrix { n, m, data: v[..n * m].to_vec() }
+}
+
+fn to_rows(c: &CostMatrix) -> Vec<Vec<f64>> {
+    (0..c.n).map(|i| c.data[i * c.m..(i + 1) * c.m].to_vec()).collect()
+}
+
+fn weights() -> impl Strategy<Value = StepWeights> {
+    (0.5f64..2.0, 0.5f64..2.0, 0.5f64..2.0, 0.0f64..0.5).prop_map(|(d, a, b, p)| StepWeights { diagonal: d, a_step: a, b_step: b, penalty: p })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn banded_dtw_matches_reference(n in 1usize..25, m in 1usize..25, data in prop::collection::vec(0.0f64..10.0, 625), w in weights(), radius in 0.0f64..6.0) {
+        let c = matrix_from(&data, n, m);
+        // Full window.
+        let al = dtw(&c, &DtwOptions { window: Window::full(n, m).unwrap(), weights: w }).unwrap();
+        let (total, path) = dtw_reference(&to_rows(&c), w);
+        prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
+        prop_assert_eq!(&al.path, &path);
+        validate_path(&al.path, n, m).unwrap();
+        // Band: the reference sees infinite costs outside it.
+        let band = Window::sakoe_chiba(n, m, radius).unwrap();
+        let mut rows = to_rows(&c);
+        for (i, row) in rows.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                if !band.contains(i, j) { *v = f64::INFINITY; }
+            }
+        }
+        let al = dtw(&c, &DtwOptions { window: band, weights: w }).unwrap();
+        let (total, path) = dtw_reference(&rows, w);
+        prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
+        prop_assert_eq!(&al.path, &path);
+        validate_path(&al.path, n, m).unwrap();
+    }
+
+    #[test]
+    fn path_dependent_dtw_reduces_to_plain(n in 1usize..20, m in 1usize..20, data in prop::collection::vec(0.0f64..10.0, 400), w in weights(), radius in 0.0f64..5.0) {
+        let c = matrix_from(&data, n, m);
+        let opts = DtwOptions { window: Window::sakoe_chiba(n, m, radius).unwrap(), weights: w };
+        let plain = dtw(&c, &opts).unwrap();
+        let dep = dtw_path_dependent(&Stateless(&c), &opts).unwrap();
+        prop_assert_eq!(plain.path, dep.path);
+        prop_assert!((plain.total - dep.total).abs() <= 1e-9 * (1.0 + plain.total));
+    }
+
+    #[test]
+    fn windows_from_paths_are_valid(n in 1usize..40, m in 1usize..40, nc in 1usize..20, mc in 1usize..20, data in prop::collection::vec(0.0f64..1.0, 400), r in 0usize..4) {
+        let c = matrix_from(&data, nc, mc);
+        let coarse = dtw(&c, &DtwOptions::full(nc, mc)).unwrap();
+        let w = Window::around_path(&coarse.path, (nc, mc), n, m, r).unwrap();
+        // Valid by construction (Window::new checks); DTW inside it yields a valid path.
+        let fine = CostMatrix { n, m, data: vec![1.0; n * m] };
+        let al = dtw(&fine, &DtwOptions { window: w, weights: StepWeights::default() }).unwrap();
+        validate_path(&al.path, n, m).unwrap();
+    }
+
+    #[test]
+    fn rank_kernel_matches_reference(seed in prop::collection::vec(-1.0f64..1.0, 60), k in 1usize..4) {
+        // Random (not epipolar) well-spread correspondences, normalised scale.
+        let pt = |u: usize| [seed[u % 60] * 1.5, seed[(u * 7 + 3) % 60] * 1.5];
+        let anchors: Vec<([f64; 2], [f64; 2])> = (0..8).map(|q| (pt(q), pt(q + 20))).collect();
+        let a: Vec<[f64; 2]> = (0..k).map(|q| pt(q + 40)).collect();
+        let b: Vec<[f64; 2]> = (0..k).map(|q| pt(q + 50)).collect();
+        let sa = Sequence::new(k, a.clone(), None).unwrap();
+        let sb = Sequence::new(k, b.clone(), None).unwrap();
+        let (aa, ab): (Vec<_>, Vec<_>) = anchors.iter().copied().unzip();
+        let fast = RankCost::new(&sa, &sb, &aa, &ab).unwrap().cost(0, 0);
+        let rows: Vec<_> = a.iter().zip(&b).map(|(&p, &q)| (p, q, 1.0)).collect();
+        let reference = rank_cost_reference(&anchors, &rows);
+        // The moment matrix squares the condition number: σ_min is exact to ~1e-8 of the norm.
+        prop_assert!((fast - reference).abs() <= 1e-7 * (1.0 + reference), "fast {} ref {}", fast, reference);
+    }
+
+    #[test]
+    fn accumulated_dtw_matches_plain_reference(n in 2usize..9, m in 2usize..9, yaw in 0.6f64..1.8, shift in 0.0f64..0.3) {
+        // Plain reference: full grid, each cell stores its path's pairs, costs by stacking rows
+        // and taking singular values (no moment matrices, no two-row state).
+        let c = case(n.max(m) + 2, yaw);
+        let b = Sequence::single_point(&(0..m).map(|j| c.b.frame(j)[0]).map(|p| [p[0] + shift * 10.0, p[1]]).collect::<Vec<_>>());
+        let a = Sequence::single_point(&(0..n).map(|i| c.a.frame(i)[0]).collect::<Vec<_>>());
+        let prob = normalize_problem(&a, &b, &c.anchors_a, &c.anchors_b, true);
+        let cost = AccumulatedRankCost::new(&prob.a, &prob.b, &prob.anchors_a, &prob.anchors_b).unwrap();
+        let fast = dtw_path_dependent(&cost, &DtwOptions::full(n, m)).unwrap();
+        let anchors: Vec<_> = prob.anchors_a.iter().copied().zip(prob.anchors_b.iter().copied()).collect();
+        type Cell = Option<(f64, Vec<([f64; 2], [f64; 2], f64)>, (usize, usize))>;
+        let mut grid: Vec<Vec<Cell>> = vec![vec![None; m]; n];
+        for i in 0..n {
+            for j in 0..m {
+                let pair = (prob.a.frame(i)[0], prob.b.frame(j)[0], 1.0);
+                let rows_with = |prev: &[([f64; 2], [f64; 2], f64)]| {
+                    let mut r = prev.to_vec();
+                    r.push(pair);
+                    r
+                };
+                if i == 0 && j == 0 {
+                    grid[0][0] = Some((rank_cost_reference(&anchors, &[pair]), vec![pair], (0, 0)));
+                    continue;
+                }
+                let mut best: Cell = None;
+                for (pi, pj) in [(i.wrapping_sub(1), j.wrapping_sub(1)), (i.wrapping_sub(1), j), (i, j.wrapping_sub(1))] {
+                    if pi >= n || pj >= m { continue; }
+                    if let Some((e, rows, _)) = &grid[pi][pj] {
+                        let r = rows_with(rows);
+                        let total = e + rank_cost_reference(&anchors, &r);
+                        if best.as_ref().is_none_or(|b| total < b.0) {
+                            best = Some((total, r, (pi, pj)));
+                        }
+                    }
+                }
+                grid[i][j] = best;
+            }
+        }
+        let (total, _, _) = grid[n - 1][m - 1].clone().unwrap();
+        prop_assert!((fast.total - total).abs() <= 1e-6 * (1.0 + total), "fast {} ref {}", fast.total, total);
+    }
+
+    #[test]
+    fn euclidean_dtw_paths_are_valid(xs in prop::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 1..40), ys in prop::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 1..40)) {
+        let a = Sequence::single_point(&xs.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
+        let b = Sequence::single_point(&ys.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
+        let al = dtw(&Euclidean::new(&a, &b).unwrap(), &DtwOptions::full(a.len(), b.len())).unwrap();
+        validate_path(&al.path, a.len(), b.len()).unwrap();
+        prop_assert_eq!(al.costs.len(), al.path.len());
+    }
+}
+
+#[test]
+fn rank_cost_is_zero_exactly_on_true_correspondences() {
+    let c = case(60, 1.1);
+    let p = normalize_problem(&c.a, &c.b, &c.anchors_a, &c.anchors_b, true);
+    let cost = RankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
+    let mut worst_true: f64 = 0.0;
+    let mut off = Vec::new();
+    for i in 0..60 {
+        worst_true = worst_true.max(cost.cost(i, i));
+        for j in 0..60 {
+            if i.abs_diff(j) >= 3 {
+                off.push(cost.cost(i, j));
+            }
+        }
+    }
+    off.sort_by(f64::total_cmp);
+    let median_off = off[off.len() / 2];
+    assert!(worst_true < 1e-6, "true pairs cost up to {worst_true}");
+    assert!(median_off > 1e3 * worst_true.max(1e-9), "median wrong-pair cost {median_off}");
+    assert!(median_off > 1e-3, "wrong pairs must cost clearly more than 0: {median_off}");
+}
+
+#[test]
+fn rank_zero_set_is_invariant_under_a_homography_of_one_view() {
+    let c = case(50, 0.9);
+    let h = Matrix3::new(0.9, 0.15, 30.0, -0.1, 1.1, -12.0, 2e-4, -1e-4, 1.0);
+    let b_h = c.b.map_coords(|p| apply_homography(&h, p));
+    let anchors_b_h: Vec<_> = c.anchors_b.iter().map(|&p| apply_homography(&h, p)).collect();
+    let zero_set = |b: &Sequence, ab: &[[f64; 2]]| {
+        let p = normalize_problem(&c.a, b, &c.anchors_a, ab, true);
+        let cost = RankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
+        let mut all = Vec::new();
+        for i in 0..50 {
+            for j in 0..50 {
+                all.push(cost.cost(i, j));
+            }
+        }
+        let scale = all.iter().cloned().fold(0.0, f64::max);
+        all.iter().map(|&v| v < 1e-6 * scale).collect::<Vec<bool>>()
+    };
+    let before = zero_set(&c.b, &c.anchors_b);
+    let after = zero_set(&b_h, &anchors_b_h);
+    assert_eq!(before, after);
+    // And the zero set is the true correspondence (the diagonal) plus nothing spurious far away.
+    for i in 0..50 {
+        assert!(before[i * 50 + i]);
+    }
+}
+
+#[test]
+fn a_track_aligned_with_itself_gives_the_diagonal() {
+    // For the view-invariant costs "itself" means the same motion with the same timing seen from
+    // a second viewpoint: one camera twice has a degenerate epipolar geometry (every skew F fits),
+    // which `validate_anchors` refuses.
+    let c = case(80, 1.0);
+    let p = normalize_problem(&c.a, &c.b, &c.anchors_a, &c.anchors_b, true);
+    let rank = RankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
+    let al = dtw(&rank, &DtwOptions::full(80, 80)).unwrap();
+    assert!(al.path.iter().all(|&(i, j)| i == j), "rank self-alignment is not the diagonal");
+    let eu = Euclidean::new(&c.a, &c.a).unwrap();
+    let al = dtw(&eu, &DtwOptions::full(80, 80)).unwrap();
+    assert!(al.path.iter().all(|&(i, j)| i == j));
+    let acc = AccumulatedRankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
+    let al = dtw_path_dependent(&acc, &DtwOptions::full(80, 80)).unwrap();
+    assert!(al.path.iter().all(|&(i, j)| i == j), "eq. 6 self-alignment is not the diagonal");
+    let _ = acc.initial();
+}
