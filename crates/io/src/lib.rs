@@ -1,1 +1,27 @@
-//! placeholder
+//! # viewsync-io
+//!
+//! The interchange formats of `FORMATS.md`, read strictly and written atomically:
+//!
+//! * track CSV, long form `frame,point,x,y[,confidence]` or short form `frame,x,y`;
+//! * anchors CSV `xa,ya,xb,yb`;
+//! * alignment CSV `frame_a,frame_b,cost`;
+//! * ground-truth CSV `frame_a,frame_b_true` and sub-frame mapping CSV `frame_a,frame_b`.
+//!
+//! Every error names the file and, where there is one, the line. Outputs go to a temporary file
+//! beside the target and are renamed into place, so a failure never leaves half a file.
+//!
+//! ```
+//! let csv = "frame,point,x,y\n0,hand,1,2\n1,hand,3,4\n";
+//! let t = viewsync_io::track::parse_track(csv.as_bytes(), "t.csv", &Default::default()).unwrap();
+//! assert_eq!(t.track.frames, vec![0, 1]);
+//! assert_eq!(t.track.points, vec!["hand".to_string()]);
+//! ```
+#![deny(missing_docs)]
+
+pub mod anchors;
+pub mod atomic;
+pub mod error;
+pub mod path;
+pub mod track;
+
+pub use error::IoError;

@@ -1,0 +1,76 @@
+//! Errors that name the file and line.
+use std::fmt;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// An input or output error, with its place.
+#[derive(Debug, Error)]
+pub enum IoError {
+    /// Malformed content.
+    #[error("{}", Place(.file, *.line, .message))]
+    Format {
+        /// The file.
+        file: String,
+        /// The 1-based line, when the problem has one.
+        line: Option<u64>,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The system error.
+        source: std::io::Error,
+    },
+}
+
+struct Place<'a>(&'a str, Option<u64>, &'a str);
+
+impl fmt::Display for Place<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.1 {
+            Some(l) => write!(f, "{}:{}: {}", self.0, l, self.2),
+            None => write!(f, "{}: {}", self.0, self.2),
+        }
+    }
+}
+
+impl IoError {
+    /// A format error at a line.
+    pub fn at(file: &str, line: Option<u64>, message: impl Into<String>) -> Self {
+        Self::Format {
+            file: file.to_string(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    /// A format error about the whole file.
+    pub fn file(file: &str, message: impl Into<String>) -> Self {
+        Self::at(file, None, message)
+    }
+
+    /// A system error on a path.
+    pub fn io(file: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            file: file.into().display().to_string(),
+            source,
+        }
+    }
+}
+
+/// Maps a csv crate error to one with our file name and line.
+pub(crate) fn csv_error(file: &str, e: csv::Error) -> IoError {
+    let line = e.position().map(|p| p.line());
+    let message = match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("expected {expected_len} fields, found {len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
+        csv::ErrorKind::Io(err) => return IoError::io(file, std::io::Error::new(err.kind(), err.to_string())),
+        _ => e.to_string(),
+    };
+    IoError::at(file, line, message)
+}

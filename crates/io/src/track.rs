@@ -1,0 +1,376 @@
+//! Track CSV: `frame,point,x,y[,confidence]` (long form) or `frame,x,y` (short form).
+use crate::atomic::write_atomic;
+use crate::error::{csv_error, IoError};
+use std::collections::HashMap;
+use std::io::{Read, Write};
+use std::path::Path;
+
+/// Interpolating across more missing frames than this is guessing: a tracker that lost the
+/// target for a third of a second at 30 fps should be re-run, not papered over.
+pub const DEFAULT_MAX_GAP: usize = 10;
+
+/// The name given to the point of a short-form (`frame,x,y`) track.
+pub const SHORT_FORM_POINT: &str = "point";
+
+/// How to read a track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrackOptions {
+    /// Longest run of missing values (per point) that is filled by linear interpolation (or by
+    /// the nearest value at the ends); longer runs are refused.
+    pub max_gap: usize,
+}
+
+impl Default for TrackOptions {
+    fn default() -> Self {
+        Self {
+            max_gap: DEFAULT_MAX_GAP,
+        }
+    }
+}
+
+/// Tracked points: every point has a value (possibly `NaN`) at every frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// Frame numbers, increasing.
+    pub frames: Vec<i64>,
+    /// Point names, in order of first appearance.
+    pub points: Vec<String>,
+    /// `frames.len() × points.len()` coordinates, frame-major; `NaN` = missing.
+    pub coords: Vec<[f64; 2]>,
+    /// Per-(frame, point) confidence in 0..1, when the file has the column.
+    pub confidence: Option<Vec<f64>>,
+}
+
+impl Track {
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// True when there are no frames.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// Index of a point by name.
+    pub fn point_index(&self, name: &str) -> Option<usize> {
+        self.points.iter().position(|p| p == name)
+    }
+
+    /// The coordinate of point `p` at frame index `f`.
+    pub fn at(&self, f: usize, p: usize) -> [f64; 2] {
+        self.coords[f * self.points.len() + p]
+    }
+}
+
+/// A gap that was filled while reading.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FilledGap {
+    /// The point.
+    pub point: String,
+    /// First missing frame number.
+    pub first_frame: i64,
+    /// Last missing frame number.
+    pub last_frame: i64,
+}
+
+/// A track as read, with what was interpolated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadedTrack {
+    /// The track, gaps filled.
+    pub track: Track,
+    /// The gaps that were filled.
+    pub filled: Vec<FilledGap>,
+}
+
+fn parse_value(file: &str, line: u64, col: &str, s: &str) -> Result<f64, IoError> {
+    if s.is_empty() || s.eq_ignore_ascii_case("nan") {
+        return Ok(f64::NAN);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(IoError::at(file, Some(line), format!("{col} value '{s}' is not finite"))),
+        Err(_) => Err(IoError::at(file, Some(line), format!("{col} value '{s}' is not a number"))),
+    }
+}
+
+/// Reads a track from CSV text; `file` names it in errors.
+pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result<LoadedTrack, IoError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(reader);
+    let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
+    if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
+        return Err(IoError::at(file, Some(1), "empty file: expected a header `frame,point,x,y` (or `frame,x,y`)"));
+    }
+    let find = |name: &str| headers.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name));
+    let (Some(ci_frame), Some(ci_x), Some(ci_y)) = (find("frame"), find("x"), find("y")) else {
+        return Err(IoError::at(
+            file,
+            Some(1),
+            format!(
+                "header must be `frame,point,x,y` (or `frame,x,y` for one point), found `{}`",
+                headers.iter().collect::<Vec<_>>().join(",")
+            ),
+        ));
+    };
+    let ci_point = find("point");
+    let ci_conf = find("confidence");
+
+    struct Sample {
+        frame: i64,
+        xy: [f64; 2],
+        conf: f64,
+        line: u64,
+    }
+    let mut order: Vec<String> = Vec::new();
+    let mut per_point: HashMap<String, Vec<Sample>> = HashMap::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| csv_error(file, e))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let get = |i: usize| rec.get(i).unwrap_or("");
+        let fs = get(ci_frame);
+        let frame = match fs.parse::<i64>() {
+            Ok(v) if v >= 0 => v,
+            _ => {
+                return Err(IoError::at(file, Some(line), format!("frame '{fs}' is not a non-negative integer")));
+            }
+        };
+        let point = match ci_point {
+            Some(c) => {
+                let p = get(c);
+                if p.is_empty() {
+                    return Err(IoError::at(file, Some(line), "empty point name"));
+                }
+                p.to_string()
+            }
+            None => SHORT_FORM_POINT.to_string(),
+        };
+        let x = parse_value(file, line, "x", get(ci_x))?;
+        let y = parse_value(file, line, "y", get(ci_y))?;
+        let conf = match ci_conf {
+            Some(c) => {
+                let v = parse_value(file, line, "confidence", get(c))?;
+                if v.is_nan() {
+                    1.0
+                } else if !(0.0..=1.0).contains(&v) {
+                    return Err(IoError::at(file, Some(line), format!("confidence {v} is outside 0..1")));
+                } else {
+                    v
+                }
+            }
+            None => 1.0,
+        };
+        let xy = if x.is_nan() || y.is_nan() { [f64::NAN; 2] } else { [x, y] };
+        let samples = per_point.entry(point.clone()).or_insert_with(|| {
+            order.push(point.clone());
+            Vec::new()
+        });
+        if let Some(last) = samples.last() {
+            if frame <= last.frame {
+                return Err(IoError::at(
+                    file,
+                    Some(line),
+                    format!(
+                        "frame {frame} of point '{point}' does not come after frame {} (line {}): frames must increase",
+                        last.frame, last.line
+                    ),
+                ));
+            }
+        }
+        samples.push(Sample { frame, xy, conf, line });
+    }
+    if order.is_empty() {
+        return Err(IoError::file(file, "no data rows after the header"));
+    }
+    let frames: Vec<i64> = per_point[&order[0]].iter().map(|s| s.frame).collect();
+    for p in &order[1..] {
+        let other: Vec<i64> = per_point[p].iter().map(|s| s.frame).collect();
+        if other != frames {
+            let missing = frames.iter().find(|f| !other.contains(f));
+            let extra = other.iter().find(|f| !frames.contains(f));
+            let detail = match (missing, extra) {
+                (Some(f), _) => format!("has no row for frame {f}"),
+                (_, Some(f)) => format!("has a row for frame {f} that point '{}' lacks", order[0]),
+                _ => "lists its frames differently".into(),
+            };
+            return Err(IoError::file(
+                file,
+                format!("point '{p}' {detail}: every point needs the same frames (write empty x,y for a missing value)"),
+            ));
+        }
+    }
+    let np = order.len();
+    let nf = frames.len();
+    let mut coords = vec![[f64::NAN; 2]; nf * np];
+    let mut conf = vec![1.0; nf * np];
+    let mut any_conf = false;
+    for (pi, p) in order.iter().enumerate() {
+        for (fi, s) in per_point[p].iter().enumerate() {
+            coords[fi * np + pi] = s.xy;
+            conf[fi * np + pi] = s.conf;
+            any_conf |= ci_conf.is_some();
+        }
+    }
+    let mut track = Track {
+        frames,
+        points: order,
+        coords,
+        confidence: any_conf.then_some(conf),
+    };
+    let filled = fill_gaps(&mut track, file, opts.max_gap)?;
+    Ok(LoadedTrack { track, filled })
+}
+
+/// Fills runs of at most `max_gap` missing values per point; refuses longer ones.
+pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<FilledGap>, IoError> {
+    let np = track.points.len();
+    let nf = track.frames.len();
+    let mut filled = Vec::new();
+    for p in 0..np {
+        let mut f = 0;
+        while f < nf {
+            if track.coords[f * np + p][0].is_finite() {
+                f += 1;
+                continue;
+            }
+            let start = f;
+            while f < nf && !track.coords[f * np + p][0].is_finite() {
+                f += 1;
+            }
+            let end = f; // exclusive
+            let len = end - start;
+            let name = &track.points[p];
+            if len == nf {
+                return Err(IoError::file(file, format!("point '{name}' has no value at any frame")));
+            }
+            if len > max_gap {
+                return Err(IoError::file(
+                    file,
+                    format!(
+                        "point '{name}' is missing for {len} frames ({}..={}); at most {max_gap} can be interpolated (--max-gap)",
+                        track.frames[start],
+                        track.frames[end - 1]
+                    ),
+                ));
+            }
+            let before = start.checked_sub(1).map(|q| track.coords[q * np + p]);
+            let after = (end < nf).then(|| track.coords[end * np + p]);
+            for q in start..end {
+                track.coords[q * np + p] = match (before, after) {
+                    (Some(b), Some(a)) => {
+                        let u = (q + 1 - start) as f64 / (len + 1) as f64;
+                        [b[0] + u * (a[0] - b[0]), b[1] + u * (a[1] - b[1])]
+                    }
+                    (Some(b), None) => b,
+                    (None, Some(a)) => a,
+                    (None, None) => unreachable!("a run shorter than the track has a neighbour"),
+                };
+            }
+            filled.push(FilledGap {
+                point: name.clone(),
+                first_frame: track.frames[start],
+                last_frame: track.frames[end - 1],
+            });
+        }
+    }
+    Ok(filled)
+}
+
+/// Reads a track file.
+pub fn load_track(path: &Path, opts: &TrackOptions) -> Result<LoadedTrack, IoError> {
+    let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
+    parse_track(std::io::BufReader::new(f), &path.display().to_string(), opts)
+}
+
+/// Writes a track in long form (with `confidence` when the track has it), atomically.
+pub fn write_track(path: &Path, track: &Track) -> Result<(), IoError> {
+    write_atomic(path, |w| write_track_to(w, track))
+}
+
+/// Writes a track in long form to a writer.
+pub fn write_track_to(w: &mut dyn Write, track: &Track) -> std::io::Result<()> {
+    let np = track.points.len();
+    if track.confidence.is_some() {
+        writeln!(w, "frame,point,x,y,confidence")?;
+    } else {
+        writeln!(w, "frame,point,x,y")?;
+    }
+    for (fi, frame) in track.frames.iter().enumerate() {
+        for (pi, name) in track.points.iter().enumerate() {
+            let [x, y] = track.coords[fi * np + pi];
+            let fmt = |v: f64| if v.is_finite() { format!("{v:.6}") } else { String::new() };
+            match &track.confidence {
+                Some(c) => writeln!(w, "{frame},{name},{},{},{:.4}", fmt(x), fmt(y), c[fi * np + pi])?,
+                None => writeln!(w, "{frame},{name},{},{}", fmt(x), fmt(y))?,
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<LoadedTrack, IoError> {
+        parse_track(s.as_bytes(), "t.csv", &TrackOptions::default())
+    }
+
+    #[test]
+    fn long_and_short_forms() {
+        let t = parse("frame,point,x,y,confidence\n0,a,1,2,0.5\n0,b,3,4,1\n1,a,5,6,0.9\n1,b,7,8,1\n").unwrap().track;
+        assert_eq!(t.points, vec!["a", "b"]);
+        assert_eq!(t.at(1, 1), [7.0, 8.0]);
+        assert_eq!(t.confidence.unwrap()[0], 0.5);
+        let t = parse("frame,x,y\n3,1,2\n4,2,3\n").unwrap().track;
+        assert_eq!(t.frames, vec![3, 4]);
+        assert_eq!(t.points, vec![SHORT_FORM_POINT]);
+        // Extra columns are ignored, column order is free.
+        let t = parse("y,x,frame,note\n2,1,0,hi\n").unwrap().track;
+        assert_eq!(t.at(0, 0), [1.0, 2.0]);
+    }
+
+    #[test]
+    fn gaps_are_filled_and_reported_or_refused() {
+        let l = parse("frame,x,y\n0,0,0\n1,,\n2,NaN,nan\n3,3,6\n").unwrap();
+        assert_eq!(l.track.at(1, 0), [1.0, 2.0]);
+        assert_eq!(l.track.at(2, 0), [2.0, 4.0]);
+        assert_eq!(l.filled.len(), 1);
+        let long: String = std::iter::once("frame,x,y\n0,0,0\n".to_string())
+            .chain((1..=12).map(|f| format!("{f},,\n")))
+            .chain(std::iter::once("13,1,1\n".to_string()))
+            .collect();
+        let e = parse(&long).unwrap_err().to_string();
+        assert!(e.contains("missing for 12 frames"), "{e}");
+    }
+
+    #[test]
+    fn errors_name_file_and_line() {
+        let cases = [
+            ("", "t.csv:1: empty file"),
+            ("frame,u,v\n0,1,2\n", "t.csv:1: header must be"),
+            ("frame,x,y\n0,1,abc\n", "t.csv:2: y value 'abc' is not a number"),
+            ("frame,x,y\n0,1,2\n-1,1,2\n", "t.csv:3: frame '-1'"),
+            ("frame,x,y\n1,1,2\n1,1,2\n", "t.csv:3: frame 1 of point 'point' does not come after"),
+            ("frame,x,y\n", "t.csv: no data rows"),
+            ("frame,x,y\n0,1\n", "t.csv:2: expected 3 fields, found 2"),
+            ("frame,point,x,y\n0,a,1,2\n0,b,1,2\n1,a,1,2\n", "t.csv: point 'b' has no row for frame 1"),
+            ("frame,x,y,confidence\n0,1,2,1.5\n", "t.csv:2: confidence 1.5 is outside 0..1"),
+        ];
+        for (text, want) in cases {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.starts_with(want), "for {text:?}: got {e:?}, want {want:?}");
+        }
+    }
+
+    #[test]
+    fn round_trip() {
+        let t = parse("frame,point,x,y\n0,a,1.5,2\n0,b,3,4\n1,a,5,6\n1,b,7,8.25\n").unwrap().track;
+        let mut buf = Vec::new();
+        write_track_to(&mut buf, &t).unwrap();
+        let back = parse(std::str::from_utf8(&buf).unwrap()).unwrap().track;
+        assert_eq!(back, t);
+    }
+}
