@@ -1,1 +1,30 @@
-//! placeholder
+//! # viewsync-app
+//!
+//! The applications built on the numeric core and the formats:
+//!
+//! * [`align`]: the alignment pipeline behind `viewsync align` (pairing points by name,
+//!   normalisation, the methods `rank`, `euclidean`, `fmatrix`, `linear`, the pyramid);
+//! * [`synth`]: two-view cases with known truth (`viewsync synth`);
+//! * [`score`]: accuracy of a path against ground truth (`viewsync score`);
+//! * [`eval`]: methods × noise × seeds tables (`viewsync eval`);
+//! * [`plot`]: cost-matrix heat maps and error histograms.
+//!
+//! ```no_run
+//! use viewsync_app::align::{align, AlignOptions};
+//! use viewsync_io::{anchors::load_anchors, track::{load_track, TrackOptions}};
+//! let a = load_track("A.csv".as_ref(), &TrackOptions::default()).unwrap().track;
+//! let b = load_track("B.csv".as_ref(), &TrackOptions::default()).unwrap().track;
+//! let anchors = load_anchors("anchors.csv".as_ref()).unwrap();
+//! let out = align(&a, &b, Some(&anchors), &AlignOptions::default()).unwrap();
+//! println!("{}", out.summary());
+//! ```
+#![deny(missing_docs)]
+
+pub mod align;
+pub mod error;
+pub mod eval;
+pub mod plot;
+pub mod score;
+pub mod synth;
+
+pub use error::AppError;

@@ -1,1 +1,441 @@
-fn main(){}
+//! `viewsync`: view-invariant temporal alignment of videos and tracked points.
+//!
+//! A thin layer: parse the command line, call the application crate, print. Every error is
+//! reported on one line with exit code 2.
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use viewsync_app::align::{align, AlignOptions, Method, DEFAULT_PYRAMID_RADIUS};
+use viewsync_app::eval::{self, EvalConfig, Suite};
+use viewsync_app::plot;
+use viewsync_app::score::{errors, score_mapping, score_path};
+use viewsync_app::synth::{synthesize, NoiseUnits, Source, SynthOptions, CURVE_FRAMES, DEFAULT_ANCHORS};
+use viewsync_core::cost::CostMatrix;
+use viewsync_core::dtw::StepWeights;
+use viewsync_core::rank::RankCost;
+use viewsync_io::anchors::{load_anchors, write_anchors};
+use viewsync_io::path::{load_alignment, load_ground_truth, load_mapping, write_alignment, write_ground_truth, write_mapping};
+use viewsync_io::track::{load_track, write_track, TrackOptions, DEFAULT_MAX_GAP};
+
+mod demo;
+
+#[derive(Parser)]
+#[command(name = "viewsync", version, about = "View-invariant alignment of video sequences (Rao et al., ICCV 2003, and beyond)")]
+struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Align track B to track A and write the warping path.
+    Align(AlignArgs),
+    /// Generate a two-view case with known ground truth.
+    Synth(SynthArgs),
+    /// Score an alignment against ground truth (JSON on stdout).
+    Score(ScoreArgs),
+    /// Evaluate methods × noise × seeds on generated cases and print the table.
+    Eval(EvalArgs),
+    /// Synthesise a case from bundled data, align it, write plots and scores.
+    Demo(DemoArgs),
+}
+
+#[derive(Args)]
+struct AlignArgs {
+    /// Track of view A (the reference).
+    a: PathBuf,
+    /// Track of view B.
+    b: PathBuf,
+    /// Static correspondences between the views (xa,ya,xb,yb; at least 8).
+    #[arg(long)]
+    anchors: Option<PathBuf>,
+    /// Local cost: rank (default), euclidean, fmatrix, linear.
+    #[arg(long, default_value = "rank")]
+    method: String,
+    /// Output alignment CSV (frame_a,frame_b,cost).
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
+    /// Also write the per-frame mapping A → B (frame_a,frame_b).
+    #[arg(long)]
+    mapping: Option<PathBuf>,
+    /// Also draw the cost matrix with the path (.png or .svg).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Ground truth to draw on the plot.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    #[command(flatten)]
+    tuning: Tuning,
+    /// Longest run of missing values per point that is interpolated.
+    #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
+    max_gap: usize,
+}
+
+#[derive(Args, Clone)]
+struct Tuning {
+    /// Eq. 6: accumulate the rows of the pairs matched on the path (rank).
+    #[arg(long)]
+    accumulate: bool,
+    /// Temporal pyramid levels (sec. 2.3); 1 = none.
+    #[arg(long, default_value_t = 1)]
+    pyramid: usize,
+    /// Frames around the propagated path searched at each finer pyramid level.
+    #[arg(long, default_value_t = DEFAULT_PYRAMID_RADIUS)]
+    pyramid_radius: usize,
+    /// Seed eq. 6 at each finer level with the coarser level's matches (sec. 2.3 step 3).
+    #[arg(long)]
+    pyramid_seed: bool,
+    /// Use pixel coordinates as they are (the paper, literally); default is Hartley normalisation.
+    #[arg(long)]
+    no_normalize: bool,
+    /// Sakoe–Chiba band: search only within R frames of B of the straight diagonal.
+    #[arg(long, value_name = "R")]
+    band: Option<f64>,
+    /// Step weights diagonal,a_step,b_step (a_step: A advances while B waits).
+    #[arg(long, value_name = "D,A,B", default_value = "1,1,1")]
+    weights: String,
+    /// Additive penalty on each non-diagonal step.
+    #[arg(long, default_value_t = 0.0)]
+    penalty: f64,
+}
+
+impl Tuning {
+    fn options(&self, method: &str) -> Result<AlignOptions> {
+        let method = Method::parse(method)
+            .with_context(|| format!("unknown --method '{method}': use rank, euclidean, fmatrix or linear"))?;
+        let w: Vec<f64> = self
+            .weights
+            .split(',')
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .ok()
+            .filter(|v: &Vec<f64>| v.len() == 3)
+            .with_context(|| format!("--weights must be three numbers D,A,B, got '{}'", self.weights))?;
+        Ok(AlignOptions {
+            method,
+            normalize: !self.no_normalize,
+            accumulate: self.accumulate,
+            pyramid: self.pyramid,
+            pyramid_radius: self.pyramid_radius,
+            pyramid_seed: self.pyramid_seed,
+            band: self.band,
+            weights: StepWeights {
+                diagonal: w[0],
+                a_step: w[1],
+                b_step: w[2],
+                penalty: self.penalty,
+            },
+        })
+    }
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// 3-D motion CSV (frame,point,X,Y,Z); without it, the paper's sinusoidal curve.
+    #[arg(long)]
+    motion: Option<PathBuf>,
+    /// Points of the motion to keep, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    points: Vec<String>,
+    /// Frames of A for the curve.
+    #[arg(long, default_value_t = CURVE_FRAMES)]
+    frames: usize,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Gaussian noise σ on tracks and anchors.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Units of --noise: px or normalized (Hartley units, the paper's σ = 1e-5).
+    #[arg(long, default_value = "px")]
+    noise_units: String,
+    /// Number of static anchor points.
+    #[arg(long, default_value_t = DEFAULT_ANCHORS)]
+    anchors_count: usize,
+    /// Insert a near-pause in B.
+    #[arg(long)]
+    pause: bool,
+    /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
+}
+
+#[derive(Args)]
+struct ScoreArgs {
+    /// Alignment CSV (or, with --mapping, a sub-frame mapping CSV).
+    path: PathBuf,
+    /// Ground truth CSV (frame_a,frame_b_true).
+    truth: PathBuf,
+    /// The first file is a mapping (frame_a,frame_b), not a path.
+    #[arg(long)]
+    mapping: bool,
+    /// Write the error histogram (the paper's Fig. 2), .png or .svg.
+    #[arg(long)]
+    histogram: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// Case families: curve, mocap-joint.
+    #[arg(long, value_delimiter = ',', default_value = "curve,mocap-joint")]
+    suite: Vec<String>,
+    /// Noise levels (px, or normalised units with --paper).
+    #[arg(long, value_delimiter = ',')]
+    noise: Option<Vec<f64>>,
+    /// Seeds per cell.
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Method labels, e.g. rank, rank+eq6, rank+eq6+pyr3seed, rank+raw, euclidean, fmatrix, linear.
+    #[arg(long, value_delimiter = ',')]
+    methods: Option<Vec<String>>,
+    /// Folder with the motion clips (as shared/data/motions).
+    #[arg(long, default_value = "data/motions")]
+    motions: PathBuf,
+    /// Reproduce the paper's Table 1 / Fig. 2: the curve, σ = 0 and 1e-5 in normalised units,
+    /// the rank and F-matrix methods, with error histograms.
+    #[arg(long)]
+    paper: bool,
+    /// Also write every case's scores as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Output folder.
+    #[arg(short = 'o', long = "output", default_value = "demo-out")]
+    output: PathBuf,
+    /// Random seed of the generated case.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("viewsync: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    if let Some(t) = cli.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("--threads")?;
+    }
+    match cli.command {
+        Command::Align(a) => cmd_align(a),
+        Command::Synth(s) => cmd_synth(s),
+        Command::Score(s) => cmd_score(s),
+        Command::Eval(e) => cmd_eval(e),
+        Command::Demo(d) => demo::run(&d.output, d.seed),
+    }
+}
+
+fn note_filled(file: &Path, filled: &[viewsync_io::track::FilledGap]) {
+    for g in filled {
+        eprintln!(
+            "viewsync: note: {}: interpolated point '{}' over missing frames {}..={}",
+            file.display(),
+            g.point,
+            g.first_frame,
+            g.last_frame
+        );
+    }
+}
+
+fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
+    let opts = args.tuning.options(&args.method)?;
+    let topts = TrackOptions { max_gap: args.max_gap };
+    let la = load_track(&args.a, &topts)?;
+    let lb = load_track(&args.b, &topts)?;
+    note_filled(&args.a, &la.filled);
+    note_filled(&args.b, &lb.filled);
+    let anchors = args.anchors.as_deref().map(load_anchors).transpose()?;
+    let truth = args.truth.as_deref().map(load_ground_truth).transpose()?;
+    let out = align(&la.track, &lb.track, anchors.as_ref(), &opts).map_err(|e| anyhow::anyhow!("{}, {}: {e}", args.a.display(), args.b.display()))?;
+    // Everything is computed before anything is written.
+    write_alignment(&args.output, &out.rows)?;
+    if let Some(m) = &args.mapping {
+        write_mapping(m, &out.mapping)?;
+    }
+    if let Some(p) = &args.plot {
+        draw_alignment_plot(p, &la.track, &lb.track, anchors.as_ref(), &out, truth.as_ref())?;
+    }
+    println!("{}", out.summary());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The cost matrix behind the plot: the method's own path-independent cost (eq. 5 for rank,
+/// also when the path was found with eq. 6).
+pub(crate) fn draw_alignment_plot(
+    file: &Path,
+    a: &viewsync_io::track::Track,
+    b: &viewsync_io::track::Track,
+    anchors: Option<&viewsync_io::anchors::Anchors>,
+    out: &viewsync_app::align::AlignOutput,
+    truth: Option<&viewsync_io::path::Mapping>,
+) -> Result<()> {
+    use viewsync_core::cost::{Euclidean, SampsonCost};
+    let o = &out.options;
+    let prep = viewsync_app::align::prepare(a, b, anchors, o.normalize)?;
+    let (n, m) = out.shape;
+    if n * m > 25_000_000 {
+        bail!("{}: the plot needs the full {n}x{m} cost matrix; too large", file.display());
+    }
+    let costs = match o.method {
+        Method::Euclidean => CostMatrix::from_cost(&Euclidean::new(&prep.a_px, &prep.b_px)?),
+        Method::Fmatrix => {
+            let an = anchors.context("fmatrix needs anchors")?;
+            let pairs: Vec<_> = an.a.iter().copied().zip(an.b.iter().copied()).collect();
+            let f = viewsync_core::geometry::eight_point(&pairs)?;
+            CostMatrix::from_cost(&SampsonCost::new(&prep.a_px, &prep.b_px, f)?)
+        }
+        Method::Rank | Method::Linear => CostMatrix::from_cost(&RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?),
+    };
+    let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());
+    plot::heatmap(
+        file,
+        &plot::Heatmap {
+            title: format!("{} cost, warping path ({} x {} frames)", o.label(), n, m),
+            costs: &costs.data,
+            n,
+            m,
+            path: &out.alignment.path,
+            truth: truth_b.as_deref(),
+        },
+    )?;
+    Ok(())
+}
+
+fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
+    let source = match &args.motion {
+        Some(p) => Source::Motion {
+            motion: viewsync_io::motion::load_motion(p)?,
+            points: args.points.clone(),
+        },
+        None => Source::Curve { frames: args.frames },
+    };
+    let noise_units = parse_units(&args.noise_units)?;
+    let case = synthesize(&SynthOptions {
+        source,
+        seed: args.seed,
+        noise: args.noise,
+        noise_units,
+        anchors: args.anchors_count,
+        pause: args.pause,
+    })?;
+    std::fs::create_dir_all(&args.output).with_context(|| format!("{}: cannot create folder", args.output.display()))?;
+    write_track(&args.output.join("A.csv"), &case.a)?;
+    write_track(&args.output.join("B.csv"), &case.b)?;
+    write_anchors(&args.output.join("anchors.csv"), &case.anchors)?;
+    write_ground_truth(&args.output.join("gt.csv"), &case.truth)?;
+    println!(
+        "wrote {}/{{A,B,anchors,gt}}.csv: frames_a={} frames_b={} points={} view_angle={:.1}deg noise_px={:.3},{:.3}",
+        args.output.display(),
+        case.a.len(),
+        case.b.len(),
+        case.a.points.len(),
+        case.view_angle_deg,
+        case.noise_px.0,
+        case.noise_px.1
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn parse_units(s: &str) -> Result<NoiseUnits> {
+    Ok(match s {
+        "px" | "pixels" => NoiseUnits::Pixels,
+        "normalized" | "normalised" | "norm" => NoiseUnits::Normalized,
+        _ => bail!("--noise-units must be px or normalized, got '{s}'"),
+    })
+}
+
+fn cmd_score(args: ScoreArgs) -> Result<ExitCode> {
+    let truth = load_ground_truth(&args.truth)?;
+    let (score, est) = if args.mapping {
+        let m = load_mapping(&args.path)?;
+        (score_mapping(&m, &truth), m)
+    } else {
+        let rows = load_alignment(&args.path)?;
+        (score_path(&rows, &truth), viewsync_app::align::mapping_from_rows(&rows))
+    };
+    let score = score.map_err(|e| anyhow::anyhow!("{}: {e}", args.path.display()))?;
+    if let Some(h) = &args.histogram {
+        let e = errors(&est, &truth)?;
+        plot::histogram(h, &format!("alignment error histogram ({} frames)", e.len()), &e)?;
+    }
+    println!("{}", serde_json::to_string_pretty(&score)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
+    let suites: Vec<Suite> = args
+        .suite
+        .iter()
+        .map(|s| match s.as_str() {
+            "curve" => Ok(Suite::Curve),
+            "mocap-joint" | "mocap" => Ok(Suite::MocapJoint),
+            _ => bail!("unknown --suite '{s}': use curve or mocap-joint"),
+        })
+        .collect::<Result<_>>()?;
+    let cfg = if args.paper {
+        EvalConfig {
+            suites: vec![Suite::Curve],
+            noises: args.noise.unwrap_or_else(|| vec![0.0, 1e-5]),
+            noise_units: NoiseUnits::Normalized,
+            seeds: args.seeds,
+            methods: args.methods.unwrap_or_else(|| ["rank+raw", "rank", "rank+eq6+pyr3seed", "fmatrix"].map(String::from).to_vec()),
+            motions_dir: args.motions,
+        }
+    } else {
+        EvalConfig {
+            suites,
+            noises: args.noise.unwrap_or_else(|| vec![0.0, 0.5, 1.0, 2.0]),
+            noise_units: NoiseUnits::Pixels,
+            seeds: args.seeds,
+            methods: args.methods.unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
+            motions_dir: args.motions,
+        }
+    };
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases {elapsed}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        Some(b)
+    } else {
+        None
+    };
+    let progress = |k: usize, total: usize| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(k as u64);
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let results = eval::run(&cfg, &progress)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let rows = eval::summarize(&cfg, &results);
+    println!("{}", eval::table(&rows, cfg.noise_units));
+    if args.paper {
+        println!("Error histograms over all seeds (frames of A per integer error, the paper's Fig. 2):\n");
+        println!("{}", eval::error_histograms(&cfg, &results));
+    }
+    for r in results.iter().filter(|r| r.score.is_err()).take(5) {
+        eprintln!("viewsync: note: {} seed {} σ={} {}: {}", r.case, r.seed, r.noise, r.method, r.score.as_ref().err().map_or("", |s| s));
+    }
+    eprintln!("viewsync: eval: {} cases × {} methods in {:.1} s", results.len() / cfg.methods.len().max(1), cfg.methods.len(), t0.elapsed().as_secs_f64());
+    if let Some(j) = &args.json {
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "rows": rows, "cases": results }))?;
+        viewsync_io::atomic::write_bytes(j, text.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

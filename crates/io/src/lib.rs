@@ -21,6 +21,7 @@
 pub mod anchors;
 pub mod atomic;
 pub mod error;
+pub mod motion;
 pub mod path;
 pub mod track;
 

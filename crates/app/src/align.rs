@@ -1,0 +1,388 @@
+//! The alignment pipeline behind `viewsync align`.
+//!
+//! Points are paired by name (every point present in both tracks); each view is
+//! Hartley-normalised (unless switched off); the method's local cost is built on the normalised
+//! coordinates and DTW (optionally inside a band, or coarse-to-fine over the temporal pyramid)
+//! finds the path.
+use crate::AppError;
+use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
+use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, StepWeights, Window};
+use viewsync_core::geometry::{eight_point, Matrix9};
+use viewsync_core::linear::{best_linear, linear_path, LinearWarp};
+use viewsync_core::pyramid::{coarse_to_fine, resample_sequence};
+use viewsync_core::rank::{normalize_problem, path_moments, AccumulatedRankCost, RankCost};
+use viewsync_core::seq::Sequence;
+use viewsync_io::anchors::Anchors;
+use viewsync_io::path::{Mapping, PathRow};
+use viewsync_io::track::Track;
+
+/// Without anchors the rank cost needs this many rows per frame pair to be informative: with
+/// fewer than 9 rows a 9-column matrix always has a null vector.
+pub const MIN_POINTS_WITHOUT_ANCHORS: usize = 9;
+
+/// The local cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The paper's rank constraint, σ₉ of the observation matrix (eq. 5, or eq. 6 with
+    /// `accumulate`).
+    Rank,
+    /// Euclidean distance of raw coordinates (not view-invariant).
+    Euclidean,
+    /// Sampson distance to the epipolar geometry of F estimated from the anchors.
+    Fmatrix,
+    /// The best linear warp `a·i + b` under the rank cost.
+    Linear,
+}
+
+impl Method {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rank => "rank",
+            Method::Euclidean => "euclidean",
+            Method::Fmatrix => "fmatrix",
+            Method::Linear => "linear",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "rank" => Method::Rank,
+            "euclidean" => Method::Euclidean,
+            "fmatrix" => Method::Fmatrix,
+            "linear" => Method::Linear,
+            _ => return None,
+        })
+    }
+}
+
+/// How to align.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignOptions {
+    /// The local cost.
+    pub method: Method,
+    /// Hartley-normalise each view (off reproduces the paper literally).
+    pub normalize: bool,
+    /// Eq. 6: accumulate the rows of the pairs matched on the path (rank only).
+    pub accumulate: bool,
+    /// Pyramid levels (1 = no pyramid).
+    pub pyramid: usize,
+    /// Radius (frames) around the propagated path at each finer level.
+    pub pyramid_radius: usize,
+    /// Seed eq. 6's `M_P` with the coarser level's matches (sec. 2.3 step 3).
+    pub pyramid_seed: bool,
+    /// Sakoe–Chiba band radius in frames of B (no pyramid only).
+    pub band: Option<f64>,
+    /// Step weights and penalty.
+    pub weights: StepWeights,
+}
+
+/// The pyramid's default search radius: two frames either side of the propagated path absorbs
+/// the factor-2 rounding and one frame of coarse error.
+pub const DEFAULT_PYRAMID_RADIUS: usize = 2;
+
+impl Default for AlignOptions {
+    /// The project's default: the rank cost of eq. 5 on normalised coordinates (see the README's
+    /// evaluation table for why this variant is the default).
+    fn default() -> Self {
+        Self {
+            method: Method::Rank,
+            normalize: true,
+            accumulate: false,
+            pyramid: 1,
+            pyramid_radius: DEFAULT_PYRAMID_RADIUS,
+            pyramid_seed: false,
+            band: None,
+            weights: StepWeights::default(),
+        }
+    }
+}
+
+impl AlignOptions {
+    /// A short label for tables ("rank+eq6+pyr3").
+    pub fn label(&self) -> String {
+        let mut s = self.method.name().to_string();
+        if self.method == Method::Rank || self.method == Method::Linear {
+            if self.accumulate {
+                s.push_str("+eq6");
+            }
+            if !self.normalize {
+                s.push_str("+raw");
+            }
+        }
+        if self.pyramid > 1 {
+            s.push_str(&format!("+pyr{}", self.pyramid));
+            if self.pyramid_seed {
+                s.push_str("seed");
+            }
+        }
+        if let Some(b) = self.band {
+            s.push_str(&format!("+band{b}"));
+        }
+        s
+    }
+}
+
+/// The result of an alignment.
+#[derive(Debug, Clone)]
+pub struct AlignOutput {
+    /// Options used.
+    pub options: AlignOptions,
+    /// The path in frame indices, with local costs and total.
+    pub alignment: Alignment,
+    /// The path in the tracks' frame numbers.
+    pub rows: Vec<PathRow>,
+    /// Points used (shared by both tracks).
+    pub points: Vec<String>,
+    /// Frames of A and B.
+    pub shape: (usize, usize),
+    /// The linear warp, for `linear`.
+    pub linear: Option<LinearWarp>,
+    /// The per-frame mapping A → B (mean B frame over the path's cells of each A frame).
+    pub mapping: Mapping,
+}
+
+impl AlignOutput {
+    /// The one-line summary printed by `viewsync align`.
+    pub fn summary(&self) -> String {
+        let al = &self.alignment;
+        let mean = al.costs.iter().sum::<f64>() / al.costs.len().max(1) as f64;
+        let mut s = format!(
+            "method={} frames_a={} frames_b={} points={} path_length={} total_cost={:.6e} mean_step_cost={:.6e}",
+            self.options.label(),
+            self.shape.0,
+            self.shape.1,
+            self.points.len(),
+            al.path.len(),
+            al.total,
+            mean
+        );
+        if let Some(w) = self.linear {
+            s.push_str(&format!(" slope={:.4} offset={:.2}", w.a, w.b));
+        }
+        s
+    }
+}
+
+/// The paired, normalised problem.
+pub struct Prepared {
+    /// A (points shared with B, in A's order), normalised.
+    pub a: Sequence,
+    /// B, same points, normalised.
+    pub b: Sequence,
+    /// A in pixels.
+    pub a_px: Sequence,
+    /// B in pixels.
+    pub b_px: Sequence,
+    /// Anchors in view A, normalised.
+    pub anchors_a: Vec<[f64; 2]>,
+    /// Anchors in view B, normalised.
+    pub anchors_b: Vec<[f64; 2]>,
+    /// Anchors in pixels (for F).
+    pub anchors_px: Option<Anchors>,
+    /// Shared point names.
+    pub points: Vec<String>,
+}
+
+fn subset(track: &Track, idx: &[usize]) -> Sequence {
+    let np = track.points.len();
+    let mut coords = Vec::with_capacity(track.len() * idx.len());
+    let mut weights = Vec::with_capacity(track.len() * idx.len());
+    for f in 0..track.len() {
+        for &p in idx {
+            coords.push(track.coords[f * np + p]);
+            weights.push(track.confidence.as_ref().map_or(1.0, |c| c[f * np + p]));
+        }
+    }
+    Sequence::new(idx.len(), coords, Some(weights)).expect("consistent sizes")
+}
+
+/// Pairs the tracks by point name and normalises them.
+pub fn prepare(a: &Track, b: &Track, anchors: Option<&Anchors>, normalize: bool) -> Result<Prepared, AppError> {
+    let mut ia = Vec::new();
+    let mut ib = Vec::new();
+    let mut names = Vec::new();
+    for (k, name) in a.points.iter().enumerate() {
+        if let Some(q) = b.point_index(name) {
+            ia.push(k);
+            ib.push(q);
+            names.push(name.clone());
+        }
+    }
+    if names.is_empty() {
+        return Err(AppError::Input(format!(
+            "the tracks share no point name: A has {}, B has {}",
+            list(&a.points),
+            list(&b.points)
+        )));
+    }
+    let a_px = subset(a, &ia);
+    let b_px = subset(b, &ib);
+    let (aa, ab) = anchors.map_or((&[][..], &[][..]), |an| (&an.a[..], &an.b[..]));
+    let p = normalize_problem(&a_px, &b_px, aa, ab, normalize);
+    Ok(Prepared {
+        a: p.a,
+        b: p.b,
+        a_px,
+        b_px,
+        anchors_a: p.anchors_a,
+        anchors_b: p.anchors_b,
+        anchors_px: anchors.cloned(),
+        points: names,
+    })
+}
+
+fn list(v: &[String]) -> String {
+    let mut s: Vec<String> = v.iter().take(6).map(|p| format!("'{p}'")).collect();
+    if v.len() > 6 {
+        s.push(format!("… ({} in all)", v.len()));
+    }
+    s.join(", ")
+}
+
+/// Aligns B to A.
+pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOptions) -> Result<AlignOutput, AppError> {
+    let prep = prepare(a, b, anchors, opts.normalize)?;
+    let (alignment, linear) = align_prepared(&prep, opts)?;
+    let rows = alignment
+        .path
+        .iter()
+        .zip(&alignment.costs)
+        .map(|(&(i, j), &c)| PathRow {
+            frame_a: a.frames[i],
+            frame_b: b.frames[j],
+            cost: c,
+        })
+        .collect::<Vec<_>>();
+    let mapping = mapping_from_rows(&rows);
+    Ok(AlignOutput {
+        options: opts.clone(),
+        alignment,
+        rows,
+        points: prep.points,
+        shape: (a.len(), b.len()),
+        linear,
+        mapping,
+    })
+}
+
+/// The per-A-frame mapping of a path: the mean B frame over the path's cells at each A frame.
+pub fn mapping_from_rows(rows: &[PathRow]) -> Mapping {
+    let mut m = Mapping::default();
+    let mut k = 0;
+    while k < rows.len() {
+        let fa = rows[k].frame_a;
+        let (mut sum, mut cnt) = (0.0, 0.0);
+        while k < rows.len() && rows[k].frame_a == fa {
+            sum += rows[k].frame_b as f64;
+            cnt += 1.0;
+            k += 1;
+        }
+        m.frame_a.push(fa);
+        m.frame_b.push(sum / cnt);
+    }
+    m
+}
+
+fn needs_anchors(prep: &Prepared, opts: &AlignOptions) -> Result<(), AppError> {
+    let has = prep.anchors_px.is_some();
+    match opts.method {
+        Method::Euclidean => Ok(()),
+        Method::Fmatrix if !has => Err(AppError::Input(
+            "method fmatrix estimates F from the anchors: give --anchors ANCHORS.csv".into(),
+        )),
+        Method::Rank | Method::Linear if !has && prep.points.len() < MIN_POINTS_WITHOUT_ANCHORS => Err(AppError::Input(format!(
+            "method {} needs --anchors ANCHORS.csv, or at least {MIN_POINTS_WITHOUT_ANCHORS} points per frame shared by both tracks (they share {})",
+            opts.method.name(),
+            prep.points.len()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Aligns a prepared problem: `(alignment in indices, linear warp for linear)`.
+pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Option<LinearWarp>), AppError> {
+    needs_anchors(prep, opts)?;
+    let (n, m) = (prep.a.len(), prep.b.len());
+    if opts.band.is_some() && opts.pyramid > 1 {
+        return Err(AppError::Input("--band and --pyramid cannot be combined: the pyramid already limits the search".into()));
+    }
+    if opts.accumulate && !matches!(opts.method, Method::Rank) {
+        return Err(AppError::Input(format!("--accumulate (eq. 6) applies to method rank, not {}", opts.method.name())));
+    }
+    let f = match (opts.method, &prep.anchors_px) {
+        (Method::Fmatrix, Some(an)) => {
+            let pairs: Vec<_> = an.a.iter().copied().zip(an.b.iter().copied()).collect();
+            Some(eight_point(&pairs)?)
+        }
+        _ => None,
+    };
+    if opts.method == Method::Linear {
+        let cost = RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?;
+        let warp = best_linear(&cost)?;
+        let path = linear_path(&warp, n, m);
+        let costs: Vec<f64> = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
+        let total = costs.iter().sum();
+        return Ok((Alignment { path, costs, total }, Some(warp)));
+    }
+    // One level: build the level's sequences and run DTW in `window`.
+    let run_level = |a: &Sequence, b: &Sequence, window: Window, seed: Option<Matrix9>| -> Result<Alignment, AppError> {
+        let dopts = DtwOptions {
+            window,
+            weights: opts.weights,
+        };
+        Ok(match opts.method {
+            Method::Euclidean => dtw(&Euclidean::new(a, b)?, &dopts)?,
+            Method::Fmatrix => dtw(&SampsonCost::new(a, b, f.expect("F computed above"))?, &dopts)?,
+            Method::Rank if opts.accumulate => {
+                let mut c = AccumulatedRankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?;
+                if let Some(s) = seed {
+                    c = c.with_seed(s);
+                }
+                dtw_path_dependent(&c, &dopts)?
+            }
+            Method::Rank | Method::Linear => dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?,
+        })
+    };
+    // Euclidean and Sampson costs are in pixels; the rank cost on normalised coordinates.
+    let (sa, sb) = match opts.method {
+        Method::Euclidean | Method::Fmatrix => (&prep.a_px, &prep.b_px),
+        _ => (&prep.a, &prep.b),
+    };
+    if opts.pyramid <= 1 {
+        let window = match opts.band {
+            Some(r) => Window::sakoe_chiba(n, m, r)?,
+            None => Window::full(n, m)?,
+        };
+        return Ok((run_level(sa, sb, window, None)?, None));
+    }
+    let levels = opts.pyramid;
+    let la = viewsync_core::pyramid::level_lengths(n, levels);
+    let lb = viewsync_core::pyramid::level_lengths(m, levels);
+    let mut err: Option<AppError> = None;
+    let result = coarse_to_fine(n, m, levels, opts.pyramid_radius, |level, window, coarser| {
+        let a = if level == 0 { sa.clone() } else { resample_sequence(sa, la[level]) };
+        let b = if level == 0 { sb.clone() } else { resample_sequence(sb, lb[level]) };
+        let seed = match coarser {
+            Some(c) if opts.pyramid_seed && opts.accumulate => {
+                let ca = resample_sequence(sa, la[level + 1]);
+                let cb = resample_sequence(sb, lb[level + 1]);
+                Some(path_moments(&ca, &cb, &c.path))
+            }
+            _ => None,
+        };
+        run_level(&a, &b, window, seed).map_err(|e| match e {
+            AppError::Core(c) => c,
+            other => {
+                let msg = other.to_string();
+                err = Some(other);
+                viewsync_core::CoreError::InvalidOption(msg)
+            }
+        })
+    });
+    match (result, err) {
+        (_, Some(e)) => Err(e),
+        (r, None) => Ok((r?, None)),
+    }
+}

@@ -1,0 +1,338 @@
+//! `viewsync eval`: methods × noise levels × seeds over synthetic and mocap-derived cases.
+//!
+//! Each cell of the table is the median over seeds of the per-case scores, so one lucky or
+//! unlucky camera pair does not move it.
+use crate::align::{align, AlignOptions, Method};
+use crate::score::{score_path, Score};
+use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions, CURVE_FRAMES, DEFAULT_ANCHORS};
+use crate::AppError;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use viewsync_io::motion::{load_motion, Motion};
+
+/// Clips used for single-joint mocap cases: every clip long enough for a 3-level pyramid even
+/// when B is 1.5× shorter (≥ 60 frames).
+pub const MOCAP_CLIPS: [&str; 6] = ["jump", "dance_a", "punch", "cartwheel", "crawl", "getup_faceup"];
+/// Joints used for single-joint cases (the extremities move the most).
+pub const MOCAP_JOINTS: [&str; 4] = ["right_wrist", "left_ankle", "left_wrist", "right_ankle"];
+
+/// A family of cases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Suite {
+    /// The paper's 3-D sinusoidal curve, one point.
+    Curve,
+    /// One joint of a motion-capture clip.
+    MocapJoint,
+}
+
+impl Suite {
+    /// Name in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Suite::Curve => "curve",
+            Suite::MocapJoint => "mocap-joint",
+        }
+    }
+}
+
+/// Parses a method label as printed in tables: `rank`, `rank+eq6`, `rank+raw`, `rank+pyr3`,
+/// `rank+eq6+pyr3seed`, `euclidean`, `fmatrix`, `linear`, with `+bandR` for a band.
+pub fn parse_label(label: &str) -> Option<AlignOptions> {
+    let mut parts = label.split('+');
+    let mut o = AlignOptions {
+        method: Method::parse(parts.next()?)?,
+        ..AlignOptions::default()
+    };
+    for p in parts {
+        match p {
+            "eq6" => o.accumulate = true,
+            "raw" => o.normalize = false,
+            _ if p.starts_with("pyr") => {
+                let rest = &p[3..];
+                let (digits, seed) = match rest.strip_suffix("seed") {
+                    Some(d) => (d, true),
+                    None => (rest, false),
+                };
+                o.pyramid = digits.parse().ok()?;
+                o.pyramid_seed = seed;
+            }
+            _ if p.starts_with("band") => o.band = Some(p[4..].parse().ok()?),
+            _ => return None,
+        }
+    }
+    Some(o)
+}
+
+/// The methods `viewsync eval` compares by default: the baselines, the paper's variants, and the
+/// normalised default.
+pub const DEFAULT_METHODS: [&str; 8] = [
+    "euclidean",
+    "fmatrix",
+    "linear",
+    "rank+raw",
+    "rank",
+    "rank+eq6",
+    "rank+pyr3",
+    "rank+eq6+pyr3seed",
+];
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalConfig {
+    /// Case families.
+    pub suites: Vec<Suite>,
+    /// Noise levels.
+    pub noises: Vec<f64>,
+    /// Units of the noise levels.
+    pub noise_units: NoiseUnits,
+    /// Seeds per cell (0..seeds).
+    pub seeds: u64,
+    /// Method labels (see [`parse_label`]).
+    pub methods: Vec<String>,
+    /// Folder of `*.csv` motion clips.
+    pub motions_dir: PathBuf,
+}
+
+/// The score of one method on one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseResult {
+    /// Case family.
+    pub suite: &'static str,
+    /// Noise σ.
+    pub noise: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Case description (clip and joint).
+    pub case: String,
+    /// Method label.
+    pub method: String,
+    /// Scores, or the error message when the method failed.
+    pub score: Result<Score, String>,
+    /// Per-frame absolute errors.
+    #[serde(skip)]
+    pub errors: Vec<f64>,
+}
+
+/// One row of the summary table.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Case family.
+    pub suite: &'static str,
+    /// Noise σ.
+    pub noise: f64,
+    /// Method label.
+    pub method: String,
+    /// Cases that ran.
+    pub cases: usize,
+    /// Cases where the method failed.
+    pub failed: usize,
+    /// Median over seeds of % frames within 1 frame.
+    pub within_1_median: f64,
+    /// Mean over seeds of % within 1 frame.
+    pub within_1_mean: f64,
+    /// Median over seeds of % within 2 frames.
+    pub within_2_median: f64,
+    /// Median over seeds of the mean absolute error.
+    pub mae_median: f64,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        (v[k / 2 - 1] + v[k / 2]) / 2.0
+    }
+}
+
+/// Loads the clips a mocap suite needs.
+pub fn load_clips(dir: &Path) -> Result<Vec<(String, Motion)>, AppError> {
+    MOCAP_CLIPS
+        .iter()
+        .map(|c| {
+            let p = dir.join(format!("{c}.csv"));
+            if !p.exists() {
+                return Err(AppError::Input(format!(
+                    "{}: motion clip not found (--motions DIR must hold the clips of shared/data/motions)",
+                    p.display()
+                )));
+            }
+            Ok((c.to_string(), load_motion(&p)?))
+        })
+        .collect()
+}
+
+/// The synthetic case of a suite and seed.
+pub fn case_options(suite: Suite, seed: u64, noise: f64, units: NoiseUnits, clips: &[(String, Motion)]) -> (String, SynthOptions) {
+    // Odd seeds get a near-pause: both kinds of warp appear in every cell.
+    let pause = seed % 2 == 1;
+    let (name, source) = match suite {
+        Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
+        Suite::MocapJoint => {
+            let (clip, motion) = &clips[(seed as usize) % clips.len()];
+            let joint = MOCAP_JOINTS[(seed as usize / clips.len()) % MOCAP_JOINTS.len()];
+            (
+                format!("{clip}/{joint}"),
+                Source::Motion {
+                    motion: motion.clone(),
+                    points: vec![joint.to_string()],
+                },
+            )
+        }
+    };
+    (
+        name,
+        SynthOptions {
+            source,
+            seed: seed.wrapping_mul(1_000_003).wrapping_add((noise * 1e6) as u64 % 7919),
+            noise,
+            noise_units: units,
+            anchors: DEFAULT_ANCHORS,
+            pause,
+        },
+    )
+}
+
+/// Runs every case and method (cases in parallel).
+pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<CaseResult>, AppError> {
+    let methods: Vec<(String, AlignOptions)> = cfg
+        .methods
+        .iter()
+        .map(|m| parse_label(m).map(|o| (m.clone(), o)).ok_or_else(|| AppError::Input(format!("unknown method label '{m}'"))))
+        .collect::<Result<_, _>>()?;
+    let clips = if cfg.suites.contains(&Suite::MocapJoint) { load_clips(&cfg.motions_dir)? } else { Vec::new() };
+    let jobs: Vec<(Suite, f64, u64)> = cfg
+        .suites
+        .iter()
+        .flat_map(|&s| cfg.noises.iter().flat_map(move |&n| (0..cfg.seeds).map(move |seed| (s, n, seed))))
+        .collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = jobs.len();
+    let results: Result<Vec<Vec<CaseResult>>, AppError> = jobs
+        .par_iter()
+        .map(|&(suite, noise, seed)| {
+            let (name, opts) = case_options(suite, seed, noise, cfg.noise_units, &clips);
+            let case = synthesize(&opts)?;
+            let out = methods
+                .iter()
+                .map(|(label, o)| {
+                    let r = align(&case.a, &case.b, Some(&case.anchors), o)
+                        .and_then(|al| {
+                            let s = score_path(&al.rows, &case.truth)?;
+                            let e = crate::score::errors(&al.mapping, &case.truth)?;
+                            Ok((s, e))
+                        })
+                        .map_err(|e| e.to_string());
+                    let (score, errors) = match r {
+                        Ok((s, e)) => (Ok(s), e),
+                        Err(e) => (Err(e), Vec::new()),
+                    };
+                    CaseResult {
+                        suite: suite.name(),
+                        noise,
+                        seed,
+                        case: name.clone(),
+                        method: label.clone(),
+                        score,
+                        errors,
+                    }
+                })
+                .collect();
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(k, total);
+            Ok(out)
+        })
+        .collect();
+    Ok(results?.into_iter().flatten().collect())
+}
+
+/// Summarises case results into table rows (in suite, noise, method order).
+pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for suite in &cfg.suites {
+        for &noise in &cfg.noises {
+            for method in &cfg.methods {
+                let cell: Vec<&CaseResult> = results
+                    .iter()
+                    .filter(|r| r.suite == suite.name() && r.noise == noise && &r.method == method)
+                    .collect();
+                let ok: Vec<&Score> = cell.iter().filter_map(|r| r.score.as_ref().ok()).collect();
+                let mut w1: Vec<f64> = ok.iter().map(|s| s.within_1).collect();
+                let mut w2: Vec<f64> = ok.iter().map(|s| s.within_2).collect();
+                let mut mae: Vec<f64> = ok.iter().map(|s| s.mean_abs_error).collect();
+                let mean1 = if w1.is_empty() { f64::NAN } else { w1.iter().sum::<f64>() / w1.len() as f64 };
+                rows.push(Row {
+                    suite: suite.name(),
+                    noise,
+                    method: method.clone(),
+                    cases: cell.len(),
+                    failed: cell.len() - ok.len(),
+                    within_1_median: median(&mut w1),
+                    within_1_mean: mean1,
+                    within_2_median: median(&mut w2),
+                    mae_median: median(&mut mae),
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// The table as Markdown.
+pub fn table(rows: &[Row], units: NoiseUnits) -> String {
+    let unit = match units {
+        NoiseUnits::Pixels => "px",
+        NoiseUnits::Normalized => "norm",
+    };
+    let mut s = format!(
+        "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) |\n|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let failed = if r.failed > 0 { format!(" ({} failed)", r.failed) } else { String::new() };
+        s.push_str(&format!(
+            "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+            r.suite, r.noise, r.method, r.cases, failed, r.within_1_median, r.within_1_mean, r.within_2_median, r.mae_median
+        ));
+    }
+    s
+}
+
+/// The paper's Fig. 2 as text: per method and noise, how many frames have each integer error.
+pub fn error_histograms(cfg: &EvalConfig, results: &[CaseResult]) -> String {
+    let mut s = String::from("| σ | method | error 0 | 1 | 2 | 3 | 4 | ≥5 |\n|---|---|---|---|---|---|---|---|\n");
+    for &noise in &cfg.noises {
+        for method in &cfg.methods {
+            let mut bins = [0usize; 6];
+            for r in results.iter().filter(|r| r.noise == noise && &r.method == method) {
+                for e in &r.errors {
+                    bins[(e.round() as usize).min(5)] += 1;
+                }
+            }
+            s.push_str(&format!(
+                "| {noise} | {method} | {} | {} | {} | {} | {} | {} |\n",
+                bins[0], bins[1], bins[2], bins[3], bins[4], bins[5]
+            ));
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_round_trip() {
+        for l in DEFAULT_METHODS {
+            let o = parse_label(l).unwrap();
+            assert_eq!(o.label(), l);
+        }
+        assert!(parse_label("rank+bogus").is_none());
+        assert_eq!(parse_label("rank+band5").unwrap().band, Some(5.0));
+    }
+}

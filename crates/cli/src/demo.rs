@@ -1,0 +1,77 @@
+//! `viewsync demo`: the main job on bundled data, end to end.
+use anyhow::{Context, Result};
+use std::path::Path;
+use std::process::ExitCode;
+use viewsync_app::align::{align, AlignOptions, Method};
+use viewsync_app::plot;
+use viewsync_app::score::{errors, score_path};
+use viewsync_app::synth::{synthesize, NoiseUnits, Source, SynthOptions, DEFAULT_ANCHORS};
+use viewsync_io::anchors::write_anchors;
+use viewsync_io::motion::parse_motion;
+use viewsync_io::path::{write_alignment, write_ground_truth, write_mapping};
+use viewsync_io::track::write_track;
+
+/// The bundled clip (DeepMimic `dance_a`, MIT; see data/motions/README.md).
+static CLIP: &str = include_str!("../../../data/motions/dance_a.csv");
+/// The demo's joint and noise: one tracked point with 1 px of noise, the paper's setting.
+const JOINT: &str = "right_wrist";
+const NOISE_PX: f64 = 1.0;
+
+pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
+    let motion = parse_motion(CLIP.as_bytes(), "bundled dance_a.csv")?;
+    let case = synthesize(&SynthOptions {
+        source: Source::Motion {
+            motion,
+            points: vec![JOINT.into()],
+        },
+        seed,
+        noise: NOISE_PX,
+        noise_units: NoiseUnits::Pixels,
+        anchors: DEFAULT_ANCHORS,
+        pause: true,
+    })?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    write_track(&dir.join("A.csv"), &case.a)?;
+    write_track(&dir.join("B.csv"), &case.b)?;
+    write_anchors(&dir.join("anchors.csv"), &case.anchors)?;
+    write_ground_truth(&dir.join("gt.csv"), &case.truth)?;
+    println!(
+        "demo: dance_a/{JOINT} seen from two cameras {:.0}° apart, A {} frames, B {} frames (time-warped, with a pause), {NOISE_PX} px noise, {} anchors",
+        case.view_angle_deg,
+        case.a.len(),
+        case.b.len(),
+        case.anchors.a.len()
+    );
+    let mut report = String::from("| method | ≤1 frame % | ≤2 frames % | MAE (frames) |\n|---|---|---|---|\n");
+    let methods = [
+        ("default", AlignOptions::default()),
+        (
+            "euclidean",
+            AlignOptions {
+                method: Method::Euclidean,
+                ..AlignOptions::default()
+            },
+        ),
+    ];
+    for (name, opts) in methods {
+        let out = align(&case.a, &case.b, Some(&case.anchors), &opts)?;
+        let score = score_path(&out.rows, &case.truth)?;
+        write_alignment(&dir.join(format!("path_{name}.csv")), &out.rows)?;
+        write_mapping(&dir.join(format!("mapping_{name}.csv")), &out.mapping)?;
+        crate::draw_alignment_plot(&dir.join(format!("cost_{name}.png")), &case.a, &case.b, Some(&case.anchors), &out, Some(&case.truth))?;
+        let e = errors(&out.mapping, &case.truth)?;
+        plot::histogram(&dir.join(format!("errors_{name}.png")), &format!("{} error histogram", opts.label()), &e)?;
+        viewsync_io::atomic::write_bytes(&dir.join(format!("score_{name}.json")), serde_json::to_string_pretty(&score)?.as_bytes())?;
+        report.push_str(&format!(
+            "| {} | {:.1} | {:.1} | {:.2} |\n",
+            opts.label(),
+            score.within_1,
+            score.within_2,
+            score.mean_abs_error
+        ));
+    }
+    viewsync_io::atomic::write_bytes(&dir.join("summary.md"), report.as_bytes())?;
+    println!("{report}");
+    println!("wrote {}: A.csv B.csv anchors.csv gt.csv, path_*.csv, mapping_*.csv, cost_*.png, errors_*.png, score_*.json, summary.md", dir.display());
+    Ok(ExitCode::SUCCESS)
+}
