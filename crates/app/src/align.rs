@@ -306,10 +306,15 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
     needs_anchors(prep, opts)?;
     let (n, m) = (prep.a.len(), prep.b.len());
     if opts.band.is_some() && opts.pyramid > 1 {
-        return Err(AppError::Input("--band and --pyramid cannot be combined: the pyramid already limits the search".into()));
+        return Err(AppError::Input(
+            "--band and --pyramid cannot be combined: the pyramid already limits the search".into(),
+        ));
     }
     if opts.accumulate && !matches!(opts.method, Method::Rank) {
-        return Err(AppError::Input(format!("--accumulate (eq. 6) applies to method rank, not {}", opts.method.name())));
+        return Err(AppError::Input(format!(
+            "--accumulate (eq. 6) applies to method rank, not {}",
+            opts.method.name()
+        )));
     }
     let f = match (opts.method, &prep.anchors_px) {
         (Method::Fmatrix, Some(an)) => {
@@ -327,24 +332,25 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
         return Ok((Alignment { path, costs, total }, Some(warp)));
     }
     // One level: build the level's sequences and run DTW in `window`.
-    let run_level = |a: &Sequence, b: &Sequence, window: Window, seed: Option<Matrix9>| -> Result<Alignment, AppError> {
-        let dopts = DtwOptions {
-            window,
-            weights: opts.weights,
-        };
-        Ok(match opts.method {
-            Method::Euclidean => dtw(&Euclidean::new(a, b)?, &dopts)?,
-            Method::Fmatrix => dtw(&SampsonCost::new(a, b, f.expect("F computed above"))?, &dopts)?,
-            Method::Rank if opts.accumulate => {
-                let mut c = AccumulatedRankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?;
-                if let Some(s) = seed {
-                    c = c.with_seed(s);
+    let run_level =
+        |a: &Sequence, b: &Sequence, window: Window, seed: Option<Matrix9>| -> Result<Alignment, AppError> {
+            let dopts = DtwOptions {
+                window,
+                weights: opts.weights,
+            };
+            Ok(match opts.method {
+                Method::Euclidean => dtw(&Euclidean::new(a, b)?, &dopts)?,
+                Method::Fmatrix => dtw(&SampsonCost::new(a, b, f.expect("F computed above"))?, &dopts)?,
+                Method::Rank if opts.accumulate => {
+                    let mut c = AccumulatedRankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?;
+                    if let Some(s) = seed {
+                        c = c.with_seed(s);
+                    }
+                    dtw_path_dependent(&c, &dopts)?
                 }
-                dtw_path_dependent(&c, &dopts)?
-            }
-            Method::Rank | Method::Linear => dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?,
-        })
-    };
+                Method::Rank | Method::Linear => dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?,
+            })
+        };
     // Euclidean and Sampson costs are in pixels; the rank cost on normalised coordinates.
     let (sa, sb) = match opts.method {
         Method::Euclidean | Method::Fmatrix => (&prep.a_px, &prep.b_px),
@@ -362,8 +368,16 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
     let lb = viewsync_core::pyramid::level_lengths(m, levels);
     let mut err: Option<AppError> = None;
     let result = coarse_to_fine(n, m, levels, opts.pyramid_radius, |level, window, coarser| {
-        let a = if level == 0 { sa.clone() } else { resample_sequence(sa, la[level]) };
-        let b = if level == 0 { sb.clone() } else { resample_sequence(sb, lb[level]) };
+        let a = if level == 0 {
+            sa.clone()
+        } else {
+            resample_sequence(sa, la[level])
+        };
+        let b = if level == 0 {
+            sb.clone()
+        } else {
+            resample_sequence(sb, lb[level])
+        };
         let seed = match coarser {
             Some(c) if opts.pyramid_seed && opts.accumulate => {
                 let ca = resample_sequence(sa, la[level + 1]);

@@ -168,7 +168,13 @@ pub fn load_clips(dir: &Path) -> Result<Vec<(String, Motion)>, AppError> {
 }
 
 /// The synthetic case of a suite and seed.
-pub fn case_options(suite: Suite, seed: u64, noise: f64, units: NoiseUnits, clips: &[(String, Motion)]) -> (String, SynthOptions) {
+pub fn case_options(
+    suite: Suite,
+    seed: u64,
+    noise: f64,
+    units: NoiseUnits,
+    clips: &[(String, Motion)],
+) -> (String, SynthOptions) {
     // Odd seeds get a near-pause: both kinds of warp appear in every cell.
     let pause = seed % 2 == 1;
     let (name, source) = match suite {
@@ -203,13 +209,25 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
     let methods: Vec<(String, AlignOptions)> = cfg
         .methods
         .iter()
-        .map(|m| parse_label(m).map(|o| (m.clone(), o)).ok_or_else(|| AppError::Input(format!("unknown method label '{m}'"))))
+        .map(|m| {
+            parse_label(m)
+                .map(|o| (m.clone(), o))
+                .ok_or_else(|| AppError::Input(format!("unknown method label '{m}'")))
+        })
         .collect::<Result<_, _>>()?;
-    let clips = if cfg.suites.contains(&Suite::MocapJoint) { load_clips(&cfg.motions_dir)? } else { Vec::new() };
+    let clips = if cfg.suites.contains(&Suite::MocapJoint) {
+        load_clips(&cfg.motions_dir)?
+    } else {
+        Vec::new()
+    };
     let jobs: Vec<(Suite, f64, u64)> = cfg
         .suites
         .iter()
-        .flat_map(|&s| cfg.noises.iter().flat_map(move |&n| (0..cfg.seeds).map(move |seed| (s, n, seed))))
+        .flat_map(|&s| {
+            cfg.noises
+                .iter()
+                .flat_map(move |&n| (0..cfg.seeds).map(move |seed| (s, n, seed)))
+        })
         .collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = jobs.len();
@@ -265,7 +283,11 @@ pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
                 let mut w1: Vec<f64> = ok.iter().map(|s| s.within_1).collect();
                 let mut w2: Vec<f64> = ok.iter().map(|s| s.within_2).collect();
                 let mut mae: Vec<f64> = ok.iter().map(|s| s.mean_abs_error).collect();
-                let mean1 = if w1.is_empty() { f64::NAN } else { w1.iter().sum::<f64>() / w1.len() as f64 };
+                let mean1 = if w1.is_empty() {
+                    f64::NAN
+                } else {
+                    w1.iter().sum::<f64>() / w1.len() as f64
+                };
                 rows.push(Row {
                     suite: suite.name(),
                     noise,
@@ -293,10 +315,22 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
         "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) |\n|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
-        let failed = if r.failed > 0 { format!(" ({} failed)", r.failed) } else { String::new() };
+        let failed = if r.failed > 0 {
+            format!(" ({} failed)", r.failed)
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
             "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
-            r.suite, r.noise, r.method, r.cases, failed, r.within_1_median, r.within_1_mean, r.within_2_median, r.mae_median
+            r.suite,
+            r.noise,
+            r.method,
+            r.cases,
+            failed,
+            r.within_1_median,
+            r.within_1_mean,
+            r.within_2_median,
+            r.mae_median
         ));
     }
     s

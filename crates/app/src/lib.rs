@@ -19,6 +19,8 @@
 //! println!("{}", out.summary());
 //! ```
 #![deny(missing_docs)]
+// Index loops over several parallel arrays read better than zipped iterators in numeric code.
+#![allow(clippy::needless_range_loop)]
 
 pub mod align;
 pub mod error;

@@ -49,13 +49,27 @@ fn colormap(t: f64) -> RGBColor {
 }
 
 /// Renders to `path` (`.png` or `.svg`) through a temporary file, so a failure leaves nothing.
-fn render(path: &Path, draw: impl Fn(DrawingArea<BitMapBackend, Shift>) -> Result<(), String>, draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), String>) -> Result<(), AppError> {
+fn render(
+    path: &Path,
+    draw: impl Fn(DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
+    draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
+) -> Result<(), AppError> {
     register_font();
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("png") => {
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new().prefix(".viewsync-").suffix(".png").tempfile_in(dir).map_err(|e| plot_err(path, e))?;
+            let dir = path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let tmp = tempfile::Builder::new()
+                .prefix(".viewsync-")
+                .suffix(".png")
+                .tempfile_in(dir)
+                .map_err(|e| plot_err(path, e))?;
             {
                 let root = BitMapBackend::new(tmp.path(), PLOT_SIZE).into_drawing_area();
                 draw(root.clone()).map_err(|e| plot_err(path, e))?;
@@ -115,14 +129,23 @@ fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap, m
     let logs: Vec<f64> = blocks
         .iter()
         .zip(&counts)
-        .map(|(s, c)| if *c > 0.0 { (s / c).max(1e-300).log10() } else { f64::NAN })
+        .map(|(s, c)| {
+            if *c > 0.0 {
+                (s / c).max(1e-300).log10()
+            } else {
+                f64::NAN
+            }
+        })
         .collect();
     let mut finite: Vec<f64> = logs.iter().copied().filter(|v| v.is_finite()).collect();
     finite.sort_by(f64::total_cmp);
     let (lo, hi) = if finite.is_empty() {
         (0.0, 1.0)
     } else {
-        (finite[finite.len() / 100], finite[finite.len() - 1 - finite.len() / 100])
+        (
+            finite[finite.len() / 100],
+            finite[finite.len() - 1 - finite.len() / 100],
+        )
     };
     let span = if hi > lo { hi - lo } else { 1.0 };
     let mut chart = ChartBuilder::on(&root)
@@ -137,28 +160,43 @@ fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap, m
         .disable_mesh()
         .x_desc("frame of B")
         .y_desc("frame of A")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| e.to_string())?;
     chart
         .draw_series((0..rn).flat_map(|r| (0..rm).map(move |c| (r, c))).map(|(r, c)| {
             let v = logs[r * rm + c];
-            let color = if v.is_finite() { colormap((v - lo) / span) } else { RGBColor(200, 200, 200) };
+            let color = if v.is_finite() {
+                colormap((v - lo) / span)
+            } else {
+                RGBColor(200, 200, 200)
+            };
             Rectangle::new(
-                [((c * bj) as f64, (r * bi) as f64), (((c + 1) * bj).min(m) as f64, ((r + 1) * bi).min(n) as f64)],
+                [
+                    ((c * bj) as f64, (r * bi) as f64),
+                    (((c + 1) * bj).min(m) as f64, ((r + 1) * bi).min(n) as f64),
+                ],
                 color.filled(),
             )
         }))
         .map_err(|e| e.to_string())?;
     if let Some(t) = h.truth {
         chart
-            .draw_series(LineSeries::new(t.iter().enumerate().map(|(i, &b)| (b + 0.5, i as f64 + 0.5)), WHITE.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                t.iter().enumerate().map(|(i, &b)| (b + 0.5, i as f64 + 0.5)),
+                WHITE.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?
             .label("ground truth")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], WHITE.stroke_width(2)));
     }
     chart
-        .draw_series(LineSeries::new(h.path.iter().map(|&(i, j)| (j as f64 + 0.5, i as f64 + 0.5)), RED.stroke_width(2)))
+        .draw_series(LineSeries::new(
+            h.path.iter().map(|&(i, j)| (j as f64 + 0.5, i as f64 + 0.5)),
+            RED.stroke_width(2),
+        ))
         .map_err(|e| e.to_string())?
         .label("warping path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
@@ -175,7 +213,11 @@ fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap, m
 
 /// Writes the cost-matrix heat map with the path.
 pub fn heatmap(path: &Path, h: &Heatmap) -> Result<(), AppError> {
-    render(path, |root| draw_heatmap(root, h, MAX_CELLS_PNG), |root| draw_heatmap(root, h, MAX_CELLS_SVG))
+    render(
+        path,
+        |root| draw_heatmap(root, h, MAX_CELLS_PNG),
+        |root| draw_heatmap(root, h, MAX_CELLS_SVG),
+    )
 }
 
 fn draw_histogram<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, errors: &[f64]) -> Result<(), String> {
@@ -204,12 +246,21 @@ fn draw_histogram<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str,
         .draw()
         .map_err(|e| e.to_string())?;
     chart
-        .draw_series(Histogram::vertical(&chart).style(RGBColor(59, 82, 139).filled()).margin(2).data(bins.iter().map(|&b| (b, 1))))
+        .draw_series(
+            Histogram::vertical(&chart)
+                .style(RGBColor(59, 82, 139).filled())
+                .margin(2)
+                .data(bins.iter().map(|&b| (b, 1))),
+        )
         .map_err(|e| e.to_string())?;
     Ok(())
 }
 
 /// Writes the histogram of per-frame errors (the paper's Fig. 2).
 pub fn histogram(path: &Path, title: &str, errors: &[f64]) -> Result<(), AppError> {
-    render(path, |root| draw_histogram(root, title, errors), |root| draw_histogram(root, title, errors))
+    render(
+        path,
+        |root| draw_histogram(root, title, errors),
+        |root| draw_histogram(root, title, errors),
+    )
 }

@@ -39,7 +39,12 @@ pub fn errors(est: &Mapping, truth: &Mapping) -> Result<Vec<f64>, AppError> {
             _ => "the alignment's frames of A differ from the ground truth's".into(),
         }));
     }
-    Ok(est.frame_b.iter().zip(&truth.frame_b).map(|(e, t)| (e - t).abs()).collect())
+    Ok(est
+        .frame_b
+        .iter()
+        .zip(&truth.frame_b)
+        .map(|(e, t)| (e - t).abs())
+        .collect())
 }
 
 /// Checks that a path spans the ground truth's frames of A from end to end.
@@ -145,13 +150,22 @@ mod tests {
 
     #[test]
     fn paths_must_span() {
-        let truth = Mapping { frame_a: vec![0, 1, 2], frame_b: vec![0.0, 1.0, 2.0] };
-        let row = |a, b| PathRow { frame_a: a, frame_b: b, cost: 0.0 };
+        let truth = Mapping {
+            frame_a: vec![0, 1, 2],
+            frame_b: vec![0.0, 1.0, 2.0],
+        };
+        let row = |a, b| PathRow {
+            frame_a: a,
+            frame_b: b,
+            cost: 0.0,
+        };
         let ok = score_path(&[row(0, 0), row(1, 1), row(2, 2)], &truth).unwrap();
         assert_eq!(ok.within_0_5, 100.0);
         let e = score_path(&[row(0, 0), row(1, 1)], &truth).unwrap_err().to_string();
         assert!(e.contains("invalid path"), "{e}");
-        let e = score_path(&[row(0, 1), row(1, 1), row(2, 2)], &truth).unwrap_err().to_string();
+        let e = score_path(&[row(0, 1), row(1, 1), row(2, 2)], &truth)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("starts at frame 1 of B"), "{e}");
     }
 }

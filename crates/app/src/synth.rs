@@ -112,7 +112,11 @@ impl Camera {
     fn look_at(dir: Vector3<f64>, target: Vector3<f64>, dist: f64, f: f64, roll: f64) -> Self {
         let center = target + dir * dist;
         let fwd = (target - center).normalize();
-        let up = if fwd.cross(&Vector3::z()).norm() < 1e-6 { Vector3::x() } else { Vector3::z() };
+        let up = if fwd.cross(&Vector3::z()).norm() < 1e-6 {
+            Vector3::x()
+        } else {
+            Vector3::z()
+        };
         let right0 = fwd.cross(&up).normalize();
         let down0 = fwd.cross(&right0);
         let (s, c) = roll.sin_cos();
@@ -140,7 +144,11 @@ impl Camera {
 /// The paper's 3-D sinusoidal curve at `s ∈ [0, 1]` (metres).
 pub fn curve_point(s: f64) -> [f64; 3] {
     use std::f64::consts::PI;
-    [2.0 * (s - 0.5), 0.6 * (3.0 * PI * s).sin(), 1.0 + 0.4 * (5.0 * PI * s + 0.5).sin()]
+    [
+        2.0 * (s - 0.5),
+        0.6 * (3.0 * PI * s).sin(),
+        1.0 + 0.4 * (5.0 * PI * s + 0.5).sin(),
+    ]
 }
 
 /// Catmull–Rom interpolation of a sampled 3-D trajectory at fractional frame `t`.
@@ -173,13 +181,21 @@ fn random_warp(rng: &mut ChaCha8Rng, n_a: usize, n_b: usize, pause: bool) -> Vec
     let comps: Vec<(f64, f64, f64)> = (0..3)
         .map(|k| {
             let freq = rng.gen_range(0.5..2.5) * (k + 1) as f64 / (n_b as f64);
-            (rng.gen_range(0.1..0.35), freq * std::f64::consts::TAU, rng.gen_range(0.0..std::f64::consts::TAU))
+            (
+                rng.gen_range(0.1..0.35),
+                freq * std::f64::consts::TAU,
+                rng.gen_range(0.0..std::f64::consts::TAU),
+            )
         })
         .collect();
     let mut v: Vec<f64> = (0..steps)
         .map(|s| {
             let u = (s as f64 + 0.5) * du;
-            comps.iter().map(|&(a, w, ph)| a * (w * u + ph).sin()).sum::<f64>().exp()
+            comps
+                .iter()
+                .map(|&(a, w, ph)| a * (w * u + ph).sin())
+                .sum::<f64>()
+                .exp()
         })
         .collect();
     // A pause of 8–15 B frames somewhere in the middle half.
@@ -196,7 +212,11 @@ fn random_warp(rng: &mut ChaCha8Rng, n_a: usize, n_b: usize, pause: bool) -> Vec
         let fixed = paused.iter().filter(|&&p| p).count() as f64 * PAUSE_SPEED * du;
         let c = (target - fixed) / moving;
         for (x, &p) in v.iter_mut().zip(&paused) {
-            *x = if p { PAUSE_SPEED } else { (*x * c).clamp(SPEED_RANGE.0, SPEED_RANGE.1) };
+            *x = if p {
+                PAUSE_SPEED
+            } else {
+                (*x * c).clamp(SPEED_RANGE.0, SPEED_RANGE.1)
+            };
         }
     }
     let mut h = Vec::with_capacity(steps + 1);
@@ -233,20 +253,31 @@ fn unit(v: Vector3<f64>) -> Vector3<f64> {
 /// Generates a case.
 pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     if opts.anchors < 8 {
-        return Err(AppError::Input(format!("--anchors-count must be at least 8, got {}", opts.anchors)));
+        return Err(AppError::Input(format!(
+            "--anchors-count must be at least 8, got {}",
+            opts.anchors
+        )));
     }
     if !(opts.noise >= 0.0 && opts.noise.is_finite()) {
-        return Err(AppError::Input(format!("--noise must be a finite number >= 0, got {}", opts.noise)));
+        return Err(AppError::Input(format!(
+            "--noise must be a finite number >= 0, got {}",
+            opts.noise
+        )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     // Samples of the motion at A's frames: samples[f][p].
     let (names, samples): (Vec<String>, Vec<Vec<[f64; 3]>>) = match &opts.source {
         Source::Curve { frames } => {
             if *frames < 10 {
-                return Err(AppError::Input(format!("the curve needs at least 10 frames, got {frames}")));
+                return Err(AppError::Input(format!(
+                    "the curve needs at least 10 frames, got {frames}"
+                )));
             }
             let f = *frames;
-            (vec!["point".into()], vec![(0..f).map(|k| curve_point(k as f64 / (f - 1) as f64)).collect()])
+            (
+                vec!["point".into()],
+                vec![(0..f).map(|k| curve_point(k as f64 / (f - 1) as f64)).collect()],
+            )
         }
         Source::Motion { motion, points } => {
             let keep: Vec<usize> = if points.is_empty() {
@@ -256,24 +287,37 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
                     .iter()
                     .map(|p| {
                         motion.points.iter().position(|q| q == p).ok_or_else(|| {
-                            AppError::Input(format!("the motion has no point '{p}' (it has {})", motion.points.join(", ")))
+                            AppError::Input(format!(
+                                "the motion has no point '{p}' (it has {})",
+                                motion.points.join(", ")
+                            ))
                         })
                     })
                     .collect::<Result<_, _>>()?
             };
             if motion.n_frames < 10 {
-                return Err(AppError::Input(format!("the motion has {} frames; at least 10 are needed", motion.n_frames)));
+                return Err(AppError::Input(format!(
+                    "the motion has {} frames; at least 10 are needed",
+                    motion.n_frames
+                )));
             }
             let names = keep.iter().map(|&p| motion.points[p].clone()).collect();
-            let samples = keep.iter().map(|&p| (0..motion.n_frames).map(|f| motion.at(f, p)).collect()).collect();
+            let samples = keep
+                .iter()
+                .map(|&p| (0..motion.n_frames).map(|f| motion.at(f, p)).collect())
+                .collect();
             (names, samples)
         }
     };
     let n_a = samples[0].len();
     // Scene extent.
     let all: Vec<[f64; 3]> = samples.iter().flatten().copied().collect();
-    let lo = (0..3).map(|d| all.iter().map(|p| p[d]).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>();
-    let hi = (0..3).map(|d| all.iter().map(|p| p[d]).fold(f64::NEG_INFINITY, f64::max)).collect::<Vec<_>>();
+    let lo = (0..3)
+        .map(|d| all.iter().map(|p| p[d]).fold(f64::INFINITY, f64::min))
+        .collect::<Vec<_>>();
+    let hi = (0..3)
+        .map(|d| all.iter().map(|p| p[d]).fold(f64::NEG_INFINITY, f64::max))
+        .collect::<Vec<_>>();
     let center = Vector3::new((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0);
     let half = Vector3::new((hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, (hi[2] - lo[2]) / 2.0).map(|v| v.max(0.25));
     // Anchors: static points spread through a box 1.3× the motion's.
@@ -294,7 +338,11 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     let dir_a = Vector3::new(az_a.cos() * elev_a.cos(), az_a.sin() * elev_a.cos(), elev_a.sin());
     let (dir_b, angle) = loop {
         let angle = rng.gen_range(VIEW_ANGLE_DEG.0..VIEW_ANGLE_DEG.1).to_radians();
-        let axis0 = unit(dir_a.cross(&Vector3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))));
+        let axis0 = unit(dir_a.cross(&Vector3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        )));
         let d = unit(dir_a * angle.cos() + axis0.cross(&dir_a) * angle.sin());
         let elev = d[2].asin().to_degrees();
         if (-10.0..=60.0).contains(&elev) {
@@ -408,8 +456,17 @@ mod tests {
         assert!(c1.view_angle_deg >= 30.0 && c1.view_angle_deg <= 120.0);
         let ratio = c1.b.len() as f64 / c1.a.len() as f64;
         assert!((1.0 / 1.5 - 0.01..=1.5 + 0.01).contains(&ratio));
-        for p in c1.a.coords.iter().chain(&c1.b.coords).chain(&c1.anchors.a).chain(&c1.anchors.b) {
-            assert!(p[0] > -5.0 && p[0] < 645.0 && p[1] > -5.0 && p[1] < 485.0, "{p:?} out of the image");
+        for p in
+            c1.a.coords
+                .iter()
+                .chain(&c1.b.coords)
+                .chain(&c1.anchors.a)
+                .chain(&c1.anchors.b)
+        {
+            assert!(
+                p[0] > -5.0 && p[0] < 645.0 && p[1] > -5.0 && p[1] < 485.0,
+                "{p:?} out of the image"
+            );
         }
         assert_eq!(c1.truth.frame_b[0], 0.0);
         assert!((c1.truth.frame_b.last().unwrap() - (c1.b.len() - 1) as f64).abs() < 1e-6);

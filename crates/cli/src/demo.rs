@@ -58,10 +58,24 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
         let score = score_path(&out.rows, &case.truth)?;
         write_alignment(&dir.join(format!("path_{name}.csv")), &out.rows)?;
         write_mapping(&dir.join(format!("mapping_{name}.csv")), &out.mapping)?;
-        crate::draw_alignment_plot(&dir.join(format!("cost_{name}.png")), &case.a, &case.b, Some(&case.anchors), &out, Some(&case.truth))?;
+        crate::draw_alignment_plot(
+            &dir.join(format!("cost_{name}.png")),
+            &case.a,
+            &case.b,
+            Some(&case.anchors),
+            &out,
+            Some(&case.truth),
+        )?;
         let e = errors(&out.mapping, &case.truth)?;
-        plot::histogram(&dir.join(format!("errors_{name}.png")), &format!("{} error histogram", opts.label()), &e)?;
-        viewsync_io::atomic::write_bytes(&dir.join(format!("score_{name}.json")), serde_json::to_string_pretty(&score)?.as_bytes())?;
+        plot::histogram(
+            &dir.join(format!("errors_{name}.png")),
+            &format!("{} error histogram", opts.label()),
+            &e,
+        )?;
+        viewsync_io::atomic::write_bytes(
+            &dir.join(format!("score_{name}.json")),
+            serde_json::to_string_pretty(&score)?.as_bytes(),
+        )?;
         report.push_str(&format!(
             "| {} | {:.1} | {:.1} | {:.2} |\n",
             opts.label(),

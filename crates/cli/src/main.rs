@@ -16,13 +16,19 @@ use viewsync_core::cost::CostMatrix;
 use viewsync_core::dtw::StepWeights;
 use viewsync_core::rank::RankCost;
 use viewsync_io::anchors::{load_anchors, write_anchors};
-use viewsync_io::path::{load_alignment, load_ground_truth, load_mapping, write_alignment, write_ground_truth, write_mapping};
+use viewsync_io::path::{
+    load_alignment, load_ground_truth, load_mapping, write_alignment, write_ground_truth, write_mapping,
+};
 use viewsync_io::track::{load_track, write_track, TrackOptions, DEFAULT_MAX_GAP};
 
 mod demo;
 
 #[derive(Parser)]
-#[command(name = "viewsync", version, about = "View-invariant alignment of video sequences (Rao et al., ICCV 2003, and beyond)")]
+#[command(
+    name = "viewsync",
+    version,
+    about = "View-invariant alignment of video sequences (Rao et al., ICCV 2003, and beyond)"
+)]
 struct Cli {
     /// Worker threads (default: all cores).
     #[arg(long, global = true)]
@@ -228,7 +234,10 @@ fn main() -> ExitCode {
 fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     if let Some(t) = cli.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("--threads")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("--threads")?;
     }
     match cli.command {
         Command::Align(a) => cmd_align(a),
@@ -260,7 +269,8 @@ fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
     note_filled(&args.b, &lb.filled);
     let anchors = args.anchors.as_deref().map(load_anchors).transpose()?;
     let truth = args.truth.as_deref().map(load_ground_truth).transpose()?;
-    let out = align(&la.track, &lb.track, anchors.as_ref(), &opts).map_err(|e| anyhow::anyhow!("{}, {}: {e}", args.a.display(), args.b.display()))?;
+    let out = align(&la.track, &lb.track, anchors.as_ref(), &opts)
+        .map_err(|e| anyhow::anyhow!("{}, {}: {e}", args.a.display(), args.b.display()))?;
     // Everything is computed before anything is written.
     write_alignment(&args.output, &out.rows)?;
     if let Some(m) = &args.mapping {
@@ -288,7 +298,10 @@ pub(crate) fn draw_alignment_plot(
     let prep = viewsync_app::align::prepare(a, b, anchors, o.normalize)?;
     let (n, m) = out.shape;
     if n * m > 25_000_000 {
-        bail!("{}: the plot needs the full {n}x{m} cost matrix; too large", file.display());
+        bail!(
+            "{}: the plot needs the full {n}x{m} cost matrix; too large",
+            file.display()
+        );
     }
     let costs = match o.method {
         Method::Euclidean => CostMatrix::from_cost(&Euclidean::new(&prep.a_px, &prep.b_px)?),
@@ -298,7 +311,9 @@ pub(crate) fn draw_alignment_plot(
             let f = viewsync_core::geometry::eight_point(&pairs)?;
             CostMatrix::from_cost(&SampsonCost::new(&prep.a_px, &prep.b_px, f)?)
         }
-        Method::Rank | Method::Linear => CostMatrix::from_cost(&RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?),
+        Method::Rank | Method::Linear => {
+            CostMatrix::from_cost(&RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?)
+        }
     };
     let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());
     plot::heatmap(
@@ -332,7 +347,8 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         anchors: args.anchors_count,
         pause: args.pause,
     })?;
-    std::fs::create_dir_all(&args.output).with_context(|| format!("{}: cannot create folder", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("{}: cannot create folder", args.output.display()))?;
     write_track(&args.output.join("A.csv"), &case.a)?;
     write_track(&args.output.join("B.csv"), &case.b)?;
     write_anchors(&args.output.join("anchors.csv"), &case.anchors)?;
@@ -392,7 +408,11 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
             noises: args.noise.unwrap_or_else(|| vec![0.0, 1e-5]),
             noise_units: NoiseUnits::Normalized,
             seeds: args.seeds,
-            methods: args.methods.unwrap_or_else(|| ["rank+raw", "rank", "rank+eq6+pyr3seed", "fmatrix"].map(String::from).to_vec()),
+            methods: args.methods.unwrap_or_else(|| {
+                ["rank+raw", "rank", "rank+eq6+pyr3seed", "fmatrix"]
+                    .map(String::from)
+                    .to_vec()
+            }),
             motions_dir: args.motions,
         }
     } else {
@@ -401,13 +421,18 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
             noises: args.noise.unwrap_or_else(|| vec![0.0, 0.5, 1.0, 2.0]),
             noise_units: NoiseUnits::Pixels,
             seeds: args.seeds,
-            methods: args.methods.unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
+            methods: args
+                .methods
+                .unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
             motions_dir: args.motions,
         }
     };
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(0);
-        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases {elapsed}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
         Some(b)
     } else {
         None
@@ -430,9 +455,21 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
         println!("{}", eval::error_histograms(&cfg, &results));
     }
     for r in results.iter().filter(|r| r.score.is_err()).take(5) {
-        eprintln!("viewsync: note: {} seed {} σ={} {}: {}", r.case, r.seed, r.noise, r.method, r.score.as_ref().err().map_or("", |s| s));
+        eprintln!(
+            "viewsync: note: {} seed {} σ={} {}: {}",
+            r.case,
+            r.seed,
+            r.noise,
+            r.method,
+            r.score.as_ref().err().map_or("", |s| s)
+        );
     }
-    eprintln!("viewsync: eval: {} cases × {} methods in {:.1} s", results.len() / cfg.methods.len().max(1), cfg.methods.len(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "viewsync: eval: {} cases × {} methods in {:.1} s",
+        results.len() / cfg.methods.len().max(1),
+        cfg.methods.len(),
+        t0.elapsed().as_secs_f64()
+    );
     if let Some(j) = &args.json {
         let text = serde_json::to_string_pretty(&serde_json::json!({ "rows": rows, "cases": results }))?;
         viewsync_io::atomic::write_bytes(j, text.as_bytes())?;

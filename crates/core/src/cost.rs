@@ -112,13 +112,7 @@ pub(crate) fn check_sequences(a: &Sequence, b: &Sequence) -> Result<(), CoreErro
 
 /// Weighted mean of `f(a_p, b_p)` over the points present in both frames (0 when none is).
 #[inline]
-fn mean_over_points(
-    a: &Sequence,
-    b: &Sequence,
-    i: usize,
-    j: usize,
-    f: impl Fn([f64; 2], [f64; 2]) -> f64,
-) -> f64 {
+fn mean_over_points(a: &Sequence, b: &Sequence, i: usize, j: usize, f: impl Fn([f64; 2], [f64; 2]) -> f64) -> f64 {
     let (pa, pb) = (a.frame(i), b.frame(j));
     let (wa, wb) = (a.frame_weights(i), b.frame_weights(j));
     let mut s = 0.0;
@@ -188,4 +182,3 @@ impl LocalCost for SampsonCost<'_> {
         mean_over_points(self.a, self.b, i, j, |p, q| sampson(&self.f, p, q))
     }
 }
-

@@ -40,10 +40,16 @@ impl Window {
         }
         for i in 0..n {
             if lo[i] > hi[i] || hi[i] >= m {
-                return Err(CoreError::InvalidWindow(format!("row {i} has range {}..={}", lo[i], hi[i])));
+                return Err(CoreError::InvalidWindow(format!(
+                    "row {i} has range {}..={}",
+                    lo[i], hi[i]
+                )));
             }
             if i > 0 && (lo[i] > hi[i - 1] + 1 || hi[i] < lo[i - 1] || lo[i] < lo[i - 1] || hi[i] < hi[i - 1]) {
-                return Err(CoreError::InvalidWindow(format!("rows {} and {i} are not connected monotonically", i - 1)));
+                return Err(CoreError::InvalidWindow(format!(
+                    "rows {} and {i} are not connected monotonically",
+                    i - 1
+                )));
             }
         }
         let mut offsets = Vec::with_capacity(n + 1);
@@ -106,8 +112,10 @@ impl Window {
         if n == 0 || m == 0 {
             return Err(CoreError::InvalidWindow("empty sequence".into()));
         }
-        if !(radius >= 0.0) {
-            return Err(CoreError::InvalidOption(format!("band radius must be >= 0, got {radius}")));
+        if radius.is_nan() || radius < 0.0 {
+            return Err(CoreError::InvalidOption(format!(
+                "band radius must be >= 0, got {radius}"
+            )));
         }
         let slope = if n > 1 { (m - 1) as f64 / (n - 1) as f64 } else { 0.0 };
         let lo = (0..n).map(|i| (i as f64 * slope - radius).floor() as isize).collect();
@@ -132,7 +140,9 @@ impl Window {
         let mut cmax = vec![0usize; nc];
         for &(i, j) in path {
             if i >= nc || j >= mc {
-                return Err(CoreError::InvalidWindow(format!("path cell ({i}, {j}) outside the coarse grid")));
+                return Err(CoreError::InvalidWindow(format!(
+                    "path cell ({i}, {j}) outside the coarse grid"
+                )));
             }
             cmin[i] = cmin[i].min(j);
             cmax[i] = cmax[i].max(j);
@@ -219,7 +229,9 @@ impl StepWeights {
             ("penalty", self.penalty),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(CoreError::InvalidOption(format!("step weight {name} must be finite and >= 0, got {v}")));
+                return Err(CoreError::InvalidOption(format!(
+                    "step weight {name} must be finite and >= 0, got {v}"
+                )));
             }
         }
         Ok(())
@@ -487,13 +499,24 @@ pub fn dtw_reference(d: &[Vec<f64>], weights: StepWeights) -> (f64, Vec<(usize, 
 pub fn validate_path(path: &[(usize, usize)], n: usize, m: usize) -> Result<(), String> {
     match (path.first(), path.last()) {
         (Some(&(0, 0)), Some(&(a, b))) if a + 1 == n && b + 1 == m => {}
-        (Some(f), Some(l)) => return Err(format!("path runs from {f:?} to {l:?}, not from (0, 0) to ({}, {})", n - 1, m - 1)),
+        (Some(f), Some(l)) => {
+            return Err(format!(
+                "path runs from {f:?} to {l:?}, not from (0, 0) to ({}, {})",
+                n - 1,
+                m - 1
+            ))
+        }
         _ => return Err("empty path".into()),
     }
     for (k, w) in path.windows(2).enumerate() {
         let (di, dj) = (w[1].0 as isize - w[0].0 as isize, w[1].1 as isize - w[0].1 as isize);
         if !matches!((di, dj), (1, 0) | (0, 1) | (1, 1)) {
-            return Err(format!("step {} from {:?} to {:?} is not (1,0), (0,1) or (1,1)", k + 1, w[0], w[1]));
+            return Err(format!(
+                "step {} from {:?} to {:?} is not (1,0), (0,1) or (1,1)",
+                k + 1,
+                w[0],
+                w[1]
+            ));
         }
     }
     Ok(())

@@ -72,17 +72,7 @@ impl Normalizer {
     /// The transform as a 3×3 homogeneous matrix.
     pub fn matrix(&self) -> Matrix3<f64> {
         let s = self.scale;
-        Matrix3::new(
-            s,
-            0.0,
-            -s * self.center[0],
-            0.0,
-            s,
-            -s * self.center[1],
-            0.0,
-            0.0,
-            1.0,
-        )
+        Matrix3::new(s, 0.0, -s * self.center[0], 0.0, s, -s * self.center[1], 0.0, 0.0, 1.0)
     }
 }
 
@@ -163,20 +153,13 @@ pub fn validate_anchors(a: &[[f64; 2]], b: &[[f64; 2]]) -> Result<(), CoreError>
     }
     let na = Normalizer::hartley(a.iter());
     let nb = Normalizer::hartley(b.iter());
-    let pairs: Vec<_> = a
-        .iter()
-        .zip(b)
-        .map(|(&p, &q)| (na.apply(p), nb.apply(q)))
-        .collect();
-    let mut eig: Vec<f64> = moment_matrix(&pairs)
-        .symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .collect();
+    let pairs: Vec<_> = a.iter().zip(b).map(|(&p, &q)| (na.apply(p), nb.apply(q))).collect();
+    let mut eig: Vec<f64> = moment_matrix(&pairs).symmetric_eigenvalues().iter().copied().collect();
     eig.sort_by(f64::total_cmp);
     if eig[1] <= DEGENERATE_EIG_RATIO * eig[8] {
         return Err(CoreError::DegenerateAnchors(
-            "the anchor observation matrix has rank < 8 (e.g. all anchors on one plane, or too few distinct points)".into(),
+            "the anchor observation matrix has rank < 8 (e.g. all anchors on one plane, or too few distinct points)"
+                .into(),
         ));
     }
     Ok(())
@@ -221,10 +204,7 @@ pub fn eight_point(pairs: &[([f64; 2], [f64; 2])]) -> Result<Matrix3<f64>, CoreE
 pub fn eight_point_unchecked(pairs: &[([f64; 2], [f64; 2])]) -> Matrix3<f64> {
     let na = Normalizer::hartley(pairs.iter().map(|p| &p.0));
     let nb = Normalizer::hartley(pairs.iter().map(|p| &p.1));
-    let normed: Vec<_> = pairs
-        .iter()
-        .map(|&(a, b)| (na.apply(a), nb.apply(b)))
-        .collect();
+    let normed: Vec<_> = pairs.iter().map(|&(a, b)| (na.apply(a), nb.apply(b))).collect();
     let mm = moment_matrix(&normed);
     let f = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, mm.as_slice()));
     let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
@@ -347,7 +327,9 @@ mod tests {
             Err(CoreError::TooFewAnchors { .. })
         ));
         // Coplanar scene: rank < 8.
-        let planar: Vec<[f64; 3]> = (0..10).map(|k| [(k as f64).sin(), (k as f64 * 0.3).cos(), 0.0]).collect();
+        let planar: Vec<[f64; 3]> = (0..10)
+            .map(|k| [(k as f64).sin(), (k as f64 * 0.3).cos(), 0.0])
+            .collect();
         let (a, b): (Vec<_>, Vec<_>) = planar.iter().map(|&x| (project(&pa, x), project(&pb, x))).unzip();
         assert!(validate_anchors(&a, &b).is_err());
     }

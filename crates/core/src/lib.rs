@@ -32,6 +32,8 @@
 //! assert!(al.total < 1e-12);
 //! ```
 #![deny(missing_docs)]
+// Index loops over several parallel arrays read better than zipped iterators in numeric code.
+#![allow(clippy::needless_range_loop)]
 
 pub mod cost;
 pub mod dtw;

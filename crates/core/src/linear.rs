@@ -36,7 +36,11 @@ pub fn best_linear(cost: &impl LocalCost) -> Result<LinearWarp, CoreError> {
         )));
     }
     let d = CostMatrix::from_cost(cost);
-    let nominal = if n > 1 { (m.max(2) - 1) as f64 / (n - 1) as f64 } else { 1.0 };
+    let nominal = if n > 1 {
+        (m.max(2) - 1) as f64 / (n - 1) as f64
+    } else {
+        1.0
+    };
     let mut best = LinearWarp {
         a: nominal,
         b: 0.0,
@@ -121,7 +125,12 @@ mod tests {
 
     #[test]
     fn mapping_paths_are_valid() {
-        for (js, m) in [(vec![0, 0, 5, 5, 6], 10), (vec![3, 4, 4], 5), (vec![0], 1), (vec![2, 1, 9], 4)] {
+        for (js, m) in [
+            (vec![0, 0, 5, 5, 6], 10),
+            (vec![3, 4, 4], 5),
+            (vec![0], 1),
+            (vec![2, 1, 9], 4),
+        ] {
             let p = path_from_mapping(&js, m);
             validate_path(&p, js.len(), m).unwrap();
         }

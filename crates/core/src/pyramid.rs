@@ -153,7 +153,13 @@ where
     let top = levels - 1;
     let mut current = align(top, Window::full(la[top], lb[top])?, None)?;
     for level in (0..top).rev() {
-        let window = Window::around_path(&current.path, (la[level + 1], lb[level + 1]), la[level], lb[level], radius)?;
+        let window = Window::around_path(
+            &current.path,
+            (la[level + 1], lb[level + 1]),
+            la[level],
+            lb[level],
+            radius,
+        )?;
         current = align(level, window, Some(&current))?;
     }
     Ok(current)

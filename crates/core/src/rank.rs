@@ -60,10 +60,7 @@ pub fn add_frame_rows(m: &mut Matrix9, a: &Sequence, b: &Sequence, i: usize, j: 
 pub fn rank_cost_reference(anchors: &[([f64; 2], [f64; 2])], rows: &[([f64; 2], [f64; 2], f64)]) -> f64 {
     let n = (anchors.len() + rows.len()).max(9);
     let mut m = DMatrix::<f64>::zeros(n, 9);
-    let all = anchors
-        .iter()
-        .map(|&(a, b)| (a, b, 1.0))
-        .chain(rows.iter().copied());
+    let all = anchors.iter().map(|&(a, b)| (a, b, 1.0)).chain(rows.iter().copied());
     for (r, (a, b, w)) in all.enumerate() {
         let row = epipolar_row(a, b);
         for c in 0..9 {
@@ -101,11 +98,7 @@ impl<'a> RankCost<'a> {
 }
 
 fn anchor_moments(anchors_a: &[[f64; 2]], anchors_b: &[[f64; 2]]) -> Matrix9 {
-    let pairs: Vec<_> = anchors_a
-        .iter()
-        .copied()
-        .zip(anchors_b.iter().copied())
-        .collect();
+    let pairs: Vec<_> = anchors_a.iter().copied().zip(anchors_b.iter().copied()).collect();
     moment_matrix(&pairs)
 }
 

@@ -17,7 +17,7 @@ impl Sequence {
     ///
     /// Returns `None` when the lengths disagree.
     pub fn new(n_points: usize, coords: Vec<[f64; 2]>, weights: Option<Vec<f64>>) -> Option<Self> {
-        if n_points == 0 || coords.len() % n_points != 0 {
+        if n_points == 0 || !coords.len().is_multiple_of(n_points) {
             return None;
         }
         let weights = weights.unwrap_or_else(|| vec![1.0; coords.len()]);

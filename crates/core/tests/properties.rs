@@ -1,4 +1,5 @@
 //! Property tests: every fast path against its plain reference, and the domain invariants.
+#![allow(clippy::needless_range_loop)]
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use proptest::prelude::*;
 use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
@@ -8,7 +9,11 @@ use viewsync_core::rank::{normalize_problem, rank_cost_reference, AccumulatedRan
 use viewsync_core::seq::Sequence;
 
 fn camera(yaw: f64, elev: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
-    let center = Vector3::new(dist * yaw.cos() * elev.cos(), dist * yaw.sin() * elev.cos(), dist * elev.sin());
+    let center = Vector3::new(
+        dist * yaw.cos() * elev.cos(),
+        dist * yaw.sin() * elev.cos(),
+        dist * elev.sin(),
+    );
     let fwd = (-center).normalize();
     let right = fwd.cross(&Vector3::z()).normalize();
     let down = fwd.cross(&right);
@@ -27,14 +32,22 @@ fn project(p: &Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
 }
 
 fn curve(t: f64) -> [f64; 3] {
-    [0.8 * (2.0 * t).sin(), 0.6 * (3.1 * t + 0.4).cos(), 0.5 * (1.3 * t).sin() + 0.2 * t.cos()]
+    [
+        0.8 * (2.0 * t).sin(),
+        0.6 * (3.1 * t + 0.4).cos(),
+        0.5 * (1.3 * t).sin() + 0.2 * t.cos(),
+    ]
 }
 
 fn anchors3d() -> Vec<[f64; 3]> {
     (0..10)
         .map(|k| {
             let t = k as f64;
-            [1.2 * (t * 2.3).sin(), 1.1 * (t * 1.7 + 0.5).cos(), 0.9 * (t * 0.9).sin()]
+            [
+                1.2 * (t * 2.3).sin(),
+                1.1 * (t * 1.7 + 0.5).cos(),
+                0.9 * (t * 0.9).sin(),
+            ]
         })
         .collect()
 }
@@ -63,7 +76,11 @@ fn case(n: usize, yaw_b: f64) -> Case {
 }
 
 fn matrix_from(v: &[f64], n: usize, m: usize) -> CostMatrix {
-    CostMatrix { n, m, data: v[..n * m].to_vec() }
+    CostMatrix {
+        n,
+        m,
+        data: v[..n * m].to_vec(),
+    }
 }
 
 fn to_rows(c: &CostMatrix) -> Vec<Vec<f64>> {
@@ -71,7 +88,12 @@ fn to_rows(c: &CostMatrix) -> Vec<Vec<f64>> {
 }
 
 fn weights() -> impl Strategy<Value = StepWeights> {
-    (0.5f64..2.0, 0.5f64..2.0, 0.5f64..2.0, 0.0f64..0.5).prop_map(|(d, a, b, p)| StepWeights { diagonal: d, a_step: a, b_step: b, penalty: p })
+    (0.5f64..2.0, 0.5f64..2.0, 0.5f64..2.0, 0.0f64..0.5).prop_map(|(d, a, b, p)| StepWeights {
+        diagonal: d,
+        a_step: a,
+        b_step: b,
+        penalty: p,
+    })
 }
 
 proptest! {
@@ -210,8 +232,14 @@ fn rank_cost_is_zero_exactly_on_true_correspondences() {
     off.sort_by(f64::total_cmp);
     let median_off = off[off.len() / 2];
     assert!(worst_true < 1e-6, "true pairs cost up to {worst_true}");
-    assert!(median_off > 1e3 * worst_true.max(1e-9), "median wrong-pair cost {median_off}");
-    assert!(median_off > 1e-3, "wrong pairs must cost clearly more than 0: {median_off}");
+    assert!(
+        median_off > 1e3 * worst_true.max(1e-9),
+        "median wrong-pair cost {median_off}"
+    );
+    assert!(
+        median_off > 1e-3,
+        "wrong pairs must cost clearly more than 0: {median_off}"
+    );
 }
 
 #[test]
@@ -250,12 +278,18 @@ fn a_track_aligned_with_itself_gives_the_diagonal() {
     let p = normalize_problem(&c.a, &c.b, &c.anchors_a, &c.anchors_b, true);
     let rank = RankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
     let al = dtw(&rank, &DtwOptions::full(80, 80)).unwrap();
-    assert!(al.path.iter().all(|&(i, j)| i == j), "rank self-alignment is not the diagonal");
+    assert!(
+        al.path.iter().all(|&(i, j)| i == j),
+        "rank self-alignment is not the diagonal"
+    );
     let eu = Euclidean::new(&c.a, &c.a).unwrap();
     let al = dtw(&eu, &DtwOptions::full(80, 80)).unwrap();
     assert!(al.path.iter().all(|&(i, j)| i == j));
     let acc = AccumulatedRankCost::new(&p.a, &p.b, &p.anchors_a, &p.anchors_b).unwrap();
     let al = dtw_path_dependent(&acc, &DtwOptions::full(80, 80)).unwrap();
-    assert!(al.path.iter().all(|&(i, j)| i == j), "eq. 6 self-alignment is not the diagonal");
+    assert!(
+        al.path.iter().all(|&(i, j)| i == j),
+        "eq. 6 self-alignment is not the diagonal"
+    );
     let _ = acc.initial();
 }

@@ -17,12 +17,24 @@ pub struct Anchors {
 pub fn parse_anchors(reader: impl Read, file: &str) -> Result<Anchors, IoError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
-    let find = |n: &str| headers.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(n));
+    let find = |n: &str| {
+        headers
+            .iter()
+            .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(n))
+    };
     let cols = [find("xa"), find("ya"), find("xb"), find("yb")];
     let Some(cols) = cols.iter().copied().collect::<Option<Vec<usize>>>() else {
         let found = headers.iter().collect::<Vec<_>>().join(",");
-        let what = if found.is_empty() { "empty file".to_string() } else { format!("found `{found}`") };
-        return Err(IoError::at(file, Some(1), format!("header must be `xa,ya,xb,yb`, {what}")));
+        let what = if found.is_empty() {
+            "empty file".to_string()
+        } else {
+            format!("found `{found}`")
+        };
+        return Err(IoError::at(
+            file,
+            Some(1),
+            format!("header must be `xa,ya,xb,yb`, {what}"),
+        ));
     };
     let mut a = Vec::new();
     let mut b = Vec::new();
@@ -36,7 +48,11 @@ pub fn parse_anchors(reader: impl Read, file: &str) -> Result<Anchors, IoError> 
                 Ok(x) if x.is_finite() => x,
                 _ => {
                     let name = ["xa", "ya", "xb", "yb"][k];
-                    return Err(IoError::at(file, Some(line), format!("{name} value '{s}' is not a finite number")));
+                    return Err(IoError::at(
+                        file,
+                        Some(line),
+                        format!("{name} value '{s}' is not a finite number"),
+                    ));
                 }
             };
         }
@@ -71,7 +87,11 @@ mod tests {
     #[test]
     fn errors() {
         let p = |s: &str| parse_anchors(s.as_bytes(), "an.csv").unwrap_err().to_string();
-        assert!(p("").starts_with("an.csv:1: header must be `xa,ya,xb,yb`, empty file"), "{}", p(""));
+        assert!(
+            p("").starts_with("an.csv:1: header must be `xa,ya,xb,yb`, empty file"),
+            "{}",
+            p("")
+        );
         assert!(p("a,b,c,d\n").starts_with("an.csv:1: header"));
         assert!(p("xa,ya,xb,yb\n1,2,3,x\n").starts_with("an.csv:2: yb value 'x'"));
         let few = "xa,ya,xb,yb\n1,2,3,4\n5,6,7,9\n";

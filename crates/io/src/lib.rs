@@ -17,6 +17,8 @@
 //! assert_eq!(t.track.points, vec!["hand".to_string()]);
 //! ```
 #![deny(missing_docs)]
+// Index loops over several parallel arrays read better than zipped iterators in numeric code.
+#![allow(clippy::needless_range_loop)]
 
 pub mod anchors;
 pub mod atomic;

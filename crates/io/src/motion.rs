@@ -27,7 +27,9 @@ pub fn parse_motion(reader: impl Read, file: &str) -> Result<Motion, IoError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
     let find = |n: &str| headers.iter().position(|h| h == n);
-    let (Some(cf), Some(cp), Some(cx), Some(cy), Some(cz)) = (find("frame"), find("point"), find("X"), find("Y"), find("Z")) else {
+    let (Some(cf), Some(cp), Some(cx), Some(cy), Some(cz)) =
+        (find("frame"), find("point"), find("X"), find("Y"), find("Z"))
+    else {
         return Err(IoError::at(file, Some(1), "header must be `frame,point,X,Y,Z`"));
     };
     let mut points: Vec<String> = Vec::new();
@@ -63,12 +65,19 @@ pub fn parse_motion(reader: impl Read, file: &str) -> Result<Motion, IoError> {
     let mut xyz = vec![[f64::NAN; 3]; n_frames * np];
     for (f, p, v, line) in rows {
         if xyz[f * np + p][0].is_finite() {
-            return Err(IoError::at(file, Some(line), format!("point '{}' appears twice at frame {f}", points[p])));
+            return Err(IoError::at(
+                file,
+                Some(line),
+                format!("point '{}' appears twice at frame {f}", points[p]),
+            ));
         }
         xyz[f * np + p] = v;
     }
     if let Some(k) = xyz.iter().position(|v| !v[0].is_finite()) {
-        return Err(IoError::file(file, format!("point '{}' has no row for frame {}", points[k % np], k / np)));
+        return Err(IoError::file(
+            file,
+            format!("point '{}' has no row for frame {}", points[k % np], k / np),
+        ));
     }
     Ok(Motion { n_frames, points, xyz })
 }

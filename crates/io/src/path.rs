@@ -29,17 +29,35 @@ pub fn write_alignment(path: &Path, rows: &[PathRow]) -> Result<(), IoError> {
 
 fn columns(file: &str, headers: &csv::StringRecord, want: &[&str]) -> Result<Vec<usize>, IoError> {
     want.iter()
-        .map(|n| headers.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(n)))
+        .map(|n| {
+            headers
+                .iter()
+                .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(n))
+        })
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| {
             let found = headers.iter().collect::<Vec<_>>().join(",");
-            let found = if found.is_empty() { "an empty file".to_string() } else { format!("`{found}`") };
-            IoError::at(file, Some(1), format!("header must be `{}`, found {found}", want.join(",")))
+            let found = if found.is_empty() {
+                "an empty file".to_string()
+            } else {
+                format!("`{found}`")
+            };
+            IoError::at(
+                file,
+                Some(1),
+                format!("header must be `{}`, found {found}", want.join(",")),
+            )
         })
 }
 
 /// Reads rows of numeric columns `want`; the first `int_cols` are frame numbers (integers ≥ 0).
-fn read_table(reader: impl Read, file: &str, want: &[&str], int_cols: usize, optional_last: bool) -> Result<Vec<(u64, Vec<f64>)>, IoError> {
+fn read_table(
+    reader: impl Read,
+    file: &str,
+    want: &[&str],
+    int_cols: usize,
+    optional_last: bool,
+) -> Result<Vec<(u64, Vec<f64>)>, IoError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
     let (cols, has_last) = match columns(file, &headers, want) {
@@ -58,10 +76,18 @@ fn read_table(reader: impl Read, file: &str, want: &[&str], int_cols: usize, opt
         for (k, &c) in cols.iter().enumerate() {
             let s = rec.get(c).unwrap_or("");
             let v = s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                IoError::at(file, Some(line), format!("{} value '{s}' is not a finite number", want[k]))
+                IoError::at(
+                    file,
+                    Some(line),
+                    format!("{} value '{s}' is not a finite number", want[k]),
+                )
             })?;
             if k < int_cols && (v.fract() != 0.0 || v < 0.0) {
-                return Err(IoError::at(file, Some(line), format!("{} value '{s}' is not a non-negative integer frame", want[k])));
+                return Err(IoError::at(
+                    file,
+                    Some(line),
+                    format!("{} value '{s}' is not a non-negative integer frame", want[k]),
+                ));
             }
             vals.push(v);
         }
@@ -127,7 +153,11 @@ fn parse_mapping(reader: impl Read, file: &str, col: &str) -> Result<Mapping, Io
         let fa = v[0] as i64;
         if let Some(&last) = m.frame_a.last() {
             if fa <= last {
-                return Err(IoError::at(file, Some(line), format!("frame_a {fa} does not come after {last}")));
+                return Err(IoError::at(
+                    file,
+                    Some(line),
+                    format!("frame_a {fa} does not come after {last}"),
+                ));
             }
         }
         m.frame_a.push(fa);
@@ -179,13 +209,21 @@ mod tests {
 
     #[test]
     fn alignment_parse_and_errors() {
-        let p = parse_alignment("frame_a,frame_b,cost\n0,0,0.1\n1,0,0\n1,1,0\n2,2,0\n".as_bytes(), "p.csv").unwrap();
+        let p = parse_alignment(
+            "frame_a,frame_b,cost\n0,0,0.1\n1,0,0\n1,1,0\n2,2,0\n".as_bytes(),
+            "p.csv",
+        )
+        .unwrap();
         assert_eq!(p.len(), 4);
         let p = parse_alignment("frame_a,frame_b\n0,0\n1,1\n".as_bytes(), "p.csv").unwrap();
         assert_eq!(p[1].frame_b, 1);
-        let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n2,1,0\n".as_bytes(), "p.csv").unwrap_err().to_string();
+        let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n2,1,0\n".as_bytes(), "p.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("p.csv:3: invalid path"), "{e}");
-        let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n0,-1,0\n".as_bytes(), "p.csv").unwrap_err().to_string();
+        let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n0,-1,0\n".as_bytes(), "p.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("p.csv:3: frame_b value '-1'"), "{e}");
         let e = parse_alignment("a,b\n".as_bytes(), "p.csv").unwrap_err().to_string();
         assert!(e.starts_with("p.csv:1: header must be"), "{e}");
@@ -195,7 +233,9 @@ mod tests {
     fn ground_truth_parse() {
         let g = parse_ground_truth("frame_a,frame_b_true\n0,0.0\n1,1.37\n".as_bytes(), "g.csv").unwrap();
         assert_eq!(g.frame_b, vec![0.0, 1.37]);
-        let e = parse_ground_truth("frame_a,frame_b_true\n1,0.0\n1,1.37\n".as_bytes(), "g.csv").unwrap_err().to_string();
+        let e = parse_ground_truth("frame_a,frame_b_true\n1,0.0\n1,1.37\n".as_bytes(), "g.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("g.csv:3:"), "{e}");
     }
 }

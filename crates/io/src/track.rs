@@ -89,8 +89,16 @@ fn parse_value(file: &str, line: u64, col: &str, s: &str) -> Result<f64, IoError
     }
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(IoError::at(file, Some(line), format!("{col} value '{s}' is not finite"))),
-        Err(_) => Err(IoError::at(file, Some(line), format!("{col} value '{s}' is not a number"))),
+        Ok(_) => Err(IoError::at(
+            file,
+            Some(line),
+            format!("{col} value '{s}' is not finite"),
+        )),
+        Err(_) => Err(IoError::at(
+            file,
+            Some(line),
+            format!("{col} value '{s}' is not a number"),
+        )),
     }
 }
 
@@ -102,9 +110,17 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
         .from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
     if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
-        return Err(IoError::at(file, Some(1), "empty file: expected a header `frame,point,x,y` (or `frame,x,y`)"));
+        return Err(IoError::at(
+            file,
+            Some(1),
+            "empty file: expected a header `frame,point,x,y` (or `frame,x,y`)",
+        ));
     }
-    let find = |name: &str| headers.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name));
+    let find = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name))
+    };
     let (Some(ci_frame), Some(ci_x), Some(ci_y)) = (find("frame"), find("x"), find("y")) else {
         return Err(IoError::at(
             file,
@@ -134,7 +150,11 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
         let frame = match fs.parse::<i64>() {
             Ok(v) if v >= 0 => v,
             _ => {
-                return Err(IoError::at(file, Some(line), format!("frame '{fs}' is not a non-negative integer")));
+                return Err(IoError::at(
+                    file,
+                    Some(line),
+                    format!("frame '{fs}' is not a non-negative integer"),
+                ));
             }
         };
         let point = match ci_point {
@@ -162,7 +182,11 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             }
             None => 1.0,
         };
-        let xy = if x.is_nan() || y.is_nan() { [f64::NAN; 2] } else { [x, y] };
+        let xy = if x.is_nan() || y.is_nan() {
+            [f64::NAN; 2]
+        } else {
+            [x, y]
+        };
         let samples = per_point.entry(point.clone()).or_insert_with(|| {
             order.push(point.clone());
             Vec::new()
@@ -197,7 +221,9 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             };
             return Err(IoError::file(
                 file,
-                format!("point '{p}' {detail}: every point needs the same frames (write empty x,y for a missing value)"),
+                format!(
+                    "point '{p}' {detail}: every point needs the same frames (write empty x,y for a missing value)"
+                ),
             ));
         }
     }
@@ -300,7 +326,13 @@ pub fn write_track_to(w: &mut dyn Write, track: &Track) -> std::io::Result<()> {
     for (fi, frame) in track.frames.iter().enumerate() {
         for (pi, name) in track.points.iter().enumerate() {
             let [x, y] = track.coords[fi * np + pi];
-            let fmt = |v: f64| if v.is_finite() { format!("{v:.6}") } else { String::new() };
+            let fmt = |v: f64| {
+                if v.is_finite() {
+                    format!("{v:.6}")
+                } else {
+                    String::new()
+                }
+            };
             match &track.confidence {
                 Some(c) => writeln!(w, "{frame},{name},{},{},{:.4}", fmt(x), fmt(y), c[fi * np + pi])?,
                 None => writeln!(w, "{frame},{name},{},{}", fmt(x), fmt(y))?,
@@ -320,7 +352,9 @@ mod tests {
 
     #[test]
     fn long_and_short_forms() {
-        let t = parse("frame,point,x,y,confidence\n0,a,1,2,0.5\n0,b,3,4,1\n1,a,5,6,0.9\n1,b,7,8,1\n").unwrap().track;
+        let t = parse("frame,point,x,y,confidence\n0,a,1,2,0.5\n0,b,3,4,1\n1,a,5,6,0.9\n1,b,7,8,1\n")
+            .unwrap()
+            .track;
         assert_eq!(t.points, vec!["a", "b"]);
         assert_eq!(t.at(1, 1), [7.0, 8.0]);
         assert_eq!(t.confidence.unwrap()[0], 0.5);
@@ -353,11 +387,20 @@ mod tests {
             ("frame,u,v\n0,1,2\n", "t.csv:1: header must be"),
             ("frame,x,y\n0,1,abc\n", "t.csv:2: y value 'abc' is not a number"),
             ("frame,x,y\n0,1,2\n-1,1,2\n", "t.csv:3: frame '-1'"),
-            ("frame,x,y\n1,1,2\n1,1,2\n", "t.csv:3: frame 1 of point 'point' does not come after"),
+            (
+                "frame,x,y\n1,1,2\n1,1,2\n",
+                "t.csv:3: frame 1 of point 'point' does not come after",
+            ),
             ("frame,x,y\n", "t.csv: no data rows"),
             ("frame,x,y\n0,1\n", "t.csv:2: expected 3 fields, found 2"),
-            ("frame,point,x,y\n0,a,1,2\n0,b,1,2\n1,a,1,2\n", "t.csv: point 'b' has no row for frame 1"),
-            ("frame,x,y,confidence\n0,1,2,1.5\n", "t.csv:2: confidence 1.5 is outside 0..1"),
+            (
+                "frame,point,x,y\n0,a,1,2\n0,b,1,2\n1,a,1,2\n",
+                "t.csv: point 'b' has no row for frame 1",
+            ),
+            (
+                "frame,x,y,confidence\n0,1,2,1.5\n",
+                "t.csv:2: confidence 1.5 is outside 0..1",
+            ),
         ];
         for (text, want) in cases {
             let e = parse(text).unwrap_err().to_string();
@@ -367,7 +410,9 @@ mod tests {
 
     #[test]
     fn round_trip() {
-        let t = parse("frame,point,x,y\n0,a,1.5,2\n0,b,3,4\n1,a,5,6\n1,b,7,8.25\n").unwrap().track;
+        let t = parse("frame,point,x,y\n0,a,1.5,2\n0,b,3,4\n1,a,5,6\n1,b,7,8.25\n")
+            .unwrap()
+            .track;
         let mut buf = Vec::new();
         write_track_to(&mut buf, &t).unwrap();
         let back = parse(std::str::from_utf8(&buf).unwrap()).unwrap().track;

@@ -1,0 +1,387 @@
+//! End-to-end tests of the `viewsync` binary: the command-line contract, bad input, goldens.
+//!
+//! Golden files live in `tests/golden/`; regenerate them with
+//! `VIEWSYNC_BLESS=1 cargo test -p viewsync --test cli` and review the diff.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_viewsync"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run viewsync")
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("tempdir")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn synth(dir: &Path, extra: &[&str]) {
+    let mut args = vec!["synth", "-o", s(dir)];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    assert!(
+        out.status.success(),
+        "synth failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn score(path: &Path, gt: &Path) -> serde_json::Value {
+    let out = run(&["score", s(path), s(gt)]);
+    assert!(
+        out.status.success(),
+        "score failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("score prints JSON")
+}
+
+fn golden(name: &str, actual: &str) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden")
+        .join(name);
+    if std::env::var_os("VIEWSYNC_BLESS").is_some() {
+        std::fs::write(&path, actual).unwrap();
+        return;
+    }
+    let want = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| panic!("missing golden {}; run with VIEWSYNC_BLESS=1", path.display()));
+    assert_eq!(
+        actual, want,
+        "golden {name} differs; if intended, regenerate with VIEWSYNC_BLESS=1"
+    );
+}
+
+#[test]
+fn noise_free_curve_aligns_within_one_frame() {
+    for seed in ["1", "2", "3"] {
+        let d = tmp();
+        synth(d.path(), &["--seed", seed, "--pause"]);
+        let p = d.path().join("path.csv");
+        let m = d.path().join("map.csv");
+        let out = run(&[
+            "align",
+            s(&d.path().join("A.csv")),
+            s(&d.path().join("B.csv")),
+            "--anchors",
+            s(&d.path().join("anchors.csv")),
+            "-o",
+            s(&p),
+            "--mapping",
+            s(&m),
+            "--plot",
+            s(&d.path().join("plot.png")),
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let summary = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            summary.starts_with("method=rank ") && summary.contains("path_length=") && summary.contains("total_cost="),
+            "{summary}"
+        );
+        let sc = score(&p, &d.path().join("gt.csv"));
+        assert!(sc["within_1"].as_f64().unwrap() >= 99.0, "seed {seed}: {sc}");
+        assert!(sc["kendall_tau"].as_f64().unwrap() > 0.99);
+        // The mapping scores the same way.
+        let out = run(&["score", "--mapping", s(&m), s(&d.path().join("gt.csv"))]);
+        assert!(out.status.success());
+        assert!(std::fs::metadata(d.path().join("plot.png")).unwrap().len() > 10_000);
+        // Euclidean is far worse on the same case.
+        let pe = d.path().join("pe.csv");
+        let out = run(&[
+            "align",
+            s(&d.path().join("A.csv")),
+            s(&d.path().join("B.csv")),
+            "--method",
+            "euclidean",
+            "-o",
+            s(&pe),
+        ]);
+        assert!(out.status.success());
+        let se = score(&pe, &d.path().join("gt.csv"));
+        assert!(se["within_1"].as_f64().unwrap() < 60.0, "euclidean should fail: {se}");
+    }
+}
+
+#[test]
+fn every_method_and_option_writes_a_valid_path() {
+    let d = tmp();
+    synth(d.path(), &["--seed", "5", "--noise", "0.5"]);
+    let (a, b, an) = (
+        d.path().join("A.csv"),
+        d.path().join("B.csv"),
+        d.path().join("anchors.csv"),
+    );
+    let variants: &[&[&str]] = &[
+        &["--method", "rank"],
+        &["--method", "rank", "--accumulate"],
+        &["--method", "rank", "--pyramid", "3"],
+        &["--method", "rank", "--accumulate", "--pyramid", "3", "--pyramid-seed"],
+        &["--method", "rank", "--no-normalize"],
+        &["--method", "rank", "--band", "40"],
+        &["--method", "rank", "--weights", "2,1,1", "--penalty", "0.01"],
+        &["--method", "fmatrix"],
+        &["--method", "linear"],
+        &["--method", "euclidean", "--plot"],
+    ];
+    for (k, v) in variants.iter().enumerate() {
+        let p = d.path().join(format!("p{k}.csv"));
+        let mut args = vec!["align", s(&a), s(&b), "--anchors", s(&an), "-o", s(&p)];
+        let plot = d.path().join(format!("p{k}.svg"));
+        for x in v.iter() {
+            args.push(x);
+            if *x == "--plot" {
+                args.push(s(&plot));
+            }
+        }
+        let out = run(&args);
+        assert!(out.status.success(), "{v:?}: {}", String::from_utf8_lossy(&out.stderr));
+        // `score` re-validates the path (steps, spanning ends).
+        let sc = score(&p, &d.path().join("gt.csv"));
+        assert!(sc["frames"].as_u64().unwrap() > 100, "{v:?}");
+    }
+    assert!(std::fs::read_to_string(d.path().join("p9.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+}
+
+/// Runs a command expected to fail on bad input: exit code 2, one line on stderr containing
+/// every `want` fragment, and no output file left behind.
+fn expect_bad(args: &[&str], output: &Path, want: &[&str]) {
+    let out = run(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one-line error expected: {err}");
+    for w in want {
+        assert!(err.contains(w), "{args:?}: error {err:?} lacks {w:?}");
+    }
+    assert!(!output.exists(), "{args:?} left {}", output.display());
+    if let Some(dir) = output.parent() {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let name = e.unwrap().file_name();
+            assert!(
+                !name.to_string_lossy().ends_with(".tmp"),
+                "temporary file left: {name:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_input_gives_a_located_one_line_error_and_no_output() {
+    let d = tmp();
+    synth(d.path(), &["--seed", "3"]);
+    let dp = d.path();
+    let (a, b, an) = (dp.join("A.csv"), dp.join("B.csv"), dp.join("anchors.csv"));
+    let out = dp.join("out.csv");
+    let write = |name: &str, text: &str| {
+        let p = dp.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let align = |ta: &Path, tb: &Path, anchors: Option<&Path>, extra: &[&str], want: &[&str]| {
+        let mut args = vec!["align", s(ta), s(tb), "-o", s(&out)];
+        if let Some(x) = anchors {
+            args.push("--anchors");
+            args.push(s(x));
+        }
+        args.extend_from_slice(extra);
+        expect_bad(&args, &out, want);
+    };
+    let empty = write("empty.csv", "");
+    align(&empty, &b, Some(&an), &[], &["empty.csv:1:", "empty file"]);
+    let header = write("header.csv", "frame,u,v\n0,1,2\n");
+    align(&a, &header, Some(&an), &[], &["header.csv:1:", "header must be"]);
+    let nonnum = write("nonnum.csv", "frame,point,x,y\n0,point,1,2\n1,point,abc,3\n");
+    align(
+        &nonnum,
+        &b,
+        Some(&an),
+        &[],
+        &["nonnum.csv:3:", "x value 'abc' is not a number"],
+    );
+    let few = write("few.csv", "xa,ya,xb,yb\n1,2,3,4\n5,6,7,8\n9,1,2,3\n");
+    align(&a, &b, Some(&few), &[], &["few.csv", "at least 8"]);
+    let collinear: String = std::iter::once("xa,ya,xb,yb\n".to_string())
+        .chain((0..9).map(|k| format!("{},{},{},{}\n", 10 * k, 5 * k + 3, 7 * k * k, 3 * k)))
+        .collect();
+    let col = write("collinear.csv", &collinear);
+    align(
+        &a,
+        &b,
+        Some(&col),
+        &[],
+        &["collinear.csv", "degenerate anchors", "one line in view A"],
+    );
+    let mut rows: Vec<String> = std::fs::read_to_string(&an)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    rows[3] = rows[2].clone();
+    let rep = write("repeated.csv", &(rows.join("\n") + "\n"));
+    align(
+        &a,
+        &b,
+        Some(&rep),
+        &[],
+        &["repeated.csv", "degenerate anchors", "same point"],
+    );
+    let bad_anchor_value = write("badval.csv", "xa,ya,xb,yb\n1,2,3,oops\n");
+    align(
+        &a,
+        &b,
+        Some(&bad_anchor_value),
+        &[],
+        &["badval.csv:2:", "yb value 'oops'"],
+    );
+    let other = write(
+        "other.csv",
+        &std::fs::read_to_string(&b)
+            .unwrap()
+            .replace(",point,", ",hand,")
+            .replacen("frame,hand,", "frame,point,", 1),
+    );
+    align(
+        &a,
+        &other,
+        Some(&an),
+        &[],
+        &["share no point name", "'point'", "'hand'"],
+    );
+    let short: String = std::iter::once("frame,x,y\n".to_string())
+        .chain((0..30).map(|k| format!("{k},{},{}\n", 100 + k, 200 + 2 * k)))
+        .collect();
+    let short = write("short.csv", &short);
+    align(
+        &short,
+        &b,
+        Some(&an),
+        &["--pyramid", "3"],
+        &["sequence A has 30 frames, too short for a 3-level pyramid"],
+    );
+    align(&a, &b, None, &[], &["needs --anchors"]);
+    align(&a, &b, Some(&an), &["--method", "nope"], &["unknown --method 'nope'"]);
+    let missing = dp.join("does-not-exist.csv");
+    align(&missing, &b, Some(&an), &[], &["does-not-exist.csv"]);
+    let gap: String = std::iter::once("frame,x,y\n0,1,1\n".to_string())
+        .chain((1..=20).map(|k| format!("{k},,\n")))
+        .chain(std::iter::once("21,3,3\n".to_string()))
+        .collect();
+    let gap = write("gap.csv", &gap);
+    align(
+        &gap,
+        &b,
+        Some(&an),
+        &[],
+        &["gap.csv", "missing for 20 frames", "--max-gap"],
+    );
+    // The mapping is not written either when the alignment fails.
+    let map = dp.join("map.csv");
+    expect_bad(
+        &[
+            "align",
+            s(&empty),
+            s(&b),
+            "--anchors",
+            s(&an),
+            "-o",
+            s(&out),
+            "--mapping",
+            s(&map),
+        ],
+        &map,
+        &["empty.csv"],
+    );
+    // score rejects invalid paths.
+    let gt = dp.join("gt.csv");
+    let badpath = write("badpath.csv", "frame_a,frame_b,cost\n0,0,0\n2,1,0\n");
+    let hist = dp.join("h.png");
+    expect_bad(
+        &["score", s(&badpath), s(&gt), "--histogram", s(&hist)],
+        &hist,
+        &["badpath.csv:3:", "invalid path"],
+    );
+    let shortpath = write("shortpath.csv", "frame_a,frame_b,cost\n0,0,0\n1,1,0\n");
+    expect_bad(
+        &["score", s(&shortpath), s(&gt), "--histogram", s(&hist)],
+        &hist,
+        &[
+            "shortpath.csv",
+            "invalid path",
+            "must start at the first frames and end at the last",
+        ],
+    );
+    let backwards = write("backwards.csv", "frame_a,frame_b,cost\n0,0,0\n1,1,0\n1,0,0\n");
+    expect_bad(
+        &["score", s(&backwards), s(&gt)],
+        &hist,
+        &["backwards.csv:4:", "invalid path"],
+    );
+}
+
+#[test]
+fn score_output_and_eval_table_are_stable() {
+    let d = tmp();
+    synth(d.path(), &["--seed", "11", "--noise", "1"]);
+    let p = d.path().join("p.csv");
+    let out = run(&[
+        "align",
+        s(&d.path().join("A.csv")),
+        s(&d.path().join("B.csv")),
+        "--anchors",
+        s(&d.path().join("anchors.csv")),
+        "-o",
+        s(&p),
+    ]);
+    assert!(out.status.success());
+    let sc = run(&[
+        "score",
+        s(&p),
+        s(&d.path().join("gt.csv")),
+        "--histogram",
+        s(&d.path().join("h.png")),
+    ]);
+    assert!(sc.status.success());
+    golden("score_seed11_noise1.json", &String::from_utf8_lossy(&sc.stdout));
+    assert!(d.path().join("h.png").exists());
+    let motions = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions");
+    let ev = run(&[
+        "eval",
+        "--seeds",
+        "2",
+        "--noise",
+        "0,1",
+        "--methods",
+        "rank,euclidean,rank+eq6+pyr3seed",
+        "--motions",
+        s(&motions),
+    ]);
+    assert!(ev.status.success(), "{}", String::from_utf8_lossy(&ev.stderr));
+    golden("eval_small.md", &String::from_utf8_lossy(&ev.stdout));
+}
+
+#[test]
+fn demo_runs_on_bundled_data() {
+    let d = tmp();
+    let out = run(&["demo", "-o", s(d.path())]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in [
+        "A.csv",
+        "B.csv",
+        "anchors.csv",
+        "gt.csv",
+        "path_default.csv",
+        "cost_default.png",
+        "errors_default.png",
+        "score_default.json",
+        "summary.md",
+    ] {
+        assert!(d.path().join(f).exists(), "demo did not write {f}");
+    }
+}
