@@ -19,8 +19,12 @@ fn track(n: usize, phase: f64) -> Sequence {
 }
 
 fn anchors() -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-    let a = (0..8).map(|k| [(k as f64 * 1.3).sin(), (k as f64 * 0.7).cos()]).collect();
-    let b = (0..8).map(|k| [(k as f64 * 1.1).cos(), (k as f64 * 2.1).sin()]).collect();
+    let a = (0..8)
+        .map(|k| [(k as f64 * 1.3).sin(), (k as f64 * 0.7).cos()])
+        .collect();
+    let b = (0..8)
+        .map(|k| [(k as f64 * 1.1).cos(), (k as f64 * 2.1).sin()])
+        .collect();
     (a, b)
 }
 
@@ -31,7 +35,9 @@ fn rank_kernel(c: &mut Criterion) {
     let cost = RankCost::new(&a, &b, &aa, &ab).unwrap();
     let pairs: Vec<_> = aa.iter().copied().zip(ab.iter().copied()).collect();
     let mut g = c.benchmark_group("rank_cell");
-    g.bench_function("moment_eigen", |bch| bch.iter(|| black_box(cost.cost(black_box(10), black_box(20)))));
+    g.bench_function("moment_eigen", |bch| {
+        bch.iter(|| black_box(cost.cost(black_box(10), black_box(20))))
+    });
     g.bench_function("reference_svd", |bch| {
         bch.iter(|| black_box(rank_cost_reference(&pairs, &[(a.frame(10)[0], b.frame(20)[0], 1.0)])))
     });
