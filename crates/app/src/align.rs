@@ -32,6 +32,10 @@ pub enum Method {
     Fmatrix,
     /// The best linear warp `a·i + b` under the rank cost.
     Linear,
+    /// Beyond the paper: DTW on the robust Sampson cost with the epipolar geometry re-estimated
+    /// from the path until it stops changing, a temporal prior, and sub-frame timing; works
+    /// without anchors when frames have several points. The default.
+    Epipolar,
 }
 
 impl Method {
@@ -42,6 +46,7 @@ impl Method {
             Method::Euclidean => "euclidean",
             Method::Fmatrix => "fmatrix",
             Method::Linear => "linear",
+            Method::Epipolar => "epipolar",
         }
     }
 
@@ -52,6 +57,7 @@ impl Method {
             "euclidean" => Method::Euclidean,
             "fmatrix" => Method::Fmatrix,
             "linear" => Method::Linear,
+            "epipolar" => Method::Epipolar,
             _ => return None,
         })
     }
@@ -76,6 +82,8 @@ pub struct AlignOptions {
     pub band: Option<f64>,
     /// Step weights and penalty.
     pub weights: StepWeights,
+    /// Temporal prior of `epipolar`: penalty `κ c²` per non-diagonal step (`c` = noise scale).
+    pub prior: f64,
 }
 
 /// The pyramid's default search radius: two frames either side of the propagated path absorbs
@@ -83,11 +91,10 @@ pub struct AlignOptions {
 pub const DEFAULT_PYRAMID_RADIUS: usize = 2;
 
 impl Default for AlignOptions {
-    /// The project's default: the rank cost of eq. 5 on normalised coordinates (see the README's
-    /// evaluation table for why this variant is the default).
+    /// The project's default: `epipolar` (see the README's evaluation table for why).
     fn default() -> Self {
         Self {
-            method: Method::Rank,
+            method: Method::Epipolar,
             normalize: true,
             accumulate: false,
             pyramid: 1,
@@ -95,6 +102,7 @@ impl Default for AlignOptions {
             pyramid_seed: false,
             band: None,
             weights: StepWeights::default(),
+            prior: viewsync_core::epipolar::DEFAULT_PENALTY,
         }
     }
 }
@@ -120,6 +128,9 @@ impl AlignOptions {
         if let Some(b) = self.band {
             s.push_str(&format!("+band{b}"));
         }
+        if self.method == Method::Epipolar && self.prior != viewsync_core::epipolar::DEFAULT_PENALTY {
+            s.push_str(&format!("+prior{}", self.prior));
+        }
         s
     }
 }
@@ -139,8 +150,30 @@ pub struct AlignOutput {
     pub shape: (usize, usize),
     /// The linear warp, for `linear`.
     pub linear: Option<LinearWarp>,
-    /// The per-frame mapping A → B (mean B frame over the path's cells of each A frame).
+    /// The per-frame mapping A → B: sub-frame for `epipolar`, else the mean B frame over the
+    /// path's cells of each A frame.
     pub mapping: Mapping,
+    /// The estimated geometry, for `epipolar`.
+    pub geometry: Option<Geometry>,
+}
+
+/// What `epipolar` estimated besides the path.
+#[derive(Debug, Clone)]
+pub struct Geometry {
+    /// The fundamental matrix, pixels, `ãᵀ F b̃ = 0` (a in A, b in B), unit Frobenius norm.
+    pub f: nalgebra::Matrix3<f64>,
+    /// Fraction of the path's point pairs within 3 noise scales of their epipolar lines.
+    pub inlier_ratio: f64,
+    /// Estimated noise scale, px.
+    pub scale_px: f64,
+    /// Scale of the DTW cost (residuals at integer frames), px.
+    pub cell_scale_px: f64,
+    /// Alternations until the path stopped changing.
+    pub iterations: usize,
+    /// Overall confidence in 0..1: the inlier ratio discounted when the residual scale is large
+    /// against the image (`exp(−(c / 5 px)²)`): a path with most pairs well inside a few pixels of
+    /// their epipolar lines is trustworthy.
+    pub confidence: f64,
 }
 
 impl AlignOutput {
@@ -160,6 +193,17 @@ impl AlignOutput {
         );
         if let Some(w) = self.linear {
             s.push_str(&format!(" slope={:.4} offset={:.2}", w.a, w.b));
+        }
+        if let Some(g) = &self.geometry {
+            let f: Vec<String> = g.f.transpose().iter().map(|v| format!("{v:.6e}")).collect();
+            s.push_str(&format!(
+                " inlier_ratio={:.3} noise_scale_px={:.3} iterations={} confidence={:.3} F=[{}]",
+                g.inlier_ratio,
+                g.scale_px,
+                g.iterations,
+                g.confidence,
+                f.join(",")
+            ));
         }
         s
     }
@@ -244,7 +288,13 @@ fn list(v: &[String]) -> String {
 /// Aligns B to A.
 pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOptions) -> Result<AlignOutput, AppError> {
     let prep = prepare(a, b, anchors, opts.normalize)?;
-    let (alignment, linear) = align_prepared(&prep, opts)?;
+    let (alignment, linear, geometry, sub) = if opts.method == Method::Epipolar {
+        let (al, g, sub) = align_epipolar(&prep, opts)?;
+        (al, None, Some(g), Some(sub))
+    } else {
+        let (al, lin) = align_prepared(&prep, opts)?;
+        (al, lin, None, None)
+    };
     let rows = alignment
         .path
         .iter()
@@ -255,7 +305,13 @@ pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOption
             cost: c,
         })
         .collect::<Vec<_>>();
-    let mapping = mapping_from_rows(&rows);
+    let mapping = match sub {
+        Some(times) => Mapping {
+            frame_a: a.frames.clone(),
+            frame_b: times.iter().map(|t| frame_at(&b.frames, *t)).collect(),
+        },
+        None => mapping_from_rows(&rows),
+    };
     Ok(AlignOutput {
         options: opts.clone(),
         alignment,
@@ -264,7 +320,100 @@ pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOption
         shape: (a.len(), b.len()),
         linear,
         mapping,
+        geometry,
     })
+}
+
+/// The frame number at fractional index `t` (frame numbers may not start at 0 or be contiguous).
+fn frame_at(frames: &[i64], t: f64) -> f64 {
+    let k = (t.floor() as usize).min(frames.len().saturating_sub(2));
+    if frames.len() < 2 {
+        return frames.first().copied().unwrap_or(0) as f64;
+    }
+    let u = t - k as f64;
+    frames[k] as f64 + u * (frames[k + 1] - frames[k]) as f64
+}
+
+/// With fewer points per frame than this, anchors are required: F needs correspondences from
+/// somewhere, and 5 points over a few dozen frames give enough to start from a guessed warp.
+pub const MIN_POINTS_ANCHOR_FREE: usize = 5;
+/// Slopes (relative to the uniform warp) of the candidate starting warps without anchors.
+pub const START_SLOPES: [f64; 3] = [1.0, 0.8, 1.25];
+/// Scale (px) of the robust fit of F to a guessed warp: wide, since the guess may be frames off.
+const START_SCALE_PX: f64 = 10.0;
+/// Truncation (px) of the objective that compares refinements from different starts.
+const OBJECTIVE_TAU_PX: f64 = 6.0;
+
+/// `epipolar`: robust alignment with the geometry refined from the path.
+pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Geometry, Vec<f64>), AppError> {
+    use viewsync_core::epipolar::{refine, RefineOptions};
+    use viewsync_core::geometry::fit_fundamental_robust;
+    let (a, b) = (&prep.a_px, &prep.b_px);
+    let (n, m) = (a.len(), b.len());
+    if opts.pyramid > 1 || opts.accumulate {
+        return Err(AppError::Input(
+            "--pyramid and --accumulate apply to method rank, not epipolar".into(),
+        ));
+    }
+    let anchors: Vec<([f64; 2], [f64; 2])> = prep
+        .anchors_px
+        .as_ref()
+        .map(|an| an.a.iter().copied().zip(an.b.iter().copied()).collect())
+        .unwrap_or_default();
+    let ropts = RefineOptions {
+        penalty: opts.prior,
+        window: match opts.band {
+            Some(r) => Some(Window::sakoe_chiba(n, m, r)?),
+            None => None,
+        },
+        ..RefineOptions::default()
+    };
+    let starts: Vec<nalgebra::Matrix3<f64>> = if !anchors.is_empty() {
+        vec![eight_point(&anchors)?]
+    } else {
+        if prep.points.len() < MIN_POINTS_ANCHOR_FREE {
+            return Err(AppError::Input(format!(
+                "method epipolar without --anchors needs at least {MIN_POINTS_ANCHOR_FREE} points per frame shared by both tracks (they share {})",
+                prep.points.len()
+            )));
+        }
+        START_SLOPES
+            .iter()
+            .map(|&s| {
+                let nominal = if n > 1 { (m - 1) as f64 / (n - 1) as f64 } else { 0.0 };
+                let times: Vec<f64> = (0..n).map(|i| (i as f64 * nominal * s).min((m - 1) as f64)).collect();
+                let mut pairs = Vec::new();
+                for (i, &t) in times.iter().enumerate() {
+                    for p in 0..a.n_points() {
+                        let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
+                        if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                            pairs.push((pa, pb));
+                        }
+                    }
+                }
+                let prior = vec![1.0; pairs.len()];
+                fit_fundamental_robust(&pairs, &prior, None, START_SCALE_PX).0
+            })
+            .collect()
+    };
+    let mut best: Option<viewsync_core::epipolar::Refined> = None;
+    for f0 in starts {
+        let r = refine(a, b, &anchors, f0, &ropts, OBJECTIVE_TAU_PX)?;
+        if best.as_ref().is_none_or(|b| r.objective < b.objective) {
+            best = Some(r);
+        }
+    }
+    let r = best.expect("at least one start");
+    let confidence = r.inlier_ratio * (-(r.scale_px / 5.0).powi(2)).exp();
+    let g = Geometry {
+        f: r.f,
+        inlier_ratio: r.inlier_ratio,
+        scale_px: r.scale_px,
+        cell_scale_px: r.cell_scale_px,
+        iterations: r.iterations,
+        confidence,
+    };
+    Ok((r.alignment, g, r.times))
 }
 
 /// The per-A-frame mapping of a path: the mean B frame over the path's cells at each A frame.
@@ -288,7 +437,7 @@ pub fn mapping_from_rows(rows: &[PathRow]) -> Mapping {
 fn needs_anchors(prep: &Prepared, opts: &AlignOptions) -> Result<(), AppError> {
     let has = prep.anchors_px.is_some();
     match opts.method {
-        Method::Euclidean => Ok(()),
+        Method::Euclidean | Method::Epipolar => Ok(()),
         Method::Fmatrix if !has => Err(AppError::Input(
             "method fmatrix estimates F from the anchors: give --anchors ANCHORS.csv".into(),
         )),
@@ -348,7 +497,9 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
                     }
                     dtw_path_dependent(&c, &dopts)?
                 }
-                Method::Rank | Method::Linear => dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?,
+                Method::Rank | Method::Linear | Method::Epipolar => {
+                    dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?
+                }
             })
         };
     // Euclidean and Sampson costs are in pixels; the rank cost on normalised coordinates.

@@ -24,6 +24,10 @@ pub enum Suite {
     Curve,
     /// One joint of a motion-capture clip.
     MocapJoint,
+    /// Five joints (head, wrists, ankles) of a clip, with anchors.
+    Joints5,
+    /// All 18 joints of a clip, without anchors.
+    Joints18NoAnchors,
 }
 
 impl Suite {
@@ -32,9 +36,31 @@ impl Suite {
         match self {
             Suite::Curve => "curve",
             Suite::MocapJoint => "mocap-joint",
+            Suite::Joints5 => "joints5",
+            Suite::Joints18NoAnchors => "joints18-noanchors",
         }
     }
+
+    /// Parses a suite name.
+    pub fn parse(s: &str) -> Option<Self> {
+        [
+            Suite::Curve,
+            Suite::MocapJoint,
+            Suite::Joints5,
+            Suite::Joints18NoAnchors,
+        ]
+        .into_iter()
+        .find(|x| x.name() == s)
+    }
+
+    /// Whether the aligner is given the anchors.
+    pub fn uses_anchors(self) -> bool {
+        self != Suite::Joints18NoAnchors
+    }
 }
+
+/// The five joints of the `joints5` suite: what a coach would mark.
+pub const FIVE_JOINTS: [&str; 5] = ["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"];
 
 /// Parses a method label as printed in tables: `rank`, `rank+eq6`, `rank+raw`, `rank+pyr3`,
 /// `rank+eq6+pyr3seed`, `euclidean`, `fmatrix`, `linear`, with `+bandR` for a band.
@@ -58,6 +84,7 @@ pub fn parse_label(label: &str) -> Option<AlignOptions> {
                 o.pyramid_seed = seed;
             }
             _ if p.starts_with("band") => o.band = Some(p[4..].parse().ok()?),
+            _ if p.starts_with("prior") => o.prior = p[5..].parse().ok()?,
             _ => return None,
         }
     }
@@ -92,6 +119,8 @@ pub struct EvalConfig {
     pub methods: Vec<String>,
     /// Folder of `*.csv` motion clips.
     pub motions_dir: PathBuf,
+    /// Give the aligners noise-free anchors (tracks stay noisy): the ceiling with exact geometry.
+    pub exact_anchors: bool,
 }
 
 /// The score of one method on one case.
@@ -107,8 +136,10 @@ pub struct CaseResult {
     pub case: String,
     /// Method label.
     pub method: String,
-    /// Scores, or the error message when the method failed.
+    /// Scores of the path, or the error message when the method failed.
     pub score: Result<Score, String>,
+    /// Scores of the sub-frame mapping (`--mapping`).
+    pub mapping_score: Option<Score>,
     /// Per-frame absolute errors.
     #[serde(skip)]
     pub errors: Vec<f64>,
@@ -135,6 +166,10 @@ pub struct Row {
     pub within_2_median: f64,
     /// Median over seeds of the mean absolute error.
     pub mae_median: f64,
+    /// Median over seeds of the mapping's % within 1 frame.
+    pub mapping_within_1_median: f64,
+    /// Median over seeds of the mapping's mean absolute error.
+    pub mapping_mae_median: f64,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -179,6 +214,21 @@ pub fn case_options(
     let pause = seed % 2 == 1;
     let (name, source) = match suite {
         Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
+        Suite::Joints5 | Suite::Joints18NoAnchors => {
+            let (clip, motion) = &clips[(seed as usize) % clips.len()];
+            let points = if suite == Suite::Joints5 {
+                FIVE_JOINTS.map(String::from).to_vec()
+            } else {
+                Vec::new()
+            };
+            (
+                format!("{clip}/{}", suite.name()),
+                Source::Motion {
+                    motion: motion.clone(),
+                    points,
+                },
+            )
+        }
         Suite::MocapJoint => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
             let joint = MOCAP_JOINTS[(seed as usize / clips.len()) % MOCAP_JOINTS.len()];
@@ -215,7 +265,7 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                 .ok_or_else(|| AppError::Input(format!("unknown method label '{m}'")))
         })
         .collect::<Result<_, _>>()?;
-    let clips = if cfg.suites.contains(&Suite::MocapJoint) {
+    let clips = if cfg.suites.iter().any(|&s| s != Suite::Curve) {
         load_clips(&cfg.motions_dir)?
     } else {
         Vec::new()
@@ -235,20 +285,29 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
         .par_iter()
         .map(|&(suite, noise, seed)| {
             let (name, opts) = case_options(suite, seed, noise, cfg.noise_units, &clips);
-            let case = synthesize(&opts)?;
+            let mut case = synthesize(&opts)?;
+            if cfg.exact_anchors {
+                let clean = synthesize(&SynthOptions {
+                    noise: 0.0,
+                    ..opts.clone()
+                })?;
+                case.anchors = clean.anchors;
+            }
             let out = methods
                 .iter()
                 .map(|(label, o)| {
-                    let r = align(&case.a, &case.b, Some(&case.anchors), o)
+                    let anchors = suite.uses_anchors().then_some(&case.anchors);
+                    let r = align(&case.a, &case.b, anchors, o)
                         .and_then(|al| {
                             let s = score_path(&al.rows, &case.truth)?;
+                            let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                             let e = crate::score::errors(&al.mapping, &case.truth)?;
-                            Ok((s, e))
+                            Ok((s, ms, e))
                         })
                         .map_err(|e| e.to_string());
-                    let (score, errors) = match r {
-                        Ok((s, e)) => (Ok(s), e),
-                        Err(e) => (Err(e), Vec::new()),
+                    let (score, mapping_score, errors) = match r {
+                        Ok((s, ms, e)) => (Ok(s), Some(ms), e),
+                        Err(e) => (Err(e), None, Vec::new()),
                     };
                     CaseResult {
                         suite: suite.name(),
@@ -257,6 +316,7 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                         case: name.clone(),
                         method: label.clone(),
                         score,
+                        mapping_score,
                         errors,
                     }
                 })
@@ -283,6 +343,16 @@ pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
                 let mut w1: Vec<f64> = ok.iter().map(|s| s.within_1).collect();
                 let mut w2: Vec<f64> = ok.iter().map(|s| s.within_2).collect();
                 let mut mae: Vec<f64> = ok.iter().map(|s| s.mean_abs_error).collect();
+                let mut mw1: Vec<f64> = cell
+                    .iter()
+                    .filter_map(|r| r.mapping_score.as_ref())
+                    .map(|s| s.within_1)
+                    .collect();
+                let mut mmae: Vec<f64> = cell
+                    .iter()
+                    .filter_map(|r| r.mapping_score.as_ref())
+                    .map(|s| s.mean_abs_error)
+                    .collect();
                 let mean1 = if w1.is_empty() {
                     f64::NAN
                 } else {
@@ -298,6 +368,8 @@ pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
                     within_1_mean: mean1,
                     within_2_median: median(&mut w2),
                     mae_median: median(&mut mae),
+                    mapping_within_1_median: median(&mut mw1),
+                    mapping_mae_median: median(&mut mmae),
                 });
             }
         }
@@ -312,7 +384,7 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
         NoiseUnits::Normalized => "norm",
     };
     let mut s = format!(
-        "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) |\n|---|---|---|---|---|---|---|---|\n"
+        "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) | mapping ≤1 frame, median % | mapping MAE median |\n|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let failed = if r.failed > 0 {
@@ -321,7 +393,7 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+            "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.3} |\n",
             r.suite,
             r.noise,
             r.method,
@@ -330,7 +402,9 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
             r.within_1_median,
             r.within_1_mean,
             r.within_2_median,
-            r.mae_median
+            r.mae_median,
+            r.mapping_within_1_median,
+            r.mapping_mae_median
         ));
     }
     s

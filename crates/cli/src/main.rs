@@ -60,9 +60,10 @@ struct AlignArgs {
     /// Static correspondences between the views (xa,ya,xb,yb; at least 8).
     #[arg(long)]
     anchors: Option<PathBuf>,
-    /// Local cost: rank (default), euclidean, fmatrix, linear.
-    #[arg(long, default_value = "rank")]
-    method: String,
+    /// Local cost: epipolar (the default, the best measured), rank (the paper's), euclidean,
+    /// fmatrix, linear.
+    #[arg(long)]
+    method: Option<String>,
     /// Output alignment CSV (frame_a,frame_b,cost).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -105,15 +106,24 @@ struct Tuning {
     /// Step weights diagonal,a_step,b_step (a_step: A advances while B waits).
     #[arg(long, value_name = "D,A,B", default_value = "1,1,1")]
     weights: String,
-    /// Additive penalty on each non-diagonal step.
+    /// Additive penalty on each non-diagonal step (rank, euclidean, fmatrix).
     #[arg(long, default_value_t = 0.0)]
     penalty: f64,
+    /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
+    #[arg(long, value_name = "K", default_value_t = viewsync_core::epipolar::DEFAULT_PENALTY)]
+    prior: f64,
 }
 
 impl Tuning {
-    fn options(&self, method: &str) -> Result<AlignOptions> {
-        let method = Method::parse(method)
-            .with_context(|| format!("unknown --method '{method}': use rank, euclidean, fmatrix or linear"))?;
+    fn options(&self, method: Option<&str>) -> Result<AlignOptions> {
+        let method = match method {
+            None => AlignOptions::default().method,
+            Some(m) => Method::parse(m)
+                .with_context(|| format!("unknown --method '{m}': use epipolar, rank, euclidean, fmatrix or linear"))?,
+        };
+        if !(self.prior.is_finite() && self.prior >= 0.0) {
+            bail!("--prior must be a finite number >= 0, got {}", self.prior);
+        }
         let w: Vec<f64> = self
             .weights
             .split(',')
@@ -136,6 +146,7 @@ impl Tuning {
                 b_step: w[2],
                 penalty: self.penalty,
             },
+            prior: self.prior,
         })
     }
 }
@@ -187,7 +198,8 @@ struct ScoreArgs {
 
 #[derive(Args)]
 struct EvalArgs {
-    /// Case families: curve, mocap-joint.
+    /// Case families: curve, mocap-joint (one joint, anchors), joints5 (head, wrists, ankles,
+    /// anchors), joints18-noanchors (all 18 joints, no anchors).
     #[arg(long, value_delimiter = ',', default_value = "curve,mocap-joint")]
     suite: Vec<String>,
     /// Noise levels (px, or normalised units with --paper).
@@ -209,6 +221,9 @@ struct EvalArgs {
     /// Also write every case's scores as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Noise-free anchors for the aligners (tracks stay noisy): the ceiling with exact geometry.
+    #[arg(long)]
+    exact_anchors: bool,
 }
 
 #[derive(Args)]
@@ -261,7 +276,7 @@ fn note_filled(file: &Path, filled: &[viewsync_io::track::FilledGap]) {
 }
 
 fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
-    let opts = args.tuning.options(&args.method)?;
+    let opts = args.tuning.options(args.method.as_deref())?;
     let topts = TrackOptions { max_gap: args.max_gap };
     let la = load_track(&args.a, &topts)?;
     let lb = load_track(&args.b, &topts)?;
@@ -284,7 +299,7 @@ fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
 }
 
 /// The cost matrix behind the plot: the method's own path-independent cost (eq. 5 for rank,
-/// also when the path was found with eq. 6).
+/// also when the path was found with eq. 6; the final F's robust Sampson cost for epipolar).
 pub(crate) fn draw_alignment_plot(
     file: &Path,
     a: &viewsync_io::track::Track,
@@ -313,6 +328,13 @@ pub(crate) fn draw_alignment_plot(
         }
         Method::Rank | Method::Linear => {
             CostMatrix::from_cost(&RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?)
+        }
+        Method::Epipolar => {
+            let g = out.geometry.as_ref().context("epipolar output without geometry")?;
+            let tau = viewsync_core::epipolar::TAU_SCALES * g.cell_scale_px;
+            CostMatrix::from_cost(&viewsync_core::cost::RobustSampson::new(
+                &prep.a_px, &prep.b_px, g.f, tau,
+            )?)
         }
     };
     let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());
@@ -396,10 +418,10 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
     let suites: Vec<Suite> = args
         .suite
         .iter()
-        .map(|s| match s.as_str() {
-            "curve" => Ok(Suite::Curve),
-            "mocap-joint" | "mocap" => Ok(Suite::MocapJoint),
-            _ => bail!("unknown --suite '{s}': use curve or mocap-joint"),
+        .map(|s| {
+            Suite::parse(s).with_context(|| {
+                format!("unknown --suite '{s}': use curve, mocap-joint, joints5 or joints18-noanchors")
+            })
         })
         .collect::<Result<_>>()?;
     let cfg = if args.paper {
@@ -414,6 +436,7 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
                     .to_vec()
             }),
             motions_dir: args.motions,
+            exact_anchors: args.exact_anchors,
         }
     } else {
         EvalConfig {
@@ -425,6 +448,7 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
                 .methods
                 .unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
             motions_dir: args.motions,
+            exact_anchors: args.exact_anchors,
         }
     };
     let bar = if std::io::stderr().is_terminal() {

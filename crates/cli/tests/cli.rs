@@ -81,16 +81,38 @@ fn noise_free_curve_aligns_within_one_frame() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let summary = String::from_utf8_lossy(&out.stdout);
         assert!(
-            summary.starts_with("method=rank ") && summary.contains("path_length=") && summary.contains("total_cost="),
+            summary.starts_with("method=epipolar ")
+                && summary.contains("path_length=")
+                && summary.contains("total_cost=")
+                && summary.contains("inlier_ratio=")
+                && summary.contains("F=["),
             "{summary}"
         );
         let sc = score(&p, &d.path().join("gt.csv"));
-        assert!(sc["within_1"].as_f64().unwrap() >= 99.0, "seed {seed}: {sc}");
+        // A pause of B makes one or two frames of A ambiguous by several frames: allow 2 %.
+        assert!(sc["within_1"].as_f64().unwrap() >= 98.0, "seed {seed}: {sc}");
         assert!(sc["kendall_tau"].as_f64().unwrap() > 0.99);
         // The mapping scores the same way.
         let out = run(&["score", "--mapping", s(&m), s(&d.path().join("gt.csv"))]);
         assert!(out.status.success());
         assert!(std::fs::metadata(d.path().join("plot.png")).unwrap().len() > 10_000);
+        // The paper's method, explicitly, is as good without noise.
+        let pr = d.path().join("pr.csv");
+        let out = run(&[
+            "align",
+            s(&d.path().join("A.csv")),
+            s(&d.path().join("B.csv")),
+            "--anchors",
+            s(&d.path().join("anchors.csv")),
+            "--method",
+            "rank",
+            "-o",
+            s(&pr),
+        ]);
+        assert!(out.status.success());
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with("method=rank "));
+        let sr = score(&pr, &d.path().join("gt.csv"));
+        assert!(sr["within_1"].as_f64().unwrap() >= 98.0, "seed {seed}: {sr}");
         // Euclidean is far worse on the same case.
         let pe = d.path().join("pe.csv");
         let out = run(&[
@@ -262,10 +284,17 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
         &short,
         &b,
         Some(&an),
-        &["--pyramid", "3"],
+        &["--method", "rank", "--pyramid", "3"],
         &["sequence A has 30 frames, too short for a 3-level pyramid"],
     );
-    align(&a, &b, None, &[], &["needs --anchors"]);
+    align(
+        &a,
+        &b,
+        None,
+        &[],
+        &["without --anchors needs at least 5 points per frame"],
+    );
+    align(&a, &b, None, &["--method", "rank"], &["method rank needs --anchors"]);
     align(&a, &b, Some(&an), &["--method", "nope"], &["unknown --method 'nope'"]);
     let missing = dp.join("does-not-exist.csv");
     align(&missing, &b, Some(&an), &[], &["does-not-exist.csv"]);

@@ -94,6 +94,144 @@ impl LocalCost for CostMatrix {
     }
 }
 
+/// The robust epipolar cost: the weighted mean over the points present in both frames of the
+/// truncated squared Sampson distance `min(d², τ²)` (pixels²) under a fixed `F`. Truncation keeps
+/// one bad point (a glitch, an occlusion) from vetoing an otherwise good match.
+#[derive(Debug, Clone)]
+pub struct RobustSampson<'a> {
+    a: &'a Sequence,
+    b: &'a Sequence,
+    f: Matrix3<f64>,
+    tau2: f64,
+}
+
+impl<'a> RobustSampson<'a> {
+    /// The cost for `ãᵀ F b̃ = 0`, truncated at `tau` pixels.
+    pub fn new(a: &'a Sequence, b: &'a Sequence, f: Matrix3<f64>, tau: f64) -> Result<Self, CoreError> {
+        check_sequences(a, b)?;
+        if !(tau.is_finite() && tau > 0.0) {
+            return Err(CoreError::InvalidOption(format!("truncation must be > 0, got {tau}")));
+        }
+        Ok(Self {
+            a,
+            b,
+            f,
+            tau2: tau * tau,
+        })
+    }
+}
+
+impl LocalCost for RobustSampson<'_> {
+    fn shape(&self) -> (usize, usize) {
+        (self.a.len(), self.b.len())
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        mean_over_points(self.a, self.b, i, j, |p, q| {
+            let d = sampson(&self.f, p, q);
+            (d * d).min(self.tau2)
+        })
+    }
+}
+
+/// The sub-frame epipolar cost: for each point, the distance (pixels of B) from B's trajectory
+/// over the half-frame interval `[j − ½, j + ½]` (a segment between interpolated positions) to
+/// the epipolar line `l = Fᵀã_i` of A's point, zero when the segment crosses the line; the cell
+/// cost is the weighted mean over points of its truncated square `min(d², τ²)`.
+///
+/// Unlike the distance at B's integer frame, this is ~0 at the true correspondence whatever the
+/// fractional timing, so an F that fits the motion is not penalised for the frame rate — which is
+/// what makes the cost usable to *estimate* F (see [`crate::epipolar`]).
+#[derive(Debug, Clone)]
+pub struct SegmentEpipolar {
+    n: usize,
+    m: usize,
+    points: usize,
+    /// Unit-normal epipolar lines in B of every (frame of A, point); NaN when missing.
+    lines: Vec<[f64; 3]>,
+    /// Segment ends in B of every (frame of B, point).
+    segments: Vec<([f64; 2], [f64; 2])>,
+    wa: Vec<f64>,
+    wb: Vec<f64>,
+    tau2: f64,
+}
+
+impl SegmentEpipolar {
+    /// The cost for `ãᵀ F b̃ = 0` (pixels), truncated at `tau` pixels.
+    pub fn new(a: &Sequence, b: &Sequence, f: &Matrix3<f64>, tau: f64) -> Result<Self, CoreError> {
+        check_sequences(a, b)?;
+        if !(tau.is_finite() && tau > 0.0) {
+            return Err(CoreError::InvalidOption(format!("truncation must be > 0, got {tau}")));
+        }
+        let np = a.n_points();
+        let ft = f.transpose();
+        let lines = a
+            .coords()
+            .iter()
+            .map(|p| {
+                let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                let nrm = l[0].hypot(l[1]);
+                if p[0].is_finite() && p[1].is_finite() && nrm > 0.0 {
+                    [l[0] / nrm, l[1] / nrm, l[2] / nrm]
+                } else {
+                    [f64::NAN; 3]
+                }
+            })
+            .collect();
+        let m = b.len();
+        let mut segments = Vec::with_capacity(m * np);
+        for j in 0..m {
+            for p in 0..np {
+                let lo = (j as f64 - 0.5).max(0.0);
+                let hi = (j as f64 + 0.5).min((m - 1) as f64);
+                segments.push((b.interpolate(p, lo), b.interpolate(p, hi)));
+            }
+        }
+        Ok(Self {
+            n: a.len(),
+            m,
+            points: np,
+            lines,
+            segments,
+            wa: a.weights().to_vec(),
+            wb: b.weights().to_vec(),
+            tau2: tau * tau,
+        })
+    }
+}
+
+impl LocalCost for SegmentEpipolar {
+    fn shape(&self) -> (usize, usize) {
+        (self.n, self.m)
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        let np = self.points;
+        let mut s = 0.0;
+        let mut wsum = 0.0;
+        for p in 0..np {
+            let l = self.lines[i * np + p];
+            let (s0, s1) = self.segments[j * np + p];
+            let d0 = l[0] * s0[0] + l[1] * s0[1] + l[2];
+            let d1 = l[0] * s1[0] + l[1] * s1[1] + l[2];
+            if !(d0.is_finite() && d1.is_finite()) {
+                continue;
+            }
+            let d = if (d0 <= 0.0) != (d1 <= 0.0) {
+                0.0
+            } else {
+                d0.abs().min(d1.abs())
+            };
+            let w = self.wa[i * np + p] * self.wb[j * np + p];
+            s += w * (d * d).min(self.tau2);
+            wsum += w;
+        }
+        if wsum > 0.0 {
+            s / wsum
+        } else {
+            0.0
+        }
+    }
+}
+
 pub(crate) fn check_sequences(a: &Sequence, b: &Sequence) -> Result<(), CoreError> {
     if a.is_empty() {
         return Err(CoreError::EmptySequence("A"));

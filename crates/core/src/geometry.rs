@@ -8,6 +8,9 @@
 use crate::CoreError;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
+/// A correspondence `a ↔ b` (view A, view B).
+pub type Pair = ([f64; 2], [f64; 2]);
+
 /// 9×9 matrices: moment matrices `MᵀM` of observation matrices.
 pub type Matrix9 = SMatrix<f64, 9, 9>;
 
@@ -218,6 +221,94 @@ pub fn eight_point_unchecked(pairs: &[([f64; 2], [f64; 2])]) -> Matrix3<f64> {
     }
 }
 
+/// Weighted normalised eight-point fit: `f` minimises `Σ w_k (ã_kᵀ F b̃_k)²` over unit `f` in
+/// Hartley-normalised coordinates, rank 2 enforced, returned in the input coordinates with unit
+/// Frobenius norm. Needs ≥ 8 pairs with non-zero weight in general position (not checked).
+pub fn fit_fundamental_weighted(pairs: &[([f64; 2], [f64; 2])], weights: &[f64]) -> Matrix3<f64> {
+    let na = Normalizer::hartley(pairs.iter().map(|p| &p.0));
+    let nb = Normalizer::hartley(pairs.iter().map(|p| &p.1));
+    let mut mm = Matrix9::zeros();
+    for (&(a, b), &w) in pairs.iter().zip(weights) {
+        if w > 0.0 {
+            add_outer(&mut mm, &epipolar_row(na.apply(a), nb.apply(b)), w);
+        }
+    }
+    let f = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, mm.as_slice()));
+    let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
+    let f = na.matrix().transpose() * enforce_rank2(&fhat) * nb.matrix();
+    let n = f.norm();
+    if n > 0.0 {
+        f / n
+    } else {
+        f
+    }
+}
+
+/// Iterations of [`fit_fundamental_robust`]: the Sampson reweighting converges in a handful.
+pub const IRLS_ITERATIONS: usize = 8;
+
+/// Robust fundamental matrix by iteratively reweighted least squares.
+///
+/// Each iteration weighs pair `k` by `prior_k · ψ(d_k) / g_k`, where `d_k` is the Sampson
+/// distance (pixels) under the previous estimate, `g_k` the squared gradient norm that turns
+/// the algebraic residual into the Sampson distance (so the fit approximates the geometric
+/// error, Torr & Murray), and `ψ(d) = 1 / (1 + (d/c)²)` the Cauchy weight with scale `c`
+/// pixels, which makes gross outliers (tracker glitches) count for almost nothing; the second
+/// half of the iterations drops pairs beyond `3c`.
+/// Returns the estimate and the final per-pair Sampson distances.
+pub fn fit_fundamental_robust(
+    pairs: &[([f64; 2], [f64; 2])],
+    prior: &[f64],
+    init: Option<Matrix3<f64>>,
+    scale_px: f64,
+) -> (Matrix3<f64>, Vec<f64>) {
+    let mut f = init.unwrap_or_else(|| fit_fundamental_weighted(pairs, prior));
+    let c2 = (scale_px * scale_px).max(1e-12);
+    let mut w = vec![0.0; pairs.len()];
+    for it in 0..IRLS_ITERATIONS {
+        // The last iterations drop pairs beyond 3 scales outright: Cauchy weights alone still
+        // let many gross outliers pull the estimate by a fraction of a pixel.
+        let hard = it >= IRLS_ITERATIONS / 2;
+        let mut gsum = 0.0;
+        let mut cnt = 0.0;
+        let grads: Vec<f64> = pairs
+            .iter()
+            .map(|&(a, b)| {
+                let g = sampson_gradient2(&f, a, b);
+                gsum += g;
+                cnt += 1.0;
+                g
+            })
+            .collect();
+        let gmean = if cnt > 0.0 { gsum / cnt } else { 1.0 };
+        for k in 0..pairs.len() {
+            let d = sampson(&f, pairs[k].0, pairs[k].1);
+            // Gradients are floored at 1% of the mean: a pair near an epipole must not dominate.
+            let psi = if hard && d * d > 9.0 * c2 {
+                0.0
+            } else {
+                1.0 / (1.0 + d * d / c2)
+            };
+            w[k] = prior[k] * psi / grads[k].max(0.01 * gmean).max(1e-300);
+        }
+        f = fit_fundamental_weighted(pairs, &w);
+    }
+    let d = pairs.iter().map(|&(a, b)| sampson(&f, a, b)).collect();
+    (f, d)
+}
+
+/// `(Fb̃)₁² + (Fb̃)₂² + (Fᵀã)₁² + (Fᵀã)₂²`: the squared gradient of the epipolar residual.
+pub fn sampson_gradient2(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let fb = f * Vector3::new(b[0], b[1], 1.0);
+    let fta = f.transpose() * Vector3::new(a[0], a[1], 1.0);
+    fb[0] * fb[0] + fb[1] * fb[1] + fta[0] * fta[0] + fta[1] * fta[1]
+}
+
+/// The algebraic epipolar residual `ãᵀ F b̃`.
+pub fn epipolar_residual(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
+    Vector3::new(a[0], a[1], 1.0).dot(&(f * Vector3::new(b[0], b[1], 1.0)))
+}
+
 /// Sampson's first-order geometric distance (in the images' units) of `a ↔ b` to the
 /// epipolar constraint `ãᵀ F b̃ = 0`:
 /// `d = |ãᵀFb̃| / √((Fb̃)₁² + (Fb̃)₂² + (Fᵀã)₁² + (Fᵀã)₂²)`.
@@ -298,6 +389,38 @@ mod tests {
         let moved = [a[0] + 5.0 * l[0] / nrm, a[1] + 5.0 * l[1] / nrm];
         let d = sampson(&f, moved, b);
         assert!(d > 2.5 && d < 5.01, "moved point should be ~5 px off the line: {d}");
+    }
+
+    #[test]
+    fn robust_fit_ignores_outliers() {
+        let pa = camera(0.2, 6.0, 800.0);
+        let pb = camera(1.4, 5.0, 700.0);
+        let pts: Vec<[f64; 3]> = (0..60)
+            .map(|k| {
+                let t = k as f64;
+                [(t * 1.3).sin(), (t * 0.7).cos(), (t * 2.1).sin() * 0.8]
+            })
+            .collect();
+        let mut pairs: Vec<_> = pts.iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
+        let truth = eight_point(&pairs).unwrap();
+        // A fifth of the pairs are gross outliers (a tracker on the wrong limb).
+        for k in (0..60).step_by(5) {
+            pairs[k].1[0] += 40.0 + k as f64;
+            pairs[k].1[1] -= 25.0;
+        }
+        let plain = fit_fundamental_weighted(&pairs, &vec![1.0; 60]);
+        let (robust, d) = fit_fundamental_robust(&pairs, &vec![1.0; 60], None, 2.0);
+        let clean: Vec<_> = pts.iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
+        let err = |f: &Matrix3<f64>| clean.iter().map(|&(a, b)| sampson(f, a, b)).fold(0.0, f64::max);
+        assert!(err(&robust) < 0.05, "robust F off by {} px", err(&robust));
+        assert!(
+            err(&plain) > 10.0 * err(&robust),
+            "plain {} robust {}",
+            err(&plain),
+            err(&robust)
+        );
+        assert!(d[5] > 5.0 && d[1] < 0.05);
+        let _ = truth;
     }
 
     #[test]

@@ -37,6 +37,7 @@
 
 pub mod cost;
 pub mod dtw;
+pub mod epipolar;
 pub mod error;
 pub mod geometry;
 pub mod linear;

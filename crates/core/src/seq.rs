@@ -110,4 +110,40 @@ impl Sequence {
     pub fn weights(&self) -> &[f64] {
         &self.weights
     }
+
+    /// Point `p` at fractional frame `t` by Catmull–Rom interpolation (clamped to the ends);
+    /// `NaN` when a needed sample is missing.
+    pub fn interpolate(&self, p: usize, t: f64) -> [f64; 2] {
+        let n = self.n_frames;
+        if n == 0 {
+            return [f64::NAN; 2];
+        }
+        if n == 1 {
+            return self.coords[p];
+        }
+        let t = t.clamp(0.0, (n - 1) as f64);
+        let k = (t.floor() as usize).min(n - 2);
+        let u = t - k as f64;
+        let at = |q: isize| self.coords[(q.clamp(0, n as isize - 1) as usize) * self.n_points + p];
+        let (p0, p1, p2, p3) = (
+            at(k as isize - 1),
+            at(k as isize),
+            at(k as isize + 1),
+            at(k as isize + 2),
+        );
+        let mut out = [0.0; 2];
+        for d in 0..2 {
+            // Fall back to linear interpolation when an outer neighbour is missing.
+            if !(p0[d].is_finite() && p3[d].is_finite()) {
+                out[d] = p1[d] + (p2[d] - p1[d]) * u;
+                continue;
+            }
+            out[d] = 0.5
+                * (2.0 * p1[d]
+                    + (-p0[d] + p2[d]) * u
+                    + (2.0 * p0[d] - 5.0 * p1[d] + 4.0 * p2[d] - p3[d]) * u * u
+                    + (-p0[d] + 3.0 * p1[d] - 3.0 * p2[d] + p3[d]) * u * u * u);
+        }
+        out
+    }
 }

@@ -1,0 +1,579 @@
+//! Alignment with the epipolar geometry refined along the path — beyond the paper.
+//!
+//! With eight anchors the paper's rank cost is an algebraic epipolar residual with respect to the
+//! F of eight noisy points, so its accuracy is that of F. Here F is re-estimated from everything
+//! the alignment matches:
+//!
+//! ```text
+//! repeat:  path  = DTW( min(d_S(a_i, b_j; F)², τ²) , penalty λ per non-diagonal step )
+//!          pairs = anchors ∪ { (a_i^p, b^p(t_i)) : every point p, t_i the path's time of i }
+//!          F     = robust IRLS fit on pairs (Sampson-weighted, Cauchy, then hard 3c cut)
+//!          c     = max(c_min, 1.4826 · median d_S over the path's pairs)   (noise scale, px)
+//! until the path stops changing
+//! ```
+//!
+//! `τ = 3c` truncates the cost so that one bad point cannot veto a match, and `λ = κ c²` is a
+//! temporal prior: small against the cost of a real mismatch (so a real pause of B still wins),
+//! large enough to stop the path from zig-zagging along noise. B's points at the path's times
+//! are Catmull–Rom interpolated, so F is not biased by the half-frame rounding of an integer
+//! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
+use crate::cost::{LocalCost, SegmentEpipolar};
+use crate::dtw::{dtw, Alignment, DtwOptions, StepWeights, Window};
+use crate::geometry::{fit_fundamental_robust, sampson, Pair};
+use crate::seq::Sequence;
+use crate::CoreError;
+use nalgebra::Matrix3;
+
+/// Scale (px) of the first iteration: generous, since the initial F may be poor.
+pub const INITIAL_SCALE_PX: f64 = 4.0;
+/// Floor of the noise scale: below a fifth of a pixel the residuals are rounding and
+/// interpolation, not noise, and a tighter scale only makes the fit brittle.
+pub const MIN_SCALE_PX: f64 = 0.05;
+/// Floor of the noise estimate used to weigh per-frame times against the smoothness prior: with
+/// exact data the residuals are interpolation error, a few hundredths of a pixel.
+pub const MIN_NOISE_PX: f64 = 0.05;
+/// Truncation of the local cost, in noise scales.
+pub const TAU_SCALES: f64 = 3.0;
+/// Default temporal prior `κ` in `λ = κ c²` (measured on generated cases; see the README).
+pub const DEFAULT_PENALTY: f64 = 0.5;
+/// Alternations at most; the path usually stops changing after 3–5.
+pub const MAX_ITERATIONS: usize = 12;
+
+/// Rounds of the search for F around the anchors' estimate.
+pub const SEARCH_ROUNDS: usize = 8;
+/// Hypotheses per round.
+pub const SEARCH_PER_ROUND: usize = 24;
+/// Perturbation (px) of the anchors in the first round: a couple of pixels covers the noise of
+/// a hand-clicked or tracked anchor.
+pub const SEARCH_SIGMA0_PX: f64 = 2.0;
+/// Factor by which the perturbation shrinks each round.
+pub const SEARCH_SHRINK: f64 = 0.7;
+
+/// Below this tracker noise (px, [`track_noise`]) the anchors' F already explains the
+/// trajectory to a fraction of a pixel, and searching would only fit interpolation error.
+pub const SEARCH_MIN_NOISE_PX: f64 = 0.3;
+
+/// Savitzky–Golay cubic smoothing over 7 frames, centre coefficients (×1/21).
+const SG7: [f64; 7] = [-2.0, 3.0, 6.0, 7.0, 6.0, 3.0, -2.0];
+
+/// The tracker noise σ (px) of a sequence, from the data alone: the residual of each coordinate
+/// from a 7-frame cubic Savitzky–Golay fit has standard deviation `σ·√(1 − 7/21)` for smooth
+/// motion; the estimate is the MAD of all residuals so scaled. Motion that is not locally cubic
+/// (impacts, very fast limbs) inflates it a little.
+pub fn track_noise(seq: &Sequence) -> f64 {
+    let mut r = Vec::new();
+    for p in 0..seq.n_points() {
+        let (x, y) = seq.point_track(p);
+        for c in [x, y] {
+            for i in 3..c.len().saturating_sub(3) {
+                let w = &c[i - 3..=i + 3];
+                if w.iter().all(|v| v.is_finite()) {
+                    let fit: f64 = w.iter().zip(SG7).map(|(v, k)| v * k).sum::<f64>() / 21.0;
+                    r.push((c[i] - fit).abs());
+                }
+            }
+        }
+    }
+    1.4826 * median(r) / (1.0f64 - 7.0 / 21.0).sqrt()
+}
+
+/// A small deterministic generator (SplitMix64) for the search: the core has no `rand`
+/// dependency, and results must be reproducible.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    /// Standard normal (Box–Muller).
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// The joint objective of a geometry: the best DTW total under the truncated Sampson cost
+/// (with the temporal prior) plus the anchors' truncated squared Sampson distances — the
+/// trajectory and the anchors both measure F.
+fn joint_objective(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    f: &Matrix3<f64>,
+    dopts: &DtwOptions,
+    tau: f64,
+) -> Result<(f64, Alignment), CoreError> {
+    let al = dtw(&SegmentEpipolar::new(a, b, f, tau)?, dopts)?;
+    let t2 = tau * tau;
+    let an: f64 = anchors.iter().map(|&(p, q)| sampson(f, p, q).powi(2).min(t2)).sum();
+    Ok((al.total + an, al))
+}
+
+/// Searches F near the anchors' estimate: an evolution strategy over perturbed anchor sets
+/// (each hypothesis is the eight-point F of the anchors moved by Gaussian noise in both views),
+/// keeping the hypothesis of lowest [`joint_objective`], the perturbation shrinking each round.
+/// With one point per frame this is what moves F towards the trajectory's evidence: alternating
+/// path and fit stalls there, since each path is chosen to fit the current F.
+pub fn search_geometry(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    f0: Matrix3<f64>,
+    dopts: &DtwOptions,
+    tau: f64,
+) -> Result<Matrix3<f64>, CoreError> {
+    use crate::geometry::eight_point_unchecked;
+    let mut rng = SplitMix(0x5EED_F00D);
+    let mut best_f = f0;
+    let mut best_anchors = anchors.to_vec();
+    let mut best = joint_objective(a, b, anchors, &f0, dopts, tau)?.0;
+    let mut sigma = SEARCH_SIGMA0_PX;
+    for _ in 0..SEARCH_ROUNDS {
+        for _ in 0..SEARCH_PER_ROUND {
+            let moved: Vec<([f64; 2], [f64; 2])> = best_anchors
+                .iter()
+                .map(|&(p, q)| {
+                    (
+                        [p[0] + sigma * rng.normal(), p[1] + sigma * rng.normal()],
+                        [q[0] + sigma * rng.normal(), q[1] + sigma * rng.normal()],
+                    )
+                })
+                .collect();
+            let f = eight_point_unchecked(&moved);
+            let j = joint_objective(a, b, anchors, &f, dopts, tau)?.0;
+            if j < best {
+                best = j;
+                best_f = f;
+                best_anchors = moved;
+            }
+        }
+        sigma *= SEARCH_SHRINK;
+    }
+    Ok(best_f)
+}
+
+/// Options of the refinement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefineOptions {
+    /// The temporal prior `κ` (penalty per non-diagonal step = `κ c²`).
+    pub penalty: f64,
+    /// Alternations at most.
+    pub max_iterations: usize,
+    /// DTW window (full when `None`).
+    pub window: Option<Window>,
+    /// Search F near the anchors' estimate first ([`search_geometry`]).
+    pub search: bool,
+    /// Alternate path and fit only with at least this many points per frame.
+    pub min_points_to_refit: usize,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        Self {
+            penalty: DEFAULT_PENALTY,
+            max_iterations: MAX_ITERATIONS,
+            window: None,
+            search: true,
+            min_points_to_refit: 2,
+        }
+    }
+}
+
+/// The result of a refinement.
+#[derive(Debug, Clone)]
+pub struct Refined {
+    /// The final path (local costs are the truncated squared Sampson distances).
+    pub alignment: Alignment,
+    /// The final fundamental matrix (pixels; `ãᵀ F b̃ = 0`).
+    pub f: Matrix3<f64>,
+    /// The final noise scale `c`, px (residuals at the path's interpolated times).
+    pub scale_px: f64,
+    /// The scale of the DTW cost (residuals at integer frames), px; its truncation is 3× this.
+    pub cell_scale_px: f64,
+    /// Fraction of the path's point pairs within `3c` of their epipolar line.
+    pub inlier_ratio: f64,
+    /// Alternations done.
+    pub iterations: usize,
+    /// Mean truncated squared Sampson distance over the path's pairs and the anchors (τ fixed by
+    /// the caller through `objective_tau`): what candidate starts are compared by.
+    pub objective: f64,
+    /// The sub-frame mapping: for each frame of A, its time in B.
+    pub times: Vec<f64>,
+}
+
+/// Per frame of A, the mean frame of B over the path's cells (fractional where A waits).
+pub fn path_times(path: &[(usize, usize)], n: usize) -> Vec<f64> {
+    let mut sum = vec![0.0; n];
+    let mut cnt = vec![0.0; n];
+    for &(i, j) in path {
+        sum[i] += j as f64;
+        cnt[i] += 1.0;
+    }
+    sum.iter()
+        .zip(&cnt)
+        .map(|(s, c)| if *c > 0.0 { s / c } else { 0.0 })
+        .collect()
+}
+
+/// The correspondences a path implies: anchors (weight 1 each) and every point present at each
+/// frame `i` of A with B interpolated at `times[i]` (weighted by confidence).
+fn path_pairs(a: &Sequence, b: &Sequence, anchors: &[([f64; 2], [f64; 2])], times: &[f64]) -> (Vec<Pair>, Vec<f64>) {
+    let mut pairs: Vec<([f64; 2], [f64; 2])> = anchors.to_vec();
+    let mut prior = vec![1.0; anchors.len()];
+    for (i, &t) in times.iter().enumerate() {
+        let j = (t.round() as usize).min(b.len() - 1);
+        for p in 0..a.n_points() {
+            let pa = a.frame(i)[p];
+            let pb = b.interpolate(p, t);
+            if pa[0].is_finite() && pa[1].is_finite() && pb[0].is_finite() && pb[1].is_finite() {
+                pairs.push((pa, pb));
+                prior.push(a.frame_weights(i)[p] * b.frame_weights(j)[p]);
+            }
+        }
+    }
+    (pairs, prior)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Alternates path and geometry from `init` (see the module docs). `a`, `b` and `anchors` are
+/// in pixels. `objective_tau` (px) fixes the truncation of the returned objective so that
+/// refinements from different starts compare.
+pub fn refine(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    init: Matrix3<f64>,
+    opts: &RefineOptions,
+    objective_tau: f64,
+) -> Result<Refined, CoreError> {
+    let (n, m) = (a.len(), b.len());
+    let window = match &opts.window {
+        Some(w) => w.clone(),
+        None => Window::full(n, m)?,
+    };
+    let mut f = init;
+    let dtw_opts = |penalty: f64| DtwOptions {
+        window: window.clone(),
+        weights: StepWeights {
+            penalty,
+            ..StepWeights::default()
+        },
+    };
+    // Two scales: `cell` for the DTW cost (residuals at integer frames, which include up to half
+    // a frame of motion) and `scale` for the fit (residuals at interpolated times: the noise).
+    // A first pass without the prior measures `cell`.
+    let first = dtw(
+        &SegmentEpipolar::new(a, b, &f, TAU_SCALES * INITIAL_SCALE_PX)?,
+        &dtw_opts(0.0),
+    )?;
+    let mut cell = (1.4826 * median(first.costs.iter().map(|c| c.sqrt()).collect())).max(MIN_SCALE_PX);
+    let noise = (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt();
+    let mut scale = noise.max(MIN_NOISE_PX);
+    if opts.search && !anchors.is_empty() && noise > SEARCH_MIN_NOISE_PX {
+        f = search_geometry(
+            a,
+            b,
+            anchors,
+            f,
+            &dtw_opts(opts.penalty * cell * cell),
+            TAU_SCALES * cell,
+        )?;
+    }
+    // Alternation needs several points per frame: with one, each path fits the current F and the
+    // refit only confirms it (while the half-frame timing errors of the path bias it).
+    let alternate = a.n_points() >= opts.min_points_to_refit;
+    let mut last: Option<Alignment> = None;
+    let mut iterations = 0;
+    for it in 0..opts.max_iterations.max(1) {
+        iterations += 1;
+        let cost = SegmentEpipolar::new(a, b, &f, TAU_SCALES * cell)?;
+        let al = dtw(&cost, &dtw_opts(opts.penalty * cell * cell))?;
+        if !alternate {
+            last = Some(al);
+            break;
+        }
+        cell = (1.4826 * median(al.costs.iter().map(|c| c.sqrt()).collect())).max(MIN_SCALE_PX);
+        let times = subframe_mapping(a, b, &f, &path_times(&al.path, n), TAU_SCALES * cell.max(scale), scale);
+        let (pairs, prior) = path_pairs(a, b, anchors, &times);
+        if pairs.iter().zip(&prior).filter(|(_, &w)| w > 0.0).count() < 8 {
+            return Err(CoreError::InvalidOption(
+                "fewer than 8 usable correspondences to estimate the epipolar geometry".into(),
+            ));
+        }
+        let (f_new, d) = fit_fundamental_robust(&pairs, &prior, Some(f), scale.max(cell));
+        scale = (1.4826 * median(d[anchors.len()..].to_vec())).max(MIN_NOISE_PX);
+        f = f_new;
+        let same = it > 0 && last.as_ref().is_some_and(|l| l.path == al.path);
+        last = Some(al);
+        if same {
+            break;
+        }
+    }
+    let al = last.expect("at least one iteration");
+    // Final statistics with the final F.
+    let times = subframe_mapping(a, b, &f, &path_times(&al.path, n), TAU_SCALES * cell.max(scale), scale);
+    let (pairs, _) = path_pairs(a, b, anchors, &times);
+    let d: Vec<f64> = pairs.iter().map(|&(p, q)| sampson(&f, p, q)).collect();
+    let path_d = &d[anchors.len()..];
+    let inliers = path_d.iter().filter(|&&x| x <= TAU_SCALES * scale).count();
+    let t2 = objective_tau * objective_tau;
+    let objective = d.iter().map(|x| (x * x).min(t2)).sum::<f64>() / d.len().max(1) as f64;
+    // Local costs under the final F, for the output file.
+    let cost = SegmentEpipolar::new(a, b, &f, TAU_SCALES * cell)?;
+    let costs = al.path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
+    Ok(Refined {
+        alignment: Alignment { costs, ..al },
+        f,
+        scale_px: scale,
+        cell_scale_px: cell,
+        inlier_ratio: inliers as f64 / path_d.len().max(1) as f64,
+        iterations,
+        objective,
+        times,
+    })
+}
+
+/// Sub-frame step of the search for the best B time around a guess.
+const SUBFRAME_STEP: f64 = 0.05;
+/// Half-width (frames of B) of that search.
+const SUBFRAME_RADIUS: f64 = 1.5;
+
+/// Per frame `i` of A, the time `t̂_i` of B within ±1.5 frames of `times[i]` minimising
+/// `E_i(t) = Σ_p w_p min(d_S(a_i^p, b^p(t))², τ²)` (B Catmull–Rom interpolated), refined by a
+/// parabola through the best sample and its neighbours, and the curvature `E_i''(t̂_i)`: how
+/// sharply frame `i` pins its time (0 for a point that does not move).
+pub fn subframe_estimates(a: &Sequence, b: &Sequence, f: &Matrix3<f64>, times: &[f64], tau: f64) -> Vec<(f64, f64)> {
+    let m = b.len();
+    let top = (m.max(1) - 1) as f64;
+    let t2 = tau * tau;
+    let energy = |i: usize, t: f64| -> f64 {
+        let mut s = 0.0;
+        let mut w = 0.0;
+        for p in 0..a.n_points() {
+            let pa = a.frame(i)[p];
+            let pb = b.interpolate(p, t);
+            if pa[0].is_finite() && pa[1].is_finite() && pb[0].is_finite() && pb[1].is_finite() {
+                let d = sampson(f, pa, pb);
+                let wp = a.frame_weights(i)[p];
+                s += wp * (d * d).min(t2);
+                w += wp;
+            }
+        }
+        if w > 0.0 {
+            s / w
+        } else {
+            f64::INFINITY
+        }
+    };
+    times
+        .iter()
+        .enumerate()
+        .map(|(i, &t0)| {
+            let lo = (t0 - SUBFRAME_RADIUS).max(0.0);
+            let hi = (t0 + SUBFRAME_RADIUS).min(top);
+            let steps = (((hi - lo) / SUBFRAME_STEP).ceil() as usize).max(2);
+            let h = (hi - lo) / steps as f64;
+            let samples: Vec<f64> = (0..=steps).map(|k| energy(i, lo + h * k as f64)).collect();
+            let k = (0..samples.len())
+                .min_by(|&x, &y| samples[x].total_cmp(&samples[y]))
+                .unwrap_or(0);
+            if !samples[k].is_finite() || h <= 0.0 {
+                return (t0, 0.0);
+            }
+            let tk = lo + h * k as f64;
+            // Curvature over a one-frame baseline: E at ±½ frame around the minimum.
+            let (e0, e1, e2) = (
+                energy(i, (tk - 0.5).max(0.0)),
+                samples[k],
+                energy(i, (tk + 0.5).min(top)),
+            );
+            let curv = ((e0 - 2.0 * e1 + e2) / 0.25).max(0.0);
+            if k > 0 && k + 1 < samples.len() {
+                let (s0, s1, s2) = (samples[k - 1], samples[k], samples[k + 1]);
+                let den = s0 - 2.0 * s1 + s2;
+                if den > 0.0 {
+                    return ((tk + 0.5 * h * (s0 - s2) / den).clamp(lo, hi), curv);
+                }
+            }
+            (tk, curv)
+        })
+        .collect()
+}
+
+/// Weight of the smoothness term of [`smooth_mapping`] (per frame², against inverse variances
+/// of the per-frame times): enough to carry a slow stretch (a foot in stance) on its neighbours,
+/// small enough to keep the corners of a real pause within a frame or two.
+pub const SMOOTHING: f64 = 10.0;
+
+/// The sub-frame mapping: per-frame estimates ([`subframe_estimates`]) fused by a Whittaker
+/// smoother, `min Σ w_i (t_i − t̂_i)² + λ Σ (t_{i+1} − 2t_i + t_{i−1})²` with `w_i` the
+/// inverse variances `E_i'' / 2σ²` of the estimates and `λ` the smoothing — a penalty on changes
+/// of speed, not on speed, so any constant tempo is free — then made non-decreasing and clamped
+/// to B's span. Noise-free estimates (σ → 0) are kept as they are.
+pub fn smooth_mapping(est: &[(f64, f64)], m: usize, smoothing: f64, sigma_px: f64) -> Vec<f64> {
+    let n = est.len();
+    let top = (m.max(1) - 1) as f64;
+    if n < 3 {
+        return isotonic(&est.iter().map(|e| e.0).collect::<Vec<_>>());
+    }
+    // Inverse variances: E_i'' ≈ 2·Σ v⊥² while var(t̂_i) ≈ 2σ² / E_i''.
+    let s2 = (sigma_px * sigma_px).max(1e-12);
+    let w: Vec<f64> = est.iter().map(|e| e.1 / (2.0 * s2) + 1e-6).collect();
+    let lambda = smoothing;
+    // Banded system A t = W t̂, A = W + λ DᵀD (pentadiagonal, symmetric positive definite).
+    let mut d0 = w.clone();
+    let mut d1 = vec![0.0; n];
+    let mut d2 = vec![0.0; n];
+    for k in 0..n - 2 {
+        // Row k of D: [1, -2, 1] at columns k, k+1, k+2.
+        let c = [1.0, -2.0, 1.0];
+        for x in 0..3 {
+            for y in x..3 {
+                let v = lambda * c[x] * c[y];
+                match y - x {
+                    0 => d0[k + x] += v,
+                    1 => d1[k + x] += v,
+                    _ => d2[k + x] += v,
+                }
+            }
+        }
+    }
+    let rhs: Vec<f64> = (0..n).map(|i| w[i] * est[i].0).collect();
+    let t = solve_pentadiagonal(&d0, &d1, &d2, &rhs);
+    isotonic(&t).into_iter().map(|v| v.clamp(0.0, top)).collect()
+}
+
+/// Solves a symmetric positive definite pentadiagonal system by banded LDLᵀ
+/// (`d0` diagonal, `d1`/`d2` the first and second super-diagonals).
+fn solve_pentadiagonal(d0: &[f64], d1: &[f64], d2: &[f64], b: &[f64]) -> Vec<f64> {
+    let n = d0.len();
+    let mut dd = vec![0.0; n];
+    let mut l1 = vec![0.0; n];
+    let mut l2 = vec![0.0; n];
+    for i in 0..n {
+        let mut v = d0[i];
+        if i >= 1 {
+            v -= l1[i - 1] * l1[i - 1] * dd[i - 1];
+        }
+        if i >= 2 {
+            v -= l2[i - 2] * l2[i - 2] * dd[i - 2];
+        }
+        dd[i] = v;
+        if i + 1 < n {
+            let mut u = d1[i];
+            if i >= 1 {
+                u -= l1[i - 1] * l2[i - 1] * dd[i - 1];
+            }
+            l1[i] = u / v;
+        }
+        if i + 2 < n {
+            l2[i] = d2[i] / v;
+        }
+    }
+    let mut y = b.to_vec();
+    for i in 0..n {
+        if i >= 1 {
+            y[i] -= l1[i - 1] * y[i - 1];
+        }
+        if i >= 2 {
+            y[i] -= l2[i - 2] * y[i - 2];
+        }
+    }
+    for i in 0..n {
+        y[i] /= dd[i];
+    }
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            y[i] -= l1[i] * y[i + 1];
+        }
+        if i + 2 < n {
+            y[i] -= l2[i] * y[i + 2];
+        }
+    }
+    y
+}
+
+/// The sub-frame mapping from a path: estimates around the path's times, smoothed.
+pub fn subframe_mapping(
+    a: &Sequence,
+    b: &Sequence,
+    f: &Matrix3<f64>,
+    times: &[f64],
+    tau: f64,
+    sigma_px: f64,
+) -> Vec<f64> {
+    smooth_mapping(&subframe_estimates(a, b, f, times, tau), b.len(), SMOOTHING, sigma_px)
+}
+
+/// Least-squares non-decreasing fit (pool-adjacent-violators).
+pub fn isotonic(y: &[f64]) -> Vec<f64> {
+    let mut blocks: Vec<(f64, usize)> = Vec::with_capacity(y.len());
+    for &v in y {
+        blocks.push((v, 1));
+        while blocks.len() > 1 {
+            let (v2, n2) = blocks[blocks.len() - 1];
+            let (v1, n1) = blocks[blocks.len() - 2];
+            if v1 <= v2 {
+                break;
+            }
+            blocks.pop();
+            let last = blocks.len() - 1;
+            blocks[last] = ((v1 * n1 as f64 + v2 * n2 as f64) / (n1 + n2) as f64, n1 + n2);
+        }
+    }
+    blocks
+        .into_iter()
+        .flat_map(|(v, n)| std::iter::repeat_n(v, n))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn whittaker_smoother_solves_its_system() {
+        // No smoothing: the estimates come back. A line is kept exactly for any smoothing.
+        let est: Vec<(f64, f64)> = (0..30).map(|i| (1.5 * i as f64 + 2.0, 1.0)).collect();
+        for lam in [1e-9, 1.0, 100.0] {
+            let t = smooth_mapping(&est, 100, lam, 1.0);
+            for (i, v) in t.iter().enumerate() {
+                assert!((v - (1.5 * i as f64 + 2.0)).abs() < 1e-6, "{lam}: {i} {v}");
+            }
+        }
+        // Noise is reduced.
+        let noisy: Vec<(f64, f64)> = (0..60)
+            .map(|i| (i as f64 + if i % 2 == 0 { 0.4 } else { -0.4 }, 1.0))
+            .collect();
+        let t = smooth_mapping(&noisy, 100, 5.0, 1.0);
+        let err: f64 = t
+            .iter()
+            .enumerate()
+            .skip(3)
+            .take(54)
+            .map(|(i, v)| (v - i as f64).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 0.15, "{err}");
+    }
+
+    #[test]
+    fn isotonic_fits() {
+        assert_eq!(isotonic(&[1.0, 3.0, 2.0, 4.0]), vec![1.0, 2.5, 2.5, 4.0]);
+        assert_eq!(isotonic(&[3.0, 2.0, 1.0]), vec![2.0, 2.0, 2.0]);
+        assert_eq!(path_times(&[(0, 0), (1, 1), (1, 2), (2, 3)], 3), vec![0.0, 1.5, 3.0]);
+    }
+}
