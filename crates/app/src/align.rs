@@ -344,11 +344,28 @@ const START_SCALE_PX: f64 = 10.0;
 /// Truncation (px) of the objective that compares refinements from different starts.
 const OBJECTIVE_TAU_PX: f64 = 6.0;
 
+/// Half-window (frames) of the Savitzky–Golay smoothing of noisy multi-point tracks: 9 frames
+/// keep cubic motion and a third of a 30 fps second, and measured best of 7, 9 and 11 frames on
+/// the `joints5` and `joints18-noanchors` suites.
+pub const SMOOTHING_HALF_WINDOW: usize = 4;
+
 /// `epipolar`: robust alignment with the geometry refined from the path.
 pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Geometry, Vec<f64>), AppError> {
     use viewsync_core::epipolar::{refine, RefineOptions};
+    use viewsync_core::epipolar::{savitzky_golay, track_noise};
     use viewsync_core::geometry::fit_fundamental_robust;
-    let (a, b) = (&prep.a_px, &prep.b_px);
+    let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
+    let (sa, sb);
+    // Several points: denoise the tracks first (a temporal prior on the motion itself). With one
+    // point it measured no better, and the search's objective prefers the raw samples.
+    let (a, b) = if prep.points.len() >= 2 && noise > viewsync_core::epipolar::SEARCH_MIN_NOISE_PX {
+        let h = SMOOTHING_HALF_WINDOW;
+        sa = savitzky_golay(&prep.a_px, h);
+        sb = savitzky_golay(&prep.b_px, h);
+        (&sa, &sb)
+    } else {
+        (&prep.a_px, &prep.b_px)
+    };
     let (n, m) = (a.len(), b.len());
     if opts.pyramid > 1 || opts.accumulate {
         return Err(AppError::Input(
@@ -366,6 +383,7 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             Some(r) => Some(Window::sakoe_chiba(n, m, r)?),
             None => None,
         },
+        noise_px: Some(noise),
         ..RefineOptions::default()
     };
     let starts: Vec<nalgebra::Matrix3<f64>> = if !anchors.is_empty() {

@@ -53,6 +53,38 @@ pub const SEARCH_SHRINK: f64 = 0.7;
 /// trajectory to a fraction of a pixel, and searching would only fit interpolation error.
 pub const SEARCH_MIN_NOISE_PX: f64 = 0.3;
 
+/// Savitzky–Golay smoothing (quadratic/cubic) of every point's coordinates over `2h+1` frames:
+/// `c_j = 3(3h² + 3h − 1 − 5j²) / ((2h+3)(2h+1)(2h−1))`. The window shrinks symmetrically near
+/// the ends (down to 5 frames; the two end frames stay as they are), and a window with a missing
+/// value leaves the sample as it is. Cubic motion passes unchanged; white noise keeps
+/// `c_0 = 3(3h²+3h−1)/((2h+3)(2h+1)(2h−1))` of its variance (1/3 for `h = 3`).
+pub fn savitzky_golay(seq: &Sequence, h: usize) -> Sequence {
+    let coef = |h: usize, j: usize| {
+        let (hf, jf) = (h as f64, j as f64);
+        3.0 * (3.0 * hf * hf + 3.0 * hf - 1.0 - 5.0 * jf * jf)
+            / ((2.0 * hf + 3.0) * (2.0 * hf + 1.0) * (2.0 * hf - 1.0))
+    };
+    let n = seq.len();
+    let tracks: Vec<(Vec<f64>, Vec<f64>)> = (0..seq.n_points())
+        .map(|p| {
+            let (x, y) = seq.point_track(p);
+            let smooth = |c: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|i| {
+                        let hh = h.min(i).min(n - 1 - i);
+                        if hh < 2 || !c[i - hh..=i + hh].iter().all(|v| v.is_finite()) {
+                            return c[i];
+                        }
+                        (0..=2 * hh).map(|k| c[i - hh + k] * coef(hh, k.abs_diff(hh))).sum()
+                    })
+                    .collect()
+            };
+            (smooth(&x), smooth(&y))
+        })
+        .collect();
+    Sequence::from_point_tracks(&tracks, Some(seq.weights().to_vec())).expect("same shape")
+}
+
 /// Savitzky–Golay cubic smoothing over 7 frames, centre coefficients (×1/21).
 const SG7: [f64; 7] = [-2.0, 3.0, 6.0, 7.0, 6.0, 3.0, -2.0];
 
@@ -172,6 +204,9 @@ pub struct RefineOptions {
     pub search: bool,
     /// Alternate path and fit only with at least this many points per frame.
     pub min_points_to_refit: usize,
+    /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
+    /// [`track_noise`] otherwise.
+    pub noise_px: Option<f64>,
 }
 
 impl Default for RefineOptions {
@@ -182,6 +217,7 @@ impl Default for RefineOptions {
             window: None,
             search: true,
             min_points_to_refit: 2,
+            noise_px: None,
         }
     }
 }
@@ -281,7 +317,9 @@ pub fn refine(
         &dtw_opts(0.0),
     )?;
     let mut cell = (1.4826 * median(first.costs.iter().map(|c| c.sqrt()).collect())).max(MIN_SCALE_PX);
-    let noise = (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt();
+    let noise = opts
+        .noise_px
+        .unwrap_or_else(|| (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt());
     let mut scale = noise.max(MIN_NOISE_PX);
     if opts.search && !anchors.is_empty() && noise > SEARCH_MIN_NOISE_PX {
         f = search_geometry(
