@@ -39,16 +39,6 @@ pub const DEFAULT_PENALTY: f64 = 0.5;
 /// Alternations at most; the path usually stops changing after 3–5.
 pub const MAX_ITERATIONS: usize = 12;
 
-/// Rounds of the search for F around the anchors' estimate.
-pub const SEARCH_ROUNDS: usize = 8;
-/// Hypotheses per round.
-pub const SEARCH_PER_ROUND: usize = 24;
-/// Perturbation (px) of the anchors in the first round: a couple of pixels covers the noise of
-/// a hand-clicked or tracked anchor.
-pub const SEARCH_SIGMA0_PX: f64 = 2.0;
-/// Factor by which the perturbation shrinks each round.
-pub const SEARCH_SHRINK: f64 = 0.7;
-
 /// Below this tracker noise (px, [`track_noise`]) the anchors' F already explains the
 /// trajectory to a fraction of a pixel, and searching would only fit interpolation error.
 pub const SEARCH_MIN_NOISE_PX: f64 = 0.3;
@@ -109,6 +99,10 @@ pub fn track_noise(seq: &Sequence) -> f64 {
     1.4826 * median(r) / (1.0f64 - 7.0 / 21.0).sqrt()
 }
 
+/// Starting spread of the search, in units of the measured tracker noise: anchors are taken to
+/// be about as noisy as the tracks, and the search should reach a little beyond.
+pub const SEARCH_SIGMA_SCALES: f64 = 1.5;
+
 /// A small deterministic generator (SplitMix64) for the search: the core has no `rand`
 /// dependency, and results must be reproducible.
 struct SplitMix(u64);
@@ -148,11 +142,20 @@ fn joint_objective(
     Ok((al.total + an, al))
 }
 
-/// Searches F near the anchors' estimate: an evolution strategy over perturbed anchor sets
-/// (each hypothesis is the eight-point F of the anchors moved by Gaussian noise in both views),
-/// keeping the hypothesis of lowest [`joint_objective`], the perturbation shrinking each round.
-/// With one point per frame this is what moves F towards the trajectory's evidence: alternating
-/// path and fit stalls there, since each path is chosen to fit the current F.
+/// Rounds of the cross-entropy search.
+pub const SEARCH_ROUNDS: usize = 20;
+/// Hypotheses per round.
+pub const SEARCH_POPULATION: usize = 48;
+/// Hypotheses kept to refit the sampling distribution each round.
+pub const SEARCH_ELITE: usize = 8;
+
+/// Searches F near the anchors' estimate by the cross-entropy method over anchor positions:
+/// each hypothesis is the eight-point F of the anchors moved by Gaussian noise (per-coordinate
+/// mean and spread), the best [`SEARCH_ELITE`] of each round by [`joint_objective`] refit the
+/// distribution. Starting spread `sigma0` (px) should be about the anchors' noise. With one point
+/// per frame this is what moves F towards the trajectory's evidence: alternating path and fit
+/// stalls there, since each path is chosen to fit the current F; a population copes with the
+/// many local minima of the objective where a single local search does not.
 pub fn search_geometry(
     a: &Sequence,
     b: &Sequence,
@@ -160,35 +163,42 @@ pub fn search_geometry(
     f0: Matrix3<f64>,
     dopts: &DtwOptions,
     tau: f64,
+    sigma0: f64,
 ) -> Result<Matrix3<f64>, CoreError> {
     use crate::geometry::eight_point_unchecked;
+    let k = anchors.len();
     let mut rng = SplitMix(0x5EED_F00D);
-    let mut best_f = f0;
-    let mut best_anchors = anchors.to_vec();
-    let mut best = joint_objective(a, b, anchors, &f0, dopts, tau)?.0;
-    let mut sigma = SEARCH_SIGMA0_PX;
+    let flat: Vec<f64> = anchors.iter().flat_map(|&(p, q)| [p[0], p[1], q[0], q[1]]).collect();
+    let mut mean = flat.clone();
+    let mut spread = vec![sigma0; flat.len()];
+    let mut best = (joint_objective(a, b, anchors, &f0, dopts, tau)?.0, f0);
+    let unflat = |v: &[f64]| -> Vec<Pair> {
+        (0..k)
+            .map(|i| ([v[4 * i], v[4 * i + 1]], [v[4 * i + 2], v[4 * i + 3]]))
+            .collect()
+    };
     for _ in 0..SEARCH_ROUNDS {
-        for _ in 0..SEARCH_PER_ROUND {
-            let moved: Vec<([f64; 2], [f64; 2])> = best_anchors
-                .iter()
-                .map(|&(p, q)| {
-                    (
-                        [p[0] + sigma * rng.normal(), p[1] + sigma * rng.normal()],
-                        [q[0] + sigma * rng.normal(), q[1] + sigma * rng.normal()],
-                    )
-                })
-                .collect();
-            let f = eight_point_unchecked(&moved);
+        let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(SEARCH_POPULATION);
+        for _ in 0..SEARCH_POPULATION {
+            let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
+            let f = eight_point_unchecked(&unflat(&v));
             let j = joint_objective(a, b, anchors, &f, dopts, tau)?.0;
-            if j < best {
-                best = j;
-                best_f = f;
-                best_anchors = moved;
-            }
+            pop.push((j, v, f));
         }
-        sigma *= SEARCH_SHRINK;
+        pop.sort_by(|x, y| x.0.total_cmp(&y.0));
+        if pop[0].0 < best.0 {
+            best = (pop[0].0, pop[0].2);
+        }
+        let elite = &pop[..SEARCH_ELITE.min(pop.len())];
+        for d in 0..mean.len() {
+            let mu = elite.iter().map(|e| e.1[d]).sum::<f64>() / elite.len() as f64;
+            let var = elite.iter().map(|e| (e.1[d] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
+            mean[d] = mu;
+            // A floor keeps the search alive; 5% of the start is below any useful resolution.
+            spread[d] = var.sqrt().max(0.05 * sigma0);
+        }
     }
-    Ok(best_f)
+    Ok(best.1)
 }
 
 /// Options of the refinement.
@@ -329,6 +339,7 @@ pub fn refine(
             f,
             &dtw_opts(opts.penalty * cell * cell),
             TAU_SCALES * cell,
+            SEARCH_SIGMA_SCALES * noise,
         )?;
     }
     // Alternation needs several points per frame: with one, each path fits the current F and the
