@@ -6,7 +6,7 @@
 //! finds the path.
 use crate::AppError;
 use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
-use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, StepWeights, Window};
+use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, Ends, StepWeights, Window};
 use viewsync_core::geometry::{eight_point, Matrix9};
 use viewsync_core::linear::{best_linear, linear_path, LinearWarp};
 use viewsync_core::pyramid::{coarse_to_fine, resample_sequence};
@@ -84,6 +84,17 @@ pub struct AlignOptions {
     pub weights: StepWeights,
     /// Temporal prior of `epipolar`: penalty `κ c²` per non-diagonal step (`c` = noise scale).
     pub prior: f64,
+    /// Partial overlap: the shorter track is an excerpt of the longer (open begin and end).
+    pub subsequence: bool,
+}
+
+/// The path's ends for an excerpt search: the shorter sequence is the excerpt.
+pub fn excerpt_ends(n: usize, m: usize) -> Ends {
+    if m <= n {
+        Ends::BExcerpt
+    } else {
+        Ends::AExcerpt
+    }
 }
 
 /// The pyramid's default search radius: two frames either side of the propagated path absorbs
@@ -103,6 +114,7 @@ impl Default for AlignOptions {
             band: None,
             weights: StepWeights::default(),
             prior: viewsync_core::epipolar::DEFAULT_PENALTY,
+            subsequence: false,
         }
     }
 }
@@ -127,6 +139,9 @@ impl AlignOptions {
         }
         if let Some(b) = self.band {
             s.push_str(&format!("+band{b}"));
+        }
+        if self.subsequence {
+            s.push_str("+subseq");
         }
         if self.method == Method::Epipolar && self.prior != viewsync_core::epipolar::DEFAULT_PENALTY {
             s.push_str(&format!("+prior{}", self.prior));
@@ -155,6 +170,72 @@ pub struct AlignOutput {
     pub mapping: Mapping,
     /// The estimated geometry, for `epipolar`.
     pub geometry: Option<Geometry>,
+    /// With `subsequence`: where the excerpt lies in the longer sequence.
+    pub excerpt: Option<Excerpt>,
+}
+
+/// Where an excerpt lies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Excerpt {
+    /// True when B is the excerpt (it lies in A); false when A lies in B.
+    pub b_in_a: bool,
+    /// First (fractional) frame of the longer sequence that the excerpt shows.
+    pub start: f64,
+    /// Last (fractional) frame.
+    pub end: f64,
+}
+
+/// Frames at each end of an excerpt fitted by a line to extrapolate where it begins and ends.
+const EXCERPT_FIT_FRAMES: usize = 6;
+
+/// Locates an excerpt from a mapping A → B (frame numbers).
+///
+/// When A lies in B its ends are the mapping's ends. When B lies in A, the mapping's first and
+/// last stretches are fitted by lines `t = α + β·i` and solved for B's first and last frames:
+/// the DTW path's free ends stop where the costs stop improving, which noise shifts by a frame
+/// or two, while the fitted lines use the sub-frame timing of several frames.
+pub fn locate_excerpt(mapping: &Mapping, b_first: f64, b_last: f64, b_in_a: bool) -> Option<Excerpt> {
+    let (fa, fb) = (&mapping.frame_a, &mapping.frame_b);
+    if fa.is_empty() {
+        return None;
+    }
+    if !b_in_a {
+        return Some(Excerpt {
+            b_in_a,
+            start: fb[0],
+            end: fb[fb.len() - 1],
+        });
+    }
+    let inner: Vec<(f64, f64)> = fa
+        .iter()
+        .zip(fb)
+        .map(|(&a, &b)| (a as f64, b))
+        .filter(|&(_, b)| b > b_first + 0.5 && b < b_last - 0.5)
+        .collect();
+    let fit = |pts: &[(f64, f64)], target: f64| -> Option<f64> {
+        if pts.len() < 2 {
+            return None;
+        }
+        let k = pts.len() as f64;
+        let (mx, my) = (
+            pts.iter().map(|p| p.0).sum::<f64>() / k,
+            pts.iter().map(|p| p.1).sum::<f64>() / k,
+        );
+        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+        let beta = sxy / sxx;
+        (beta > 1e-6).then(|| mx + (target - my) / beta)
+    };
+    let k = EXCERPT_FIT_FRAMES.min(inner.len());
+    let first_row = fa[0] as f64;
+    let last_row = fa[fa.len() - 1] as f64;
+    let start = fit(&inner[..k], b_first)
+        .unwrap_or(first_row)
+        .clamp(first_row - 3.0, last_row);
+    let end = fit(&inner[inner.len() - k..], b_last)
+        .unwrap_or(last_row)
+        .clamp(start, last_row + 3.0);
+    Some(Excerpt { b_in_a, start, end })
 }
 
 /// What `epipolar` estimated besides the path.
@@ -193,6 +274,13 @@ impl AlignOutput {
         );
         if let Some(w) = self.linear {
             s.push_str(&format!(" slope={:.4} offset={:.2}", w.a, w.b));
+        }
+        if let Some(e) = &self.excerpt {
+            let (which, other) = if e.b_in_a { ("B", "A") } else { ("A", "B") };
+            s.push_str(&format!(
+                " excerpt={which} starts_at_{other}_frame={:.2} ends_at_{other}_frame={:.2}",
+                e.start, e.end
+            ));
         }
         if let Some(g) = &self.geometry {
             let f: Vec<String> = g.f.transpose().iter().map(|v| format!("{v:.6e}")).collect();
@@ -307,8 +395,15 @@ pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOption
         .collect::<Vec<_>>();
     let mapping = match sub {
         Some(times) => Mapping {
-            frame_a: a.frames.clone(),
-            frame_b: times.iter().map(|t| frame_at(&b.frames, *t)).collect(),
+            frame_a: (0..a.len())
+                .filter(|&i| times[i].is_finite())
+                .map(|i| a.frames[i])
+                .collect(),
+            frame_b: times
+                .iter()
+                .filter(|t| t.is_finite())
+                .map(|t| frame_at(&b.frames, *t))
+                .collect(),
         },
         None => mapping_from_rows(&rows),
     };
@@ -318,6 +413,12 @@ pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOption
         rows,
         points: prep.points,
         shape: (a.len(), b.len()),
+        excerpt: if opts.subsequence {
+            let b_in_a = excerpt_ends(a.len(), b.len()) == Ends::BExcerpt;
+            locate_excerpt(&mapping, b.frames[0] as f64, b.frames[b.len() - 1] as f64, b_in_a)
+        } else {
+            None
+        },
         linear,
         mapping,
         geometry,
@@ -384,6 +485,11 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             None => None,
         },
         noise_px: Some(noise),
+        ends: if opts.subsequence {
+            excerpt_ends(n, m)
+        } else {
+            Ends::Fixed
+        },
         ..RefineOptions::default()
     };
     let starts: Vec<nalgebra::Matrix3<f64>> = if !anchors.is_empty() {
@@ -395,11 +501,21 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
                 prep.points.len()
             )));
         }
-        START_SLOPES
+        // Candidate warps: the uniform one at three tempi; for an excerpt, slope 1 at five places.
+        let guesses: Vec<(f64, f64)> = if opts.subsequence {
+            let free = n.abs_diff(m) as f64;
+            let sign = if m <= n { -1.0 } else { 1.0 };
+            (0..5).map(|k| (1.0, sign * free * k as f64 / 4.0)).collect()
+        } else {
+            let nominal = if n > 1 { (m - 1) as f64 / (n - 1) as f64 } else { 0.0 };
+            START_SLOPES.iter().map(|&s| (nominal * s, 0.0)).collect()
+        };
+        guesses
             .iter()
-            .map(|&s| {
-                let nominal = if n > 1 { (m - 1) as f64 / (n - 1) as f64 } else { 0.0 };
-                let times: Vec<f64> = (0..n).map(|i| (i as f64 * nominal * s).min((m - 1) as f64)).collect();
+            .map(|&(slope, offset)| {
+                let times: Vec<f64> = (0..n)
+                    .map(|i| (i as f64 * slope + offset).clamp(0.0, (m - 1) as f64))
+                    .collect();
                 let mut pairs = Vec::new();
                 for (i, &t) in times.iter().enumerate() {
                     for p in 0..a.n_points() {
@@ -490,6 +606,12 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
         }
         _ => None,
     };
+    if opts.subsequence && (opts.method == Method::Linear || opts.pyramid > 1 || opts.accumulate || opts.band.is_some())
+    {
+        return Err(AppError::Input(
+            "--subsequence works with the full DTW of epipolar, rank (eq. 5), euclidean and fmatrix; not with linear, --pyramid, --accumulate or --band".into(),
+        ));
+    }
     if opts.method == Method::Linear {
         let cost = RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?;
         let warp = best_linear(&cost)?;
@@ -504,6 +626,11 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             let dopts = DtwOptions {
                 window,
                 weights: opts.weights,
+                ends: if opts.subsequence {
+                    excerpt_ends(n, m)
+                } else {
+                    Ends::Fixed
+                },
             };
             Ok(match opts.method {
                 Method::Euclidean => dtw(&Euclidean::new(a, b)?, &dopts)?,

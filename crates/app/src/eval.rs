@@ -28,7 +28,14 @@ pub enum Suite {
     Joints5,
     /// All 18 joints of a clip, without anchors.
     Joints18NoAnchors,
+    /// B shows a 40 % excerpt of A (five joints, anchors), aligned with `--subsequence`.
+    Excerpt,
 }
+
+/// Length of the `excerpt` suite's excerpt, as a fraction of A.
+pub const EXCERPT_FRACTION: f64 = 0.4;
+/// An excerpt counts as located when both ends are within this many frames of A.
+pub const EXCERPT_TOLERANCE: f64 = 2.0;
 
 impl Suite {
     /// Name in tables.
@@ -38,6 +45,7 @@ impl Suite {
             Suite::MocapJoint => "mocap-joint",
             Suite::Joints5 => "joints5",
             Suite::Joints18NoAnchors => "joints18-noanchors",
+            Suite::Excerpt => "excerpt",
         }
     }
 
@@ -48,6 +56,7 @@ impl Suite {
             Suite::MocapJoint,
             Suite::Joints5,
             Suite::Joints18NoAnchors,
+            Suite::Excerpt,
         ]
         .into_iter()
         .find(|x| x.name() == s)
@@ -140,6 +149,8 @@ pub struct CaseResult {
     pub score: Result<Score, String>,
     /// Scores of the sub-frame mapping (`--mapping`).
     pub mapping_score: Option<Score>,
+    /// For an excerpt: whether both ends were located within tolerance.
+    pub located: Option<bool>,
     /// Per-frame absolute errors.
     #[serde(skip)]
     pub errors: Vec<f64>,
@@ -170,6 +181,8 @@ pub struct Row {
     pub mapping_within_1_median: f64,
     /// Median over seeds of the mapping's mean absolute error.
     pub mapping_mae_median: f64,
+    /// For excerpts: % of cases with both ends located within tolerance.
+    pub located_pct: Option<f64>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -214,9 +227,9 @@ pub fn case_options(
     let pause = seed % 2 == 1;
     let (name, source) = match suite {
         Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
-        Suite::Joints5 | Suite::Joints18NoAnchors => {
+        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
-            let points = if suite == Suite::Joints5 {
+            let points = if suite != Suite::Joints18NoAnchors {
                 FIVE_JOINTS.map(String::from).to_vec()
             } else {
                 Vec::new()
@@ -250,6 +263,7 @@ pub fn case_options(
             noise_units: units,
             anchors: DEFAULT_ANCHORS,
             pause,
+            excerpt: (suite == Suite::Excerpt).then_some(EXCERPT_FRACTION),
         },
     )
 }
@@ -297,17 +311,26 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                 .iter()
                 .map(|(label, o)| {
                     let anchors = suite.uses_anchors().then_some(&case.anchors);
-                    let r = align(&case.a, &case.b, anchors, o)
+                    let mut o = o.clone();
+                    o.subsequence = suite == Suite::Excerpt;
+                    let r = align(&case.a, &case.b, anchors, &o)
                         .and_then(|al| {
+                            if let Some((s0, s1)) = case.excerpt {
+                                let located = al.excerpt.is_some_and(|e| {
+                                    (e.start - s0).abs() <= EXCERPT_TOLERANCE && (e.end - s1).abs() <= EXCERPT_TOLERANCE
+                                });
+                                let s = crate::score::score_excerpt(&al.mapping, &case.truth);
+                                return Ok((s.clone(), s, Vec::new(), Some(located)));
+                            }
                             let s = score_path(&al.rows, &case.truth)?;
                             let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                             let e = crate::score::errors(&al.mapping, &case.truth)?;
-                            Ok((s, ms, e))
+                            Ok((s, ms, e, None))
                         })
                         .map_err(|e| e.to_string());
-                    let (score, mapping_score, errors) = match r {
-                        Ok((s, ms, e)) => (Ok(s), Some(ms), e),
-                        Err(e) => (Err(e), None, Vec::new()),
+                    let (score, mapping_score, errors, located) = match r {
+                        Ok((s, ms, e, l)) => (Ok(s), Some(ms), e, l),
+                        Err(e) => (Err(e), None, Vec::new(), None),
                     };
                     CaseResult {
                         suite: suite.name(),
@@ -317,6 +340,7 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                         method: label.clone(),
                         score,
                         mapping_score,
+                        located,
                         errors,
                     }
                 })
@@ -370,6 +394,10 @@ pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
                     mae_median: median(&mut mae),
                     mapping_within_1_median: median(&mut mw1),
                     mapping_mae_median: median(&mut mmae),
+                    located_pct: {
+                        let l: Vec<bool> = cell.iter().filter_map(|r| r.located).collect();
+                        (!l.is_empty()).then(|| 100.0 * l.iter().filter(|&&x| x).count() as f64 / l.len() as f64)
+                    },
                 });
             }
         }
@@ -384,7 +412,7 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
         NoiseUnits::Normalized => "norm",
     };
     let mut s = format!(
-        "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) | mapping ≤1 frame, median % | mapping MAE median |\n|---|---|---|---|---|---|---|---|---|---|\n"
+        "| suite | σ ({unit}) | method | cases | ≤1 frame, median % | ≤1 frame, mean % | ≤2 frames, median % | MAE median (frames) | mapping ≤1 frame, median % | mapping MAE median | excerpt ends ±2, % of cases |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let failed = if r.failed > 0 {
@@ -393,7 +421,7 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.3} |\n",
+            "| {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.3} | {} |\n",
             r.suite,
             r.noise,
             r.method,
@@ -404,7 +432,8 @@ pub fn table(rows: &[Row], units: NoiseUnits) -> String {
             r.within_2_median,
             r.mae_median,
             r.mapping_within_1_median,
-            r.mapping_mae_median
+            r.mapping_mae_median,
+            r.located_pct.map_or("–".to_string(), |v| format!("{v:.0}"))
         ));
     }
     s

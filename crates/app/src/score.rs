@@ -107,6 +107,28 @@ pub fn summarize(e: &[f64], est: &[f64], truth: &[f64]) -> Score {
     }
 }
 
+/// Scores an excerpt alignment over the ground truth's frames (those B shows); a frame the
+/// mapping does not cover is scored with the mapping's value at the nearest covered frame.
+pub fn score_excerpt(est: &Mapping, truth: &Mapping) -> Score {
+    let mut got = Vec::with_capacity(truth.frame_a.len());
+    let e: Vec<f64> = truth
+        .frame_a
+        .iter()
+        .zip(&truth.frame_b)
+        .map(|(fa, tb)| {
+            let k = match est.frame_a.iter().position(|x| x == fa) {
+                Some(k) => k,
+                None if est.frame_a.first().is_some_and(|f| fa < f) => 0,
+                None => est.frame_a.len().saturating_sub(1),
+            };
+            let v = est.frame_b.get(k).copied().unwrap_or(f64::NAN);
+            got.push(v);
+            (v - tb).abs()
+        })
+        .collect();
+    summarize(&e, &got, &truth.frame_b)
+}
+
 /// Kendall's τ-b (ties accounted for); 1 for identical orderings. O(n²): scores are computed on
 /// one alignment's frames, a few thousand at most.
 pub fn kendall_tau_b(x: &[f64], y: &[f64]) -> f64 {

@@ -81,6 +81,8 @@ pub struct SynthOptions {
     pub anchors: usize,
     /// Insert a near-pause in B.
     pub pause: bool,
+    /// Make B an excerpt of this fraction of A's duration (at a random place).
+    pub excerpt: Option<f64>,
 }
 
 /// A generated case.
@@ -98,6 +100,8 @@ pub struct SynthCase {
     pub view_angle_deg: f64,
     /// Noise σ in pixels actually applied to A and B.
     pub noise_px: (f64, f64),
+    /// For an excerpt: the A-times `(start, end)` that B shows.
+    pub excerpt: Option<(f64, f64)>,
 }
 
 /// A perspective camera looking at a point.
@@ -175,7 +179,7 @@ fn interp(samples: &[[f64; 3]], t: f64) -> [f64; 3] {
 
 /// A random smooth monotone warp: `h` tabulated at `WARP_SUBSTEPS` per B frame with
 /// `h(0) = 0`, `h(n_b − 1) = n_a − 1`.
-fn random_warp(rng: &mut ChaCha8Rng, n_a: usize, n_b: usize, pause: bool) -> Vec<f64> {
+fn random_warp(rng: &mut ChaCha8Rng, span: f64, n_b: usize, pause: bool) -> Vec<f64> {
     let steps = (n_b - 1) * WARP_SUBSTEPS;
     let du = 1.0 / WARP_SUBSTEPS as f64;
     let comps: Vec<(f64, f64, f64)> = (0..3)
@@ -206,7 +210,7 @@ fn random_warp(rng: &mut ChaCha8Rng, n_a: usize, n_b: usize, pause: bool) -> Vec
     } else {
         vec![false; steps]
     };
-    let target = (n_a - 1) as f64;
+    let target = span;
     for _ in 0..50 {
         let moving: f64 = v.iter().zip(&paused).filter(|(_, &p)| !p).map(|(x, _)| x * du).sum();
         let fixed = paused.iter().filter(|&&p| p).count() as f64 * PAUSE_SPEED * du;
@@ -362,11 +366,20 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             return Err(AppError::Input("internal: a scene point fell behind a camera".into()));
         }
     }
-    // Warp.
+    // Warp (onto A-times [start, start + span]: all of A, or an excerpt).
     let ratio = MAX_LENGTH_RATIO.powf(rng.gen_range(-1.0..1.0));
-    let n_b = ((n_a as f64 * ratio).round() as usize).max(10);
-    let h = random_warp(&mut rng, n_a, n_b, opts.pause);
-    let b_times: Vec<f64> = (0..n_b).map(|k| h[k * WARP_SUBSTEPS]).collect();
+    let full = (n_a - 1) as f64;
+    let (start, span) = match opts.excerpt {
+        None => (0.0, full),
+        Some(fr) if fr > 0.0 && fr < 1.0 => {
+            let span = fr * full;
+            (rng.gen_range(0.0..=(full - span)), span)
+        }
+        Some(fr) => return Err(AppError::Input(format!("--excerpt must be between 0 and 1, got {fr}"))),
+    };
+    let n_b = (((span + 1.0) * ratio).round() as usize).max(10);
+    let h = random_warp(&mut rng, span, n_b, opts.pause);
+    let b_times: Vec<f64> = (0..n_b).map(|k| start + h[k * WARP_SUBSTEPS]).collect();
     // Clean projections.
     let np = names.len();
     let mut a_xy = vec![[0.0; 2]; n_a * np];
@@ -396,9 +409,12 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             }
         }
     }
+    let inside: Vec<usize> = (0..n_a)
+        .filter(|&i| i as f64 >= start - 1e-9 && i as f64 <= start + span + 1e-9)
+        .collect();
     let truth = Mapping {
-        frame_a: (0..n_a as i64).collect(),
-        frame_b: (0..n_a).map(|i| invert_warp(&h, i as f64)).collect(),
+        frame_a: inside.iter().map(|&i| i as i64).collect(),
+        frame_b: inside.iter().map(|&i| invert_warp(&h, i as f64 - start)).collect(),
     };
     let track = |n: usize, xy: Vec<[f64; 2]>| Track {
         frames: (0..n as i64).collect(),
@@ -413,6 +429,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         truth,
         view_angle_deg: angle,
         noise_px: (sa, sb),
+        excerpt: opts.excerpt.map(|_| (start, start + span)),
     })
 }
 
@@ -424,7 +441,7 @@ mod tests {
     fn warp_is_monotone_bounded_and_spanning() {
         for seed in 0..20 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let h = random_warp(&mut rng, 150, 200, seed % 2 == 0);
+            let h = random_warp(&mut rng, 149.0, 200, seed % 2 == 0);
             assert!((h[0]).abs() < 1e-12 && (h.last().unwrap() - 149.0).abs() < 1e-9);
             for w in h.windows(2) {
                 let speed = (w[1] - w[0]) * WARP_SUBSTEPS as f64;
@@ -448,6 +465,7 @@ mod tests {
             noise_units: NoiseUnits::Pixels,
             anchors: 8,
             pause: true,
+            excerpt: None,
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

@@ -29,6 +29,7 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
         noise_units: NoiseUnits::Pixels,
         anchors: DEFAULT_ANCHORS,
         pause: true,
+        excerpt: None,
     })?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
     write_track(&dir.join("A.csv"), &case.a)?;

@@ -109,6 +109,10 @@ struct Tuning {
     /// Additive penalty on each non-diagonal step (rank, euclidean, fmatrix).
     #[arg(long, default_value_t = 0.0)]
     penalty: f64,
+    /// Partial overlap: the shorter track is an excerpt of the longer (open begin and end); the
+    /// summary reports where it starts and ends.
+    #[arg(long)]
+    subsequence: bool,
     /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
     #[arg(long, value_name = "K", default_value_t = viewsync_core::epipolar::DEFAULT_PENALTY)]
     prior: f64,
@@ -147,6 +151,7 @@ impl Tuning {
                 penalty: self.penalty,
             },
             prior: self.prior,
+            subsequence: self.subsequence,
         })
     }
 }
@@ -177,6 +182,10 @@ struct SynthArgs {
     /// Insert a near-pause in B.
     #[arg(long)]
     pause: bool,
+    /// Make B an excerpt showing this fraction (0..1) of A's duration; gt.csv then lists only
+    /// the frames of A that B shows.
+    #[arg(long, value_name = "FRACTION")]
+    excerpt: Option<f64>,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -368,6 +377,7 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         noise_units,
         anchors: args.anchors_count,
         pause: args.pause,
+        excerpt: args.excerpt,
     })?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create folder", args.output.display()))?;
@@ -420,7 +430,7 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
         .iter()
         .map(|s| {
             Suite::parse(s).with_context(|| {
-                format!("unknown --suite '{s}': use curve, mocap-joint, joints5 or joints18-noanchors")
+                format!("unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors or excerpt")
             })
         })
         .collect::<Result<_>>()?;

@@ -414,3 +414,55 @@ fn demo_runs_on_bundled_data() {
         assert!(d.path().join(f).exists(), "demo did not write {f}");
     }
 }
+
+#[test]
+fn subsequence_locates_an_excerpt() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    synth(
+        d.path(),
+        &[
+            "--motion",
+            s(&motion),
+            "--points",
+            "head,left_wrist,right_wrist,left_ankle,right_ankle",
+            "--excerpt",
+            "0.4",
+            "--seed",
+            "2",
+            "--noise",
+            "0.5",
+        ],
+    );
+    let gt = std::fs::read_to_string(d.path().join("gt.csv")).unwrap();
+    let first: f64 = gt.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
+    let last: f64 = gt.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    let p = d.path().join("p.csv");
+    let out = run(&[
+        "align",
+        s(&d.path().join("A.csv")),
+        s(&d.path().join("B.csv")),
+        "--anchors",
+        s(&d.path().join("anchors.csv")),
+        "--subsequence",
+        "-o",
+        s(&p),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary = String::from_utf8_lossy(&out.stdout).to_string();
+    let field = |name: &str| -> f64 {
+        let k = summary.find(name).unwrap_or_else(|| panic!("no {name} in {summary}"));
+        summary[k + name.len()..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (start, end) = (field("starts_at_A_frame="), field("ends_at_A_frame="));
+    // The truth lists the whole frames of A inside the excerpt: its ends are within a frame.
+    assert!(
+        (start - first).abs() <= 2.0 && (end - last).abs() <= 2.0,
+        "{start}..{end} vs {first}..{last}: {summary}"
+    );
+}

@@ -3,7 +3,7 @@
 //! Run with `cargo bench -p viewsync-core`.
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost};
-use viewsync_core::dtw::{dtw, dtw_reference, DtwOptions, StepWeights, Window};
+use viewsync_core::dtw::{dtw, dtw_reference, DtwOptions, Ends, StepWeights, Window};
 use viewsync_core::rank::{rank_cost_reference, RankCost};
 use viewsync_core::seq::Sequence;
 
@@ -59,6 +59,7 @@ fn dtw_sizes(c: &mut Criterion) {
             let opts = DtwOptions {
                 window: Window::sakoe_chiba(n, m, m as f64 * 0.1).unwrap(),
                 weights: StepWeights::default(),
+                ends: Ends::Fixed,
             };
             bch.iter(|| black_box(dtw(&cost, &opts).unwrap().total))
         });

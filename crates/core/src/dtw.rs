@@ -238,6 +238,18 @@ impl StepWeights {
     }
 }
 
+/// Where a path may start and end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Ends {
+    /// From `(0, 0)` to `(n−1, m−1)`: both sequences cover the same motion.
+    #[default]
+    Fixed,
+    /// B is an excerpt of A (subsequence DTW): from `(i₀, 0)` to `(i₁, m−1)` for any `i₀ ≤ i₁`.
+    BExcerpt,
+    /// A is an excerpt of B: from `(0, j₀)` to `(n−1, j₁)`.
+    AExcerpt,
+}
+
 /// DTW options: where to look and how steps are weighted.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DtwOptions {
@@ -245,6 +257,8 @@ pub struct DtwOptions {
     pub window: Window,
     /// Step weights.
     pub weights: StepWeights,
+    /// Where paths start and end.
+    pub ends: Ends,
 }
 
 impl DtwOptions {
@@ -256,6 +270,7 @@ impl DtwOptions {
         Self {
             window: Window::full(n, m).expect("non-empty sequences"),
             weights: StepWeights::default(),
+            ends: Ends::Fixed,
         }
     }
 }
@@ -302,8 +317,8 @@ fn best_step(diag: f64, from_a: f64, from_b: f64) -> (f64, u8) {
     best
 }
 
-fn backtrack(window: &Window, back: &[u8]) -> Vec<(usize, usize)> {
-    let (mut i, mut j) = (window.n() - 1, window.m() - 1);
+fn backtrack(window: &Window, back: &[u8], end: (usize, usize)) -> Vec<(usize, usize)> {
+    let (mut i, mut j) = end;
     let mut path = vec![(i, j)];
     loop {
         match back[window.index(i, j)] {
@@ -321,6 +336,27 @@ fn backtrack(window: &Window, back: &[u8]) -> Vec<(usize, usize)> {
     path
 }
 
+/// The end cell: the corner, or the cheapest cell of the last column (B excerpt) or row
+/// (A excerpt).
+fn best_end(w: &Window, acc: &[f64], ends: Ends) -> (usize, usize) {
+    let (n, m) = (w.n(), w.m());
+    match ends {
+        Ends::Fixed => (n - 1, m - 1),
+        Ends::BExcerpt => {
+            let i = (0..n)
+                .min_by(|&x, &y| acc[w.index(x, m - 1)].total_cmp(&acc[w.index(y, m - 1)]))
+                .unwrap_or(n - 1);
+            (i, m - 1)
+        }
+        Ends::AExcerpt => {
+            let j = (0..m)
+                .min_by(|&x, &y| acc[w.index(n - 1, x)].total_cmp(&acc[w.index(n - 1, y)]))
+                .unwrap_or(m - 1);
+            (n - 1, j)
+        }
+    }
+}
+
 /// DTW with a path-independent cost over `opts.window`.
 pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
     let w = &opts.window;
@@ -332,6 +368,11 @@ pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreEr
         b_step: wb,
         penalty: rho,
     } = opts.weights;
+    if opts.ends != Ends::Fixed && w.cells() != w.n() * w.m() {
+        return Err(CoreError::InvalidOption(
+            "an excerpt search needs the full DTW window (no band)".into(),
+        ));
+    }
     let mut acc = vec![f64::INFINITY; w.cells()];
     let mut back = vec![FROM_START; w.cells()];
     for i in 0..w.n() {
@@ -340,7 +381,12 @@ pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreEr
         for j in lo..=hi {
             let c = cost.cost(i, j);
             let k = w.index(i, j);
-            if i == 0 && j == 0 {
+            let fresh = match opts.ends {
+                Ends::Fixed => i == 0 && j == 0,
+                Ends::BExcerpt => j == 0,
+                Ends::AExcerpt => i == 0,
+            };
+            if fresh {
                 acc[k] = c;
                 continue;
             }
@@ -359,12 +405,13 @@ pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreEr
             back[k] = dir;
         }
     }
-    let path = backtrack(w, &back);
+    let end = best_end(w, &acc, opts.ends);
+    let path = backtrack(w, &back, end);
     let costs = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
     Ok(Alignment {
         path,
         costs,
-        total: acc[w.cells() - 1],
+        total: acc[w.index(end.0, end.1)],
     })
 }
 
@@ -436,7 +483,12 @@ pub fn dtw_path_dependent<C: PathCost>(cost: &C, opts: &DtwOptions) -> Result<Al
         prev_states = states;
         prev_range = (lo, hi);
     }
-    let path = backtrack(w, &back);
+    if opts.ends != Ends::Fixed {
+        return Err(CoreError::InvalidOption(
+            "excerpt search is not available for path-dependent costs".into(),
+        ));
+    }
+    let path = backtrack(w, &back, (w.n() - 1, w.m() - 1));
     let mut costs = Vec::with_capacity(path.len());
     let mut s = cost.initial();
     for &(i, j) in &path {

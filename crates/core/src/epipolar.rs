@@ -18,7 +18,7 @@
 //! are Catmull–Rom interpolated, so F is not biased by the half-frame rounding of an integer
 //! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
 use crate::cost::{LocalCost, SegmentEpipolar};
-use crate::dtw::{dtw, Alignment, DtwOptions, StepWeights, Window};
+use crate::dtw::{dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, Pair};
 use crate::seq::Sequence;
 use crate::CoreError;
@@ -214,6 +214,8 @@ pub struct RefineOptions {
     pub search: bool,
     /// Alternate path and fit only with at least this many points per frame.
     pub min_points_to_refit: usize,
+    /// Where paths start and end (an excerpt search when not fixed).
+    pub ends: Ends,
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
@@ -228,6 +230,7 @@ impl Default for RefineOptions {
             search: true,
             min_points_to_refit: 2,
             noise_px: None,
+            ends: Ends::Fixed,
         }
     }
 }
@@ -254,7 +257,8 @@ pub struct Refined {
     pub times: Vec<f64>,
 }
 
-/// Per frame of A, the mean frame of B over the path's cells (fractional where A waits).
+/// Per frame of A, the mean frame of B over the path's cells (fractional where A waits); `NaN`
+/// for frames the path does not reach (outside an excerpt).
 pub fn path_times(path: &[(usize, usize)], n: usize) -> Vec<f64> {
     let mut sum = vec![0.0; n];
     let mut cnt = vec![0.0; n];
@@ -264,7 +268,7 @@ pub fn path_times(path: &[(usize, usize)], n: usize) -> Vec<f64> {
     }
     sum.iter()
         .zip(&cnt)
-        .map(|(s, c)| if *c > 0.0 { s / c } else { 0.0 })
+        .map(|(s, c)| if *c > 0.0 { s / c } else { f64::NAN })
         .collect()
 }
 
@@ -274,6 +278,9 @@ fn path_pairs(a: &Sequence, b: &Sequence, anchors: &[([f64; 2], [f64; 2])], time
     let mut pairs: Vec<([f64; 2], [f64; 2])> = anchors.to_vec();
     let mut prior = vec![1.0; anchors.len()];
     for (i, &t) in times.iter().enumerate() {
+        if !t.is_finite() {
+            continue;
+        }
         let j = (t.round() as usize).min(b.len() - 1);
         for p in 0..a.n_points() {
             let pa = a.frame(i)[p];
@@ -318,6 +325,7 @@ pub fn refine(
             penalty,
             ..StepWeights::default()
         },
+        ends: opts.ends,
     };
     // Two scales: `cell` for the DTW cost (residuals at integer frames, which include up to half
     // a frame of motion) and `scale` for the fit (residuals at interpolated times: the noise).
@@ -405,7 +413,16 @@ const SUBFRAME_RADIUS: f64 = 1.5;
 /// `E_i(t) = Σ_p w_p min(d_S(a_i^p, b^p(t))², τ²)` (B Catmull–Rom interpolated), refined by a
 /// parabola through the best sample and its neighbours, and the curvature `E_i''(t̂_i)`: how
 /// sharply frame `i` pins its time (0 for a point that does not move).
-pub fn subframe_estimates(a: &Sequence, b: &Sequence, f: &Matrix3<f64>, times: &[f64], tau: f64) -> Vec<(f64, f64)> {
+///
+/// `times[k]` is the guess for frame `first + k` of A.
+pub fn subframe_estimates(
+    a: &Sequence,
+    b: &Sequence,
+    f: &Matrix3<f64>,
+    times: &[f64],
+    tau: f64,
+    first: usize,
+) -> Vec<(f64, f64)> {
     let m = b.len();
     let top = (m.max(1) - 1) as f64;
     let t2 = tau * tau;
@@ -431,7 +448,8 @@ pub fn subframe_estimates(a: &Sequence, b: &Sequence, f: &Matrix3<f64>, times: &
     times
         .iter()
         .enumerate()
-        .map(|(i, &t0)| {
+        .map(|(k, &t0)| {
+            let i = first + k;
             let lo = (t0 - SUBFRAME_RADIUS).max(0.0);
             let hi = (t0 + SUBFRAME_RADIUS).min(top);
             let steps = (((hi - lo) / SUBFRAME_STEP).ceil() as usize).max(2);
@@ -557,6 +575,7 @@ fn solve_pentadiagonal(d0: &[f64], d1: &[f64], d2: &[f64], b: &[f64]) -> Vec<f64
 }
 
 /// The sub-frame mapping from a path: estimates around the path's times, smoothed.
+/// Frames of A outside the path (`NaN` in `times`) stay `NaN`.
 pub fn subframe_mapping(
     a: &Sequence,
     b: &Sequence,
@@ -565,7 +584,16 @@ pub fn subframe_mapping(
     tau: f64,
     sigma_px: f64,
 ) -> Vec<f64> {
-    smooth_mapping(&subframe_estimates(a, b, f, times, tau), b.len(), SMOOTHING, sigma_px)
+    let covered: Vec<usize> = (0..times.len()).filter(|&i| times[i].is_finite()).collect();
+    let mut out = vec![f64::NAN; times.len()];
+    let (Some(&lo), Some(&hi)) = (covered.first(), covered.last()) else {
+        return out;
+    };
+    // The covered frames are contiguous (a path visits every row between its ends).
+    let est = subframe_estimates(a, b, f, &times[lo..=hi], tau, lo);
+    let t = smooth_mapping(&est, b.len(), SMOOTHING, sigma_px);
+    out[lo..=hi].copy_from_slice(&t);
+    out
 }
 
 /// Least-squares non-decreasing fit (pool-adjacent-violators).

@@ -3,7 +3,9 @@
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use proptest::prelude::*;
 use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
-use viewsync_core::dtw::{dtw, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, StepWeights, Window};
+use viewsync_core::dtw::{
+    dtw, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, Ends, StepWeights, Window,
+};
 use viewsync_core::geometry::apply_homography;
 use viewsync_core::rank::{normalize_problem, rank_cost_reference, AccumulatedRankCost, RankCost};
 use viewsync_core::seq::Sequence;
@@ -116,7 +118,7 @@ proptest! {
                 if !band.contains(i, j) { *v = f64::INFINITY; }
             }
         }
-        let al = dtw(&c, &DtwOptions { window: band, weights: w }).unwrap();
+        let al = dtw(&c, &DtwOptions { window: band, weights: w, ends: Ends::Fixed }).unwrap();
         let (total, path) = dtw_reference(&rows, w);
         prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
         prop_assert_eq!(&al.path, &path);
@@ -140,7 +142,7 @@ proptest! {
         let w = Window::around_path(&coarse.path, (nc, mc), n, m, r).unwrap();
         // Valid by construction (Window::new checks); DTW inside it yields a valid path.
         let fine = CostMatrix { n, m, data: vec![1.0; n * m] };
-        let al = dtw(&fine, &DtwOptions { window: w, weights: StepWeights::default() }).unwrap();
+        let al = dtw(&fine, &DtwOptions { window: w, weights: StepWeights::default(), ends: Ends::Fixed }).unwrap();
         validate_path(&al.path, n, m).unwrap();
     }
 
@@ -292,4 +294,38 @@ fn a_track_aligned_with_itself_gives_the_diagonal() {
         "eq. 6 self-alignment is not the diagonal"
     );
     let _ = acc.initial();
+}
+
+#[test]
+fn excerpt_search_finds_where_b_lies_in_a() {
+    let a: Vec<[f64; 2]> = (0..60)
+        .map(|k| [(k as f64 * 0.3).sin() * 50.0, (k as f64 * 0.17).cos() * 40.0])
+        .collect();
+    let b: Vec<[f64; 2]> = a[20..41].to_vec();
+    let (sa, sb) = (Sequence::single_point(&a), Sequence::single_point(&b));
+    let cost = Euclidean::new(&sa, &sb).unwrap();
+    let opts = DtwOptions {
+        ends: Ends::BExcerpt,
+        ..DtwOptions::full(60, 21)
+    };
+    let al = dtw(&cost, &opts).unwrap();
+    assert_eq!(al.path.first(), Some(&(20, 0)));
+    assert_eq!(al.path.last(), Some(&(40, 20)));
+    assert!(al.total < 1e-9);
+    // And the other way round.
+    let cost = Euclidean::new(&sb, &sa).unwrap();
+    let opts = DtwOptions {
+        ends: Ends::AExcerpt,
+        ..DtwOptions::full(21, 60)
+    };
+    let al = dtw(&cost, &opts).unwrap();
+    assert_eq!(al.path.first(), Some(&(0, 20)));
+    assert_eq!(al.path.last(), Some(&(20, 40)));
+    // A band and an excerpt search do not mix.
+    let opts = DtwOptions {
+        ends: Ends::AExcerpt,
+        window: Window::sakoe_chiba(21, 60, 3.0).unwrap(),
+        weights: StepWeights::default(),
+    };
+    assert!(dtw(&cost, &opts).is_err());
 }
