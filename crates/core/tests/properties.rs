@@ -105,7 +105,7 @@ proptest! {
     fn banded_dtw_matches_reference(n in 1usize..25, m in 1usize..25, data in prop::collection::vec(0.0f64..10.0, 625), w in weights(), radius in 0.0f64..6.0) {
         let c = matrix_from(&data, n, m);
         // Full window.
-        let al = dtw(&c, &DtwOptions { window: Window::full(n, m).unwrap(), weights: w }).unwrap();
+        let al = dtw(&c, &DtwOptions { window: Window::full(n, m).unwrap(), weights: w, ends: Ends::Fixed }).unwrap();
         let (total, path) = dtw_reference(&to_rows(&c), w);
         prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
         prop_assert_eq!(&al.path, &path);
@@ -128,7 +128,7 @@ proptest! {
     #[test]
     fn path_dependent_dtw_reduces_to_plain(n in 1usize..20, m in 1usize..20, data in prop::collection::vec(0.0f64..10.0, 400), w in weights(), radius in 0.0f64..5.0) {
         let c = matrix_from(&data, n, m);
-        let opts = DtwOptions { window: Window::sakoe_chiba(n, m, radius).unwrap(), weights: w };
+        let opts = DtwOptions { window: Window::sakoe_chiba(n, m, radius).unwrap(), weights: w, ends: Ends::Fixed };
         let plain = dtw(&c, &opts).unwrap();
         let dep = dtw_path_dependent(&Stateless(&c), &opts).unwrap();
         prop_assert_eq!(plain.path, dep.path);
