@@ -19,7 +19,8 @@ use viewsync_io::anchors::{load_anchors, write_anchors};
 use viewsync_io::path::{
     load_alignment, load_ground_truth, load_mapping, write_alignment, write_ground_truth, write_mapping,
 };
-use viewsync_io::track::{load_track, write_track, TrackOptions, DEFAULT_MAX_GAP};
+use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
+use viewsync_io::track::{write_track, TrackOptions, DEFAULT_MAX_GAP};
 
 mod demo;
 
@@ -49,13 +50,57 @@ enum Command {
     Eval(EvalArgs),
     /// Synthesise a case from bundled data, align it, write plots and scores.
     Demo(DemoArgs),
+    /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
+    Convert(ConvertArgs),
+}
+
+#[derive(Args)]
+struct InputArgs {
+    /// Input format: track, openpose, coco, dlc (default: detected from the path).
+    #[arg(long)]
+    format: Option<String>,
+    /// Which person of a multi-person pose file (0 = first listed).
+    #[arg(long, default_value_t = 0)]
+    person: usize,
+    /// Longest run of missing values per point that is interpolated.
+    #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
+    max_gap: usize,
+}
+
+impl InputArgs {
+    fn load(&self, path: &Path) -> Result<viewsync_io::track::LoadedTrack> {
+        let format = match &self.format {
+            None => None,
+            Some(f) => Some(
+                PoseFormat::parse(f)
+                    .with_context(|| format!("unknown --format '{f}': use track, openpose, coco or dlc"))?,
+            ),
+        };
+        let opts = PoseOptions {
+            person: self.person,
+            track: TrackOptions { max_gap: self.max_gap },
+            ..PoseOptions::default()
+        };
+        Ok(load_any(path, format, &opts)?)
+    }
+}
+
+#[derive(Args)]
+struct ConvertArgs {
+    /// OpenPose JSON folder, COCO keypoint JSON, DeepLabCut CSV (or a track CSV).
+    input: PathBuf,
+    #[command(flatten)]
+    input_args: InputArgs,
+    /// Output track CSV.
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
 }
 
 #[derive(Args)]
 struct AlignArgs {
-    /// Track of view A (the reference).
+    /// Track of view A (the reference): track CSV, OpenPose folder, COCO JSON or DeepLabCut CSV.
     a: PathBuf,
-    /// Track of view B.
+    /// Track of view B (same choices).
     b: PathBuf,
     /// Static correspondences between the views (xa,ya,xb,yb; at least 8).
     #[arg(long)]
@@ -78,9 +123,8 @@ struct AlignArgs {
     truth: Option<PathBuf>,
     #[command(flatten)]
     tuning: Tuning,
-    /// Longest run of missing values per point that is interpolated.
-    #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
-    max_gap: usize,
+    #[command(flatten)]
+    input: InputArgs,
 }
 
 #[derive(Args, Clone)]
@@ -269,6 +313,19 @@ fn run() -> Result<ExitCode> {
         Command::Score(s) => cmd_score(s),
         Command::Eval(e) => cmd_eval(e),
         Command::Demo(d) => demo::run(&d.output, d.seed),
+        Command::Convert(c) => {
+            let l = c.input_args.load(&c.input)?;
+            note_filled(&c.input, &l.filled);
+            write_track(&c.output, &l.track)?;
+            println!(
+                "wrote {}: frames={} points={} ({})",
+                c.output.display(),
+                l.track.len(),
+                l.track.points.len(),
+                l.track.points.join(",")
+            );
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -286,9 +343,8 @@ fn note_filled(file: &Path, filled: &[viewsync_io::track::FilledGap]) {
 
 fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
     let opts = args.tuning.options(args.method.as_deref())?;
-    let topts = TrackOptions { max_gap: args.max_gap };
-    let la = load_track(&args.a, &topts)?;
-    let lb = load_track(&args.b, &topts)?;
+    let la = args.input.load(&args.a)?;
+    let lb = args.input.load(&args.b)?;
     note_filled(&args.a, &la.filled);
     note_filled(&args.b, &lb.filled);
     let anchors = args.anchors.as_deref().map(load_anchors).transpose()?;

@@ -466,3 +466,105 @@ fn subsequence_locates_an_excerpt() {
         "{start}..{end} vs {first}..{last}: {summary}"
     );
 }
+
+/// Writes a track as an OpenPose `--write_json` folder (BODY_25), one file per frame.
+fn to_openpose(track_csv: &Path, dir: &Path) {
+    const BODY_25: [&str; 25] = [
+        "nose",
+        "neck",
+        "right_shoulder",
+        "right_elbow",
+        "right_wrist",
+        "left_shoulder",
+        "left_elbow",
+        "left_wrist",
+        "mid_hip",
+        "right_hip",
+        "right_knee",
+        "right_ankle",
+        "left_hip",
+        "left_knee",
+        "left_ankle",
+        "right_eye",
+        "left_eye",
+        "right_ear",
+        "left_ear",
+        "left_big_toe",
+        "left_small_toe",
+        "left_heel",
+        "right_big_toe",
+        "right_small_toe",
+        "right_heel",
+    ];
+    std::fs::create_dir_all(dir).unwrap();
+    let text = std::fs::read_to_string(track_csv).unwrap();
+    let mut frames: std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> = Default::default();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        frames
+            .entry(f[0].parse().unwrap())
+            .or_default()
+            .insert(f[1].to_string(), (f[2].parse().unwrap(), f[3].parse().unwrap()));
+    }
+    for (frame, pts) in frames {
+        let kp: Vec<String> = BODY_25
+            .iter()
+            .map(|n| match pts.get(*n) {
+                Some((x, y)) => format!("{x},{y},0.9"),
+                None => "0,0,0".to_string(),
+            })
+            .collect();
+        let json = format!(
+            r#"{{"version":1.3,"people":[{{"person_id":[-1],"pose_keypoints_2d":[{}]}}]}}"#,
+            kp.join(",")
+        );
+        std::fs::write(dir.join(format!("video_{frame:012}_keypoints.json")), json).unwrap();
+    }
+}
+
+#[test]
+fn openpose_folders_align_without_anchors_and_convert() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    synth(d.path(), &["--motion", s(&motion), "--seed", "4", "--noise", "0.5"]);
+    let (oa, ob) = (d.path().join("openpose_a"), d.path().join("openpose_b"));
+    to_openpose(&d.path().join("A.csv"), &oa);
+    to_openpose(&d.path().join("B.csv"), &ob);
+    let p = d.path().join("p.csv");
+    let out = run(&["align", s(&oa), s(&ob), "-o", s(&p)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("points=13 "), "the 13 shared BODY_25 names: {summary}");
+    let sc = score(&p, &d.path().join("gt.csv"));
+    assert!(sc["within_1"].as_f64().unwrap() >= 95.0, "{sc}");
+    // convert writes our track format, with the confidence column.
+    let t = d.path().join("a_track.csv");
+    let out = run(&["convert", s(&oa), "-o", s(&t)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&t).unwrap();
+    assert!(
+        text.starts_with("frame,point,x,y,confidence\n0,neck,"),
+        "{}",
+        &text[..80]
+    );
+    // A malformed keypoint file: a located error, exit 2, nothing written.
+    std::fs::write(
+        oa.join("video_000000000003_keypoints.json"),
+        "{\"people\": [{\"pose_keypoints_2d\": [1, 2, 3]}]}",
+    )
+    .unwrap();
+    let t2 = d.path().join("t2.csv");
+    expect_bad(
+        &["convert", s(&oa), "-o", s(&t2)],
+        &t2,
+        &[
+            "video_000000000003_keypoints.json",
+            "expected 75 (BODY_25) or 54 (COCO-18)",
+        ],
+    );
+    expect_bad(
+        &["convert", s(&oa), "--format", "xml", "-o", s(&t2)],
+        &t2,
+        &["unknown --format 'xml'"],
+    );
+}

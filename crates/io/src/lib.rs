@@ -25,6 +25,7 @@ pub mod atomic;
 pub mod error;
 pub mod motion;
 pub mod path;
+pub mod pose;
 pub mod track;
 
 pub use error::IoError;

@@ -1,0 +1,693 @@
+//! Pose-estimator outputs read as tracks: OpenPose JSON folders (BODY_25 and COCO-18), COCO-style
+//! keypoint JSON (results lists or datasets with `images`/`annotations`), and DeepLabCut CSV
+//! (single animal, three header rows). Keypoints are named as the tracks of viewsync name body
+//! points (`right_wrist`, `left_ankle`, …), so the same point in two estimators' outputs pairs up.
+//! Keypoints with zero confidence become missing values; the confidence goes to the track's
+//! `confidence` column.
+use crate::error::IoError;
+use crate::track::{fill_gaps, LoadedTrack, Track, TrackOptions};
+use serde_json::Value;
+use std::path::Path;
+
+/// OpenPose BODY_25 keypoint order.
+pub const BODY_25: [&str; 25] = [
+    "nose",
+    "neck",
+    "right_shoulder",
+    "right_elbow",
+    "right_wrist",
+    "left_shoulder",
+    "left_elbow",
+    "left_wrist",
+    "mid_hip",
+    "right_hip",
+    "right_knee",
+    "right_ankle",
+    "left_hip",
+    "left_knee",
+    "left_ankle",
+    "right_eye",
+    "left_eye",
+    "right_ear",
+    "left_ear",
+    "left_big_toe",
+    "left_small_toe",
+    "left_heel",
+    "right_big_toe",
+    "right_small_toe",
+    "right_heel",
+];
+
+/// OpenPose COCO-18 keypoint order.
+pub const COCO_18: [&str; 18] = [
+    "nose",
+    "neck",
+    "right_shoulder",
+    "right_elbow",
+    "right_wrist",
+    "left_shoulder",
+    "left_elbow",
+    "left_wrist",
+    "right_hip",
+    "right_knee",
+    "right_ankle",
+    "left_hip",
+    "left_knee",
+    "left_ankle",
+    "right_eye",
+    "left_eye",
+    "right_ear",
+    "left_ear",
+];
+
+/// COCO-17 keypoint order (COCO keypoint JSON).
+pub const COCO_17: [&str; 17] = [
+    "nose",
+    "left_eye",
+    "right_eye",
+    "left_ear",
+    "right_ear",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+];
+
+/// Input formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PoseFormat {
+    /// viewsync's track CSV.
+    Track,
+    /// A folder of OpenPose `*_keypoints.json`.
+    OpenPose,
+    /// COCO keypoint JSON.
+    Coco,
+    /// DeepLabCut CSV.
+    DeepLabCut,
+}
+
+impl PoseFormat {
+    /// Parses a `--format` name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "track" | "csv" => Self::Track,
+            "openpose" => Self::OpenPose,
+            "coco" => Self::Coco,
+            "dlc" | "deeplabcut" => Self::DeepLabCut,
+            _ => return None,
+        })
+    }
+
+    /// Guesses the format of a path: a folder is OpenPose, `.json` COCO, a CSV whose first
+    /// field is `scorer` DeepLabCut, any other file a track.
+    pub fn detect(path: &Path) -> Self {
+        if path.is_dir() {
+            return Self::OpenPose;
+        }
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            return Self::Coco;
+        }
+        let head = std::fs::read(path)
+            .ok()
+            .map(|b| b.into_iter().take(64).collect::<Vec<u8>>())
+            .unwrap_or_default();
+        let head = String::from_utf8_lossy(&head)
+            .trim_start_matches('\u{feff}')
+            .to_ascii_lowercase();
+        if head.starts_with("scorer") {
+            Self::DeepLabCut
+        } else {
+            Self::Track
+        }
+    }
+}
+
+/// Options for pose inputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseOptions {
+    /// Which person of a multi-person frame (0 = the first listed).
+    pub person: usize,
+    /// Keypoints below this confidence become missing values.
+    pub min_confidence: f64,
+    /// Gap filling, as for tracks.
+    pub track: TrackOptions,
+}
+
+impl Default for PoseOptions {
+    fn default() -> Self {
+        Self {
+            person: 0,
+            // OpenPose reports 0 for undetected keypoints; anything above is a detection.
+            min_confidence: 1e-6,
+            track: TrackOptions::default(),
+        }
+    }
+}
+
+fn read_json(path: &Path) -> Result<Value, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| {
+        IoError::at(
+            &path.display().to_string(),
+            Some(e.line() as u64),
+            format!("invalid JSON: {e}"),
+        )
+    })
+}
+
+/// Builds a track from per-frame flat `[x, y, c, …]` keypoint lists (`None` = nobody).
+fn track_from_frames(
+    file: &str,
+    frames: Vec<i64>,
+    names: &[&str],
+    per_frame: Vec<Option<Vec<f64>>>,
+    opts: &PoseOptions,
+) -> Result<LoadedTrack, IoError> {
+    let np = names.len();
+    let mut coords = Vec::with_capacity(frames.len() * np);
+    let mut conf = Vec::with_capacity(frames.len() * np);
+    for kp in &per_frame {
+        for p in 0..np {
+            let (x, y, c) = match kp {
+                Some(v) => (v[3 * p], v[3 * p + 1], v[3 * p + 2]),
+                None => (f64::NAN, f64::NAN, 0.0),
+            };
+            if c >= opts.min_confidence && x.is_finite() && y.is_finite() {
+                coords.push([x, y]);
+            } else {
+                coords.push([f64::NAN; 2]);
+            }
+            conf.push(c.clamp(0.0, 1.0));
+        }
+    }
+    if frames.is_empty() {
+        return Err(IoError::file(file, "no frames"));
+    }
+    let mut track = Track {
+        frames,
+        points: names.iter().map(|s| s.to_string()).collect(),
+        coords,
+        confidence: Some(conf),
+    };
+    // Keypoints never detected at all are dropped rather than refused: estimators list every
+    // keypoint of their model, and a side view never sees the far ear.
+    let keep: Vec<usize> = (0..np)
+        .filter(|&p| (0..track.len()).any(|f| track.coords[f * np + p][0].is_finite()))
+        .collect();
+    if keep.is_empty() {
+        return Err(IoError::file(file, "no keypoint is detected in any frame"));
+    }
+    if keep.len() < np {
+        track = select_points(&track, &keep);
+    }
+    let filled = fill_gaps(&mut track, file, opts.track.max_gap)?;
+    Ok(LoadedTrack { track, filled })
+}
+
+fn select_points(t: &Track, keep: &[usize]) -> Track {
+    let np = t.points.len();
+    let pick = |v: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        (0..t.len())
+            .flat_map(|f| keep.iter().map(move |&p| v[f * np + p]))
+            .collect()
+    };
+    Track {
+        frames: t.frames.clone(),
+        points: keep.iter().map(|&p| t.points[p].clone()).collect(),
+        coords: pick(&t.coords),
+        confidence: t.confidence.as_ref().map(|c| {
+            (0..t.len())
+                .flat_map(|f| keep.iter().map(move |&p| c[f * np + p]))
+                .collect()
+        }),
+    }
+}
+
+fn numbers(file: &str, v: &Value, what: &str) -> Result<Vec<f64>, IoError> {
+    let arr = v
+        .as_array()
+        .ok_or_else(|| IoError::file(file, format!("{what} is not a list of numbers")))?;
+    arr.iter()
+        .map(|x| {
+            x.as_f64()
+                .ok_or_else(|| IoError::file(file, format!("{what} holds a non-number: {x}")))
+        })
+        .collect()
+}
+
+/// The frame number in an OpenPose file name (`name_000000000012_keypoints.json` → 12).
+fn openpose_frame(name: &str) -> Option<i64> {
+    let stem = name.strip_suffix("_keypoints.json")?;
+    let digits: String = stem.chars().rev().take_while(|c| c.is_ascii_digit()).collect();
+    digits.chars().rev().collect::<String>().parse().ok()
+}
+
+/// Reads an OpenPose output folder (`*_keypoints.json`, one per frame).
+pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    let dname = dir.display().to_string();
+    let mut files: Vec<(i64, std::path::PathBuf)> = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| IoError::io(dir, e))? {
+        let p = e.map_err(|e| IoError::io(dir, e))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
+        if name.ends_with("_keypoints.json") {
+            let f = openpose_frame(&name)
+                .ok_or_else(|| IoError::file(&p.display().to_string(), "no frame number before _keypoints.json"))?;
+            files.push((f, p));
+        }
+    }
+    if files.is_empty() {
+        return Err(IoError::file(
+            &dname,
+            "no *_keypoints.json files (is this an OpenPose --write_json folder?)",
+        ));
+    }
+    files.sort();
+    if let Some(w) = files.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(IoError::file(
+            &dname,
+            format!(
+                "two files for frame {}: {} and {}",
+                w[0].0,
+                w[0].1.display(),
+                w[1].1.display()
+            ),
+        ));
+    }
+    let mut names: Option<&[&str]> = None;
+    let mut per_frame = Vec::with_capacity(files.len());
+    for (_, p) in &files {
+        let file = p.display().to_string();
+        let v = read_json(p)?;
+        let people = v
+            .get("people")
+            .and_then(|x| x.as_array())
+            .ok_or_else(|| IoError::file(&file, "no \"people\" list"))?;
+        let Some(person) = people.get(opts.person) else {
+            per_frame.push(None);
+            continue;
+        };
+        let kp = numbers(
+            &file,
+            person.get("pose_keypoints_2d").unwrap_or(&Value::Null),
+            "pose_keypoints_2d",
+        )?;
+        let model: &[&str] = match kp.len() {
+            75 => &BODY_25,
+            54 => &COCO_18,
+            k => {
+                return Err(IoError::file(
+                    &file,
+                    format!("pose_keypoints_2d has {k} numbers: expected 75 (BODY_25) or 54 (COCO-18)"),
+                ));
+            }
+        };
+        if names.is_some_and(|n| n.len() != model.len()) {
+            return Err(IoError::file(&file, "the keypoint model changes between frames"));
+        }
+        names = Some(model);
+        per_frame.push(Some(kp));
+    }
+    let names = names.ok_or_else(|| IoError::file(&dname, format!("person {} appears in no frame", opts.person)))?;
+    track_from_frames(&dname, files.iter().map(|f| f.0).collect(), names, per_frame, opts)
+}
+
+/// Reads COCO keypoint JSON: a results list `[{"image_id", "keypoints", "score"}, …]` or a
+/// dataset `{"images": […], "annotations": […]}`; frames are image ids in increasing order.
+pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    let file = path.display().to_string();
+    let v = read_json(path)?;
+    let anns: &Vec<Value> = match &v {
+        Value::Array(a) => a,
+        Value::Object(o) => o
+            .get("annotations")
+            .and_then(|a| a.as_array())
+            .ok_or_else(|| IoError::file(&file, "expected a list of results or an object with \"annotations\""))?,
+        _ => {
+            return Err(IoError::file(
+                &file,
+                "expected a list of results or an object with \"annotations\"",
+            ))
+        }
+    };
+    let mut images: Vec<i64> = match v.get("images").and_then(|i| i.as_array()) {
+        Some(imgs) => imgs
+            .iter()
+            .filter_map(|i| i.get("id").and_then(|x| x.as_i64()))
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut by_image: std::collections::BTreeMap<i64, Vec<(f64, Vec<f64>)>> = Default::default();
+    for (k, a) in anns.iter().enumerate() {
+        let id = a
+            .get("image_id")
+            .and_then(|x| x.as_i64())
+            .ok_or_else(|| IoError::file(&file, format!("annotation {} has no integer image_id", k + 1)))?;
+        let kp = numbers(
+            &file,
+            a.get("keypoints").unwrap_or(&Value::Null),
+            &format!("keypoints of annotation {}", k + 1),
+        )?;
+        if kp.len() != 51 {
+            return Err(IoError::file(
+                &file,
+                format!(
+                    "annotation {} has {} keypoint numbers, expected 51 (17 COCO keypoints)",
+                    k + 1,
+                    kp.len()
+                ),
+            ));
+        }
+        // Dataset visibilities are 0/1/2; results carry a score per person.
+        let score = a.get("score").and_then(|x| x.as_f64());
+        let kp: Vec<f64> = kp
+            .chunks(3)
+            .flat_map(|c| {
+                let conf = match score {
+                    Some(s) => {
+                        if c[2] > 0.0 {
+                            s.clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        }
+                    }
+                    None => {
+                        if c[2] > 0.0 {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    }
+                };
+                [c[0], c[1], conf]
+            })
+            .collect();
+        by_image.entry(id).or_default().push((score.unwrap_or(1.0), kp));
+    }
+    if images.is_empty() {
+        images = by_image.keys().copied().collect();
+    }
+    images.sort();
+    images.dedup();
+    let per_frame = images
+        .iter()
+        .map(|id| {
+            by_image
+                .get(id)
+                .and_then(|people| people.get(opts.person))
+                .map(|p| p.1.clone())
+        })
+        .collect();
+    track_from_frames(&file, images, &COCO_17, per_frame, opts)
+}
+
+/// Reads a DeepLabCut CSV (header rows `scorer`, `bodyparts`, `coords`, then one row per frame:
+/// index, then x, y, likelihood per body part).
+pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    let file = path.display().to_string();
+    let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(std::io::BufReader::new(f));
+    let mut rows = rdr.records();
+    let mut header = |want: &str, line: u64| -> Result<csv::StringRecord, IoError> {
+        let r = rows
+            .next()
+            .ok_or_else(|| IoError::at(&file, Some(line), format!("missing header row `{want},…`")))?
+            .map_err(|e| crate::error::csv_error(&file, e))?;
+        let first = r
+            .get(0)
+            .unwrap_or("")
+            .trim_start_matches('\u{feff}')
+            .to_ascii_lowercase();
+        if first == "individuals" {
+            return Err(IoError::at(
+                &file,
+                Some(line),
+                "multi-animal DeepLabCut files (an `individuals` row) are not supported: export one individual",
+            ));
+        }
+        if first != want {
+            return Err(IoError::at(
+                &file,
+                Some(line),
+                format!(
+                    "expected the DeepLabCut header row `{want},…`, found `{}`",
+                    r.get(0).unwrap_or("")
+                ),
+            ));
+        }
+        Ok(r)
+    };
+    header("scorer", 1)?;
+    let parts = header("bodyparts", 2)?;
+    let coords = header("coords", 3)?;
+    if parts.len() != coords.len() || (parts.len() - 1) % 3 != 0 || parts.len() < 4 {
+        return Err(IoError::at(
+            &file,
+            Some(3),
+            "the header must list x, y, likelihood for every body part",
+        ));
+    }
+    let mut names: Vec<String> = Vec::new();
+    for k in (1..parts.len()).step_by(3) {
+        let trio = [coords.get(k), coords.get(k + 1), coords.get(k + 2)];
+        if trio != [Some("x"), Some("y"), Some("likelihood")] {
+            return Err(IoError::at(
+                &file,
+                Some(3),
+                format!("columns {}–{} must be x, y, likelihood", k + 1, k + 3),
+            ));
+        }
+        names.push(parts.get(k).unwrap_or("").to_string());
+    }
+    drop(header);
+    let np = names.len();
+    let mut frames = Vec::new();
+    let mut per_frame = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| crate::error::csv_error(&file, e))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        if rec.len() != 1 + 3 * np {
+            return Err(IoError::at(
+                &file,
+                Some(line),
+                format!("expected {} fields, found {}", 1 + 3 * np, rec.len()),
+            ));
+        }
+        let idx = rec.get(0).unwrap_or("");
+        // The index is a frame number, or an image path ending in one (labelled-data exports).
+        let digits: String = idx
+            .trim_end_matches(|c: char| !c.is_ascii_digit())
+            .chars()
+            .rev()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        let frame: i64 = digits
+            .chars()
+            .rev()
+            .collect::<String>()
+            .parse()
+            .map_err(|_| IoError::at(&file, Some(line), format!("index '{idx}' holds no frame number")))?;
+        let mut kp = Vec::with_capacity(3 * np);
+        for k in 1..rec.len() {
+            let s = rec.get(k).unwrap_or("");
+            let v = if s.is_empty() || s.eq_ignore_ascii_case("nan") {
+                f64::NAN
+            } else {
+                s.parse::<f64>()
+                    .map_err(|_| IoError::at(&file, Some(line), format!("value '{s}' is not a number")))?
+            };
+            kp.push(v);
+        }
+        for p in 0..np {
+            if !kp[3 * p + 2].is_finite() {
+                kp[3 * p + 2] = 0.0;
+            }
+        }
+        if frames.last().is_some_and(|&l| frame <= l) {
+            return Err(IoError::at(
+                &file,
+                Some(line),
+                format!("frame {frame} does not come after the previous one"),
+            ));
+        }
+        frames.push(frame);
+        per_frame.push(Some(kp));
+    }
+    let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+    track_from_frames(&file, frames, &refs, per_frame, opts)
+}
+
+/// Reads any supported input as a track.
+pub fn load_any(path: &Path, format: Option<PoseFormat>, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    match format.unwrap_or_else(|| PoseFormat::detect(path)) {
+        PoseFormat::Track => crate::track::load_track(path, &opts.track),
+        PoseFormat::OpenPose => load_openpose(path, opts),
+        PoseFormat::Coco => load_coco(path, opts),
+        PoseFormat::DeepLabCut => load_deeplabcut(path, opts),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn body25(shift: f64, wrist_conf: f64) -> String {
+        let kp: Vec<String> = (0..25)
+            .flat_map(|k| {
+                let c = if k == 4 {
+                    wrist_conf
+                } else if k >= 19 {
+                    0.0
+                } else {
+                    0.9
+                };
+                [
+                    format!("{}", 100.0 + k as f64 * 3.0 + shift),
+                    format!("{}", 200.0 + k as f64),
+                    format!("{c}"),
+                ]
+            })
+            .collect();
+        format!(
+            r#"{{"version":1.3,"people":[{{"person_id":[-1],"pose_keypoints_2d":[{}],"face_keypoints_2d":[]}}]}}"#,
+            kp.join(",")
+        )
+    }
+
+    #[test]
+    fn openpose_folder() {
+        let d = tempfile::tempdir().unwrap();
+        for f in 0..4 {
+            write(
+                d.path(),
+                &format!("clip_{f:012}_keypoints.json"),
+                &body25(f as f64, if f == 2 { 0.0 } else { 0.8 }),
+            );
+        }
+        let l = load_openpose(d.path(), &PoseOptions::default()).unwrap();
+        let t = &l.track;
+        assert_eq!(t.frames, vec![0, 1, 2, 3]);
+        // The toes are never detected in this sample: dropped.
+        assert_eq!(t.points.len(), 19);
+        let w = t.point_index("right_wrist").unwrap();
+        assert_eq!(t.at(1, w), [113.0, 204.0]);
+        // Frame 2's wrist had confidence 0: missing, then interpolated and reported.
+        assert_eq!(t.at(2, w), [114.0, 204.0]);
+        assert_eq!(l.filled.len(), 1);
+        // Malformed: wrong keypoint count, broken JSON, an empty folder.
+        write(
+            d.path(),
+            "clip_000000000004_keypoints.json",
+            r#"{"people":[{"pose_keypoints_2d":[1,2,3]}]}"#,
+        );
+        let e = load_openpose(d.path(), &PoseOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("clip_000000000004_keypoints.json") && e.contains("expected 75 (BODY_25) or 54 (COCO-18)"),
+            "{e}"
+        );
+        write(
+            d.path(),
+            "clip_000000000004_keypoints.json",
+            r#"{"people":[{"pose_keypoints_2d":[1,2,"#,
+        );
+        let e = load_openpose(d.path(), &PoseOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("clip_000000000004_keypoints.json:1: invalid JSON"), "{e}");
+        let empty = tempfile::tempdir().unwrap();
+        let e = load_openpose(empty.path(), &PoseOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no *_keypoints.json"), "{e}");
+    }
+
+    #[test]
+    fn coco_results_and_dataset() {
+        let d = tempfile::tempdir().unwrap();
+        let kp = |s: f64| {
+            (0..17)
+                .flat_map(|k| [100.0 + k as f64 + s, 50.0 + s, 2.0])
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let results = format!(
+            r#"[{{"image_id":7,"category_id":1,"keypoints":[{}],"score":0.93}},{{"image_id":3,"category_id":1,"keypoints":[{}],"score":0.9}}]"#,
+            kp(1.0),
+            kp(0.0)
+        );
+        let p = write(d.path(), "res.json", &results);
+        let t = load_coco(&p, &PoseOptions::default()).unwrap().track;
+        assert_eq!(t.frames, vec![3, 7]);
+        assert_eq!(t.points[9], "left_wrist");
+        assert_eq!(t.at(1, 0), [101.0, 51.0]);
+        assert!((t.confidence.as_ref().unwrap()[0] - 0.9).abs() < 1e-12);
+        let dataset = format!(
+            r#"{{"images":[{{"id":1,"file_name":"a.jpg"}},{{"id":2,"file_name":"b.jpg"}}],"annotations":[{{"image_id":1,"keypoints":[{}]}},{{"image_id":2,"keypoints":[{}]}}]}}"#,
+            kp(0.0),
+            kp(2.0)
+        );
+        let p = write(d.path(), "ds.json", &dataset);
+        assert_eq!(load_coco(&p, &PoseOptions::default()).unwrap().track.frames, vec![1, 2]);
+        let p = write(d.path(), "bad.json", r#"[{"image_id":1,"keypoints":[1,2,3]}]"#);
+        let e = load_coco(&p, &PoseOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("bad.json") && e.contains("expected 51"), "{e}");
+        let p = write(d.path(), "bad2.json", r#"{"foo":1}"#);
+        assert!(load_coco(&p, &PoseOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("annotations"));
+    }
+
+    #[test]
+    fn deeplabcut_csv() {
+        let d = tempfile::tempdir().unwrap();
+        let text = "scorer,DLC_resnet50_demoMar1shuffle1_1000,DLC_resnet50_demoMar1shuffle1_1000,DLC_resnet50_demoMar1shuffle1_1000,DLC_resnet50_demoMar1shuffle1_1000,DLC_resnet50_demoMar1shuffle1_1000,DLC_resnet50_demoMar1shuffle1_1000\n\
+bodyparts,snout,snout,snout,tailbase,tailbase,tailbase\n\
+coords,x,y,likelihood,x,y,likelihood\n\
+0,10.5,20.0,0.99,30.0,40.0,0.98\n\
+1,11.5,21.0,0.97,31.0,41.0,0.0\n\
+2,12.5,22.0,0.95,32.0,42.0,0.96\n";
+        let p = write(d.path(), "dlc.csv", text);
+        assert_eq!(PoseFormat::detect(&p), PoseFormat::DeepLabCut);
+        let l = load_deeplabcut(&p, &PoseOptions::default()).unwrap();
+        assert_eq!(l.track.points, vec!["snout", "tailbase"]);
+        assert_eq!(l.track.at(1, 1), [31.0, 41.0]); // likelihood 0: missing, interpolated
+        assert_eq!(l.filled.len(), 1);
+        let bad = text.replace(
+            "coords,x,y,likelihood,x,y,likelihood",
+            "coords,x,y,x,y,likelihood,likelihood",
+        );
+        let p = write(d.path(), "bad.csv", &bad);
+        let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{}:3:", p.display())), "{e}");
+        let bad = text.replace("1,11.5,21.0,0.97", "1,11.5,oops,0.97");
+        let p = write(d.path(), "bad2.csv", &bad);
+        let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
+        assert!(e.contains(":5:") && e.contains("'oops'"), "{e}");
+        let multi = "scorer,a,a,a\nindividuals,m1,m1,m1\nbodyparts,s,s,s\ncoords,x,y,likelihood\n0,1,2,1\n";
+        let p = write(d.path(), "multi.csv", multi);
+        assert!(load_deeplabcut(&p, &PoseOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("multi-animal"));
+    }
+}
