@@ -469,7 +469,6 @@ pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, I
         }
         names.push(parts.get(k).unwrap_or("").to_string());
     }
-    drop(header);
     let np = names.len();
     let mut frames = Vec::new();
     let mut per_frame = Vec::new();
