@@ -453,16 +453,27 @@ pub const SMOOTHING_HALF_WINDOW: usize = 4;
 /// `epipolar`: robust alignment with the geometry refined from the path.
 pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Geometry, Vec<f64>), AppError> {
     use viewsync_core::epipolar::{refine, RefineOptions};
-    use viewsync_core::epipolar::{savitzky_golay, track_noise};
+    use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     use viewsync_core::geometry::fit_fundamental_robust;
     let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
     let (sa, sb);
-    // Several points: denoise the tracks first (a temporal prior on the motion itself). With one
-    // point it measured no better, and the search's objective prefers the raw samples.
-    let (a, b) = if prep.points.len() >= 2 && noise > viewsync_core::epipolar::SEARCH_MIN_NOISE_PX {
-        let h = SMOOTHING_HALF_WINDOW;
-        sa = savitzky_golay(&prep.a_px, h);
-        sb = savitzky_golay(&prep.b_px, h);
+    // Several points: drop glitches (a missing point is skipped, a wrong one misleads), then
+    // denoise the tracks (a temporal prior on the motion itself). With one point neither
+    // measured better: a dropped sample leaves its frame with nothing, and the search's
+    // objective prefers the raw samples.
+    let (a, b) = if prep.points.len() >= 2 {
+        let (ca, cb) = (
+            reject_glitches(&prep.a_px, noise).0,
+            reject_glitches(&prep.b_px, noise).0,
+        );
+        if noise > viewsync_core::epipolar::SEARCH_MIN_NOISE_PX {
+            (sa, sb) = (
+                savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
+                savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),
+            );
+        } else {
+            (sa, sb) = (ca, cb);
+        }
         (&sa, &sb)
     } else {
         (&prep.a_px, &prep.b_px)

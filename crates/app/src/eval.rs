@@ -30,7 +30,13 @@ pub enum Suite {
     Joints18NoAnchors,
     /// B shows a 40 % excerpt of A (five joints, anchors), aligned with `--subsequence`.
     Excerpt,
+    /// All 18 joints without anchors, with tracker failures: 5 % of values missing, 3 % gross
+    /// errors.
+    Glitches,
 }
+
+/// Missing and gross-error fractions of the `glitches` suite.
+pub const GLITCHES: (f64, f64) = (0.05, 0.03);
 
 /// Length of the `excerpt` suite's excerpt, as a fraction of A.
 pub const EXCERPT_FRACTION: f64 = 0.4;
@@ -46,6 +52,7 @@ impl Suite {
             Suite::Joints5 => "joints5",
             Suite::Joints18NoAnchors => "joints18-noanchors",
             Suite::Excerpt => "excerpt",
+            Suite::Glitches => "glitches",
         }
     }
 
@@ -57,6 +64,7 @@ impl Suite {
             Suite::Joints5,
             Suite::Joints18NoAnchors,
             Suite::Excerpt,
+            Suite::Glitches,
         ]
         .into_iter()
         .find(|x| x.name() == s)
@@ -64,7 +72,7 @@ impl Suite {
 
     /// Whether the aligner is given the anchors.
     pub fn uses_anchors(self) -> bool {
-        self != Suite::Joints18NoAnchors
+        !matches!(self, Suite::Joints18NoAnchors | Suite::Glitches)
     }
 }
 
@@ -227,9 +235,9 @@ pub fn case_options(
     let pause = seed % 2 == 1;
     let (name, source) = match suite {
         Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
-        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt => {
+        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt | Suite::Glitches => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
-            let points = if suite != Suite::Joints18NoAnchors {
+            let points = if suite.uses_anchors() {
                 FIVE_JOINTS.map(String::from).to_vec()
             } else {
                 Vec::new()
@@ -264,6 +272,7 @@ pub fn case_options(
             anchors: DEFAULT_ANCHORS,
             pause,
             excerpt: (suite == Suite::Excerpt).then_some(EXCERPT_FRACTION),
+            glitches: if suite == Suite::Glitches { GLITCHES } else { (0.0, 0.0) },
         },
     )
 }

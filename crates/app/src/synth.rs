@@ -83,6 +83,9 @@ pub struct SynthOptions {
     pub pause: bool,
     /// Make B an excerpt of this fraction of A's duration (at a random place).
     pub excerpt: Option<f64>,
+    /// Tracker failures: the fraction of (frame, point) values left missing, and the fraction
+    /// replaced by a gross error (20–60 px off, as a detector jumping to another limb).
+    pub glitches: (f64, f64),
 }
 
 /// A generated case.
@@ -409,6 +412,26 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             }
         }
     }
+    let (dropout, outliers) = opts.glitches;
+    if !(0.0..0.5).contains(&dropout) || !(0.0..0.5).contains(&outliers) {
+        return Err(AppError::Input(
+            "--dropout and --outliers must be fractions below 0.5".into(),
+        ));
+    }
+    if dropout > 0.0 || outliers > 0.0 {
+        for xy in [&mut a_xy, &mut b_xy] {
+            for p in xy.iter_mut() {
+                let u: f64 = rng.gen_range(0.0..1.0);
+                if u < dropout {
+                    *p = [f64::NAN; 2];
+                } else if u < dropout + outliers {
+                    let (r, th): (f64, f64) = (rng.gen_range(20.0..60.0), rng.gen_range(0.0..std::f64::consts::TAU));
+                    p[0] += r * th.cos();
+                    p[1] += r * th.sin();
+                }
+            }
+        }
+    }
     let inside: Vec<usize> = (0..n_a)
         .filter(|&i| i as f64 >= start - 1e-9 && i as f64 <= start + span + 1e-9)
         .collect();
@@ -466,6 +489,7 @@ mod tests {
             anchors: 8,
             pause: true,
             excerpt: None,
+            glitches: (0.0, 0.0),
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

@@ -30,6 +30,7 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
         anchors: DEFAULT_ANCHORS,
         pause: true,
         excerpt: None,
+        glitches: (0.0, 0.0),
     })?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
     write_track(&dir.join("A.csv"), &case.a)?;

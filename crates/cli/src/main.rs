@@ -230,6 +230,12 @@ struct SynthArgs {
     /// the frames of A that B shows.
     #[arg(long, value_name = "FRACTION")]
     excerpt: Option<f64>,
+    /// Fraction of tracked values left missing (tracker dropouts).
+    #[arg(long, default_value_t = 0.0)]
+    dropout: f64,
+    /// Fraction of tracked values replaced by gross errors 20–60 px off (tracker glitches).
+    #[arg(long, default_value_t = 0.0)]
+    outliers: f64,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -434,6 +440,7 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         anchors: args.anchors_count,
         pause: args.pause,
         excerpt: args.excerpt,
+        glitches: (args.dropout, args.outliers),
     })?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create folder", args.output.display()))?;
@@ -486,7 +493,9 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
         .iter()
         .map(|s| {
             Suite::parse(s).with_context(|| {
-                format!("unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors or excerpt")
+                format!(
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt or glitches"
+                )
             })
         })
         .collect::<Result<_>>()?;

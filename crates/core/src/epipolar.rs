@@ -43,6 +43,46 @@ pub const MAX_ITERATIONS: usize = 12;
 /// trajectory to a fraction of a pixel, and searching would only fit interpolation error.
 pub const SEARCH_MIN_NOISE_PX: f64 = 0.3;
 
+/// Glitch threshold of [`reject_glitches`]: this many noise σ, plus [`GLITCH_MARGIN_PX`].
+pub const GLITCH_SCALES: f64 = 6.0;
+/// Allowance (px) for the running median's lag at sharp turns of the motion.
+pub const GLITCH_MARGIN_PX: f64 = 3.0;
+
+/// Marks as missing the samples more than `GLITCH_SCALES·σ + GLITCH_MARGIN_PX` pixels from the
+/// running median of their 5-frame neighbourhood (per coordinate): a detector that jumps to
+/// another limb for a frame or two. Returns the cleaned sequence and how many were dropped. A
+/// median, unlike the linear smoothers, is not pulled by the glitch it should find.
+pub fn reject_glitches(seq: &Sequence, sigma_px: f64) -> (Sequence, usize) {
+    let thr = GLITCH_SCALES * sigma_px + GLITCH_MARGIN_PX;
+    let n = seq.len();
+    let np = seq.n_points();
+    let mut coords = seq.coords().to_vec();
+    let mut dropped = 0;
+    for p in 0..np {
+        let (x, y) = seq.point_track(p);
+        let med = |c: &[f64], i: usize| -> f64 {
+            let lo = i.saturating_sub(2);
+            let hi = (i + 2).min(n - 1);
+            let mut w: Vec<f64> = c[lo..=hi].iter().copied().filter(|v| v.is_finite()).collect();
+            w.sort_by(f64::total_cmp);
+            if w.len() < 3 {
+                f64::NAN
+            } else {
+                w[w.len() / 2]
+            }
+        };
+        for i in 0..n {
+            let (mx, my) = (med(&x, i), med(&y, i));
+            if x[i].is_finite() && mx.is_finite() && my.is_finite() && (x[i] - mx).hypot(y[i] - my) > thr {
+                coords[i * np + p] = [f64::NAN; 2];
+                dropped += 1;
+            }
+        }
+    }
+    let out = Sequence::new(np, coords, Some(seq.weights().to_vec())).expect("same shape");
+    (out, dropped)
+}
+
 /// Savitzky–Golay smoothing (quadratic/cubic) of every point's coordinates over `2h+1` frames:
 /// `c_j = 3(3h² + 3h − 1 − 5j²) / ((2h+3)(2h+1)(2h−1))`. The window shrinks symmetrically near
 /// the ends (down to 5 frames; the two end frames stay as they are), and a window with a missing

@@ -586,9 +586,9 @@ mod tests {
         assert_eq!(t.points.len(), 19);
         let w = t.point_index("right_wrist").unwrap();
         assert_eq!(t.at(1, w), [113.0, 204.0]);
-        // Frame 2's wrist had confidence 0: missing, then interpolated and reported.
-        assert_eq!(t.at(2, w), [114.0, 204.0]);
-        assert_eq!(l.filled.len(), 1);
+        // Frame 2's wrist had confidence 0: missing, and kept missing (other points are there).
+        assert!(t.at(2, w)[0].is_nan());
+        assert!(l.filled.is_empty());
         // Malformed: wrong keypoint count, broken JSON, an empty folder.
         write(
             d.path(),
@@ -669,8 +669,8 @@ coords,x,y,likelihood,x,y,likelihood\n\
         assert_eq!(PoseFormat::detect(&p), PoseFormat::DeepLabCut);
         let l = load_deeplabcut(&p, &PoseOptions::default()).unwrap();
         assert_eq!(l.track.points, vec!["snout", "tailbase"]);
-        assert_eq!(l.track.at(1, 1), [31.0, 41.0]); // likelihood 0: missing, interpolated
-        assert_eq!(l.filled.len(), 1);
+        assert!(l.track.at(1, 1)[0].is_nan()); // likelihood 0: missing (the snout is there)
+        assert!(l.filled.is_empty());
         let bad = text.replace(
             "coords,x,y,likelihood,x,y,likelihood",
             "coords,x,y,x,y,likelihood,likelihood",

@@ -249,8 +249,66 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
     Ok(LoadedTrack { track, filled })
 }
 
-/// Fills runs of at most `max_gap` missing values per point; refuses longer ones.
+/// Handles missing values.
+///
+/// * One point per frame: runs of at most `max_gap` missing values are filled by linear
+///   interpolation (the nearest value at the ends); longer runs are refused.
+/// * Several points: a point missing in a frame stays missing — the costs skip it for that
+///   frame, which is better than inventing it — except in frames where *every* point is missing
+///   (the person was not detected), which are interpolated like a single point's gaps.
 pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<FilledGap>, IoError> {
+    let np = track.points.len();
+    if np <= 1 {
+        return interpolate_gaps(track, file, max_gap, None);
+    }
+    let nf = track.frames.len();
+    for p in 0..np {
+        if (0..nf).all(|f| !track.coords[f * np + p][0].is_finite()) {
+            return Err(IoError::file(
+                file,
+                format!("point '{}' has no value at any frame", track.points[p]),
+            ));
+        }
+    }
+    let empty: Vec<bool> = (0..nf)
+        .map(|f| (0..np).all(|p| !track.coords[f * np + p][0].is_finite()))
+        .collect();
+    let mut f = 0;
+    while f < nf {
+        if !empty[f] {
+            f += 1;
+            continue;
+        }
+        let start = f;
+        while f < nf && empty[f] {
+            f += 1;
+        }
+        if f - start > max_gap {
+            return Err(IoError::file(
+                file,
+                format!(
+                    "no point has a value in {} consecutive frames ({}..={}); at most {max_gap} can be interpolated (--max-gap)",
+                    f - start,
+                    track.frames[start],
+                    track.frames[f - 1]
+                ),
+            ));
+        }
+    }
+    if !empty.iter().any(|&e| e) {
+        return Ok(Vec::new());
+    }
+    interpolate_gaps(track, file, usize::MAX, Some(&empty))
+}
+
+/// Fills runs of at most `max_gap` missing values per point (only in frames flagged in `only`,
+/// when given); refuses longer ones.
+fn interpolate_gaps(
+    track: &mut Track,
+    file: &str,
+    max_gap: usize,
+    only: Option<&[bool]>,
+) -> Result<Vec<FilledGap>, IoError> {
     let np = track.points.len();
     let nf = track.frames.len();
     let mut filled = Vec::new();
@@ -268,6 +326,9 @@ pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<Fi
             let end = f; // exclusive
             let len = end - start;
             let name = &track.points[p];
+            if only.is_some_and(|o| !o[start..end].iter().any(|&x| x)) {
+                continue;
+            }
             if len == nf {
                 return Err(IoError::file(file, format!("point '{name}' has no value at any frame")));
             }
@@ -284,6 +345,9 @@ pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<Fi
             let before = start.checked_sub(1).map(|q| track.coords[q * np + p]);
             let after = (end < nf).then(|| track.coords[end * np + p]);
             for q in start..end {
+                if only.is_some_and(|o| !o[q]) {
+                    continue;
+                }
                 track.coords[q * np + p] = match (before, after) {
                     (Some(b), Some(a)) => {
                         let u = (q + 1 - start) as f64 / (len + 1) as f64;
@@ -378,6 +442,22 @@ mod tests {
             .collect();
         let e = parse(&long).unwrap_err().to_string();
         assert!(e.contains("missing for 12 frames"), "{e}");
+    }
+
+    #[test]
+    fn several_points_keep_their_missing_values() {
+        let l = parse("frame,point,x,y\n0,a,0,0\n0,b,5,5\n1,a,,\n1,b,6,6\n2,a,,\n2,b,,\n3,a,3,3\n3,b,8,8\n").unwrap();
+        // a is missing at frame 1 while b is there: kept missing. Frame 2 has no point: filled.
+        assert!(l.track.at(1, 0)[0].is_nan());
+        assert_eq!(l.track.at(1, 1), [6.0, 6.0]);
+        assert_eq!(l.track.at(2, 0), [2.0, 2.0]);
+        assert_eq!(l.track.at(2, 1), [7.0, 7.0]);
+        let long: String = std::iter::once("frame,point,x,y\n0,a,0,0\n0,b,1,1\n".to_string())
+            .chain((1..=12).map(|f| format!("{f},a,,\n{f},b,,\n")))
+            .chain(std::iter::once("13,a,1,1\n13,b,2,2\n".to_string()))
+            .collect();
+        let e = parse(&long).unwrap_err().to_string();
+        assert!(e.contains("no point has a value in 12 consecutive frames"), "{e}");
     }
 
     #[test]
