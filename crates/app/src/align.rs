@@ -86,6 +86,8 @@ pub struct AlignOptions {
     pub prior: f64,
     /// Partial overlap: the shorter track is an excerpt of the longer (open begin and end).
     pub subsequence: bool,
+    /// Moving camera: subtract this static point's track from every other point of its view.
+    pub stabilize: Option<String>,
 }
 
 /// The path's ends for an excerpt search: the shorter sequence is the excerpt.
@@ -115,6 +117,7 @@ impl Default for AlignOptions {
             weights: StepWeights::default(),
             prior: viewsync_core::epipolar::DEFAULT_PENALTY,
             subsequence: false,
+            stabilize: None,
         }
     }
 }
@@ -142,6 +145,9 @@ impl AlignOptions {
         }
         if self.subsequence {
             s.push_str("+subseq");
+        }
+        if let Some(p) = &self.stabilize {
+            s.push_str(&format!("+stabilize:{p}"));
         }
         if self.method == Method::Epipolar && self.prior != viewsync_core::epipolar::DEFAULT_PENALTY {
             s.push_str(&format!("+prior{}", self.prior));
@@ -373,8 +379,90 @@ fn list(v: &[String]) -> String {
     s.join(", ")
 }
 
+/// The paper's moving-camera case (sec. 3.3): image coordinates relative to a static point of
+/// the scene, `p − s`, with the static point itself removed; anchors (clicked on the first
+/// frame) are taken relative to its first position.
+pub fn stabilize(
+    track: &Track,
+    anchors: Option<&[[f64; 2]]>,
+    point: &str,
+    which: &str,
+) -> Result<(Track, Option<Vec<[f64; 2]>>), AppError> {
+    let Some(k) = track.point_index(point) else {
+        return Err(AppError::Input(format!(
+            "--stabilize {point}: track {which} has no point '{point}' (it has {})",
+            list(&track.points)
+        )));
+    };
+    let np = track.points.len();
+    if np < 2 {
+        return Err(AppError::Input(format!(
+            "--stabilize {point}: track {which} has no other point to stabilise"
+        )));
+    }
+    let keep: Vec<usize> = (0..np).filter(|&p| p != k).collect();
+    let mut coords = Vec::with_capacity(track.len() * keep.len());
+    let mut conf = track
+        .confidence
+        .as_ref()
+        .map(|_| Vec::with_capacity(track.len() * keep.len()));
+    for f in 0..track.len() {
+        let s = track.at(f, k);
+        for &p in &keep {
+            let q = track.at(f, p);
+            coords.push([q[0] - s[0], q[1] - s[1]]);
+            if let (Some(out), Some(c)) = (conf.as_mut(), track.confidence.as_ref()) {
+                out.push(c[f * np + p] * c[f * np + k]);
+            }
+        }
+    }
+    let first = (0..track.len())
+        .map(|f| track.at(f, k))
+        .find(|s| s[0].is_finite())
+        .unwrap_or([0.0; 2]);
+    let anchors = anchors.map(|an| an.iter().map(|q| [q[0] - first[0], q[1] - first[1]]).collect());
+    Ok((
+        Track {
+            frames: track.frames.clone(),
+            points: keep.iter().map(|&p| track.points[p].clone()).collect(),
+            coords,
+            confidence: conf,
+        },
+        anchors,
+    ))
+}
+
+/// The inputs as the method sees them: stabilised when `--stabilize` asks for it.
+pub fn preprocess(
+    a: &Track,
+    b: &Track,
+    anchors: Option<&Anchors>,
+    opts: &AlignOptions,
+) -> Result<(Track, Track, Option<Anchors>), AppError> {
+    let Some(point) = &opts.stabilize else {
+        return Ok((a.clone(), b.clone(), anchors.cloned()));
+    };
+    let (sa, an_a) = stabilize(a, anchors.map(|x| &x.a[..]), point, "A")?;
+    let (sb, an_b) = stabilize(b, anchors.map(|x| &x.b[..]), point, "B")?;
+    let an = match (an_a, an_b) {
+        (Some(a), Some(b)) => Some(Anchors { a, b }),
+        _ => None,
+    };
+    Ok((sa, sb, an))
+}
+
 /// Aligns B to A.
 pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOptions) -> Result<AlignOutput, AppError> {
+    if opts.stabilize.is_some() {
+        let (sa, sb, an) = preprocess(a, b, anchors, opts)?;
+        let inner = AlignOptions {
+            stabilize: None,
+            ..opts.clone()
+        };
+        let mut out = align(&sa, &sb, an.as_ref(), &inner)?;
+        out.options = opts.clone();
+        return Ok(out);
+    }
     let prep = prepare(a, b, anchors, opts.normalize)?;
     let (alignment, linear, geometry, sub) = if opts.method == Method::Epipolar {
         let (al, g, sub) = align_epipolar(&prep, opts)?;

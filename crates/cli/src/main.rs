@@ -157,6 +157,10 @@ struct Tuning {
     /// summary reports where it starts and ends.
     #[arg(long)]
     subsequence: bool,
+    /// Moving camera: subtract this static point's track from the other points of each view
+    /// (the point must be tracked in both).
+    #[arg(long, value_name = "POINT")]
+    stabilize: Option<String>,
     /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
     #[arg(long, value_name = "K", default_value_t = viewsync_core::epipolar::DEFAULT_PENALTY)]
     prior: f64,
@@ -196,6 +200,7 @@ impl Tuning {
             },
             prior: self.prior,
             subsequence: self.subsequence,
+            stabilize: self.stabilize.clone(),
         })
     }
 }
@@ -381,6 +386,8 @@ pub(crate) fn draw_alignment_plot(
 ) -> Result<()> {
     use viewsync_core::cost::{Euclidean, SampsonCost};
     let o = &out.options;
+    let (a, b, anchors) = viewsync_app::align::preprocess(a, b, anchors, o)?;
+    let (a, b, anchors) = (&a, &b, anchors.as_ref());
     let prep = viewsync_app::align::prepare(a, b, anchors, o.normalize)?;
     let (n, m) = out.shape;
     if n * m > 25_000_000 {

@@ -568,3 +568,105 @@ fn openpose_folders_align_without_anchors_and_convert() {
         &["unknown --format 'xml'"],
     );
 }
+
+#[test]
+fn stabilize_undoes_a_panning_camera() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    synth(
+        d.path(),
+        &[
+            "--motion",
+            s(&motion),
+            "--points",
+            "head,left_wrist,right_wrist,left_ankle,right_ankle",
+            "--seed",
+            "6",
+        ],
+    );
+    // Camera B pans: every image point shifts by a slow random walk, and a static point of the
+    // scene (at its first-frame position (320, 400)) is tracked too.
+    let text = std::fs::read_to_string(d.path().join("B.csv")).unwrap();
+    let mut out = String::from("frame,point,x,y\n");
+    let mut last = -1i64;
+    let mut shift = (0.0f64, 0.0f64);
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let frame: i64 = f[0].parse().unwrap();
+        if frame != last {
+            last = frame;
+            shift = (
+                shift.0 + 3.0 * ((frame as f64) * 0.7).sin(),
+                shift.1 + 2.0 * ((frame as f64) * 0.3).cos(),
+            );
+            out.push_str(&format!("{frame},static,{},{}\n", 320.0 + shift.0, 400.0 + shift.1));
+        }
+        let (x, y): (f64, f64) = (f[2].parse().unwrap(), f[3].parse().unwrap());
+        out.push_str(&format!("{frame},{},{},{}\n", f[1], x + shift.0, y + shift.1));
+    }
+    let first_shift = (3.0 * 0.0f64.sin(), 2.0 * 0.0f64.cos());
+    std::fs::write(d.path().join("B_pan.csv"), out).unwrap();
+    // A has the same static point, fixed.
+    let mut a = std::fs::read_to_string(d.path().join("A.csv")).unwrap();
+    let frames: Vec<String> = a
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().to_string())
+        .collect();
+    let mut seen = std::collections::BTreeSet::new();
+    for f in frames {
+        if seen.insert(f.clone()) {
+            a.push_str(&format!("{f},static,300,420\n"));
+        }
+    }
+    std::fs::write(d.path().join("A_static.csv"), a).unwrap();
+    // Anchors are clicked on B's first (shifted) frame.
+    let an = std::fs::read_to_string(d.path().join("anchors.csv")).unwrap();
+    let mut an2 = String::from("xa,ya,xb,yb\n");
+    for l in an.lines().skip(1) {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        an2.push_str(&format!(
+            "{},{},{},{}\n",
+            v[0],
+            v[1],
+            v[2] + first_shift.0,
+            v[3] + first_shift.1
+        ));
+    }
+    std::fs::write(d.path().join("anchors_pan.csv"), an2).unwrap();
+    let (pa, pb, pan) = (
+        d.path().join("A_static.csv"),
+        d.path().join("B_pan.csv"),
+        d.path().join("anchors_pan.csv"),
+    );
+    let p = d.path().join("p.csv");
+    let o = run(&[
+        "align",
+        s(&pa),
+        s(&pb),
+        "--anchors",
+        s(&pan),
+        "--stabilize",
+        "static",
+        "-o",
+        s(&p),
+        "--plot",
+        s(&d.path().join("p.png")),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stab = score(&p, &d.path().join("gt.csv"));
+    assert!(stab["within_1"].as_f64().unwrap() >= 95.0, "{stab}");
+    expect_bad(
+        &[
+            "align",
+            s(&pa),
+            s(&pb),
+            "--stabilize",
+            "nothere",
+            "-o",
+            s(&d.path().join("q.csv")),
+        ],
+        &d.path().join("q.csv"),
+        &["--stabilize nothere", "no point 'nothere'"],
+    );
+}

@@ -688,6 +688,46 @@ mod tests {
     }
 
     #[test]
+    fn smoothing_keeps_cubics_and_glitches_are_dropped() {
+        let cubic: Vec<[f64; 2]> = (0..40)
+            .map(|t| {
+                let t = t as f64 * 0.1;
+                [t * t * t - 2.0 * t, 3.0 * t * t]
+            })
+            .collect();
+        let seq = Sequence::single_point(&cubic);
+        let sm = savitzky_golay(&seq, 4);
+        for (p, q) in seq.coords().iter().zip(sm.coords()) {
+            assert!((p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9);
+        }
+        let mut bad = cubic.clone();
+        bad[17] = [bad[17][0] + 40.0, bad[17][1] - 30.0];
+        let (clean, dropped) = reject_glitches(&Sequence::single_point(&bad), 1.0);
+        assert_eq!(dropped, 1);
+        assert!(clean.frame(17)[0][0].is_nan());
+        // A noise estimate from the data: smooth motion + 2 px noise gives about 2 px.
+        let mut state = 12345u64;
+        let mut gauss = || {
+            let mut s = 0.0;
+            for _ in 0..12 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                s += (state >> 11) as f64 / (1u64 << 53) as f64;
+            }
+            s - 6.0
+        };
+        let noisy: Vec<[f64; 2]> = (0..400)
+            .map(|t| {
+                let t = t as f64 * 0.05;
+                [100.0 * t.sin() + 2.0 * gauss(), 80.0 * (0.7 * t).cos() + 2.0 * gauss()]
+            })
+            .collect();
+        let est = track_noise(&Sequence::single_point(&noisy));
+        assert!((est - 2.0).abs() < 0.3, "noise estimate {est}");
+    }
+
+    #[test]
     fn isotonic_fits() {
         assert_eq!(isotonic(&[1.0, 3.0, 2.0, 4.0]), vec![1.0, 2.5, 2.5, 4.0]);
         assert_eq!(isotonic(&[3.0, 2.0, 1.0]), vec![2.0, 2.0, 2.0]);
