@@ -379,6 +379,9 @@ fn list(v: &[String]) -> String {
     s.join(", ")
 }
 
+/// A stabilised track and its anchors.
+pub type Stabilized = (Track, Option<Vec<[f64; 2]>>);
+
 /// The paper's moving-camera case (sec. 3.3): image coordinates relative to a static point of
 /// the scene, `p − s`, with the static point itself removed; anchors (clicked on the first
 /// frame) are taken relative to its first position.
@@ -387,7 +390,7 @@ pub fn stabilize(
     anchors: Option<&[[f64; 2]]>,
     point: &str,
     which: &str,
-) -> Result<(Track, Option<Vec<[f64; 2]>>), AppError> {
+) -> Result<Stabilized, AppError> {
     let Some(k) = track.point_index(point) else {
         return Err(AppError::Input(format!(
             "--stabilize {point}: track {which} has no point '{point}' (it has {})",
