@@ -7,7 +7,7 @@
 use crate::AppError;
 use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
 use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, Ends, StepWeights, Window};
-use viewsync_core::geometry::{eight_point, Matrix9};
+use viewsync_core::geometry::{CameraModel, Matrix9};
 use viewsync_core::linear::{best_linear, linear_path, LinearWarp};
 use viewsync_core::pyramid::{coarse_to_fine, resample_sequence};
 use viewsync_core::rank::{normalize_problem, path_moments, AccumulatedRankCost, RankCost};
@@ -15,10 +15,6 @@ use viewsync_core::seq::Sequence;
 use viewsync_io::anchors::Anchors;
 use viewsync_io::path::{Mapping, PathRow};
 use viewsync_io::track::Track;
-
-/// Without anchors the rank cost needs this many rows per frame pair to be informative: with
-/// fewer than 9 rows a 9-column matrix always has a null vector.
-pub const MIN_POINTS_WITHOUT_ANCHORS: usize = 9;
 
 /// The local cost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,6 +84,22 @@ pub struct AlignOptions {
     pub subsequence: bool,
     /// Moving camera: subtract this static point's track from every other point of its view.
     pub stabilize: Option<String>,
+    /// Camera model: perspective (8-point geometry) or affine (distant or zoomed cameras).
+    pub camera: CameraModel,
+}
+
+/// The rank cost of the camera model (eq. 5, or its affine form on rows `[x', y', x, y, 1]`).
+pub fn rank_cost<'a>(
+    a: &'a Sequence,
+    b: &'a Sequence,
+    anchors_a: &[[f64; 2]],
+    anchors_b: &[[f64; 2]],
+    camera: CameraModel,
+) -> Result<Box<dyn LocalCost + 'a>, AppError> {
+    Ok(match camera {
+        CameraModel::Perspective => Box::new(RankCost::new(a, b, anchors_a, anchors_b)?),
+        CameraModel::Affine => Box::new(viewsync_core::rank::AffineRankCost::new(a, b, anchors_a, anchors_b)?),
+    })
 }
 
 /// The path's ends for an excerpt search: the shorter sequence is the excerpt.
@@ -118,6 +130,7 @@ impl Default for AlignOptions {
             prior: viewsync_core::epipolar::DEFAULT_PENALTY,
             subsequence: false,
             stabilize: None,
+            camera: CameraModel::Perspective,
         }
     }
 }
@@ -148,6 +161,9 @@ impl AlignOptions {
         }
         if let Some(p) = &self.stabilize {
             s.push_str(&format!("+stabilize:{p}"));
+        }
+        if self.camera == CameraModel::Affine {
+            s.push_str("+affine");
         }
         if self.method == Method::Epipolar && self.prior != viewsync_core::epipolar::DEFAULT_PENALTY {
             s.push_str(&format!("+prior{}", self.prior));
@@ -592,10 +608,11 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
         } else {
             Ends::Fixed
         },
+        model: opts.camera,
         ..RefineOptions::default()
     };
     let starts: Vec<nalgebra::Matrix3<f64>> = if !anchors.is_empty() {
-        vec![eight_point(&anchors)?]
+        vec![opts.camera.from_anchors(&anchors)?]
     } else {
         if prep.points.len() < MIN_POINTS_ANCHOR_FREE {
             return Err(AppError::Input(format!(
@@ -628,7 +645,7 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
                     }
                 }
                 let prior = vec![1.0; pairs.len()];
-                fit_fundamental_robust(&pairs, &prior, None, START_SCALE_PX).0
+                fit_fundamental_robust(&pairs, &prior, None, START_SCALE_PX, opts.camera).0
             })
             .collect()
     };
@@ -677,9 +694,10 @@ fn needs_anchors(prep: &Prepared, opts: &AlignOptions) -> Result<(), AppError> {
         Method::Fmatrix if !has => Err(AppError::Input(
             "method fmatrix estimates F from the anchors: give --anchors ANCHORS.csv".into(),
         )),
-        Method::Rank | Method::Linear if !has && prep.points.len() < MIN_POINTS_WITHOUT_ANCHORS => Err(AppError::Input(format!(
-            "method {} needs --anchors ANCHORS.csv, or at least {MIN_POINTS_WITHOUT_ANCHORS} points per frame shared by both tracks (they share {})",
+        Method::Rank | Method::Linear if !has && prep.points.len() < opts.camera.min_points() + 1 => Err(AppError::Input(format!(
+            "method {} needs --anchors ANCHORS.csv, or at least {} points per frame shared by both tracks (they share {})",
             opts.method.name(),
+            opts.camera.min_points() + 1,
             prep.points.len()
         ))),
         _ => Ok(()),
@@ -695,6 +713,11 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             "--band and --pyramid cannot be combined: the pyramid already limits the search".into(),
         ));
     }
+    if opts.accumulate && opts.camera == CameraModel::Affine {
+        return Err(AppError::Input(
+            "--accumulate (eq. 6) is implemented for the perspective camera only".into(),
+        ));
+    }
     if opts.accumulate && !matches!(opts.method, Method::Rank) {
         return Err(AppError::Input(format!(
             "--accumulate (eq. 6) applies to method rank, not {}",
@@ -704,7 +727,7 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
     let f = match (opts.method, &prep.anchors_px) {
         (Method::Fmatrix, Some(an)) => {
             let pairs: Vec<_> = an.a.iter().copied().zip(an.b.iter().copied()).collect();
-            Some(eight_point(&pairs)?)
+            Some(opts.camera.from_anchors(&pairs)?)
         }
         _ => None,
     };
@@ -715,7 +738,8 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
         ));
     }
     if opts.method == Method::Linear {
-        let cost = RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?;
+        let cost = rank_cost(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b, opts.camera)?;
+        let cost = &*cost;
         let warp = best_linear(&cost)?;
         let path = linear_path(&warp, n, m);
         let costs: Vec<f64> = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
@@ -745,7 +769,8 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
                     dtw_path_dependent(&c, &dopts)?
                 }
                 Method::Rank | Method::Linear | Method::Epipolar => {
-                    dtw(&RankCost::new(a, b, &prep.anchors_a, &prep.anchors_b)?, &dopts)?
+                    let c = rank_cost(a, b, &prep.anchors_a, &prep.anchors_b, opts.camera)?;
+                    dtw(&&*c, &dopts)?
                 }
             })
         };

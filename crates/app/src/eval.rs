@@ -273,6 +273,7 @@ pub fn case_options(
             pause,
             excerpt: (suite == Suite::Excerpt).then_some(EXCERPT_FRACTION),
             glitches: if suite == Suite::Glitches { GLITCHES } else { (0.0, 0.0) },
+            focal_scale: 1.0,
         },
     )
 }

@@ -83,6 +83,9 @@ pub struct SynthOptions {
     pub pause: bool,
     /// Make B an excerpt of this fraction of A's duration (at a random place).
     pub excerpt: Option<f64>,
+    /// Multiplies focal lengths and distances (same image size): large values make the
+    /// cameras nearly affine (a telephoto lens far away).
+    pub focal_scale: f64,
     /// Tracker failures: the fraction of (frame, point) values left missing, and the fraction
     /// replaced by a gross error (20–60 px off, as a detector jumping to another limb).
     pub glitches: (f64, f64),
@@ -259,6 +262,12 @@ fn unit(v: Vector3<f64>) -> Vector3<f64> {
 
 /// Generates a case.
 pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
+    if !(opts.focal_scale.is_finite() && opts.focal_scale >= 1.0) {
+        return Err(AppError::Input(format!(
+            "--telephoto must be >= 1, got {}",
+            opts.focal_scale
+        )));
+    }
     if opts.anchors < 8 {
         return Err(AppError::Input(format!(
             "--anchors-count must be at least 8, got {}",
@@ -357,7 +366,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         }
     };
     let make = |rng: &mut ChaCha8Rng, dir: Vector3<f64>| {
-        let f = rng.gen_range(FOCAL_RANGE.0..FOCAL_RANGE.1);
+        let f = rng.gen_range(FOCAL_RANGE.0..FOCAL_RANGE.1) * opts.focal_scale;
         // Distance so that the scene's bounding sphere fills at most FILL of the half-height.
         let dist = radius * (1.0 + f / (FILL * IMAGE_SIZE.1 / 2.0));
         Camera::look_at(dir, center, dist, f, rng.gen_range(-0.1..0.1))
@@ -490,6 +499,7 @@ mod tests {
             pause: true,
             excerpt: None,
             glitches: (0.0, 0.0),
+            focal_scale: 1.0,
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

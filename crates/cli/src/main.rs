@@ -14,8 +14,8 @@ use viewsync_app::score::{errors, score_mapping, score_path};
 use viewsync_app::synth::{synthesize, NoiseUnits, Source, SynthOptions, CURVE_FRAMES, DEFAULT_ANCHORS};
 use viewsync_core::cost::CostMatrix;
 use viewsync_core::dtw::StepWeights;
-use viewsync_core::rank::RankCost;
-use viewsync_io::anchors::{load_anchors, write_anchors};
+use viewsync_core::geometry::CameraModel;
+use viewsync_io::anchors::{load_anchors_for, write_anchors};
 use viewsync_io::path::{
     load_alignment, load_ground_truth, load_mapping, write_alignment, write_ground_truth, write_mapping,
 };
@@ -157,6 +157,10 @@ struct Tuning {
     /// summary reports where it starts and ends.
     #[arg(long)]
     subsequence: bool,
+    /// Camera model: perspective, or affine for distant or zoomed cameras (rank test on rows
+    /// [x', y', x, y, 1]; 4 anchors suffice).
+    #[arg(long, default_value = "perspective")]
+    camera: String,
     /// Moving camera: subtract this static point's track from the other points of each view
     /// (the point must be tracked in both).
     #[arg(long, value_name = "POINT")]
@@ -201,6 +205,11 @@ impl Tuning {
             prior: self.prior,
             subsequence: self.subsequence,
             stabilize: self.stabilize.clone(),
+            camera: match self.camera.as_str() {
+                "perspective" => CameraModel::Perspective,
+                "affine" => CameraModel::Affine,
+                c => bail!("unknown --camera '{c}': use perspective or affine"),
+            },
         })
     }
 }
@@ -235,6 +244,9 @@ struct SynthArgs {
     /// the frames of A that B shows.
     #[arg(long, value_name = "FRACTION")]
     excerpt: Option<f64>,
+    /// Multiply focal lengths and distances by this (≥ 1): nearly affine cameras.
+    #[arg(long, default_value_t = 1.0)]
+    telephoto: f64,
     /// Fraction of tracked values left missing (tracker dropouts).
     #[arg(long, default_value_t = 0.0)]
     dropout: f64,
@@ -358,7 +370,11 @@ fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
     let lb = args.input.load(&args.b)?;
     note_filled(&args.a, &la.filled);
     note_filled(&args.b, &lb.filled);
-    let anchors = args.anchors.as_deref().map(load_anchors).transpose()?;
+    let anchors = args
+        .anchors
+        .as_deref()
+        .map(|p| load_anchors_for(p, opts.camera))
+        .transpose()?;
     let truth = args.truth.as_deref().map(load_ground_truth).transpose()?;
     let out = align(&la.track, &lb.track, anchors.as_ref(), &opts)
         .map_err(|e| anyhow::anyhow!("{}, {}: {e}", args.a.display(), args.b.display()))?;
@@ -401,11 +417,12 @@ pub(crate) fn draw_alignment_plot(
         Method::Fmatrix => {
             let an = anchors.context("fmatrix needs anchors")?;
             let pairs: Vec<_> = an.a.iter().copied().zip(an.b.iter().copied()).collect();
-            let f = viewsync_core::geometry::eight_point(&pairs)?;
+            let f = o.camera.from_anchors(&pairs)?;
             CostMatrix::from_cost(&SampsonCost::new(&prep.a_px, &prep.b_px, f)?)
         }
         Method::Rank | Method::Linear => {
-            CostMatrix::from_cost(&RankCost::new(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b)?)
+            let c = viewsync_app::align::rank_cost(&prep.a, &prep.b, &prep.anchors_a, &prep.anchors_b, o.camera)?;
+            CostMatrix::from_cost(&&*c)
         }
         Method::Epipolar => {
             let g = out.geometry.as_ref().context("epipolar output without geometry")?;
@@ -448,6 +465,7 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         pause: args.pause,
         excerpt: args.excerpt,
         glitches: (args.dropout, args.outliers),
+        focal_scale: args.telephoto,
     })?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create folder", args.output.display()))?;

@@ -670,3 +670,83 @@ fn stabilize_undoes_a_panning_camera() {
         &["--stabilize nothere", "no point 'nothere'"],
     );
 }
+
+#[test]
+fn affine_camera_model_with_four_anchors() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    synth(
+        d.path(),
+        &[
+            "--motion",
+            s(&motion),
+            "--points",
+            "head,left_wrist,right_wrist,left_ankle,right_ankle",
+            "--telephoto",
+            "20",
+            "--seed",
+            "3",
+        ],
+    );
+    let an = std::fs::read_to_string(d.path().join("anchors.csv")).unwrap();
+    let four: String = an.lines().take(5).map(|l| format!("{l}\n")).collect();
+    let an4 = d.path().join("anchors4.csv");
+    std::fs::write(&an4, four).unwrap();
+    let (a, b) = (d.path().join("A.csv"), d.path().join("B.csv"));
+    for method in ["rank", "epipolar", "fmatrix"] {
+        let p = d.path().join(format!("{method}.csv"));
+        let out = run(&[
+            "align",
+            s(&a),
+            s(&b),
+            "--anchors",
+            s(&an4),
+            "--camera",
+            "affine",
+            "--method",
+            method,
+            "-o",
+            s(&p),
+        ]);
+        assert!(
+            out.status.success(),
+            "{method}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let sc = score(&p, &d.path().join("gt.csv"));
+        // A telephoto camera is nearly, not exactly, affine.
+        assert!(sc["within_1"].as_f64().unwrap() >= 90.0, "{method}: {sc}");
+    }
+    // Four anchors are too few for the perspective model.
+    let q = d.path().join("q.csv");
+    expect_bad(
+        &[
+            "align",
+            s(&a),
+            s(&b),
+            "--anchors",
+            s(&an4),
+            "--method",
+            "rank",
+            "-o",
+            s(&q),
+        ],
+        &q,
+        &["anchors4.csv", "at least 8"],
+    );
+    expect_bad(
+        &[
+            "align",
+            s(&a),
+            s(&b),
+            "--anchors",
+            s(&an4),
+            "--camera",
+            "fisheye",
+            "-o",
+            s(&q),
+        ],
+        &q,
+        &["unknown --camera 'fisheye'"],
+    );
+}

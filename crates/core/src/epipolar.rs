@@ -19,7 +19,7 @@
 //! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
-use crate::geometry::{fit_fundamental_robust, sampson, Pair};
+use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
 use crate::seq::Sequence;
 use crate::CoreError;
 use nalgebra::Matrix3;
@@ -196,6 +196,9 @@ pub const SEARCH_ELITE: usize = 8;
 /// per frame this is what moves F towards the trajectory's evidence: alternating path and fit
 /// stalls there, since each path is chosen to fit the current F; a population copes with the
 /// many local minima of the objective where a single local search does not.
+// The arguments are the problem (sequences, anchors, start) and the objective's settings; a
+// struct for them would be used once.
+#[allow(clippy::too_many_arguments)]
 pub fn search_geometry(
     a: &Sequence,
     b: &Sequence,
@@ -204,8 +207,9 @@ pub fn search_geometry(
     dopts: &DtwOptions,
     tau: f64,
     sigma0: f64,
+    model: CameraModel,
 ) -> Result<Matrix3<f64>, CoreError> {
-    use crate::geometry::eight_point_unchecked;
+    let ones = vec![1.0; anchors.len()];
     let k = anchors.len();
     let mut rng = SplitMix(0x5EED_F00D);
     let flat: Vec<f64> = anchors.iter().flat_map(|&(p, q)| [p[0], p[1], q[0], q[1]]).collect();
@@ -221,7 +225,7 @@ pub fn search_geometry(
         let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(SEARCH_POPULATION);
         for _ in 0..SEARCH_POPULATION {
             let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
-            let f = eight_point_unchecked(&unflat(&v));
+            let f = model.fit(&unflat(&v), &ones);
             let j = joint_objective(a, b, anchors, &f, dopts, tau)?.0;
             pop.push((j, v, f));
         }
@@ -256,6 +260,8 @@ pub struct RefineOptions {
     pub min_points_to_refit: usize,
     /// Where paths start and end (an excerpt search when not fixed).
     pub ends: Ends,
+    /// The camera model of the geometry.
+    pub model: CameraModel,
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
@@ -271,6 +277,7 @@ impl Default for RefineOptions {
             min_points_to_refit: 2,
             noise_px: None,
             ends: Ends::Fixed,
+            model: CameraModel::Perspective,
         }
     }
 }
@@ -388,6 +395,7 @@ pub fn refine(
             &dtw_opts(opts.penalty * cell * cell),
             TAU_SCALES * cell,
             SEARCH_SIGMA_SCALES * noise,
+            opts.model,
         )?;
     }
     // Alternation needs several points per frame: with one, each path fits the current F and the
@@ -406,12 +414,13 @@ pub fn refine(
         cell = (1.4826 * median(al.costs.iter().map(|c| c.sqrt()).collect())).max(MIN_SCALE_PX);
         let times = subframe_mapping(a, b, &f, &path_times(&al.path, n), TAU_SCALES * cell.max(scale), scale);
         let (pairs, prior) = path_pairs(a, b, anchors, &times);
-        if pairs.iter().zip(&prior).filter(|(_, &w)| w > 0.0).count() < 8 {
-            return Err(CoreError::InvalidOption(
-                "fewer than 8 usable correspondences to estimate the epipolar geometry".into(),
-            ));
+        if pairs.iter().zip(&prior).filter(|(_, &w)| w > 0.0).count() < opts.model.min_points() {
+            return Err(CoreError::InvalidOption(format!(
+                "fewer than {} usable correspondences to estimate the epipolar geometry",
+                opts.model.min_points()
+            )));
         }
-        let (f_new, d) = fit_fundamental_robust(&pairs, &prior, Some(f), scale.max(cell));
+        let (f_new, d) = fit_fundamental_robust(&pairs, &prior, Some(f), scale.max(cell), opts.model);
         scale = (1.4826 * median(d[anchors.len()..].to_vec())).max(MIN_NOISE_PX);
         f = f_new;
         let same = it > 0 && last.as_ref().is_some_and(|l| l.path == al.path);

@@ -244,6 +244,103 @@ pub fn fit_fundamental_weighted(pairs: &[([f64; 2], [f64; 2])], weights: &[f64])
     }
 }
 
+/// The camera model behind the epipolar geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CameraModel {
+    /// Perspective cameras: a general rank-2 `F`, at least 8 correspondences.
+    #[default]
+    Perspective,
+    /// Affine cameras (distant or zoomed): `F = [[0,0,a],[0,0,b],[c,d,e]]`, so the constraint is
+    /// `a x' + b y' + c x + d y + e = 0`; at least 4 correspondences.
+    Affine,
+}
+
+impl CameraModel {
+    /// Correspondences needed to determine the geometry.
+    pub fn min_points(self) -> usize {
+        match self {
+            CameraModel::Perspective => 8,
+            CameraModel::Affine => 4,
+        }
+    }
+
+    /// The weighted least-squares geometry of the model (no degeneracy checks).
+    pub fn fit(self, pairs: &[Pair], weights: &[f64]) -> Matrix3<f64> {
+        match self {
+            CameraModel::Perspective => fit_fundamental_weighted(pairs, weights),
+            CameraModel::Affine => fit_affine_weighted(pairs, weights),
+        }
+    }
+
+    /// The geometry from anchors, checked (≥ `min_points`, not degenerate).
+    pub fn from_anchors(self, pairs: &[Pair]) -> Result<Matrix3<f64>, CoreError> {
+        match self {
+            CameraModel::Perspective => eight_point(pairs),
+            CameraModel::Affine => {
+                let (a, b): (Vec<_>, Vec<_>) = pairs.iter().copied().unzip();
+                validate_anchors_affine(&a, &b)?;
+                Ok(fit_affine_weighted(pairs, &vec![1.0; pairs.len()]))
+            }
+        }
+    }
+}
+
+/// Checks anchors for the affine model: at least 4, not all on one line in either view.
+pub fn validate_anchors_affine(a: &[[f64; 2]], b: &[[f64; 2]]) -> Result<(), CoreError> {
+    if a.len() < 4 || a.len() != b.len() {
+        return Err(CoreError::TooFewAnchors {
+            needed: 4,
+            got: a.len().min(b.len()),
+        });
+    }
+    for (view, pts) in [("A", a), ("B", b)] {
+        let norm = Normalizer::hartley(pts.iter());
+        let q: Vec<[f64; 2]> = pts.iter().map(|&p| norm.apply(p)).collect();
+        let (sxx, sxy, syy) = q.iter().fold((0.0, 0.0, 0.0), |(a, b, c), p| {
+            (a + p[0] * p[0], b + p[0] * p[1], c + p[1] * p[1])
+        });
+        let tr = sxx + syy;
+        if tr <= 0.0 || (sxx * syy - sxy * sxy) / (tr * tr) < 1e-12 {
+            return Err(CoreError::DegenerateAnchors(format!(
+                "all anchors lie on one line in view {view}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The affine fundamental matrix by weighted orthogonal regression (the Gold Standard for affine
+/// cameras, Hartley & Zisserman 14.2): with `z = (x', y', x, y)`, `n` is the smallest eigenvector
+/// of the weighted covariance of `z` and `e = −n·z̄`.
+pub fn fit_affine_weighted(pairs: &[Pair], weights: &[f64]) -> Matrix3<f64> {
+    let mut wsum = 0.0;
+    let mut mean = [0.0; 4];
+    for (&(a, b), &w) in pairs.iter().zip(weights) {
+        let z = [a[0], a[1], b[0], b[1]];
+        for k in 0..4 {
+            mean[k] += w * z[k];
+        }
+        wsum += w;
+    }
+    if wsum <= 0.0 {
+        return Matrix3::zeros();
+    }
+    mean.iter_mut().for_each(|v| *v /= wsum);
+    let mut c = nalgebra::DMatrix::<f64>::zeros(4, 4);
+    for (&(a, b), &w) in pairs.iter().zip(weights) {
+        let z = [a[0] - mean[0], a[1] - mean[1], b[0] - mean[2], b[1] - mean[3]];
+        for r in 0..4 {
+            for q in 0..4 {
+                c[(r, q)] += w * z[r] * z[q];
+            }
+        }
+    }
+    let n = smallest_eigenvector(&c);
+    let e = -(n[0] * mean[0] + n[1] * mean[1] + n[2] * mean[2] + n[3] * mean[3]);
+    let f = Matrix3::new(0.0, 0.0, n[0], 0.0, 0.0, n[1], n[2], n[3], e);
+    f / f.norm().max(1e-300)
+}
+
 /// Iterations of [`fit_fundamental_robust`]: the Sampson reweighting converges in a handful.
 pub const IRLS_ITERATIONS: usize = 8;
 
@@ -261,8 +358,9 @@ pub fn fit_fundamental_robust(
     prior: &[f64],
     init: Option<Matrix3<f64>>,
     scale_px: f64,
+    model: CameraModel,
 ) -> (Matrix3<f64>, Vec<f64>) {
-    let mut f = init.unwrap_or_else(|| fit_fundamental_weighted(pairs, prior));
+    let mut f = init.unwrap_or_else(|| model.fit(pairs, prior));
     let c2 = (scale_px * scale_px).max(1e-12);
     let mut w = vec![0.0; pairs.len()];
     for it in 0..IRLS_ITERATIONS {
@@ -291,7 +389,10 @@ pub fn fit_fundamental_robust(
             };
             w[k] = prior[k] * psi / grads[k].max(0.01 * gmean).max(1e-300);
         }
-        f = fit_fundamental_weighted(pairs, &w);
+        if w.iter().filter(|&&x| x > 0.0).count() < model.min_points() {
+            break;
+        }
+        f = model.fit(pairs, &w);
     }
     let d = pairs.iter().map(|&(a, b)| sampson(&f, a, b)).collect();
     (f, d)
@@ -409,7 +510,7 @@ mod tests {
             pairs[k].1[1] -= 25.0;
         }
         let plain = fit_fundamental_weighted(&pairs, &vec![1.0; 60]);
-        let (robust, d) = fit_fundamental_robust(&pairs, &vec![1.0; 60], None, 2.0);
+        let (robust, d) = fit_fundamental_robust(&pairs, &vec![1.0; 60], None, 2.0, CameraModel::Perspective);
         let clean: Vec<_> = pts.iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
         let err = |f: &Matrix3<f64>| clean.iter().map(|&(a, b)| sampson(f, a, b)).fold(0.0, f64::max);
         assert!(err(&robust) < 0.05, "robust F off by {} px", err(&robust));
@@ -421,6 +522,29 @@ mod tests {
         );
         assert!(d[5] > 5.0 && d[1] < 0.05);
         let _ = truth;
+    }
+
+    #[test]
+    fn affine_fit_matches_affine_cameras() {
+        // Two affine cameras: x = M X + t.
+        let ma = nalgebra::Matrix2x3::new(300.0, 20.0, -40.0, 10.0, -280.0, 60.0);
+        let mb = nalgebra::Matrix2x3::new(150.0, 250.0, 30.0, -30.0, 40.0, -290.0);
+        let proj = |m: &nalgebra::Matrix2x3<f64>, x: [f64; 3]| {
+            let v = m * Vector3::new(x[0], x[1], x[2]);
+            [v[0] + 320.0, v[1] + 240.0]
+        };
+        let pts: Vec<[f64; 3]> = (0..20)
+            .map(|k| {
+                let t = k as f64;
+                [(t * 1.3).sin(), (t * 0.7).cos(), (t * 2.1).sin()]
+            })
+            .collect();
+        let pairs: Vec<Pair> = pts.iter().map(|&x| (proj(&ma, x), proj(&mb, x))).collect();
+        let f = CameraModel::Affine.from_anchors(&pairs[..4]).unwrap();
+        for &(a, b) in &pairs[4..] {
+            assert!(sampson(&f, a, b) < 1e-6, "{}", sampson(&f, a, b));
+        }
+        assert!(CameraModel::Affine.from_anchors(&pairs[..3]).is_err());
     }
 
     #[test]

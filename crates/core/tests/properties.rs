@@ -164,6 +164,19 @@ proptest! {
     }
 
     #[test]
+    fn affine_rank_kernel_matches_reference(seed in prop::collection::vec(-1.0f64..1.0, 40), k in 1usize..4) {
+        let pt = |u: usize| [seed[u % 40] * 1.5, seed[(u * 7 + 3) % 40] * 1.5];
+        let (aa, ab): (Vec<_>, Vec<_>) = (0..4).map(|q| (pt(q), pt(q + 10))).unzip();
+        let a: Vec<[f64; 2]> = (0..k).map(|q| pt(q + 20)).collect();
+        let b: Vec<[f64; 2]> = (0..k).map(|q| pt(q + 30)).collect();
+        let (sa, sb) = (Sequence::new(k, a.clone(), None).unwrap(), Sequence::new(k, b.clone(), None).unwrap());
+        let fast = viewsync_core::rank::AffineRankCost::new(&sa, &sb, &aa, &ab).unwrap().cost(0, 0);
+        let rows: Vec<_> = aa.iter().zip(&ab).map(|(&p, &q)| (p, q, 1.0)).chain(a.iter().zip(&b).map(|(&p, &q)| (p, q, 1.0))).collect();
+        let reference = viewsync_core::rank::affine_rank_cost_reference(&rows);
+        prop_assert!((fast - reference).abs() <= 1e-7 * (1.0 + reference), "fast {} ref {}", fast, reference);
+    }
+
+    #[test]
     fn accumulated_dtw_matches_plain_reference(n in 2usize..9, m in 2usize..9, yaw in 0.6f64..1.8, shift in 0.0f64..0.3) {
         // Plain reference: full grid, each cell stores its path's pairs, costs by stacking rows
         // and taking singular values (no moment matrices, no two-row state).

@@ -2,7 +2,7 @@
 use crate::error::{csv_error, IoError};
 use std::io::Read;
 use std::path::Path;
-use viewsync_core::geometry::validate_anchors;
+use viewsync_core::geometry::{validate_anchors, validate_anchors_affine, CameraModel};
 
 /// Anchor correspondences `a[k] ↔ b[k]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,8 +13,14 @@ pub struct Anchors {
     pub b: Vec<[f64; 2]>,
 }
 
-/// Reads and validates anchors (at least 8, not degenerate); `file` names them in errors.
+/// Reads and validates anchors for perspective cameras (at least 8, not degenerate); `file`
+/// names them in errors.
 pub fn parse_anchors(reader: impl Read, file: &str) -> Result<Anchors, IoError> {
+    parse_anchors_for(reader, file, CameraModel::Perspective)
+}
+
+/// Reads and validates anchors for a camera model (8 for perspective, 4 for affine cameras).
+pub fn parse_anchors_for(reader: impl Read, file: &str, model: CameraModel) -> Result<Anchors, IoError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
     let find = |n: &str| {
@@ -59,14 +65,23 @@ pub fn parse_anchors(reader: impl Read, file: &str) -> Result<Anchors, IoError> 
         a.push([v[0], v[1]]);
         b.push([v[2], v[3]]);
     }
-    validate_anchors(&a, &b).map_err(|e| IoError::file(file, e.to_string()))?;
+    match model {
+        CameraModel::Perspective => validate_anchors(&a, &b),
+        CameraModel::Affine => validate_anchors_affine(&a, &b),
+    }
+    .map_err(|e| IoError::file(file, e.to_string()))?;
     Ok(Anchors { a, b })
 }
 
-/// Reads an anchors file.
+/// Reads an anchors file (perspective cameras).
 pub fn load_anchors(path: &Path) -> Result<Anchors, IoError> {
+    load_anchors_for(path, CameraModel::Perspective)
+}
+
+/// Reads an anchors file for a camera model.
+pub fn load_anchors_for(path: &Path, model: CameraModel) -> Result<Anchors, IoError> {
     let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
-    parse_anchors(std::io::BufReader::new(f), &path.display().to_string())
+    parse_anchors_for(std::io::BufReader::new(f), &path.display().to_string(), model)
 }
 
 /// Writes anchors, atomically.
