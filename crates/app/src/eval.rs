@@ -110,7 +110,7 @@ pub fn parse_label(label: &str) -> Option<AlignOptions> {
 
 /// The methods `viewsync eval` compares by default: the baselines, the paper's variants, and the
 /// normalised default.
-pub const DEFAULT_METHODS: [&str; 8] = [
+pub const DEFAULT_METHODS: [&str; 9] = [
     "euclidean",
     "fmatrix",
     "linear",
@@ -119,6 +119,7 @@ pub const DEFAULT_METHODS: [&str; 8] = [
     "rank+eq6",
     "rank+pyr3",
     "rank+eq6+pyr3seed",
+    "epipolar",
 ];
 
 /// What to evaluate.

@@ -13,16 +13,17 @@ use viewsync_io::track::write_track;
 
 /// The bundled clip (DeepMimic `dance_a`, MIT; see data/motions/README.md).
 static CLIP: &str = include_str!("../../../data/motions/dance_a.csv");
-/// The demo's joint and noise: one tracked point with 1 px of noise, the paper's setting.
-const JOINT: &str = "right_wrist";
-const NOISE_PX: f64 = 1.0;
+/// The demo's points and noise: what a coach would mark (head, wrists, ankles) with 2 px of
+/// tracker noise.
+const JOINTS: [&str; 5] = ["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"];
+const NOISE_PX: f64 = 2.0;
 
 pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
     let motion = parse_motion(CLIP.as_bytes(), "bundled dance_a.csv")?;
     let case = synthesize(&SynthOptions {
         source: Source::Motion {
             motion,
-            points: vec![JOINT.into()],
+            points: JOINTS.map(String::from).to_vec(),
         },
         seed,
         noise: NOISE_PX,
@@ -39,7 +40,8 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
     write_anchors(&dir.join("anchors.csv"), &case.anchors)?;
     write_ground_truth(&dir.join("gt.csv"), &case.truth)?;
     println!(
-        "demo: dance_a/{JOINT} seen from two cameras {:.0}° apart, A {} frames, B {} frames (time-warped, with a pause), {NOISE_PX} px noise, {} anchors",
+        "demo: dance_a ({}) seen from two cameras {:.0}° apart, A {} frames, B {} frames (time-warped, with a pause), {NOISE_PX} px noise, {} anchors",
+        JOINTS.join(", "),
         case.view_angle_deg,
         case.a.len(),
         case.b.len(),
@@ -48,6 +50,13 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
     let mut report = String::from("| method | ≤1 frame % | ≤2 frames % | MAE (frames) |\n|---|---|---|---|\n");
     let methods = [
         ("default", AlignOptions::default()),
+        (
+            "rank",
+            AlignOptions {
+                method: Method::Rank,
+                ..AlignOptions::default()
+            },
+        ),
         (
             "euclidean",
             AlignOptions {

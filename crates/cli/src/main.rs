@@ -276,7 +276,11 @@ struct ScoreArgs {
 struct EvalArgs {
     /// Case families: curve, mocap-joint (one joint, anchors), joints5 (head, wrists, ankles,
     /// anchors), joints18-noanchors (all 18 joints, no anchors).
-    #[arg(long, value_delimiter = ',', default_value = "curve,mocap-joint")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "curve,mocap-joint,joints5,joints18-noanchors,excerpt,glitches"
+    )]
     suite: Vec<String>,
     /// Noise levels (px, or normalised units with --paper).
     #[arg(long, value_delimiter = ',')]
@@ -541,7 +545,7 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
     } else {
         EvalConfig {
             suites,
-            noises: args.noise.unwrap_or_else(|| vec![0.0, 0.5, 1.0, 2.0]),
+            noises: args.noise.unwrap_or_else(|| vec![0.0, 0.5, 1.0, 2.0, 4.0]),
             noise_units: NoiseUnits::Pixels,
             seeds: args.seeds,
             methods: args
