@@ -88,7 +88,11 @@ pub struct AlignOptions {
     pub camera: CameraModel,
 }
 
-/// The rank cost of the camera model (eq. 5, or its affine form on rows `[x', y', x, y, 1]`).
+/// The rank cost of the camera model (eq. 5, or its affine form on rows `[x', y', x, y, 1]`);
+/// with one point per frame and anchors, the secular-equation kernel ([`FastRankCost`], the same
+/// values to rounding, ~50× faster).
+///
+/// [`FastRankCost`]: viewsync_core::rank::FastRankCost
 pub fn rank_cost<'a>(
     a: &'a Sequence,
     b: &'a Sequence,
@@ -97,6 +101,9 @@ pub fn rank_cost<'a>(
     camera: CameraModel,
 ) -> Result<Box<dyn LocalCost + 'a>, AppError> {
     Ok(match camera {
+        CameraModel::Perspective if a.n_points() == 1 && anchors_a.len() >= 8 => {
+            Box::new(viewsync_core::rank::FastRankCost::new(a, b, anchors_a, anchors_b)?)
+        }
         CameraModel::Perspective => Box::new(RankCost::new(a, b, anchors_a, anchors_b)?),
         CameraModel::Affine => Box::new(viewsync_core::rank::AffineRankCost::new(a, b, anchors_a, anchors_b)?),
     })

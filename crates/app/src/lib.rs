@@ -23,6 +23,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod align;
+pub mod bench;
 pub mod error;
 pub mod eval;
 pub mod plot;

@@ -50,6 +50,8 @@ enum Command {
     Eval(EvalArgs),
     /// Synthesise a case from bundled data, align it, write plots and scores.
     Demo(DemoArgs),
+    /// Time each kernel at several sizes, beside the naive reference (one thread).
+    Bench(BenchArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(ConvertArgs),
 }
@@ -83,6 +85,19 @@ impl InputArgs {
         };
         Ok(load_any(path, format, &opts)?)
     }
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Frames of A for the full-grid kernels.
+    #[arg(long, value_delimiter = ',', default_value = "300,1000,3000")]
+    sizes: Vec<usize>,
+    /// Frames of A for the pyramid run (0 = skip).
+    #[arg(long, default_value_t = 100_000)]
+    pyramid: usize,
+    /// Also write the rows as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -340,6 +355,19 @@ fn run() -> Result<ExitCode> {
         Command::Score(s) => cmd_score(s),
         Command::Eval(e) => cmd_eval(e),
         Command::Demo(d) => demo::run(&d.output, d.seed),
+        Command::Bench(b) => {
+            let rows = viewsync_app::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
+                eprintln!(
+                    "viewsync: bench: {} {}x{}: {:.3} s",
+                    r.kernel, r.frames_a, r.frames_b, r.seconds
+                )
+            })?;
+            println!("{}", viewsync_app::bench::table(&rows));
+            if let Some(j) = &b.json {
+                viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Convert(c) => {
             let l = c.input_args.load(&c.input)?;
             note_filled(&c.input, &l.filled);

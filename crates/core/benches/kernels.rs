@@ -4,6 +4,8 @@
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost};
 use viewsync_core::dtw::{dtw, dtw_reference, DtwOptions, Ends, StepWeights, Window};
+#[allow(unused_imports)]
+use viewsync_core::rank::FastRankCost;
 use viewsync_core::rank::{rank_cost_reference, RankCost};
 use viewsync_core::seq::Sequence;
 
@@ -37,6 +39,10 @@ fn rank_kernel(c: &mut Criterion) {
     let mut g = c.benchmark_group("rank_cell");
     g.bench_function("moment_eigen", |bch| {
         bch.iter(|| black_box(cost.cost(black_box(10), black_box(20))))
+    });
+    let fast = viewsync_core::rank::FastRankCost::new(&a, &b, &aa, &ab).unwrap();
+    g.bench_function("fast_secular", |bch| {
+        bch.iter(|| black_box(fast.cost(black_box(10), black_box(20))))
     });
     g.bench_function("reference_svd", |bch| {
         bch.iter(|| black_box(rank_cost_reference(&pairs, &[(a.frame(10)[0], b.frame(20)[0], 1.0)])))

@@ -297,3 +297,180 @@ pub fn affine_rank_cost_reference(rows: &[([f64; 2], [f64; 2], f64)]) -> f64 {
     }
     m.singular_values().min()
 }
+
+/// Newton iterations of [`FastRankCost`] at most; it converges in 3–5 from the left end.
+const SECULAR_MAX_ITER: usize = 30;
+/// Relative change of μ below which the secular iteration stops.
+const SECULAR_TOL: f64 = 1e-11;
+
+/// Eq. 5 for one point per frame without an eigensolver per cell (Golub 1973; Bunch, Nielsen &
+/// Sorensen 1978).
+///
+/// The anchors' moment matrix is fixed: `A = V diag(d) Vᵀ`, `d` ascending, computed once. A cell
+/// adds one row `r = ã ⊗ b̃`, so `MᵀM = V (diag(d) + z zᵀ) Vᵀ` with `z = Vᵀ r`, and the smallest
+/// eigenvalue is `d₁ + μ` where `μ ∈ [0, d₂ − d₁)` solves the secular equation
+///
+/// ```text
+/// h(μ) = μ · (1 + Σ_{k≥2} z_k² / (d_k − d₁ − μ)) − z₁² = 0 .
+/// ```
+///
+/// `h` is increasing and convex there, so Newton from the right of the root (the first
+/// fixed-point step) converges monotonically, in 2–4 steps; iterates are kept inside the interval
+/// by bisection. `z` is separable:
+/// `z_k = ãᵀ W_k b̃` with `W_k` the k-th eigenvector reshaped to 3×3, so `u_k = W_kᵀ ã` is computed
+/// once per frame of A and a cell costs 27 multiplications plus the iteration.
+///
+/// Degenerate cases: a repeated smallest eigenvalue (`d₂ − d₁` below rounding, e.g. fewer than
+/// 8 independent anchors) and cells whose iteration does not converge fall back to the exact 9×9
+/// solve, so the result always matches [`RankCost`] to rounding.
+#[derive(Debug, Clone)]
+pub struct FastRankCost<'a> {
+    exact: RankCost<'a>,
+    d: [f64; 9],
+    /// Per frame of A: `u_k = W_kᵀ ã` for the 9 eigenvectors (27 numbers).
+    u: Vec<[[f64; 3]; 9]>,
+    b: Vec<[f64; 3]>,
+    degenerate: bool,
+}
+
+impl<'a> FastRankCost<'a> {
+    /// The fast kernel; needs one point per frame (use [`RankCost`] otherwise).
+    pub fn new(
+        a: &'a Sequence,
+        b: &'a Sequence,
+        anchors_a: &[[f64; 2]],
+        anchors_b: &[[f64; 2]],
+    ) -> Result<Self, CoreError> {
+        let exact = RankCost::new(a, b, anchors_a, anchors_b)?;
+        if a.n_points() != 1 {
+            return Err(CoreError::InvalidOption(
+                "the fast rank kernel handles one point per frame".into(),
+            ));
+        }
+        let eig = exact.anchors.symmetric_eigen();
+        let mut order: Vec<usize> = (0..9).collect();
+        order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
+        let d: [f64; 9] = std::array::from_fn(|k| eig.eigenvalues[order[k]].max(0.0));
+        let v: Vec<[f64; 9]> = order
+            .iter()
+            .map(|&c| std::array::from_fn(|r| eig.eigenvectors[(r, c)]))
+            .collect();
+        let scale = d[8].max(f64::MIN_POSITIVE);
+        let degenerate = d[1] - d[0] <= 1e-12 * scale;
+        let u: Vec<[[f64; 3]; 9]> = a
+            .coords()
+            .iter()
+            .map(|p| {
+                let ah = [p[0], p[1], 1.0];
+                // r = ã ⊗ b̃ has index 3p + q; W_k[p][q] = v_k[3p + q]; u_k[q] = Σ_p ã_p W_k[p][q].
+                std::array::from_fn(|k| std::array::from_fn(|q| (0..3).map(|pp| ah[pp] * v[k][3 * pp + q]).sum()))
+            })
+            .collect();
+        // A row weighted by w = w_a·w_b enters as √w·r: fold √w into u and b̃.
+        let u = u
+            .into_iter()
+            .zip(a.weights())
+            .map(|(uk, &w): ([[f64; 3]; 9], &f64)| uk.map(|x| x.map(|v| v * w.sqrt())))
+            .collect();
+        let bv = b
+            .coords()
+            .iter()
+            .zip(b.weights())
+            .map(|(q, &w)| [q[0], q[1], 1.0].map(|v| v * w.sqrt()))
+            .collect();
+        Ok(Self {
+            exact,
+            d,
+            u,
+            b: bv,
+            degenerate,
+        })
+    }
+
+    /// The smallest eigenvalue of `diag(d) + z zᵀ`, or `None` when the iteration must give up.
+    ///
+    /// The root lies in `(d₁, d₂)`. Which end it is nearer is told by the sign of the secular
+    /// function at the midpoint; the iteration then runs in the offset from that end (`μ` from
+    /// `d₁` or `ν` from `d₂`), where the multiplied-out function `x·f` is smooth and Newton with a
+    /// bisection guard converges in a few steps without cancellation (the idea of LAPACK's
+    /// `dlaed4`, simplified to the smallest root).
+    #[inline]
+    fn secular(&self, z: &[f64; 9]) -> Option<f64> {
+        let d = &self.d;
+        let w: [f64; 9] = std::array::from_fn(|k| z[k] * z[k]);
+        if w[0] == 0.0 {
+            return Some(d[0]);
+        }
+        let gap = d[1] - d[0];
+        // Offsets of the poles from d₁ and from d₂.
+        let g1: [f64; 9] = std::array::from_fn(|k| d[k] - d[0]);
+        let g2: [f64; 9] = std::array::from_fn(|k| d[k] - d[1]);
+        // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
+        let eval = |x: f64, near_first: bool| -> (f64, f64, f64) {
+            let (mut f, mut df, mut mag) = (1.0, 0.0, 1.0);
+            for k in 0..9 {
+                let den = if near_first { g1[k] - x } else { g2[k] + x };
+                let inv = 1.0 / den;
+                f += w[k] * inv;
+                df += w[k] * inv * inv;
+                mag += (w[k] * inv).abs();
+            }
+            // d/dx (x f) = f + x·f'(λ)·dλ/dx; `x·mag` bounds the terms summed into x·f.
+            let sign = if near_first { 1.0 } else { -1.0 };
+            (x * f, f + sign * x * df, x * mag)
+        };
+        let mid = 0.5 * gap;
+        let near_first = eval(mid, true).0 >= 0.0;
+        // x·f is known to within a few rounding errors of its terms: closer than that is a root.
+        const ROUNDING: f64 = 32.0 * f64::EPSILON;
+        // Bracket in the offset: [0, mid]. Near d₁, x·f rises from −z₁² to ≥ 0; near d₂ it falls
+        // from +z₂² to < 0.
+        let (mut lo, mut hi) = (0.0f64, mid);
+        let mut x = if near_first {
+            let s0: f64 = 1.0 + (1..9).map(|k| w[k] / g1[k]).sum::<f64>();
+            (w[0] / s0).min(mid)
+        } else {
+            let s0: f64 = 1.0 + (0..9).filter(|&k| k != 1).map(|k| w[k] / (g2[k] + mid)).sum::<f64>();
+            (w[1] / -s0.min(-1e-300)).abs().min(mid)
+        };
+        for _ in 0..SECULAR_MAX_ITER {
+            let (h, dh, mag) = eval(x, near_first);
+            if h.abs() <= ROUNDING * mag {
+                return Some(if near_first { d[0] + x } else { d[1] - x });
+            }
+            let below = if near_first { h < 0.0 } else { h > 0.0 };
+            if below {
+                lo = lo.max(x);
+            } else {
+                hi = hi.min(x);
+            }
+            let mut next = x - h / dh;
+            if !(next > lo && next < hi && next.is_finite()) {
+                next = 0.5 * (lo + hi);
+            }
+            if (next - x).abs() <= SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE) || hi - lo <= SECULAR_TOL * hi {
+                return Some(if near_first { d[0] + next } else { d[1] - next });
+            }
+            x = next;
+        }
+        None
+    }
+}
+
+impl LocalCost for FastRankCost<'_> {
+    fn shape(&self) -> (usize, usize) {
+        self.exact.shape()
+    }
+    #[inline]
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        let (u, b) = (&self.u[i], &self.b[j]);
+        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
+            return self.exact.cost(i, j);
+        }
+        let z: [f64; 9] = std::array::from_fn(|k| u[k][0] * b[0] + u[k][1] * b[1] + u[k][2] * b[2]);
+        match self.secular(&z) {
+            Some(l) => l.max(0.0).sqrt(),
+            None => self.exact.cost(i, j),
+        }
+    }
+}

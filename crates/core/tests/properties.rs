@@ -164,6 +164,32 @@ proptest! {
     }
 
     #[test]
+    fn fast_rank_kernel_matches_the_eigensolver(yaw in 0.5f64..2.0, noise in prop::collection::vec(-2.0f64..2.0, 40), anchor_noise in 0.0f64..1.5, extra in 0usize..4) {
+        // Real two-view geometry (true and wrong correspondences, noisy anchors, 8–11 of them).
+        let c = case(20, yaw);
+        let mut an3 = anchors3d();
+        an3.truncate(8 + extra.min(2));
+        let pa = camera(0.3, 0.2, 6.0, 800.0);
+        let pb = camera(0.3 + yaw, 0.35, 5.0, 700.0);
+        let aa: Vec<[f64; 2]> = an3.iter().enumerate().map(|(k, &x)| { let p = project(&pa, x); [p[0] + anchor_noise * noise[k], p[1]] }).collect();
+        let ab: Vec<[f64; 2]> = an3.iter().enumerate().map(|(k, &x)| { let p = project(&pb, x); [p[0], p[1] + anchor_noise * noise[k + 20]] }).collect();
+        let b = c.b.map_coords(|p| [p[0] + noise[(p[0] as usize) % 40], p[1]]);
+        let prob = normalize_problem(&c.a, &b, &aa, &ab, true);
+        let fast = viewsync_core::rank::FastRankCost::new(&prob.a, &prob.b, &prob.anchors_a, &prob.anchors_b).unwrap();
+        let exact = RankCost::new(&prob.a, &prob.b, &prob.anchors_a, &prob.anchors_b).unwrap();
+        for i in 0..20 {
+            for j in 0..20 {
+                let (x, y) = (fast.cost(i, j), exact.cost(i, j));
+                // Both take √ of a smallest eigenvalue exact to ~1e-16 of the largest.
+                prop_assert!((x - y).abs() <= 1e-9 * y.max(1e-3) + 1e-7, "({}, {}): fast {} exact {}", i, j, x, y);
+            }
+        }
+        // Same alignment.
+        let opts = DtwOptions::full(20, 20);
+        prop_assert_eq!(dtw(&fast, &opts).unwrap().path, dtw(&exact, &opts).unwrap().path);
+    }
+
+    #[test]
     fn affine_rank_kernel_matches_reference(seed in prop::collection::vec(-1.0f64..1.0, 40), k in 1usize..4) {
         let pt = |u: usize| [seed[u % 40] * 1.5, seed[(u * 7 + 3) % 40] * 1.5];
         let (aa, ab): (Vec<_>, Vec<_>) = (0..4).map(|q| (pt(q), pt(q + 10))).unzip();
