@@ -420,15 +420,19 @@ impl<'a> FastRankCost<'a> {
             (x * f, f + sign * x * df, x * mag)
         };
         let mid = 0.5 * gap;
-        let near_first = eval(mid, true).0 >= 0.0;
         // x·f is known to within a few rounding errors of its terms: closer than that is a root.
         const ROUNDING: f64 = 32.0 * f64::EPSILON;
+        // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
+        // root (the sum grows with μ): when it is below the midpoint the root is nearer d₁ and
+        // no midpoint evaluation is needed.
+        let s0: f64 = 1.0 + (1..9).map(|k| w[k] / g1[k]).sum::<f64>();
+        let mu0 = w[0] / s0;
+        let near_first = mu0 < mid || eval(mid, true).0 >= 0.0;
         // Bracket in the offset: [0, mid]. Near d₁, x·f rises from −z₁² to ≥ 0; near d₂ it falls
         // from +z₂² to < 0.
         let (mut lo, mut hi) = (0.0f64, mid);
         let mut x = if near_first {
-            let s0: f64 = 1.0 + (1..9).map(|k| w[k] / g1[k]).sum::<f64>();
-            (w[0] / s0).min(mid)
+            mu0.min(mid)
         } else {
             let s0: f64 = 1.0 + (0..9).filter(|&k| k != 1).map(|k| w[k] / (g2[k] + mid)).sum::<f64>();
             (w[1] / -s0.min(-1e-300)).abs().min(mid)
