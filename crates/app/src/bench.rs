@@ -161,6 +161,15 @@ pub fn run(
             push(nr, &mut rows);
         }
         push(fr, &mut rows);
+        let (mut pr, pal) = measure("rank eq. 5, secular kernel, parallel rows", &c, cells, || {
+            Ok(viewsync_core::dtw::dtw_parallel(&fast, &full)?)
+        })?;
+        pr.note = format!(
+            "{} threads; {} path",
+            rayon::current_num_threads(),
+            if pal.path == fal.path { "same" } else { "DIFFERENT" }
+        );
+        push(pr, &mut rows);
         let eu = Euclidean::new(&c.a_px, &c.b_px)?;
         let (r, _) = measure("euclidean", &c, cells, || Ok(dtw(&eu, &full)?))?;
         push(r, &mut rows);
@@ -205,7 +214,7 @@ pub fn run(
         let secs = t0.elapsed().as_secs_f64();
         push(
             BenchRow {
-                kernel: format!("rank eq. 5, secular kernel, {levels}-level pyramid"),
+                kernel: format!("rank eq. 5, secular kernel, {levels}-level pyramid, parallel rows"),
                 frames_a: na,
                 frames_b: nb,
                 cells,

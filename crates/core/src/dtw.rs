@@ -359,6 +359,38 @@ fn best_end(w: &Window, acc: &[f64], ends: Ends) -> (usize, usize) {
 
 /// DTW with a path-independent cost over `opts.window`.
 pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
+    dtw_blocks(cost, opts, 1, |i, out: &mut [f64]| {
+        let (lo, _) = opts.window.range(i);
+        for (k, v) in out.iter_mut().enumerate() {
+            *v = cost.cost(i, lo + k);
+        }
+    })
+}
+
+/// Rows whose costs [`dtw_parallel`] evaluates at once: enough work per task to keep the
+/// threads busy, and a bounded buffer (rows × window width) whatever the problem size.
+pub const PARALLEL_BLOCK_ROWS: usize = 64;
+
+/// [`dtw`] with the local costs of each block of rows evaluated in parallel (rayon's pool; set
+/// its size with `RAYON_NUM_THREADS` or a global pool). The recursion itself is sequential; the
+/// result is identical to [`dtw`].
+pub fn dtw_parallel(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
+    dtw_blocks(cost, opts, PARALLEL_BLOCK_ROWS, |i, out: &mut [f64]| {
+        let (lo, _) = opts.window.range(i);
+        for (k, v) in out.iter_mut().enumerate() {
+            *v = cost.cost(i, lo + k);
+        }
+    })
+}
+
+/// The recursion over `opts.window`, with the costs of `block` rows at a time filled by
+/// `fill(i, row)` (in parallel when `block > 1`).
+fn dtw_blocks<C, F>(cost: &C, opts: &DtwOptions, block: usize, fill: F) -> Result<Alignment, CoreError>
+where
+    C: LocalCost + ?Sized,
+    F: Fn(usize, &mut [f64]) + Sync,
+{
+    use rayon::prelude::*;
     let w = &opts.window;
     check_shape(cost.shape(), w)?;
     opts.weights.validate()?;
@@ -375,35 +407,57 @@ pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreEr
     }
     let mut acc = vec![f64::INFINITY; w.cells()];
     let mut back = vec![FROM_START; w.cells()];
-    for i in 0..w.n() {
-        let (lo, hi) = w.range(i);
-        let (plo, phi) = if i > 0 { w.range(i - 1) } else { (1, 0) };
-        for j in lo..=hi {
-            let c = cost.cost(i, j);
-            let k = w.index(i, j);
-            let fresh = match opts.ends {
-                Ends::Fixed => i == 0 && j == 0,
-                Ends::BExcerpt => j == 0,
-                Ends::AExcerpt => i == 0,
-            };
-            if fresh {
-                acc[k] = c;
-                continue;
-            }
-            let prev = |jj: usize| {
-                if i > 0 && jj >= plo && jj <= phi {
-                    acc[w.index(i - 1, jj)]
-                } else {
-                    f64::INFINITY
-                }
-            };
-            let d = if j > 0 { prev(j - 1) } else { f64::INFINITY };
-            let a = prev(j);
-            let b = if j > lo { acc[k - 1] } else { f64::INFINITY };
-            let (e, dir) = best_step(d + wd * c, a + wa * c + rho, b + wb * c + rho);
-            acc[k] = e;
-            back[k] = dir;
+    let mut buf: Vec<f64> = Vec::new();
+    let mut r0 = 0;
+    while r0 < w.n() {
+        let r1 = (r0 + block.max(1)).min(w.n());
+        let (base, len) = (w.offsets[r0], w.offsets[r1] - w.offsets[r0]);
+        buf.clear();
+        buf.resize(len, 0.0);
+        // Split the block's buffer into its rows and fill them.
+        let mut rows: Vec<(usize, &mut [f64])> = Vec::with_capacity(r1 - r0);
+        let mut rest = &mut buf[..];
+        for i in r0..r1 {
+            let (row, tail) = rest.split_at_mut(w.offsets[i + 1] - w.offsets[i]);
+            rows.push((i, row));
+            rest = tail;
         }
+        if block > 1 {
+            rows.into_par_iter().for_each(|(i, row)| fill(i, row));
+        } else {
+            rows.into_iter().for_each(|(i, row)| fill(i, row));
+        }
+        for i in r0..r1 {
+            let (lo, hi) = w.range(i);
+            let (plo, phi) = if i > 0 { w.range(i - 1) } else { (1, 0) };
+            for j in lo..=hi {
+                let k = w.index(i, j);
+                let c = buf[k - base];
+                let fresh = match opts.ends {
+                    Ends::Fixed => i == 0 && j == 0,
+                    Ends::BExcerpt => j == 0,
+                    Ends::AExcerpt => i == 0,
+                };
+                if fresh {
+                    acc[k] = c;
+                    continue;
+                }
+                let prev = |jj: usize| {
+                    if i > 0 && jj >= plo && jj <= phi {
+                        acc[w.index(i - 1, jj)]
+                    } else {
+                        f64::INFINITY
+                    }
+                };
+                let d = if j > 0 { prev(j - 1) } else { f64::INFINITY };
+                let a = prev(j);
+                let b = if j > lo { acc[k - 1] } else { f64::INFINITY };
+                let (e, dir) = best_step(d + wd * c, a + wa * c + rho, b + wb * c + rho);
+                acc[k] = e;
+                back[k] = dir;
+            }
+        }
+        r0 = r1;
     }
     let end = best_end(w, &acc, opts.ends);
     let path = backtrack(w, &back, end);

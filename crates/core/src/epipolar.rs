@@ -18,7 +18,7 @@
 //! are Catmull–Rom interpolated, so F is not biased by the half-frame rounding of an integer
 //! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
 use crate::cost::{LocalCost, SegmentEpipolar};
-use crate::dtw::{dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
+use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
 use crate::seq::Sequence;
 use crate::CoreError;

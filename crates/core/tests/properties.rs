@@ -118,7 +118,10 @@ proptest! {
                 if !band.contains(i, j) { *v = f64::INFINITY; }
             }
         }
-        let al = dtw(&c, &DtwOptions { window: band, weights: w, ends: Ends::Fixed }).unwrap();
+        let bopts = DtwOptions { window: band, weights: w, ends: Ends::Fixed };
+        let al = dtw(&c, &bopts).unwrap();
+        // The block-parallel evaluation is the same recursion on the same costs.
+        prop_assert_eq!(&viewsync_core::dtw::dtw_parallel(&c, &bopts).unwrap(), &al);
         let (total, path) = dtw_reference(&rows, w);
         prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
         prop_assert_eq!(&al.path, &path);
