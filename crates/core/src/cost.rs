@@ -276,13 +276,17 @@ fn mean_over_points(a: &Sequence, b: &Sequence, i: usize, j: usize, f: impl Fn([
 pub struct Euclidean<'a> {
     a: &'a Sequence,
     b: &'a Sequence,
+    /// One point per frame and no missing value anywhere: the fast path applies.
+    single: bool,
 }
 
 impl<'a> Euclidean<'a> {
     /// The cost between two sequences with the same points.
     pub fn new(a: &'a Sequence, b: &'a Sequence) -> Result<Self, CoreError> {
         check_sequences(a, b)?;
-        Ok(Self { a, b })
+        let finite = |s: &Sequence| s.coords().iter().all(|p| p[0].is_finite() && p[1].is_finite());
+        let single = a.n_points() == 1 && finite(a) && finite(b);
+        Ok(Self { a, b, single })
     }
 }
 
@@ -290,8 +294,18 @@ impl LocalCost for Euclidean<'_> {
     fn shape(&self) -> (usize, usize) {
         (self.a.len(), self.b.len())
     }
+    #[inline]
     fn cost(&self, i: usize, j: usize) -> f64 {
-        mean_over_points(self.a, self.b, i, j, |p, q| (p[0] - q[0]).hypot(p[1] - q[1]))
+        if self.single {
+            // One point: the weighted mean is the distance itself (NaN-free by construction).
+            let (p, q) = (self.a.coords()[i], self.b.coords()[j]);
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            return (dx * dx + dy * dy).sqrt();
+        }
+        mean_over_points(self.a, self.b, i, j, |p, q| {
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            (dx * dx + dy * dy).sqrt()
+        })
     }
 }
 

@@ -429,32 +429,45 @@ where
         }
         for i in r0..r1 {
             let (lo, hi) = w.range(i);
-            let (plo, phi) = if i > 0 { w.range(i - 1) } else { (1, 0) };
-            for j in lo..=hi {
-                let k = w.index(i, j);
-                let c = buf[k - base];
+            // Previous row: its range and where it starts in `acc` (an empty range for row 0).
+            let (plo, phi, pbase) = if i > 0 {
+                let (a, b) = w.range(i - 1);
+                (a, b, w.offsets[i - 1])
+            } else {
+                (1, 0, 0)
+            };
+            let cbase = w.offsets[i];
+            let row = &buf[cbase - base..cbase - base + (hi - lo + 1)];
+            let (head, tail) = acc.split_at_mut(cbase);
+            let prev_row: &[f64] = if i > 0 { &head[pbase..] } else { &[] };
+            let cur = &mut tail[..row.len()];
+            let backs = &mut back[cbase..cbase + row.len()];
+            let prev = |jj: usize| -> f64 {
+                if jj >= plo && jj <= phi {
+                    prev_row[jj - plo]
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let mut left = f64::INFINITY;
+            for (q, &c) in row.iter().enumerate() {
+                let j = lo + q;
                 let fresh = match opts.ends {
                     Ends::Fixed => i == 0 && j == 0,
                     Ends::BExcerpt => j == 0,
                     Ends::AExcerpt => i == 0,
                 };
                 if fresh {
-                    acc[k] = c;
+                    cur[q] = c;
+                    left = c;
                     continue;
                 }
-                let prev = |jj: usize| {
-                    if i > 0 && jj >= plo && jj <= phi {
-                        acc[w.index(i - 1, jj)]
-                    } else {
-                        f64::INFINITY
-                    }
-                };
                 let d = if j > 0 { prev(j - 1) } else { f64::INFINITY };
                 let a = prev(j);
-                let b = if j > lo { acc[k - 1] } else { f64::INFINITY };
-                let (e, dir) = best_step(d + wd * c, a + wa * c + rho, b + wb * c + rho);
-                acc[k] = e;
-                back[k] = dir;
+                let (e, dir) = best_step(d + wd * c, a + wa * c + rho, left + wb * c + rho);
+                cur[q] = e;
+                backs[q] = dir;
+                left = e;
             }
         }
         r0 = r1;
