@@ -10,8 +10,7 @@ use std::time::Instant;
 use viewsync_core::cost::{Euclidean, LocalCost};
 use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, Ends, StepWeights, Window};
 use viewsync_core::pyramid::{coarse_to_fine, level_lengths, resample_sequence};
-use viewsync_core::rank::{normalize_problem, AccumulatedRankCost, FastRankCost, RankCost};
-use viewsync_core::seq::Sequence;
+use viewsync_core::rank::{AccumulatedRankCost, FastRankCost, RankCost};
 use viewsync_io::path::PathRow;
 
 /// One measurement.
@@ -49,14 +48,17 @@ pub fn peak_rss_mib() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// A generated case, prepared as `viewsync align` prepares it.
 struct Case {
-    a: Sequence,
-    b: Sequence,
-    a_px: Sequence,
-    b_px: Sequence,
-    anchors_a: Vec<[f64; 2]>,
-    anchors_b: Vec<[f64; 2]>,
+    p: crate::align::Prepared,
     truth: viewsync_io::path::Mapping,
+}
+
+impl std::ops::Deref for Case {
+    type Target = crate::align::Prepared;
+    fn deref(&self) -> &Self::Target {
+        &self.p
+    }
 }
 
 fn case(frames: usize) -> Result<Case, AppError> {
@@ -71,16 +73,8 @@ fn case(frames: usize) -> Result<Case, AppError> {
         glitches: (0.0, 0.0),
         focal_scale: 1.0,
     })?;
-    let a_px = Sequence::new(1, c.a.coords.clone(), None).expect("one point");
-    let b_px = Sequence::new(1, c.b.coords.clone(), None).expect("one point");
-    let p = normalize_problem(&a_px, &b_px, &c.anchors.a, &c.anchors.b, true);
     Ok(Case {
-        a: p.a,
-        b: p.b,
-        a_px,
-        b_px,
-        anchors_a: p.anchors_a,
-        anchors_b: p.anchors_b,
+        p: crate::align::prepare(&c.a, &c.b, Some(&c.anchors), true)?,
         truth: c.truth,
     })
 }

@@ -359,12 +359,7 @@ fn best_end(w: &Window, acc: &[f64], ends: Ends) -> (usize, usize) {
 
 /// DTW with a path-independent cost over `opts.window`.
 pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
-    dtw_blocks(cost, opts, 1, |i, out: &mut [f64]| {
-        let (lo, _) = opts.window.range(i);
-        for (k, v) in out.iter_mut().enumerate() {
-            *v = cost.cost(i, lo + k);
-        }
-    })
+    dtw_blocks(cost, opts, 1)
 }
 
 /// Rows whose costs [`dtw_parallel`] evaluates at once: enough work per task to keep the
@@ -375,21 +370,18 @@ pub const PARALLEL_BLOCK_ROWS: usize = 64;
 /// its size with `RAYON_NUM_THREADS` or a global pool). The recursion itself is sequential; the
 /// result is identical to [`dtw`].
 pub fn dtw_parallel(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
-    dtw_blocks(cost, opts, PARALLEL_BLOCK_ROWS, |i, out: &mut [f64]| {
+    dtw_blocks(cost, opts, PARALLEL_BLOCK_ROWS)
+}
+
+/// The recursion over `opts.window`, with the costs of `block` rows evaluated at a time (in
+/// parallel when `block > 1`).
+fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) -> Result<Alignment, CoreError> {
+    let fill = |i: usize, out: &mut [f64]| {
         let (lo, _) = opts.window.range(i);
         for (k, v) in out.iter_mut().enumerate() {
             *v = cost.cost(i, lo + k);
         }
-    })
-}
-
-/// The recursion over `opts.window`, with the costs of `block` rows at a time filled by
-/// `fill(i, row)` (in parallel when `block > 1`).
-fn dtw_blocks<C, F>(cost: &C, opts: &DtwOptions, block: usize, fill: F) -> Result<Alignment, CoreError>
-where
-    C: LocalCost + ?Sized,
-    F: Fn(usize, &mut [f64]) + Sync,
-{
+    };
     use rayon::prelude::*;
     let w = &opts.window;
     check_shape(cost.shape(), w)?;
