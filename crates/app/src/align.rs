@@ -28,7 +28,7 @@ pub enum Method {
     Fmatrix,
     /// The best linear warp `a·i + b` under the rank cost.
     Linear,
-    /// Beyond the paper: DTW on the robust Sampson cost with the epipolar geometry re-estimated
+    /// Beyond the paper: DTW on a robust sub-frame epipolar cost with the geometry re-estimated
     /// from the path until it stops changing, a temporal prior, and sub-frame timing; works
     /// without anchors when frames have several points. The default.
     Epipolar,
@@ -564,34 +564,39 @@ const OBJECTIVE_TAU_PX: f64 = 6.0;
 /// the `joints5` and `joints18-noanchors` suites.
 pub const SMOOTHING_HALF_WINDOW: usize = 4;
 
+/// The sequences `epipolar` aligns (pixels) and the measured tracker noise σ (px).
+///
+/// With several points: glitches dropped (a missing point is skipped, a wrong one misleads), then
+/// the tracks denoised when noisy (a temporal prior on the motion itself). With one point neither
+/// measured better: a dropped sample leaves its frame with nothing, and the search's objective
+/// prefers the raw samples.
+pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
+    use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise, SEARCH_MIN_NOISE_PX};
+    let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
+    if prep.points.len() < 2 {
+        return (prep.a_px.clone(), prep.b_px.clone(), noise);
+    }
+    let (ca, cb) = (
+        reject_glitches(&prep.a_px, noise).0,
+        reject_glitches(&prep.b_px, noise).0,
+    );
+    if noise > SEARCH_MIN_NOISE_PX {
+        (
+            savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
+            savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),
+            noise,
+        )
+    } else {
+        (ca, cb, noise)
+    }
+}
+
 /// `epipolar`: robust alignment with the geometry refined from the path.
 pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Geometry, Vec<f64>), AppError> {
     use viewsync_core::epipolar::{refine, RefineOptions};
-    use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     use viewsync_core::geometry::fit_fundamental_robust;
-    let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
-    let (sa, sb);
-    // Several points: drop glitches (a missing point is skipped, a wrong one misleads), then
-    // denoise the tracks (a temporal prior on the motion itself). With one point neither
-    // measured better: a dropped sample leaves its frame with nothing, and the search's
-    // objective prefers the raw samples.
-    let (a, b) = if prep.points.len() >= 2 {
-        let (ca, cb) = (
-            reject_glitches(&prep.a_px, noise).0,
-            reject_glitches(&prep.b_px, noise).0,
-        );
-        if noise > viewsync_core::epipolar::SEARCH_MIN_NOISE_PX {
-            (sa, sb) = (
-                savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
-                savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),
-            );
-        } else {
-            (sa, sb) = (ca, cb);
-        }
-        (&sa, &sb)
-    } else {
-        (&prep.a_px, &prep.b_px)
-    };
+    let (sa, sb, noise) = epipolar_inputs(prep);
+    let (a, b) = (&sa, &sb);
     let (n, m) = (a.len(), b.len());
     if opts.pyramid > 1 || opts.accumulate {
         return Err(AppError::Input(

@@ -423,7 +423,8 @@ fn cmd_align(args: AlignArgs) -> Result<ExitCode> {
 }
 
 /// The cost matrix behind the plot: the method's own path-independent cost (eq. 5 for rank,
-/// also when the path was found with eq. 6; the final F's robust Sampson cost for epipolar).
+/// also when the path was found with eq. 6; for epipolar the final F's segment cost on the
+/// cleaned tracks).
 pub(crate) fn draw_alignment_plot(
     file: &Path,
     a: &viewsync_io::track::Track,
@@ -458,10 +459,10 @@ pub(crate) fn draw_alignment_plot(
         }
         Method::Epipolar => {
             let g = out.geometry.as_ref().context("epipolar output without geometry")?;
+            // The cost the path was found with: on the cleaned tracks, with the final F.
             let tau = viewsync_core::epipolar::TAU_SCALES * g.cell_scale_px;
-            CostMatrix::from_cost(&viewsync_core::cost::RobustSampson::new(
-                &prep.a_px, &prep.b_px, g.f, tau,
-            )?)
+            let (sa, sb, _) = viewsync_app::align::epipolar_inputs(&prep);
+            CostMatrix::from_cost(&viewsync_core::cost::SegmentEpipolar::new(&sa, &sb, &g.f, tau)?)
         }
     };
     let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());

@@ -94,45 +94,6 @@ impl LocalCost for CostMatrix {
     }
 }
 
-/// The robust epipolar cost: the weighted mean over the points present in both frames of the
-/// truncated squared Sampson distance `min(d², τ²)` (pixels²) under a fixed `F`. Truncation keeps
-/// one bad point (a glitch, an occlusion) from vetoing an otherwise good match.
-#[derive(Debug, Clone)]
-pub struct RobustSampson<'a> {
-    a: &'a Sequence,
-    b: &'a Sequence,
-    f: Matrix3<f64>,
-    tau2: f64,
-}
-
-impl<'a> RobustSampson<'a> {
-    /// The cost for `ãᵀ F b̃ = 0`, truncated at `tau` pixels.
-    pub fn new(a: &'a Sequence, b: &'a Sequence, f: Matrix3<f64>, tau: f64) -> Result<Self, CoreError> {
-        check_sequences(a, b)?;
-        if !(tau.is_finite() && tau > 0.0) {
-            return Err(CoreError::InvalidOption(format!("truncation must be > 0, got {tau}")));
-        }
-        Ok(Self {
-            a,
-            b,
-            f,
-            tau2: tau * tau,
-        })
-    }
-}
-
-impl LocalCost for RobustSampson<'_> {
-    fn shape(&self) -> (usize, usize) {
-        (self.a.len(), self.b.len())
-    }
-    fn cost(&self, i: usize, j: usize) -> f64 {
-        mean_over_points(self.a, self.b, i, j, |p, q| {
-            let d = sampson(&self.f, p, q);
-            (d * d).min(self.tau2)
-        })
-    }
-}
-
 /// The sub-frame epipolar cost: for each point, the distance (pixels of B) from B's trajectory
 /// over the half-frame interval `[j − ½, j + ½]` (a segment between interpolated positions) to
 /// the epipolar line `l = Fᵀã_i` of A's point, zero when the segment crosses the line; the cell
