@@ -28,6 +28,7 @@ pub mod error;
 pub mod eval;
 pub mod plot;
 pub mod score;
+pub mod sync;
 pub mod synth;
 
 pub use error::AppError;

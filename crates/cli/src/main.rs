@@ -52,6 +52,8 @@ enum Command {
     Demo(DemoArgs),
     /// Time each kernel at several sizes, beside the naive reference (one thread).
     Bench(BenchArgs),
+    /// Synchronise N tracks onto one reference timeline (all pairs, consistency check).
+    Sync(SyncArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(ConvertArgs),
 }
@@ -85,6 +87,37 @@ impl InputArgs {
         };
         Ok(load_any(path, format, &opts)?)
     }
+}
+
+#[derive(Args)]
+struct SyncArgs {
+    /// Track files (any input format); names are the file stems.
+    tracks: Vec<PathBuf>,
+    /// The reference: a track's name or its 1-based position (default: the first).
+    #[arg(long)]
+    reference: Option<String>,
+    /// Folder of anchors files `<a>__<b>.csv` for the pairs that have them.
+    #[arg(long)]
+    anchors_dir: Option<PathBuf>,
+    /// Output folder: pairs/<a>__<b>.csv, to_reference.csv, consistency.csv.
+    #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
+    output: Option<PathBuf>,
+    /// Evaluate instead: one clip from 6 viewpoints (all joints, no anchors) per seed.
+    #[arg(long, value_name = "MOTION.csv")]
+    evaluate: Option<PathBuf>,
+    /// Seeds for --evaluate.
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Noise σ (px) for --evaluate.
+    #[arg(long, default_value_t = 2.0)]
+    noise: f64,
+    /// Local cost (default: epipolar).
+    #[arg(long)]
+    method: Option<String>,
+    #[command(flatten)]
+    tuning: Tuning,
+    #[command(flatten)]
+    input: InputArgs,
 }
 
 #[derive(Args)]
@@ -355,6 +388,7 @@ fn run() -> Result<ExitCode> {
         Command::Score(s) => cmd_score(s),
         Command::Eval(e) => cmd_eval(e),
         Command::Demo(d) => demo::run(&d.output, d.seed),
+        Command::Sync(a) => cmd_sync(a),
         Command::Bench(b) => {
             let rows = viewsync_app::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
                 eprintln!(
@@ -631,5 +665,124 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
         let text = serde_json::to_string_pretty(&serde_json::json!({ "rows": rows, "cases": results }))?;
         viewsync_io::atomic::write_bytes(j, text.as_bytes())?;
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
+    let opts = args.tuning.options(args.method.as_deref())?;
+    if let Some(m) = &args.evaluate {
+        let motion = viewsync_io::motion::load_motion(m)?;
+        let res = viewsync_app::sync::evaluate(&motion, args.seeds, args.noise, 6, &opts)?;
+        let mut all: Vec<f64> = res.iter().flat_map(|r| r.0.clone()).collect();
+        all.sort_by(f64::total_cmp);
+        let mut cons: Vec<f64> = res.iter().map(|r| r.1).collect();
+        cons.sort_by(f64::total_cmp);
+        let worst = all.first().copied().unwrap_or(f64::NAN);
+        let sequences_ok = all.iter().filter(|&&v| v >= 95.0).count();
+        println!(
+            "sync evaluation ({}, 6 views, {} seeds, {} px, {}): sequences mapped to the reference with >= 95% of frames within 1 frame: {}/{}; median {:.1}%, worst {:.1}%; median consistency error {:.3} frames (worst seed {:.3})",
+            m.display(),
+            args.seeds,
+            args.noise,
+            opts.label(),
+            sequences_ok,
+            all.len(),
+            all[all.len() / 2],
+            worst,
+            cons[cons.len() / 2],
+            cons.last().copied().unwrap_or(f64::NAN)
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.tracks.len() < 2 {
+        bail!("sync needs at least two track files (or --evaluate MOTION.csv)");
+    }
+    let mut tracks = Vec::new();
+    for p in &args.tracks {
+        let l = args.input.load(p)?;
+        note_filled(p, &l.filled);
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| p.display().to_string());
+        if tracks.iter().any(|(n, _): &(String, _)| n == &name) {
+            bail!("{}: two tracks are named '{name}' (names are file stems)", p.display());
+        }
+        tracks.push((name, l.track));
+    }
+    let reference = match &args.reference {
+        None => 0,
+        Some(r) => match tracks.iter().position(|(n, _)| n == r) {
+            Some(k) => k,
+            None => match r.parse::<usize>() {
+                Ok(k) if k >= 1 && k <= tracks.len() => k - 1,
+                _ => bail!(
+                    "--reference {r}: no track of that name, and not a position 1..={}",
+                    tracks.len()
+                ),
+            },
+        },
+    };
+    let mut anchors = std::collections::HashMap::new();
+    if let Some(dir) = &args.anchors_dir {
+        for a in 0..tracks.len() {
+            for b in a + 1..tracks.len() {
+                let p = dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0));
+                if p.exists() {
+                    anchors.insert((a, b), load_anchors_for(&p, opts.camera)?);
+                }
+            }
+        }
+    }
+    let bar = if std::io::stderr().is_terminal() {
+        Some(indicatif::ProgressBar::new(0))
+    } else {
+        None
+    };
+    let progress = |k: usize, total: usize| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(k as u64);
+        }
+    };
+    let r = viewsync_app::sync::sync(&tracks, reference, &anchors, &opts, &progress)?;
+    let output = args.output.context("-o OUT_DIR is required")?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    std::fs::create_dir_all(output.join("pairs"))
+        .with_context(|| format!("{}: cannot create folder", output.display()))?;
+    for (a, b, out) in &r.pairs {
+        write_alignment(
+            &output
+                .join("pairs")
+                .join(format!("{}__{}.csv", r.names[*a], r.names[*b])),
+            &out.rows,
+        )?;
+    }
+    let mut text = String::from("sequence,frame,reference_frame\n");
+    for (s, f, t) in &r.to_reference {
+        text.push_str(&format!("{},{f},{t:.4}\n", r.names[*s]));
+    }
+    viewsync_io::atomic::write_bytes(&output.join("to_reference.csv"), text.as_bytes())?;
+    let mut text = String::from("a,b,c,frames,median_error,mean_error,max_error\n");
+    for t in &r.consistency {
+        text.push_str(&format!(
+            "{},{},{},{},{:.4},{:.4},{:.4}\n",
+            t.names[0], t.names[1], t.names[2], t.frames, t.median_error, t.mean_error, t.max_error
+        ));
+    }
+    viewsync_io::atomic::write_bytes(&output.join("consistency.csv"), text.as_bytes())?;
+    let mut med: Vec<f64> = r.consistency.iter().map(|t| t.median_error).collect();
+    med.sort_by(f64::total_cmp);
+    println!(
+        "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
+        r.names.len(),
+        r.names[r.reference],
+        r.pairs.len(),
+        r.consistency.len(),
+        med.get(med.len() / 2).copied().unwrap_or(0.0),
+        output.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -750,3 +750,83 @@ fn affine_camera_model_with_four_anchors() {
         &["unknown --camera 'fisheye'"],
     );
 }
+
+#[test]
+fn sync_maps_every_track_onto_the_reference() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    // Three views of one performance: A of one case (the reference, unwarped), B of two others.
+    let mut files = Vec::new();
+    for (k, seed) in ["11", "12", "13"].iter().enumerate() {
+        let c = d.path().join(format!("case{k}"));
+        synth(&c, &["--motion", s(&motion), "--seed", seed, "--noise", "0.5"]);
+        let (src, name) = if k == 0 {
+            ("A.csv", "ref.csv")
+        } else {
+            ("B.csv", if k == 1 { "left.csv" } else { "right.csv" })
+        };
+        let dst = d.path().join(name);
+        std::fs::copy(c.join(src), &dst).unwrap();
+        files.push(dst);
+    }
+    let out = d.path().join("synced");
+    let o = run(&[
+        "sync",
+        s(&files[0]),
+        s(&files[1]),
+        s(&files[2]),
+        "--reference",
+        "ref",
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "pairs/ref__left.csv",
+        "pairs/ref__right.csv",
+        "pairs/left__right.csv",
+        "to_reference.csv",
+        "consistency.csv",
+    ] {
+        assert!(out.join(f).exists(), "missing {f}");
+    }
+    // Each B frame maps to the reference at its true motion time (the inverse of gt.csv).
+    let to_ref = std::fs::read_to_string(out.join("to_reference.csv")).unwrap();
+    assert!(to_ref.starts_with("sequence,frame,reference_frame\n"));
+    for (k, name) in [(1, "left"), (2, "right")] {
+        let gt = std::fs::read_to_string(d.path().join(format!("case{k}/gt.csv"))).unwrap();
+        let truth: Vec<(f64, f64)> = gt
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                (v[1], v[0]) // (B time, motion frame)
+            })
+            .collect();
+        let motion_time = |j: f64| -> f64 {
+            let k = truth.partition_point(|p| p.0 < j).clamp(1, truth.len() - 1);
+            let ((b0, a0), (b1, a1)) = (truth[k - 1], truth[k]);
+            a0 + (j - b0) / (b1 - b0).max(1e-9) * (a1 - a0)
+        };
+        let rows: Vec<(f64, f64)> = to_ref
+            .lines()
+            .filter(|l| l.starts_with(&format!("{name},")))
+            .map(|l| {
+                let v: Vec<&str> = l.split(',').collect();
+                (v[1].parse().unwrap(), v[2].parse().unwrap())
+            })
+            .collect();
+        let ok = rows.iter().filter(|(j, r)| (motion_time(*j) - r).abs() <= 1.0).count();
+        assert!(ok as f64 >= 0.95 * rows.len() as f64, "{name}: {ok}/{}", rows.len());
+    }
+    let cons = std::fs::read_to_string(out.join("consistency.csv")).unwrap();
+    let med: f64 = cons.lines().nth(1).unwrap().split(',').nth(4).unwrap().parse().unwrap();
+    assert!(med <= 1.0, "{cons}");
+    let q = d.path().join("q");
+    expect_bad(&["sync", s(&files[0]), "-o", s(&q)], &q, &["at least two track files"]);
+    expect_bad(
+        &["sync", s(&files[0]), s(&files[1]), "--reference", "nobody", "-o", s(&q)],
+        &q,
+        &["--reference nobody"],
+    );
+}
