@@ -153,22 +153,6 @@ pub fn sync(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn inversion_and_interpolation() {
-        let m = Mapping {
-            frame_a: vec![0, 1, 2, 3],
-            frame_b: vec![0.0, 2.0, 4.0, 6.0],
-        };
-        let inv = invert(&m, &[0, 1, 2, 3, 4, 5, 6]);
-        assert_eq!(inv, vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
-        assert_eq!(interp(&[0.0, 1.0], &[10.0, 20.0], 0.25), 12.5);
-    }
-}
-
 /// The `sync` evaluation: per seed, one clip seen by 6 cameras (the first sequence at the clip's
 /// own pace, the others time-warped), all 18 joints, no anchors, σ px noise; each sequence mapped
 /// onto the first. Returns, per seed, the % of frames within 1 frame of the truth for each
@@ -226,4 +210,20 @@ pub fn evaluate(
         out.push((per_seq, med.get(med.len() / 2).copied().unwrap_or(0.0)));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inversion_and_interpolation() {
+        let m = Mapping {
+            frame_a: vec![0, 1, 2, 3],
+            frame_b: vec![0.0, 2.0, 4.0, 6.0],
+        };
+        let inv = invert(&m, &[0, 1, 2, 3, 4, 5, 6]);
+        assert_eq!(inv, vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
+        assert_eq!(interp(&[0.0, 1.0], &[10.0, 20.0], 0.25), 12.5);
+    }
 }
