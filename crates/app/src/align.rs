@@ -284,6 +284,10 @@ pub struct Geometry {
     /// against the image (`exp(−(c / 5 px)²)`): a path with most pairs well inside a few pixels of
     /// their epipolar lines is trustworthy.
     pub confidence: f64,
+    /// Mean truncated (at 6 px) squared Sampson distance of the path's point pairs and the
+    /// anchors under F: how well one epipolar geometry explains the whole alignment, comparable
+    /// between alignments (recognition ranks by it).
+    pub objective: f64,
 }
 
 impl AlignOutput {
@@ -677,6 +681,7 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
         cell_scale_px: r.cell_scale_px,
         iterations: r.iterations,
         confidence,
+        objective: r.objective,
     };
     Ok((r.alignment, g, r.times))
 }

@@ -27,6 +27,7 @@ pub mod bench;
 pub mod error;
 pub mod eval;
 pub mod plot;
+pub mod recognize;
 pub mod score;
 pub mod sync;
 pub mod synth;

@@ -54,6 +54,8 @@ enum Command {
     Bench(BenchArgs),
     /// Synchronise N tracks onto one reference timeline (all pairs, consistency check).
     Sync(SyncArgs),
+    /// Recognise an action by view-invariant matching against a labelled library.
+    Recognize(RecognizeArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(ConvertArgs),
 }
@@ -87,6 +89,45 @@ impl InputArgs {
         };
         Ok(load_any(path, format, &opts)?)
     }
+}
+
+#[derive(Args)]
+struct RecognizeArgs {
+    /// Library folder laid out as DIR/<label>/*.csv (or other track formats).
+    #[arg(long)]
+    library: Option<PathBuf>,
+    /// The sequence to recognise.
+    #[arg(long)]
+    query: Option<PathBuf>,
+    /// How many labels to print.
+    #[arg(long, default_value_t = 3)]
+    top: usize,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Leave-one-out over the library: accuracy and confusion matrix.
+    #[arg(long)]
+    evaluate: bool,
+    /// Evaluate on a synthetic library made from the clips in this folder (each seen from
+    /// --views viewpoints, queried from --queries new ones).
+    #[arg(long, value_name = "MOTIONS_DIR")]
+    synthetic: Option<PathBuf>,
+    /// Viewpoints per clip in the synthetic library.
+    #[arg(long, default_value_t = 6)]
+    views: usize,
+    /// New viewpoints per clip used as queries.
+    #[arg(long, default_value_t = 2)]
+    queries: usize,
+    /// Noise σ (px) of the synthetic library.
+    #[arg(long, default_value_t = 2.0)]
+    noise: f64,
+    /// Local cost (default: epipolar, anchor-free).
+    #[arg(long)]
+    method: Option<String>,
+    #[command(flatten)]
+    tuning: Tuning,
+    #[command(flatten)]
+    input: InputArgs,
 }
 
 #[derive(Args)]
@@ -389,6 +430,7 @@ fn run() -> Result<ExitCode> {
         Command::Eval(e) => cmd_eval(e),
         Command::Demo(d) => demo::run(&d.output, d.seed),
         Command::Sync(a) => cmd_sync(a),
+        Command::Recognize(a) => cmd_recognize(a),
         Command::Bench(b) => {
             let rows = viewsync_app::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
                 eprintln!(
@@ -784,5 +826,109 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
         med.get(med.len() / 2).copied().unwrap_or(0.0),
         output.display()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
+    use viewsync_app::recognize::{evaluate, rank, synthetic, top_labels, Entry};
+    let opts = args.tuning.options(args.method.as_deref())?;
+    let quiet = |_: usize, _: usize| {};
+    if let Some(dir) = &args.synthetic {
+        let mut clips = Vec::new();
+        let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+            .with_context(|| format!("{}: cannot read folder", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+            .collect();
+        names.sort();
+        for p in names {
+            let label = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
+            clips.push((label, viewsync_io::motion::load_motion(&p)?));
+        }
+        let (lib, queries) = synthetic(&clips, args.views, args.queries, args.noise)?;
+        let t0 = std::time::Instant::now();
+        let c = evaluate(&queries, &lib, &opts, &quiet);
+        println!(
+            "recognition ({}): {} clips x {} library viewpoints, {} queries from new viewpoints, {} px: top-1 accuracy {:.1}% ({:.0} s)",
+            opts.label(),
+            clips.len(),
+            args.views,
+            queries.len(),
+            args.noise,
+            c.accuracy(),
+            t0.elapsed().as_secs_f64()
+        );
+        println!("{}", c.table());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let dir = args
+        .library
+        .as_ref()
+        .context("--library DIR is required (or --synthetic MOTIONS_DIR)")?;
+    let mut library = Vec::new();
+    let mut labels: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the library folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    labels.sort();
+    for l in labels {
+        let label = l
+            .file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&l)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        files.sort();
+        for f in files {
+            if f.is_dir() || f.extension().is_some_and(|x| x == "csv" || x == "json") {
+                let t = args.input.load(&f)?.track;
+                library.push(Entry {
+                    label: label.clone(),
+                    name: f.display().to_string(),
+                    track: t,
+                });
+            }
+        }
+    }
+    if library.is_empty() {
+        bail!("{}: no sequences found (expected DIR/<label>/*.csv)", dir.display());
+    }
+    if args.evaluate {
+        let c = evaluate(&library, &library, &opts, &quiet);
+        println!(
+            "leave-one-out over {} sequences ({}): top-1 accuracy {:.1}%",
+            library.len(),
+            opts.label(),
+            c.accuracy()
+        );
+        println!("{}", c.table());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let q = args
+        .query
+        .as_ref()
+        .context("--query Q.csv is required (or --evaluate)")?;
+    let query = args.input.load(q)?.track;
+    let ranked = rank(&query, &library, &opts);
+    if ranked.is_empty() {
+        bail!("{}: could not be aligned with any library sequence", q.display());
+    }
+    let top = top_labels(&ranked, &library, args.top.max(1));
+    if args.json {
+        let v: Vec<_> = top
+            .iter()
+            .map(|(l, d)| serde_json::json!({"label": l, "distance": d}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        for (k, (l, d)) in top.iter().enumerate() {
+            println!("{} {l} {d:.6e}", k + 1);
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -830,3 +830,60 @@ fn sync_maps_every_track_onto_the_reference() {
         &["--reference nobody"],
     );
 }
+
+#[test]
+fn recognize_by_view_invariant_matching() {
+    let d = tmp();
+    let lib = d.path().join("library");
+    let motions = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions");
+    // Two actions, two viewpoints each in the library, a third viewpoint as the query.
+    for clip in ["dance_a", "kick"] {
+        std::fs::create_dir_all(lib.join(clip)).unwrap();
+        for seed in ["21", "22"] {
+            let c = d.path().join(format!("{clip}{seed}"));
+            synth(
+                &c,
+                &[
+                    "--motion",
+                    s(&motions.join(format!("{clip}.csv"))),
+                    "--seed",
+                    seed,
+                    "--noise",
+                    "1",
+                ],
+            );
+            std::fs::copy(c.join("B.csv"), lib.join(clip).join(format!("view{seed}.csv"))).unwrap();
+        }
+    }
+    let q = d.path().join("q");
+    synth(
+        &q,
+        &["--motion", s(&motions.join("kick.csv")), "--seed", "23", "--noise", "1"],
+    );
+    let out = run(&[
+        "recognize",
+        "--library",
+        s(&lib),
+        "--query",
+        s(&q.join("B.csv")),
+        "--top",
+        "2",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v[0]["label"], "kick", "{v}");
+    assert_eq!(v[1]["label"], "dance_a", "{v}");
+    let out = run(&["recognize", "--library", s(&lib), "--evaluate"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("top-1 accuracy 100.0%"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let empty = d.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = run(&["recognize", "--library", s(&empty), "--query", s(&q.join("B.csv"))]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no sequences found"));
+}

@@ -1,0 +1,179 @@
+//! `viewsync recognize`: action recognition by view-invariant matching (the paper's sec. 3).
+//!
+//! A query is aligned with every library sequence; the distance is how well a single epipolar
+//! geometry explains the whole alignment (`epipolar`: the mean truncated squared Sampson distance
+//! of the matched point pairs, [`crate::align::Geometry::objective`]), or the mean local cost along
+//! the path for the other methods. Means make sequences of different lengths comparable.
+//! Different scenes share no static points, so the default works without anchors.
+use crate::align::{align, AlignOptions, Method};
+use crate::AppError;
+use rayon::prelude::*;
+use viewsync_io::track::Track;
+
+/// A labelled library sequence.
+#[derive(Debug, Clone)]
+pub struct Entry {
+    /// Action label.
+    pub label: String,
+    /// Where it came from (file name).
+    pub name: String,
+    /// The track.
+    pub track: Track,
+}
+
+/// The distance between two sequences under `opts`.
+pub fn distance(query: &Track, item: &Track, opts: &AlignOptions) -> Result<f64, AppError> {
+    let out = align(query, item, None, opts)?;
+    Ok(match (&out.geometry, opts.method) {
+        (Some(g), Method::Epipolar) => g.objective,
+        _ => out.alignment.costs.iter().sum::<f64>() / out.alignment.costs.len().max(1) as f64,
+    })
+}
+
+/// Library entries ranked by distance to the query (nearest first): `(entry index, distance)`.
+/// Entries that cannot be aligned (e.g. no shared points) are left out.
+pub fn rank(query: &Track, library: &[Entry], opts: &AlignOptions) -> Vec<(usize, f64)> {
+    let mut d: Vec<(usize, f64)> = library
+        .par_iter()
+        .enumerate()
+        .filter_map(|(k, e)| distance(query, &e.track, opts).ok().map(|v| (k, v)))
+        .collect();
+    d.sort_by(|x, y| x.1.total_cmp(&y.1));
+    d
+}
+
+/// The best labels: each label's nearest entry, labels ordered by it.
+pub fn top_labels(ranked: &[(usize, f64)], library: &[Entry], k: usize) -> Vec<(String, f64)> {
+    let mut out: Vec<(String, f64)> = Vec::new();
+    for &(i, d) in ranked {
+        if !out.iter().any(|(l, _)| l == &library[i].label) {
+            out.push((library[i].label.clone(), d));
+        }
+        if out.len() == k {
+            break;
+        }
+    }
+    out
+}
+
+/// A confusion matrix over labels: `counts[true][predicted]`.
+#[derive(Debug, Clone)]
+pub struct Confusion {
+    /// Labels, sorted.
+    pub labels: Vec<String>,
+    /// Counts.
+    pub counts: Vec<Vec<usize>>,
+}
+
+impl Confusion {
+    /// Top-1 accuracy, %.
+    pub fn accuracy(&self) -> f64 {
+        let total: usize = self.counts.iter().flatten().sum();
+        let right: usize = (0..self.labels.len()).map(|i| self.counts[i][i]).sum();
+        100.0 * right as f64 / total.max(1) as f64
+    }
+
+    /// The matrix as text.
+    pub fn table(&self) -> String {
+        let w = self.labels.iter().map(|l| l.len()).max().unwrap_or(5).max(5);
+        let mut s = format!("{:w$} |", "true \\ predicted");
+        for (k, _) in self.labels.iter().enumerate() {
+            s.push_str(&format!(" {k:>3}"));
+        }
+        s.push('\n');
+        for (i, l) in self.labels.iter().enumerate() {
+            s.push_str(&format!("{l:>w$} {i:>2} |"));
+            for c in &self.counts[i] {
+                s.push_str(&format!(" {c:>3}"));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+/// Classifies each query by its nearest library label and tallies the confusion matrix.
+pub fn evaluate(
+    queries: &[Entry],
+    library: &[Entry],
+    opts: &AlignOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Confusion {
+    let mut labels: Vec<String> = library.iter().chain(queries).map(|e| e.label.clone()).collect();
+    labels.sort();
+    labels.dedup();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let preds: Vec<(usize, Option<usize>)> = queries
+        .par_iter()
+        .map(|q| {
+            let ranked: Vec<(usize, f64)> = library
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| !(e.name == q.name && e.label == q.label))
+                .filter_map(|(k, e)| distance(&q.track, &e.track, opts).ok().map(|v| (k, v)))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+                .into_iter()
+                .collect();
+            progress(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                queries.len(),
+            );
+            let t = labels.iter().position(|l| l == &q.label).expect("label listed");
+            (
+                t,
+                ranked
+                    .first()
+                    .and_then(|&(k, _)| labels.iter().position(|l| l == &library[k].label)),
+            )
+        })
+        .collect();
+    let mut counts = vec![vec![0; labels.len()]; labels.len()];
+    for (t, p) in preds {
+        if let Some(p) = p {
+            counts[t][p] += 1;
+        }
+    }
+    Confusion { labels, counts }
+}
+
+/// A synthetic library and held-out queries: every clip seen from `views` random viewpoints
+/// (time-warped, all joints, σ px), and `queries` more viewpoints of each as queries.
+pub fn synthetic(
+    clips: &[(String, viewsync_io::motion::Motion)],
+    views: usize,
+    queries: usize,
+    noise: f64,
+) -> Result<(Vec<Entry>, Vec<Entry>), AppError> {
+    use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions};
+    let mut lib = Vec::new();
+    let mut qs = Vec::new();
+    for (c, (name, motion)) in clips.iter().enumerate() {
+        for v in 0..views + queries {
+            let case = synthesize(&SynthOptions {
+                source: Source::Motion {
+                    motion: motion.clone(),
+                    points: Vec::new(),
+                },
+                seed: 7_000 + (c * 100 + v) as u64,
+                noise,
+                noise_units: NoiseUnits::Pixels,
+                anchors: 8,
+                pause: false,
+                excerpt: None,
+                glitches: (0.0, 0.0),
+                focal_scale: 1.0,
+            })?;
+            let e = Entry {
+                label: name.clone(),
+                name: format!("{name}_view{v}"),
+                track: case.b,
+            };
+            if v < views {
+                lib.push(e);
+            } else {
+                qs.push(e);
+            }
+        }
+    }
+    Ok((lib, qs))
+}
