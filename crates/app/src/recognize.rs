@@ -75,8 +75,9 @@ impl Confusion {
 
     /// The matrix as text.
     pub fn table(&self) -> String {
-        let w = self.labels.iter().map(|l| l.len()).max().unwrap_or(5).max(5);
-        let mut s = format!("{:w$} |", "true \\ predicted");
+        // Wide enough for the header "true \ predicted" (16 characters) over "<label> <index> ".
+        let w = self.labels.iter().map(|l| l.len()).max().unwrap_or(5).max(13);
+        let mut s = format!("{:>width$} |", "true \\ predicted", width = w + 3);
         for (k, _) in self.labels.iter().enumerate() {
             s.push_str(&format!(" {k:>3}"));
         }
