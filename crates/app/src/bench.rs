@@ -72,6 +72,7 @@ fn case(frames: usize) -> Result<Case, AppError> {
         excerpt: None,
         glitches: (0.0, 0.0),
         focal_scale: 1.0,
+        deviation: None,
     })?;
     Ok(Case {
         p: crate::align::prepare(&c.a, &c.b, Some(&c.anchors), true)?,

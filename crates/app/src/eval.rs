@@ -275,6 +275,7 @@ pub fn case_options(
             excerpt: (suite == Suite::Excerpt).then_some(EXCERPT_FRACTION),
             glitches: if suite == Suite::Glitches { GLITCHES } else { (0.0, 0.0) },
             focal_scale: 1.0,
+            deviation: None,
         },
     )
 }

@@ -24,6 +24,7 @@
 
 pub mod align;
 pub mod bench;
+pub mod coach;
 pub mod error;
 pub mod eval;
 pub mod plot;

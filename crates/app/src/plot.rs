@@ -17,6 +17,11 @@ pub const PLOT_SIZE: (u32, u32) = (900, 760);
 const MAX_CELLS_PNG: usize = 600;
 const MAX_CELLS_SVG: usize = 150;
 
+/// Registers the bundled font (idempotent); every plot calls it.
+pub fn ensure_font() {
+    register_font();
+}
+
 fn register_font() {
     REGISTER.call_once(|| {
         // The font is bundled and valid; a failure would only lose the labels.

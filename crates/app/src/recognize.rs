@@ -163,6 +163,7 @@ pub fn synthetic(
                 excerpt: None,
                 glitches: (0.0, 0.0),
                 focal_scale: 1.0,
+                deviation: None,
             })?;
             let e = Entry {
                 label: name.clone(),

@@ -183,6 +183,7 @@ pub fn evaluate(
                 excerpt: None,
                 glitches: (0.0, 0.0),
                 focal_scale: 1.0,
+                deviation: None,
             })?;
             if v == 0 {
                 truth.push(case.a.frames.iter().map(|&f| f as f64).collect());

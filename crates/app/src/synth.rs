@@ -89,7 +89,13 @@ pub struct SynthOptions {
     /// Tracker failures: the fraction of (frame, point) values left missing, and the fraction
     /// replaced by a gross error (20–60 px off, as a detector jumping to another limb).
     pub glitches: (f64, f64),
+    /// A trainee's mistake: `(point, start, frames)` moves that point of B away from the motion
+    /// by 25 cm (with 3-frame smooth ramps) over B's frames `start..start + frames`.
+    pub deviation: Option<(String, usize, usize)>,
 }
+
+/// How far (metres) a `deviation` moves its point at the bump's peak.
+pub const DEVIATION_M: f64 = 0.25;
 
 /// A generated case.
 #[derive(Debug, Clone)]
@@ -108,6 +114,8 @@ pub struct SynthCase {
     pub noise_px: (f64, f64),
     /// For an excerpt: the A-times `(start, end)` that B shows.
     pub excerpt: Option<(f64, f64)>,
+    /// B's near-pause as frames `(first, last)` of B, if any.
+    pub pause_frames: Option<(usize, usize)>,
 }
 
 /// A perspective camera looking at a point.
@@ -401,9 +409,36 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             a_xy[f * np + p] = cam_a.project(s[f]);
         }
         for (k, &t) in b_times.iter().enumerate() {
-            b_xy[k * np + p] = cam_b.project(interp(s, t));
+            let mut x = interp(s, t);
+            if let Some((point, start, len)) = &opts.deviation {
+                if &names[p] == point && k >= *start && k < start + len {
+                    // Out to the side and up: a limb held differently, with 3-frame smooth ramps.
+                    let edge = (k - start).min(start + len - 1 - k) as f64;
+                    let u = (edge / 3.0).min(1.0);
+                    let bump = DEVIATION_M * u * u * (3.0 - 2.0 * u);
+                    x = [x[0] + 0.6 * bump, x[1] - 0.5 * bump, x[2] + 0.6 * bump];
+                }
+            }
+            b_xy[k * np + p] = cam_b.project(x);
         }
     }
+    if let Some((point, start, len)) = &opts.deviation {
+        if !names.contains(point) {
+            return Err(AppError::Input(format!("--deviation: no point '{point}' in the case")));
+        }
+        if start + len > n_b {
+            return Err(AppError::Input(format!(
+                "--deviation: frames {start}..{} exceed B's {n_b} frames",
+                start + len
+            )));
+        }
+    }
+    // B's near-pause, if any: the frames where B's motion all but stops.
+    let slow: Vec<bool> = b_times.windows(2).map(|w| w[1] - w[0] < 2.0 * PAUSE_SPEED).collect();
+    let pause_frames = slow.iter().position(|&x| x).map(|s0| {
+        let len = slow[s0..].iter().take_while(|&&x| x).count();
+        (s0, s0 + len)
+    });
     let mut an_a: Vec<[f64; 2]> = anchors3.iter().map(|&x| cam_a.project(x)).collect();
     let mut an_b: Vec<[f64; 2]> = anchors3.iter().map(|&x| cam_b.project(x)).collect();
     // Noise.
@@ -462,6 +497,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         view_angle_deg: angle,
         noise_px: (sa, sb),
         excerpt: opts.excerpt.map(|_| (start, start + span)),
+        pause_frames,
     })
 }
 
@@ -500,6 +536,7 @@ mod tests {
             excerpt: None,
             glitches: (0.0, 0.0),
             focal_scale: 1.0,
+            deviation: None,
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

@@ -33,6 +33,7 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
         excerpt: None,
         glitches: (0.0, 0.0),
         focal_scale: 1.0,
+        deviation: None,
     })?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
     write_track(&dir.join("A.csv"), &case.a)?;

@@ -56,6 +56,8 @@ enum Command {
     Sync(SyncArgs),
     /// Recognise an action by view-invariant matching against a labelled library.
     Recognize(RecognizeArgs),
+    /// Compare a trainee with a master: pauses, tempo, movements that differ (report.json/html).
+    Coach(CoachArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(ConvertArgs),
 }
@@ -89,6 +91,39 @@ impl InputArgs {
         };
         Ok(load_any(path, format, &opts)?)
     }
+}
+
+#[derive(Args)]
+struct CoachArgs {
+    /// The master's track.
+    #[arg(long, required_unless_present = "evaluate")]
+    master: Option<PathBuf>,
+    /// The trainee's track.
+    #[arg(long, required_unless_present = "evaluate")]
+    trainee: Option<PathBuf>,
+    /// Static correspondences between the two views, if any.
+    #[arg(long)]
+    anchors: Option<PathBuf>,
+    /// Output folder: report.json, report.html.
+    #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
+    output: Option<PathBuf>,
+    /// Frame rate, for durations in the findings.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Evaluate instead on cases made from this motion clip (injected pause and deviation).
+    #[arg(long, value_name = "MOTION.csv")]
+    evaluate: Option<PathBuf>,
+    /// Seeds for --evaluate.
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Noise σ (px) for --evaluate.
+    #[arg(long, default_value_t = 1.0)]
+    noise: f64,
+    /// The point --evaluate moves differently.
+    #[arg(long, default_value = "left_wrist")]
+    point: String,
+    #[command(flatten)]
+    input: InputArgs,
 }
 
 #[derive(Args)]
@@ -431,6 +466,7 @@ fn run() -> Result<ExitCode> {
         Command::Demo(d) => demo::run(&d.output, d.seed),
         Command::Sync(a) => cmd_sync(a),
         Command::Recognize(a) => cmd_recognize(a),
+        Command::Coach(a) => cmd_coach(a),
         Command::Bench(b) => {
             let rows = viewsync_app::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
                 eprintln!(
@@ -575,6 +611,7 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         excerpt: args.excerpt,
         glitches: (args.dropout, args.outliers),
         focal_scale: args.telephoto,
+        deviation: None,
     })?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create folder", args.output.display()))?;
@@ -930,5 +967,56 @@ fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
             println!("{} {l} {d:.6e}", k + 1);
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_coach(args: CoachArgs) -> Result<ExitCode> {
+    if let Some(m) = &args.evaluate {
+        let motion = viewsync_io::motion::load_motion(m)?;
+        let cases = viewsync_app::coach::evaluate(&motion, args.seeds, args.noise, &args.point)?;
+        let n = cases.len().max(1) as f64;
+        let pct = |f: &dyn Fn(&viewsync_app::coach::EvalCase) -> bool| {
+            100.0 * cases.iter().filter(|c| f(c)).count() as f64 / n
+        };
+        let mut ious: Vec<f64> = cases.iter().map(|c| c.deviation_iou).collect();
+        ious.sort_by(f64::total_cmp);
+        println!(
+            "coach evaluation ({}, {} seeds, {} px, altered point {}): pause found within ±3 frames {:.0}%; deviation IoU >= 0.5 {:.0}% (median IoU {:.2}); altered point ranked first {:.0}%; unaltered trainees with a deviation reported {:.0}%",
+            m.display(),
+            cases.len(),
+            args.noise,
+            args.point,
+            pct(&|c| c.pause_found),
+            pct(&|c| c.deviation_iou >= 0.5),
+            ious[ious.len() / 2],
+            pct(&|c| c.point_first),
+            pct(&|c| c.false_deviations > 0)
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (mp, tp, out) = (
+        args.master.as_ref().context("--master")?,
+        args.trainee.as_ref().context("--trainee")?,
+        args.output.as_ref().context("-o OUT_DIR")?,
+    );
+    let master = args.input.load(mp)?.track;
+    let trainee = args.input.load(tp)?.track;
+    let anchors = args
+        .anchors
+        .as_deref()
+        .map(|p| load_anchors_for(p, CameraModel::Perspective))
+        .transpose()?;
+    let a = viewsync_app::coach::coach(&master, &trainee, anchors.as_ref(), &AlignOptions::default(), args.fps)?;
+    let html = viewsync_app::coach::html(&a, &mp.display().to_string(), &tp.display().to_string())?;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+    viewsync_io::atomic::write_bytes(
+        &out.join("report.json"),
+        serde_json::to_string_pretty(&a.report)?.as_bytes(),
+    )?;
+    viewsync_io::atomic::write_bytes(&out.join("report.html"), html.as_bytes())?;
+    for f in &a.report.findings {
+        println!("{f}");
+    }
+    println!("wrote {}/report.json and report.html", out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -887,3 +887,57 @@ fn recognize_by_view_invariant_matching() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no sequences found"));
 }
+
+#[test]
+fn coach_writes_a_report() {
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    synth(
+        d.path(),
+        &["--motion", s(&motion), "--seed", "3", "--noise", "1", "--pause"],
+    );
+    let out = d.path().join("report");
+    let o = run(&[
+        "coach",
+        "--master",
+        s(&d.path().join("A.csv")),
+        "--trainee",
+        s(&d.path().join("B.csv")),
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for k in ["pauses", "slower", "faster", "deviations"] {
+        assert!(json[k].is_array(), "{k} missing: {json}");
+    }
+    assert!(
+        !json["pauses"].as_array().unwrap().is_empty(),
+        "the injected pause: {json}"
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.starts_with("<!DOCTYPE html>") && html.matches("<svg").count() == 2 && html.contains("paused for"),
+        "{}",
+        &html[..200]
+    );
+    // Nothing is fetched: no external script, style sheet, image or font (SVG namespaces are names).
+    for bad in ["src=\"http", "href=\"http", "<link", "<script", "url(http"] {
+        assert!(!html.contains(bad), "the report must not need the network: {bad}");
+    }
+    let q = d.path().join("q");
+    expect_bad(
+        &[
+            "coach",
+            "--master",
+            s(&d.path().join("A.csv")),
+            "--trainee",
+            s(&d.path().join("nope.csv")),
+            "-o",
+            s(&q),
+        ],
+        &q,
+        &["nope.csv"],
+    );
+}
