@@ -374,6 +374,12 @@ pub fn evaluate(
         } else {
             (p1 + n_b - DEV_FRAMES) / 2
         };
+        if n_b < DEV_FRAMES + 2 {
+            return Err(AppError::Input(format!(
+                "the clip is too short for a {DEV_FRAMES}-frame deviation"
+            )));
+        }
+        let dev_start = dev_start.min(n_b - DEV_FRAMES - 1);
         let altered = synthesize(&SynthOptions {
             deviation: Some((point.to_string(), dev_start, DEV_FRAMES)),
             ..base
