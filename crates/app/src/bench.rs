@@ -3,7 +3,7 @@
 //! measured side by side. Single-threaded: the DTW recursion is sequential, and the cost kernels
 //! are not yet evaluated in parallel.
 use crate::score::score_path;
-use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions};
+use crate::synth::{synthesize, Source, SynthOptions};
 use crate::AppError;
 use serde::Serialize;
 use std::time::Instant;
@@ -62,18 +62,7 @@ impl std::ops::Deref for Case {
 }
 
 fn case(frames: usize) -> Result<Case, AppError> {
-    let c = synthesize(&SynthOptions {
-        source: Source::Curve { frames },
-        seed: 1,
-        noise: 0.0,
-        noise_units: NoiseUnits::Pixels,
-        anchors: 8,
-        pause: false,
-        excerpt: None,
-        glitches: (0.0, 0.0),
-        focal_scale: 1.0,
-        deviation: None,
-    })?;
+    let c = synthesize(&SynthOptions::new(Source::Curve { frames }, 1, 0.0))?;
     Ok(Case {
         p: crate::align::prepare(&c.a, &c.b, Some(&c.anchors), true)?,
         truth: c.truth,

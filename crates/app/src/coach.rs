@@ -344,24 +344,20 @@ pub fn evaluate(
     noise: f64,
     point: &str,
 ) -> Result<Vec<EvalCase>, AppError> {
-    use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions};
+    use crate::synth::{synthesize, Source, SynthOptions};
     const DEV_FRAMES: usize = 20;
     let mut out = Vec::new();
     for seed in 0..seeds {
         let base = SynthOptions {
-            source: Source::Motion {
-                motion: motion.clone(),
-                points: Vec::new(),
-            },
-            seed: 500 + seed,
-            noise,
-            noise_units: NoiseUnits::Pixels,
-            anchors: 8,
             pause: true,
-            excerpt: None,
-            glitches: (0.0, 0.0),
-            focal_scale: 1.0,
-            deviation: None,
+            ..SynthOptions::new(
+                Source::Motion {
+                    motion: motion.clone(),
+                    points: Vec::new(),
+                },
+                500 + seed,
+                noise,
+            )
         };
         let plain = synthesize(&base)?;
         let (p0, p1) = plain

@@ -145,26 +145,16 @@ pub fn synthetic(
     queries: usize,
     noise: f64,
 ) -> Result<(Vec<Entry>, Vec<Entry>), AppError> {
-    use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions};
+    use crate::synth::{synthesize, Source, SynthOptions};
     let mut lib = Vec::new();
     let mut qs = Vec::new();
     for (c, (name, motion)) in clips.iter().enumerate() {
         for v in 0..views + queries {
-            let case = synthesize(&SynthOptions {
-                source: Source::Motion {
-                    motion: motion.clone(),
-                    points: Vec::new(),
-                },
-                seed: 7_000 + (c * 100 + v) as u64,
-                noise,
-                noise_units: NoiseUnits::Pixels,
-                anchors: 8,
-                pause: false,
-                excerpt: None,
-                glitches: (0.0, 0.0),
-                focal_scale: 1.0,
-                deviation: None,
-            })?;
+            let source = Source::Motion {
+                motion: motion.clone(),
+                points: Vec::new(),
+            };
+            let case = synthesize(&SynthOptions::new(source, 7_000 + (c * 100 + v) as u64, noise))?;
             let e = Entry {
                 label: name.clone(),
                 name: format!("{name}_view{v}"),

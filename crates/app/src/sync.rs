@@ -164,27 +164,17 @@ pub fn evaluate(
     views: usize,
     opts: &AlignOptions,
 ) -> Result<Vec<(Vec<f64>, f64)>, AppError> {
-    use crate::synth::{synthesize, NoiseUnits, Source, SynthOptions};
+    use crate::synth::{synthesize, Source, SynthOptions};
     let mut out = Vec::new();
     for seed in 0..seeds {
         let mut tracks = Vec::new();
         let mut truth: Vec<Vec<f64>> = Vec::new();
         for v in 0..views {
-            let case = synthesize(&SynthOptions {
-                source: Source::Motion {
-                    motion: motion.clone(),
-                    points: Vec::new(),
-                },
-                seed: seed * 1000 + v as u64,
-                noise,
-                noise_units: NoiseUnits::Pixels,
-                anchors: 8,
-                pause: false,
-                excerpt: None,
-                glitches: (0.0, 0.0),
-                focal_scale: 1.0,
-                deviation: None,
-            })?;
+            let source = Source::Motion {
+                motion: motion.clone(),
+                points: Vec::new(),
+            };
+            let case = synthesize(&SynthOptions::new(source, seed * 1000 + v as u64, noise))?;
             if v == 0 {
                 truth.push(case.a.frames.iter().map(|&f| f as f64).collect());
                 tracks.push((format!("view{v}"), case.a));

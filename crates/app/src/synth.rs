@@ -94,6 +94,25 @@ pub struct SynthOptions {
     pub deviation: Option<(String, usize, usize)>,
 }
 
+impl SynthOptions {
+    /// A case of `source` with the defaults: σ px of noise, 8 anchors, no pause, no excerpt, no
+    /// glitches, ordinary lenses, no deviation.
+    pub fn new(source: Source, seed: u64, noise: f64) -> Self {
+        Self {
+            source,
+            seed,
+            noise,
+            noise_units: NoiseUnits::Pixels,
+            anchors: DEFAULT_ANCHORS,
+            pause: false,
+            excerpt: None,
+            glitches: (0.0, 0.0),
+            focal_scale: 1.0,
+            deviation: None,
+        }
+    }
+}
+
 /// How far (metres) a `deviation` moves its point at the bump's peak.
 pub const DEVIATION_M: f64 = 0.25;
 
