@@ -2,6 +2,7 @@
 # The whole test suite (what CI runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+# Chromium renders the HTML reports in the headless-browser test.
+bash scripts/setup.sh chromium
 cargo test --workspace --all-targets
 cargo test --workspace --doc

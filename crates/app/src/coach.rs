@@ -16,8 +16,10 @@ use viewsync_core::seq::Sequence;
 use viewsync_io::anchors::Anchors;
 use viewsync_io::track::Track;
 
-/// Half-width (frames) of the speed ratio's central difference.
+/// Half-width (frames) of the central difference that finds pauses on the path.
 pub const SPEED_RADIUS: usize = 1;
+/// Half-width (frames) of the central difference of the sub-frame mapping for the tempo.
+pub const TEMPO_RADIUS: usize = 3;
 /// Below this speed ratio the trainee pauses.
 pub const PAUSE_RATIO: f64 = 0.25;
 /// Below this the trainee is slower.
@@ -149,18 +151,25 @@ pub fn coach(
         .zip(&cnt)
         .map(|(s, c): (&f64, &f64)| s / c.max(1.0))
         .collect();
-    let ratio: Vec<f64> = (0..n_t)
-        .map(|j| {
-            let lo = j.saturating_sub(SPEED_RADIUS);
-            let hi = (j + SPEED_RADIUS).min(n_t - 1);
-            let dt = (trainee.frames[hi] - trainee.frames[lo]) as f64;
-            if dt > 0.0 {
-                (master_time[hi] - master_time[lo]) / dt
-            } else {
-                1.0
-            }
-        })
-        .collect();
+    let speed = |mt: &[f64], radius: usize| -> Vec<f64> {
+        (0..n_t)
+            .map(|j| {
+                let lo = j.saturating_sub(radius);
+                let hi = (j + radius).min(n_t - 1);
+                let dt = (trainee.frames[hi] - trainee.frames[lo]) as f64;
+                if dt > 0.0 {
+                    (mt[hi] - mt[lo]) / dt
+                } else {
+                    1.0
+                }
+            })
+            .collect()
+    };
+    // Pauses from the path (sharp); tempo from the sub-frame mapping, whose speed is not
+    // quantised to the path's half-frame steps.
+    let pause_ratio = speed(&master_time, SPEED_RADIUS);
+    let smooth_time = crate::sync::invert(&out.mapping, &trainee.frames);
+    let ratio = speed(&smooth_time, TEMPO_RADIUS);
     let seg_out = |flags: Vec<bool>, with_ratio: bool| -> Vec<SpeedSegment> {
         segments(&flags)
             .into_iter()
@@ -171,11 +180,13 @@ pub fn coach(
             })
             .collect()
     };
-    let pauses = seg_out(ratio.iter().map(|&r| r < PAUSE_RATIO).collect(), false);
+    let paused: Vec<bool> = pause_ratio.iter().map(|&r| r < PAUSE_RATIO).collect();
+    let pauses = seg_out(paused.clone(), false);
     let slower = seg_out(
         ratio
             .iter()
-            .map(|&r| (PAUSE_RATIO..SLOWER_RATIO).contains(&r))
+            .zip(&paused)
+            .map(|(&r, &p)| !p && r < SLOWER_RATIO)
             .collect(),
         true,
     );

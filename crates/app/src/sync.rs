@@ -60,7 +60,7 @@ fn interp(x: &[f64], y: &[f64], t: f64) -> f64 {
 }
 
 /// The mapping of `m` (frames of its A → times of its B) inverted, evaluated at B's frames.
-fn invert(m: &Mapping, b_frames: &[i64]) -> Vec<f64> {
+pub fn invert(m: &Mapping, b_frames: &[i64]) -> Vec<f64> {
     let fa: Vec<f64> = m.frame_a.iter().map(|&v| v as f64).collect();
     // Ties (A waiting) would make the inverse ambiguous: nudge them apart by rounding-size steps.
     let mut fb = m.frame_b.clone();

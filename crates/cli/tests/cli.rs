@@ -926,6 +926,48 @@ fn coach_writes_a_report() {
     for bad in ["src=\"http", "href=\"http", "<link", "<script", "url(http"] {
         assert!(!html.contains(bad), "the report must not need the network: {bad}");
     }
+    // The report opens in a browser with no network and shows its plots: a headless Chromium
+    // screenshot that is far from blank (installed by scripts/setup.sh chromium).
+    let shot = d.path().join("shot.png");
+    let chromium = ["chromium", "chromium-browser"]
+        .into_iter()
+        .find(|c| {
+            Command::new(c)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+        .expect("chromium not found: run `bash scripts/setup.sh chromium`");
+    let o = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--window-size=1400,1000",
+        ])
+        .arg(format!("--user-data-dir={}", d.path().join("chrome-profile").display()))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", out.join("report.html").display()))
+        .output()
+        .unwrap();
+    assert!(shot.exists(), "no screenshot: {}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let pixels = img.pixels().count();
+    let ink = img.pixels().filter(|p| p.0.iter().any(|&c| c < 200)).count();
+    let red = img
+        .pixels()
+        .filter(|p| p.0[0] > 200 && p.0[1] < 80 && p.0[2] < 80)
+        .count();
+    assert!(
+        ink * 50 > pixels,
+        "screenshot nearly blank: {ink} of {pixels} pixels inked"
+    );
+    assert!(red > 100, "the warping path (red) is not drawn: {red} red pixels");
     let q = d.path().join("q");
     expect_bad(
         &[
