@@ -469,33 +469,7 @@ fn subsequence_locates_an_excerpt() {
 
 /// Writes a track as an OpenPose `--write_json` folder (BODY_25), one file per frame.
 fn to_openpose(track_csv: &Path, dir: &Path) {
-    const BODY_25: [&str; 25] = [
-        "nose",
-        "neck",
-        "right_shoulder",
-        "right_elbow",
-        "right_wrist",
-        "left_shoulder",
-        "left_elbow",
-        "left_wrist",
-        "mid_hip",
-        "right_hip",
-        "right_knee",
-        "right_ankle",
-        "left_hip",
-        "left_knee",
-        "left_ankle",
-        "right_eye",
-        "left_eye",
-        "right_ear",
-        "left_ear",
-        "left_big_toe",
-        "left_small_toe",
-        "left_heel",
-        "right_big_toe",
-        "right_small_toe",
-        "right_heel",
-    ];
+    use viewsync_io::pose::BODY_25;
     std::fs::create_dir_all(dir).unwrap();
     let text = std::fs::read_to_string(track_csv).unwrap();
     let mut frames: std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> = Default::default();

@@ -212,18 +212,12 @@ pub(crate) fn check_sequences(a: &Sequence, b: &Sequence) -> Result<(), CoreErro
 /// Weighted mean of `f(a_p, b_p)` over the points present in both frames (0 when none is).
 #[inline]
 fn mean_over_points(a: &Sequence, b: &Sequence, i: usize, j: usize, f: impl Fn([f64; 2], [f64; 2]) -> f64) -> f64 {
-    let (pa, pb) = (a.frame(i), b.frame(j));
-    let (wa, wb) = (a.frame_weights(i), b.frame_weights(j));
     let mut s = 0.0;
     let mut wsum = 0.0;
-    for k in 0..pa.len() {
-        let (p, q) = (pa[k], pb[k]);
-        if p[0].is_finite() && p[1].is_finite() && q[0].is_finite() && q[1].is_finite() {
-            let w = wa[k] * wb[k];
-            s += w * f(p, q);
-            wsum += w;
-        }
-    }
+    Sequence::for_each_shared(a, b, i, j, |p, q, w| {
+        s += w * f(p, q);
+        wsum += w;
+    });
     if wsum > 0.0 {
         s / wsum
     } else {

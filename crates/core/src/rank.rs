@@ -45,14 +45,7 @@ pub fn sigma_min(m: &Matrix9) -> f64 {
 /// product of the points' weights.
 #[inline]
 pub fn add_frame_rows(m: &mut Matrix9, a: &Sequence, b: &Sequence, i: usize, j: usize) {
-    let (pa, pb) = (a.frame(i), b.frame(j));
-    let (wa, wb) = (a.frame_weights(i), b.frame_weights(j));
-    for k in 0..pa.len() {
-        let (p, q) = (pa[k], pb[k]);
-        if p[0].is_finite() && p[1].is_finite() && q[0].is_finite() && q[1].is_finite() {
-            add_outer(m, &epipolar_row(p, q), wa[k] * wb[k]);
-        }
-    }
+    Sequence::for_each_shared(a, b, i, j, |p, q, w| add_outer(m, &epipolar_row(p, q), w));
 }
 
 /// Plain reference: stack the rows (anchors, then each `(a, b, weight)` row scaled by √weight)
@@ -273,14 +266,7 @@ impl LocalCost for AffineRankCost<'_> {
     }
     fn cost(&self, i: usize, j: usize) -> f64 {
         let mut m = self.anchors;
-        let (pa, pb) = (self.a.frame(i), self.b.frame(j));
-        let (wa, wb) = (self.a.frame_weights(i), self.b.frame_weights(j));
-        for k in 0..pa.len() {
-            let (p, q) = (pa[k], pb[k]);
-            if p[0].is_finite() && p[1].is_finite() && q[0].is_finite() && q[1].is_finite() {
-                add_outer5(&mut m, &affine_row(p, q), wa[k] * wb[k]);
-            }
-        }
+        Sequence::for_each_shared(self.a, self.b, i, j, |p, q, w| add_outer5(&mut m, &affine_row(p, q), w));
         m.symmetric_eigenvalues().min().max(0.0).sqrt()
     }
 }

@@ -146,4 +146,18 @@ impl Sequence {
         }
         out
     }
+
+    /// Calls `f(a_p, b_p, w)` for every point `p` present (finite) in frame `i` of `a` and frame
+    /// `j` of `b`, with the product of the two weights: what every cost reads.
+    #[inline]
+    pub fn for_each_shared(a: &Sequence, b: &Sequence, i: usize, j: usize, mut f: impl FnMut([f64; 2], [f64; 2], f64)) {
+        let (pa, pb) = (a.frame(i), b.frame(j));
+        let (wa, wb) = (a.frame_weights(i), b.frame_weights(j));
+        for k in 0..pa.len() {
+            let (p, q) = (pa[k], pb[k]);
+            if p[0].is_finite() && p[1].is_finite() && q[0].is_finite() && q[1].is_finite() {
+                f(p, q, wa[k] * wb[k]);
+            }
+        }
+    }
 }
