@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Installs what viewsync needs on a fresh Debian machine that has the Rust toolchain.
-# Today that is nothing beyond Rust itself: plots use a bundled font, no system library.
+# Installs what viewsync needs on a fresh Debian machine that has the Rust toolchain: ffmpeg
+# (video decoding and encoding, run as a program), plus any Debian packages named as arguments
+# (the test suite adds chromium). Plots use a bundled font: no system library is linked.
 set -euo pipefail
 need=()
-for pkg in "$@"; do
+for pkg in ffmpeg "$@"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then

@@ -568,6 +568,9 @@ const OBJECTIVE_TAU_PX: f64 = 6.0;
 /// the `joints5` and `joints18-noanchors` suites.
 pub const SMOOTHING_HALF_WINDOW: usize = 4;
 
+/// Below this tracker noise (px) smoothing the tracks would only blur real motion.
+pub const SMOOTH_MIN_NOISE_PX: f64 = 0.3;
+
 /// The sequences `epipolar` aligns (pixels) and the measured tracker noise σ (px).
 ///
 /// With several points: glitches dropped (a missing point is skipped, a wrong one misleads), then
@@ -575,7 +578,7 @@ pub const SMOOTHING_HALF_WINDOW: usize = 4;
 /// measured better: a dropped sample leaves its frame with nothing, and the search's objective
 /// prefers the raw samples.
 pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
-    use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise, SEARCH_MIN_NOISE_PX};
+    use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
     if prep.points.len() < 2 {
         return (prep.a_px.clone(), prep.b_px.clone(), noise);
@@ -584,7 +587,7 @@ pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
         reject_glitches(&prep.a_px, noise).0,
         reject_glitches(&prep.b_px, noise).0,
     );
-    if noise > SEARCH_MIN_NOISE_PX {
+    if noise > SMOOTH_MIN_NOISE_PX {
         (
             savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
             savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),

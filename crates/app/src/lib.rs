@@ -7,7 +7,11 @@
 //! * [`synth`]: two-view cases with known truth (`viewsync synth`);
 //! * [`score`]: accuracy of a path against ground truth (`viewsync score`);
 //! * [`eval`]: methods × noise × seeds tables (`viewsync eval`);
-//! * [`plot`]: cost-matrix heat maps and error histograms.
+//! * [`plot`]: cost-matrix heat maps and error histograms;
+//! * [`tracker`]: mean-shift point tracking in video frames (`viewsync track`);
+//! * [`scene`]: test videos with known truth (`viewsync synth --video`);
+//! * [`render`]: synchronized mosaics and key-frame strips (`viewsync render`);
+//! * [`video_eval`]: the video pipeline measured end to end (`viewsync track --evaluate`).
 //!
 //! ```no_run
 //! use viewsync_app::align::{align, AlignOptions};
@@ -29,8 +33,12 @@ pub mod error;
 pub mod eval;
 pub mod plot;
 pub mod recognize;
+pub mod render;
+pub mod scene;
 pub mod score;
 pub mod sync;
 pub mod synth;
+pub mod tracker;
+pub mod video_eval;
 
 pub use error::AppError;

@@ -70,8 +70,7 @@ fn render(
                 .parent()
                 .filter(|d| !d.as_os_str().is_empty())
                 .unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new()
-                .prefix(".viewsync-")
+            let tmp = viewsync_io::atomic::temp_builder(false)
                 .suffix(".png")
                 .tempfile_in(dir)
                 .map_err(|e| plot_err(path, e))?;

@@ -135,14 +135,36 @@ pub struct SynthCase {
     pub excerpt: Option<(f64, f64)>,
     /// B's near-pause as frames `(first, last)` of B, if any.
     pub pause_frames: Option<(usize, usize)>,
+    /// The cameras and the noise-free image positions, for rendering test videos.
+    pub scene: Scene,
+}
+
+/// What the two cameras see, before noise: enough to render the case as videos.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Cameras of view A and view B.
+    pub cameras: [Camera; 2],
+    /// Noise-free image positions per view, frame-major (`frame · points + point`).
+    pub clean: [Vec<[f64; 2]>; 2],
+    /// Depth of each of those positions along the camera's axis (metres).
+    pub depth: [Vec<f64>; 2],
+    /// Height of the floor (the lowest point of the motion, metres).
+    pub floor_z: f64,
+    /// Points per frame.
+    pub points: usize,
 }
 
 /// A perspective camera looking at a point.
 #[derive(Debug, Clone)]
-struct Camera {
-    p: Matrix3x4<f64>,
-    center: Vector3<f64>,
-    fwd: Vector3<f64>,
+pub struct Camera {
+    /// The 3×4 projection matrix `K [R | t]`.
+    pub p: Matrix3x4<f64>,
+    /// Centre of projection.
+    pub center: Vector3<f64>,
+    /// Unit viewing direction.
+    pub fwd: Vector3<f64>,
+    /// Focal length, pixels.
+    pub focal: f64,
 }
 
 impl Camera {
@@ -165,15 +187,30 @@ impl Camera {
         let mut rt = Matrix3x4::zeros();
         rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
         rt.set_column(3, &t);
-        Self { p: k * rt, center, fwd }
+        Self {
+            p: k * rt,
+            center,
+            fwd,
+            focal: f,
+        }
     }
 
-    fn project(&self, x: [f64; 3]) -> [f64; 2] {
+    /// Image position of a 3-D point.
+    pub fn project(&self, x: [f64; 3]) -> [f64; 2] {
         let v = self.p * Vector4::new(x[0], x[1], x[2], 1.0);
         [v[0] / v[2], v[1] / v[2]]
     }
 
-    fn depth(&self, x: [f64; 3]) -> f64 {
+    /// Direction (world frame, not normalised) of the ray through pixel `(u, v)`.
+    pub fn ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        let m = self.p.fixed_view::<3, 3>(0, 0).into_owned();
+        m.try_inverse()
+            .map(|mi| mi * Vector3::new(u, v, 1.0))
+            .unwrap_or(self.fwd)
+    }
+
+    /// Depth of a 3-D point along the viewing direction.
+    pub fn depth(&self, x: [f64; 3]) -> f64 {
         (Vector3::new(x[0], x[1], x[2]) - self.center).dot(&self.fwd)
     }
 }
@@ -423,9 +460,11 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     let np = names.len();
     let mut a_xy = vec![[0.0; 2]; n_a * np];
     let mut b_xy = vec![[0.0; 2]; n_b * np];
+    let mut depth = [vec![0.0; n_a * np], vec![0.0; n_b * np]];
     for (p, s) in samples.iter().enumerate() {
         for f in 0..n_a {
             a_xy[f * np + p] = cam_a.project(s[f]);
+            depth[0][f * np + p] = cam_a.depth(s[f]);
         }
         for (k, &t) in b_times.iter().enumerate() {
             let mut x = interp(s, t);
@@ -439,6 +478,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
                 }
             }
             b_xy[k * np + p] = cam_b.project(x);
+            depth[1][k * np + p] = cam_b.depth(x);
         }
     }
     if let Some((point, start, len)) = &opts.deviation {
@@ -460,6 +500,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     });
     let mut an_a: Vec<[f64; 2]> = anchors3.iter().map(|&x| cam_a.project(x)).collect();
     let mut an_b: Vec<[f64; 2]> = anchors3.iter().map(|&x| cam_b.project(x)).collect();
+    let clean = [a_xy.clone(), b_xy.clone()];
     // Noise.
     let sigma_px = |pts: &[[f64; 2]], anchors: &[[f64; 2]]| match opts.noise_units {
         NoiseUnits::Pixels => opts.noise,
@@ -517,6 +558,13 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         noise_px: (sa, sb),
         excerpt: opts.excerpt.map(|_| (start, start + span)),
         pause_frames,
+        scene: Scene {
+            cameras: [cam_a, cam_b],
+            clean,
+            depth,
+            floor_z: lo[2],
+            points: np,
+        },
     })
 }
 

@@ -97,8 +97,86 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
             score.mean_abs_error
         ));
     }
-    viewsync_io::atomic::write_bytes(&dir.join("summary.md"), report.as_bytes())?;
     println!("{report}");
-    println!("wrote {}: A.csv B.csv anchors.csv gt.csv, path_*.csv, mapping_*.csv, cost_*.png, errors_*.png, score_*.json, summary.md", dir.display());
+    println!(
+        "wrote {}: A.csv B.csv anchors.csv gt.csv, path_*.csv, mapping_*.csv, cost_*.png, errors_*.png, score_*.json",
+        dir.display()
+    );
+    match video(dir, &case) {
+        Ok(line) => report.push_str(&format!("\n{line}\n")),
+        Err(e) if e.to_string().contains("is ffmpeg installed") => {
+            println!("demo: skipping the video part: {e:#}");
+        }
+        Err(e) => return Err(e),
+    }
+    viewsync_io::atomic::write_bytes(&dir.join("summary.md"), report.as_bytes())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The same case as videos: render both views (H.264), track the markers with mean shift,
+/// align the tracked points, score, and render the synchronized pair and a key-frame strip.
+fn video(dir: &Path, case: &viewsync_app::synth::SynthCase) -> Result<String> {
+    use viewsync_app::render::{render, RenderOptions, VideoInput};
+    use viewsync_app::tracker::{TrackerOptions, DEFAULT_RADIUS};
+    use viewsync_app::video_eval::{clear_frame, track_video};
+    let written = crate::video::write_synth_videos(case, dir, false)?;
+    let np = case.scene.points;
+    let mut tracks = Vec::new();
+    for (view, video) in written.iter().enumerate() {
+        let start = clear_frame(
+            &case.scene.clean[view],
+            np,
+            DEFAULT_RADIUS + viewsync_app::scene::MARKER_RADIUS_PX.1,
+        );
+        let points: Vec<(String, [f64; 2])> = (0..np)
+            .map(|p| (case.a.points[p].clone(), case.scene.clean[view][start * np + p]))
+            .collect();
+        let tv = track_video(video, start, &points, &TrackerOptions::default(), &|_| {})?;
+        let out = dir.join(format!("tracked_{}.csv", ["A", "B"][view]));
+        write_track(&out, &tv.track)?;
+        tracks.push((out, tv));
+    }
+    let out = align(
+        &tracks[0].1.track,
+        &tracks[1].1.track,
+        Some(&case.anchors),
+        &AlignOptions::default(),
+    )?;
+    let path = dir.join("path_tracked.csv");
+    write_alignment(&path, &out.rows)?;
+    let score = score_path(&out.rows, &case.truth)?;
+    let mut errs = Vec::new();
+    for (view, (_, tv)) in tracks.iter().enumerate() {
+        for (e, c) in tv.track.coords.iter().zip(&case.scene.clean[view]) {
+            if e[0].is_finite() {
+                errs.push((e[0] - c[0]).hypot(e[1] - c[1]));
+            }
+        }
+    }
+    errs.sort_by(f64::total_cmp);
+    let median = errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN);
+    let summary = render(
+        &RenderOptions {
+            reference: written[0].clone(),
+            reference_track: Some(tracks[0].1.track.clone()),
+            videos: vec![VideoInput {
+                video: written[1].clone(),
+                path: path.clone(),
+                track: Some(tracks[1].1.track.clone()),
+            }],
+            output: Some(dir.join("synced.mp4")),
+            strip: Some((6, dir.join("strip.png"))),
+        },
+        &|_, _| {},
+    )?;
+    let line = format!(
+        "video: A.mp4 and B.mp4 (H.264), markers tracked with mean shift: median error {median:.2} px; tracked points aligned: {:.1} % of frames within 1 frame; synced.mp4 ({} frames, {}×{}) and strip.png",
+        score.within_1, summary.frames, summary.size.0, summary.size.1
+    );
+    println!("{line}");
+    println!(
+        "wrote {}: A.mp4 B.mp4 tracked_A.csv tracked_B.csv path_tracked.csv synced.mp4 strip.png summary.md",
+        dir.display()
+    );
+    Ok(line)
 }

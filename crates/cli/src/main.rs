@@ -23,6 +23,7 @@ use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
 use viewsync_io::track::{write_track, TrackOptions, DEFAULT_MAX_GAP};
 
 mod demo;
+mod video;
 
 #[derive(Parser)]
 #[command(
@@ -60,6 +61,10 @@ enum Command {
     Coach(CoachArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(ConvertArgs),
+    /// Track points through a video with mean shift (writes a track CSV with confidence).
+    Track(video::TrackArgs),
+    /// Render synchronized videos side by side (mosaic MP4) and a key-frame strip.
+    Render(video::RenderArgs),
 }
 
 #[derive(Args)]
@@ -377,6 +382,13 @@ struct SynthArgs {
     /// Fraction of tracked values replaced by gross errors 20–60 px off (tracker glitches).
     #[arg(long, default_value_t = 0.0)]
     outliers: f64,
+    /// Also render both views as H.264 videos A.mp4 and B.mp4 (a tiled floor, one coloured
+    /// marker per point; default points for a motion: head, wrists, ankles).
+    #[arg(long)]
+    video: bool,
+    /// With --video: PNG frame folders A_frames/ and B_frames/ instead of MP4 (no ffmpeg).
+    #[arg(long, requires = "video")]
+    video_frames: bool,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -480,6 +492,8 @@ fn run() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Track(a) => video::cmd_track(a),
+        Command::Render(a) => video::cmd_render(a),
         Command::Convert(c) => {
             let l = c.input_args.load(&c.input)?;
             note_filled(&c.input, &l.filled);
@@ -594,10 +608,17 @@ pub(crate) fn draw_alignment_plot(
 
 fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
     let source = match &args.motion {
-        Some(p) => Source::Motion {
-            motion: viewsync_io::motion::load_motion(p)?,
-            points: args.points.clone(),
-        },
+        Some(p) => {
+            let motion = viewsync_io::motion::load_motion(p)?;
+            let mut points = args.points.clone();
+            if args.video
+                && points.is_empty()
+                && video::VIDEO_POINTS.iter().all(|v| motion.points.iter().any(|q| q == v))
+            {
+                points = video::VIDEO_POINTS.map(String::from).to_vec();
+            }
+            Source::Motion { motion, points }
+        }
         None => Source::Curve { frames: args.frames },
     };
     let noise_units = parse_units(&args.noise_units)?;
@@ -629,6 +650,33 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         case.noise_px.0,
         case.noise_px.1
     );
+    if args.video {
+        let written = video::write_synth_videos(&case, &args.output, args.video_frames)?;
+        println!(
+            "wrote {} ({} and {} frames, {} fps)",
+            written
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            case.a.len(),
+            case.b.len(),
+            viewsync_app::video_eval::VIDEO_FPS,
+        );
+        let np = case.scene.points;
+        let gap = viewsync_app::tracker::DEFAULT_RADIUS + viewsync_app::scene::MARKER_RADIUS_PX.1;
+        for (view, name) in [(0, "A"), (1, "B")] {
+            // Start where every marker is clear of the others, as a user would pick.
+            let start = viewsync_app::video_eval::clear_frame(&case.scene.clean[view], np, gap);
+            let pts: Vec<String> = (0..np)
+                .map(|p| {
+                    let c = case.scene.clean[view][start * np + p];
+                    format!("--point {}={:.2},{:.2}", case.a.points[p], c[0], c[1])
+                })
+                .collect();
+            println!("track {name} with: --start {start} {}", pts.join(" "));
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -39,9 +39,11 @@ pub const DEFAULT_PENALTY: f64 = 0.5;
 /// Alternations at most; the path usually stops changing after 3–5.
 pub const MAX_ITERATIONS: usize = 12;
 
-/// Below this tracker noise (px, [`track_noise`]) the anchors' F already explains the
-/// trajectory to a fraction of a pixel, and searching would only fit interpolation error.
-pub const SEARCH_MIN_NOISE_PX: f64 = 0.3;
+/// The search assumes anchors at least this noisy (px) whatever the tracks' noise: anchors are
+/// clicked by hand, and precise tracks (a good tracker, 0.3 px) with 1 px anchors made the
+/// anchors' eight-point F, unsearched, misalign 90 % of a crawl's frames (measured with
+/// `viewsync track --evaluate`). Eight anchors fix F exactly, so their noise cannot be measured.
+pub const ANCHOR_NOISE_FLOOR_PX: f64 = 0.5;
 
 /// Glitch threshold of [`reject_glitches`]: this many noise σ, plus [`GLITCH_MARGIN_PX`].
 pub const GLITCH_SCALES: f64 = 6.0;
@@ -386,7 +388,7 @@ pub fn refine(
         .noise_px
         .unwrap_or_else(|| (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt());
     let mut scale = noise.max(MIN_NOISE_PX);
-    if opts.search && !anchors.is_empty() && noise > SEARCH_MIN_NOISE_PX {
+    if opts.search && !anchors.is_empty() {
         f = search_geometry(
             a,
             b,
@@ -394,7 +396,7 @@ pub fn refine(
             f,
             &dtw_opts(opts.penalty * cell * cell),
             TAU_SCALES * cell,
-            SEARCH_SIGMA_SCALES * noise,
+            SEARCH_SIGMA_SCALES * noise.max(ANCHOR_NOISE_FLOOR_PX),
             opts.model,
         )?;
     }

@@ -13,8 +13,7 @@ where
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".viewsync-")
+    let mut tmp = temp_builder(false)
         .suffix(".tmp")
         .tempfile_in(dir)
         .map_err(|e| IoError::io(path, e))?;
@@ -30,4 +29,20 @@ where
 /// Writes bytes atomically.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     write_atomic(path, |w| w.write_all(bytes))
+}
+
+/// A temporary-file builder for outputs: hidden `.viewsync-` prefix, and the permissions of an
+/// ordinary output (`0644` files, `0755` folders) rather than tempfile's private `0600`, since
+/// the temporary is renamed into place as the result.
+pub fn temp_builder(folder: bool) -> tempfile::Builder<'static, 'static> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(".viewsync-");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(if folder { 0o755 } else { 0o644 }));
+    }
+    #[cfg(not(unix))]
+    let _ = folder;
+    b
 }

@@ -5,7 +5,8 @@
 //! * track CSV, long form `frame,point,x,y[,confidence]` or short form `frame,x,y`;
 //! * anchors CSV `xa,ya,xb,yb`;
 //! * alignment CSV `frame_a,frame_b,cost`;
-//! * ground-truth CSV `frame_a,frame_b_true` and sub-frame mapping CSV `frame_a,frame_b`.
+//! * ground-truth CSV `frame_a,frame_b_true` and sub-frame mapping CSV `frame_a,frame_b`;
+//! * videos through ffmpeg pipes, and folders of PNG/JPEG frames ([`video`]).
 //!
 //! Every error names the file and, where there is one, the line. Outputs go to a temporary file
 //! beside the target and are renamed into place, so a failure never leaves half a file.
@@ -27,5 +28,6 @@ pub mod motion;
 pub mod path;
 pub mod pose;
 pub mod track;
+pub mod video;
 
 pub use error::IoError;

@@ -1,0 +1,322 @@
+//! The video commands: `track`, `render`, and the video part of `synth --video`.
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use viewsync_app::render::{render, RenderOptions, VideoInput};
+use viewsync_app::scene::{background, render_frame};
+use viewsync_app::synth::SynthCase;
+use viewsync_app::tracker::{stabilized, TrackerOptions, DEFAULT_LOST_BELOW, DEFAULT_RADIUS};
+use viewsync_app::video_eval::track_video;
+use viewsync_app::video_eval::VIDEO_FPS;
+use viewsync_io::track::{load_track, write_track, TrackOptions};
+use viewsync_io::video::VideoWriter;
+
+#[derive(Args)]
+pub struct TrackArgs {
+    /// The video file (any format ffmpeg reads) or a folder of PNG/JPEG frames.
+    #[arg(required_unless_present = "evaluate")]
+    pub video: Option<PathBuf>,
+    /// A point to track, as NAME=X,Y in pixels on the start frame (repeat for several).
+    #[arg(long = "point", value_name = "NAME=X,Y", required_unless_present = "evaluate")]
+    pub points: Vec<String>,
+    /// Kernel radius in pixels (a bit more than the target's radius).
+    #[arg(long, default_value_t = DEFAULT_RADIUS)]
+    pub radius: f64,
+    /// The frame (0-based) the points are given on; tracking runs from it to the end and back to
+    /// frame 0, so choose a frame where every target is clearly visible.
+    #[arg(long, default_value_t = 0)]
+    pub start: usize,
+    /// Similarity (Bhattacharyya coefficient) below which a target counts as lost.
+    #[arg(long, default_value_t = DEFAULT_LOST_BELOW)]
+    pub lost_below: f64,
+    /// Subtract this static point's motion from the others (a moving camera); it is not written.
+    #[arg(long, value_name = "NAME")]
+    pub stabilize: Option<String>,
+    /// Output track CSV (frame,point,x,y,confidence).
+    #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
+    pub output: Option<PathBuf>,
+    /// Measure the whole video pipeline instead: render cases of these motion clips (comma-
+    /// separated CSVs) as H.264 videos, track, align, score.
+    #[arg(long, value_name = "MOTION.csv", value_delimiter = ',')]
+    pub evaluate: Vec<PathBuf>,
+    /// With --evaluate: cases per clip.
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// With --evaluate: noise σ (px) of the hand-picked anchors.
+    #[arg(long, default_value_t = 1.0)]
+    pub anchor_noise: f64,
+}
+
+fn parse_point(s: &str) -> Result<(String, [f64; 2])> {
+    let err = || format!("--point '{s}': expected NAME=X,Y (e.g. hand=312.5,201)");
+    let (name, xy) = s.split_once('=').with_context(err)?;
+    let (x, y) = xy.split_once(',').with_context(err)?;
+    let name = name.trim();
+    if name.is_empty() || name.contains(',') {
+        bail!("{}", err());
+    }
+    let x: f64 = x
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .with_context(err)?;
+    let y: f64 = y
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .with_context(err)?;
+    Ok((name.to_string(), [x, y]))
+}
+
+fn bar(len: Option<u64>) -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| match len {
+        Some(n) => indicatif::ProgressBar::new(n),
+        None => indicatif::ProgressBar::new_spinner(),
+    })
+}
+
+pub fn cmd_track(args: TrackArgs) -> Result<ExitCode> {
+    if !args.evaluate.is_empty() {
+        return evaluate(&args);
+    }
+    let (Some(video), Some(output)) = (&args.video, &args.output) else {
+        bail!("give VIDEO, --point and -o (or --evaluate)");
+    };
+    let points: Vec<(String, [f64; 2])> = args.points.iter().map(|p| parse_point(p)).collect::<Result<_>>()?;
+    let opts = TrackerOptions {
+        radius: args.radius,
+        lost_below: args.lost_below,
+    };
+    let frames = viewsync_io::video::probe(video)?.frames;
+    let progress = bar(frames.map(|n| n as u64));
+    let tv = track_video(video, args.start, &points, &opts, &|k| {
+        if let Some(b) = &progress {
+            b.set_position(k as u64);
+        }
+    })?;
+    if let Some(b) = progress {
+        b.finish_and_clear();
+    }
+    let (n, secs, lost) = (tv.frames, tv.seconds, tv.lost);
+    let mut track = tv.track;
+    if let Some(s) = &args.stabilize {
+        track = stabilized(&track, s)?;
+    }
+    write_track(output, &track)?;
+    let lost_note: Vec<String> = points
+        .iter()
+        .zip(&lost)
+        .filter(|(_, &l)| l > 0)
+        .map(|((p, _), l)| format!("{p} lost in {l} frames"))
+        .collect();
+    println!(
+        "wrote {}: frames 0–{} ({n}, from frame {} both ways), points {}; {:.0} frames/s{}",
+        output.display(),
+        n - 1,
+        args.start,
+        track.points.join(","),
+        n as f64 / secs.max(1e-9),
+        if lost_note.is_empty() {
+            String::new()
+        } else {
+            format!("; {} (written as missing)", lost_note.join(", "))
+        }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `viewsync track --evaluate`: the tracker and the end-to-end alignment on rendered videos.
+fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
+    use viewsync_app::synth::{Source, SynthOptions};
+    use viewsync_app::video_eval::run_case;
+    let dir = tempfile::tempdir().context("temporary folder")?;
+    println!("| clip | seed | frames A/B | tracker median px | p95 px | lost % | ≤1 frame % | decode+track fps |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let (mut med, mut within, mut fps, mut all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for clip in &args.evaluate {
+        let motion = viewsync_io::motion::load_motion(clip)?;
+        let points: Vec<String> = if VIDEO_POINTS.iter().all(|v| motion.points.iter().any(|q| q == v)) {
+            VIDEO_POINTS.map(String::from).to_vec()
+        } else {
+            motion.points.iter().take(5).cloned().collect()
+        };
+        for seed in 0..args.seeds {
+            let opts = SynthOptions::new(
+                Source::Motion {
+                    motion: motion.clone(),
+                    points: points.clone(),
+                },
+                seed,
+                args.anchor_noise,
+            );
+            let r = run_case(&opts, dir.path(), &viewsync_app::align::AlignOptions::default())?;
+            println!(
+                "| {} | {seed} | {}/{} | {:.2} | {:.2} | {:.1} | {:.1} | {:.0} |",
+                clip.file_stem().unwrap_or_default().to_string_lossy(),
+                r.frames.0,
+                r.frames.1,
+                r.tracker_median_px,
+                r.tracker_p95_px,
+                r.lost_pct,
+                r.within_1,
+                r.track_fps
+            );
+            med.push(r.tracker_median_px);
+            within.push(r.within_1);
+            fps.push(r.track_fps);
+            all.push(r);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    println!(
+        "\nmedian over {} cases: tracker error {:.2} px, aligned within 1 frame {:.1} %, decode+track {:.0} frames/s (640×480, {} points, H.264)",
+        all.len(),
+        median(&mut med),
+        median(&mut within),
+        median(&mut fps),
+        VIDEO_POINTS.len()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Points a synthetic video shows by default: what a coach would mark.
+pub const VIDEO_POINTS: [&str; 5] = ["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"];
+
+#[derive(Args)]
+pub struct RenderArgs {
+    /// The reference video (or frame folder).
+    #[arg(long)]
+    pub reference: PathBuf,
+    /// Track of the reference, drawn over it.
+    #[arg(long)]
+    pub reference_track: Option<PathBuf>,
+    /// Another video with its alignment to the reference (reference = A), and optionally its
+    /// track to draw: VIDEO:PATH.csv[:TRACK.csv]. Repeat for several.
+    #[arg(long = "video", value_name = "VIDEO:PATH.csv[:TRACK.csv]", required = true)]
+    pub videos: Vec<String>,
+    /// Key frames in the strip.
+    #[arg(long, default_value_t = 6)]
+    pub keyframes: usize,
+    /// Write a strip of --keyframes synchronized key frames (PNG).
+    #[arg(long)]
+    pub strip: Option<PathBuf>,
+    /// The synchronized mosaic: an .mp4 (H.264) or a folder of PNG frames.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+}
+
+fn overlay_track(p: &Path) -> Result<viewsync_io::track::Track> {
+    // Drawn as tracked: missing stays missing.
+    Ok(load_track(p, &TrackOptions { max_gap: 0 })
+        .or_else(|_| load_track(p, &TrackOptions::default()))?
+        .track)
+}
+
+pub fn cmd_render(args: RenderArgs) -> Result<ExitCode> {
+    let mut videos = Vec::new();
+    for v in &args.videos {
+        let parts: Vec<&str> = v.split(':').collect();
+        let (video, path, track) = match parts.as_slice() {
+            [v, p] => (v, p, None),
+            [v, p, t] => (v, p, Some(t)),
+            _ => bail!("--video '{v}': expected VIDEO:PATH.csv or VIDEO:PATH.csv:TRACK.csv"),
+        };
+        videos.push(VideoInput {
+            video: PathBuf::from(video),
+            path: PathBuf::from(path),
+            track: track.map(|t| overlay_track(Path::new(t))).transpose()?,
+        });
+    }
+    let opts = RenderOptions {
+        reference: args.reference.clone(),
+        reference_track: args.reference_track.as_deref().map(overlay_track).transpose()?,
+        videos,
+        output: args.output.clone(),
+        strip: args.strip.clone().map(|s| (args.keyframes, s)),
+    };
+    let progress = bar(None);
+    let summary = render(&opts, &|done, total| {
+        if let Some(b) = &progress {
+            b.set_length(total);
+            b.set_position(done);
+        }
+    })?;
+    if let Some(b) = progress {
+        b.finish_and_clear();
+    }
+    if let Some(o) = &args.output {
+        println!(
+            "wrote {}: {} frames of {}×{} (reference frames {}–{})",
+            o.display(),
+            summary.frames,
+            summary.size.0,
+            summary.size.1,
+            summary.reference_frames.0,
+            summary.reference_frames.1
+        );
+    }
+    if let Some(s) = &args.strip {
+        println!(
+            "wrote {}: key frames {}",
+            s.display(),
+            summary
+                .keyframes
+                .iter()
+                .map(|k| k.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Renders both views of `case` into `dir`: A.mp4 and B.mp4, or with `folders` the PNG frame
+/// folders A_frames/ and B_frames/. Returns the written paths.
+pub fn write_synth_videos(case: &SynthCase, dir: &Path, folders: bool) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for (view, name) in [(0, "A"), (1, "B")] {
+        let path = if folders {
+            dir.join(format!("{name}_frames"))
+        } else {
+            dir.join(format!("{name}.mp4"))
+        };
+        if folders && path.exists() {
+            std::fs::remove_dir_all(&path).with_context(|| format!("{}: cannot replace", path.display()))?;
+        }
+        let bg = background(&case.scene, view);
+        let frames = case.scene.clean[view].len() / case.scene.points.max(1);
+        let mut w = VideoWriter::create(&path, bg.width(), bg.height(), VIDEO_FPS)?;
+        let progress = bar(Some(frames as u64));
+        for f in 0..frames {
+            w.write(&render_frame(&case.scene, view, f, &bg)?)?;
+            if let Some(b) = &progress {
+                b.set_position(f as u64 + 1);
+            }
+        }
+        if let Some(b) = progress {
+            b.finish_and_clear();
+        }
+        out.push(w.finish()?);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_syntax() {
+        assert_eq!(parse_point("hand=3.5,4").unwrap(), ("hand".into(), [3.5, 4.0]));
+        assert!(parse_point("hand=3.5").is_err());
+        assert!(parse_point("=1,2").is_err());
+        assert!(parse_point("a=1,nan").is_err());
+    }
+}

@@ -1,0 +1,628 @@
+//! Video in and out, through the `ffmpeg` and `ffprobe` programs over rawvideo pipes, or a
+//! folder of PNG/JPEG frames (no ffmpeg needed).
+//!
+//! Decoding runs `ffmpeg -nostdin -loglevel error -i FILE -f rawvideo -pix_fmt rgb24 -`: any
+//! container and codec ffmpeg reads arrives as packed RGB, one frame after another. Encoding runs
+//! the reverse pipe into H.264 yuv420p MP4 (plays in browsers); odd sizes are padded to even ones,
+//! as yuv420p requires. ffmpeg's stderr is drained on a thread (a full pipe would stall it) and
+//! its own message is reported when it fails. Outputs go to a temporary file (or folder) beside
+//! the target and are renamed into place only when complete.
+//!
+//! ```no_run
+//! use viewsync_io::video::{VideoReader, VideoWriter};
+//! let mut input = VideoReader::open("in.mp4".as_ref()).unwrap();
+//! let info = input.info().clone();
+//! let mut out = VideoWriter::create("out.mp4".as_ref(), info.width, info.height, info.fps).unwrap();
+//! while let Some(frame) = input.next_frame().unwrap() {
+//!     out.write(&frame).unwrap();
+//! }
+//! out.finish().unwrap();
+//! ```
+use crate::IoError;
+use image::RgbImage;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::thread::JoinHandle;
+
+/// Frame rate assumed for a folder of frames (it has none of its own).
+pub const FOLDER_FPS: f64 = 30.0;
+/// x264 quality of written videos: visually lossless for our overlays and test scenes, at a
+/// fraction of the size of lossless coding.
+pub const H264_CRF: u32 = 18;
+/// How much of ffmpeg's stderr is kept for the error message.
+const STDERR_KEEP: usize = 4096;
+
+/// What a video is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VideoInfo {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Frames per second.
+    pub fps: f64,
+    /// Number of frames, when the container tells (or the folder holds).
+    pub frames: Option<usize>,
+}
+
+/// Whether `path` names a folder of frames rather than a video file.
+pub fn is_frame_folder(path: &Path) -> bool {
+    path.is_dir()
+}
+
+/// The frames of a folder: `.png`, `.jpg`, `.jpeg` files in natural order (`f2` before `f10`).
+pub fn folder_frames(dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| IoError::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    files.sort_by_key(|p| natural_key(&p.file_name().unwrap_or_default().to_string_lossy()));
+    if files.is_empty() {
+        return Err(IoError::file(
+            &dir.display().to_string(),
+            "the folder holds no .png or .jpg frames",
+        ));
+    }
+    Ok(files)
+}
+
+/// Sort key that orders digit runs by value.
+fn natural_key(s: &str) -> Vec<(u8, u64, String)> {
+    let mut key = Vec::new();
+    let mut chars = s.chars().peekable();
+    while let Some(&c) = chars.peek() {
+        let mut run = String::new();
+        let digit = c.is_ascii_digit();
+        while let Some(&d) = chars.peek() {
+            if d.is_ascii_digit() != digit {
+                break;
+            }
+            run.push(d);
+            chars.next();
+        }
+        if digit {
+            key.push((0, run.parse().unwrap_or(u64::MAX), run));
+        } else {
+            key.push((1, 0, run));
+        }
+    }
+    key
+}
+
+fn missing_ffmpeg(file: &Path, program: &str) -> IoError {
+    IoError::file(
+        &file.display().to_string(),
+        format!(
+            "cannot run '{program}': is ffmpeg installed? (Debian: apt-get install ffmpeg, or \
+             `bash scripts/setup.sh ffmpeg`); a folder of PNG/JPEG frames works without it"
+        ),
+    )
+}
+
+fn spawn(cmd: &mut Command, file: &Path, program: &str) -> Result<Child, IoError> {
+    cmd.spawn().map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            missing_ffmpeg(file, program)
+        } else {
+            IoError::io(file, e)
+        }
+    })
+}
+
+/// The last lines of a program's stderr, as one line.
+fn tail(stderr: &str) -> String {
+    let lines: Vec<&str> = stderr.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let keep = &lines[lines.len().saturating_sub(3)..];
+    if keep.is_empty() {
+        "(no message)".into()
+    } else {
+        keep.join(" | ")
+    }
+}
+
+/// Reads a video's size, rate and frame count with ffprobe (or from a folder's first frame).
+pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
+    let name = path.display().to_string();
+    if is_frame_folder(path) {
+        let files = folder_frames(path)?;
+        let (width, height) = image::image_dimensions(&files[0])
+            .map_err(|e| IoError::file(&files[0].display().to_string(), e.to_string()))?;
+        return Ok(VideoInfo {
+            width,
+            height,
+            fps: FOLDER_FPS,
+            frames: Some(files.len()),
+        });
+    }
+    if !path.exists() {
+        return Err(IoError::io(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
+    }
+    let out = spawn(
+        Command::new("ffprobe")
+            .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
+            .arg("stream=width,height,r_frame_rate,avg_frame_rate,nb_frames")
+            .args(["-of", "json"])
+            .arg(path)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+        path,
+        "ffprobe",
+    )?
+    .wait_with_output()
+    .map_err(|e| IoError::io(path, e))?;
+    if !out.status.success() {
+        return Err(IoError::file(
+            &name,
+            format!("not a readable video: {}", tail(&String::from_utf8_lossy(&out.stderr))),
+        ));
+    }
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .map_err(|e| IoError::file(&name, format!("unexpected ffprobe output: {e}")))?;
+    let stream = json["streams"]
+        .get(0)
+        .ok_or_else(|| IoError::file(&name, "no video stream in the file"))?;
+    let dim = |k: &str| stream[k].as_u64().filter(|&v| v > 0 && v < 1 << 16).map(|v| v as u32);
+    let (width, height) = match (dim("width"), dim("height")) {
+        (Some(w), Some(h)) => (w, h),
+        _ => return Err(IoError::file(&name, "the video stream has no frame size")),
+    };
+    let rate = |k: &str| -> Option<f64> {
+        let s = stream[k].as_str()?;
+        let (n, d) = s.split_once('/').unwrap_or((s, "1"));
+        let v = n.parse::<f64>().ok()? / d.parse::<f64>().ok()?;
+        (v.is_finite() && v > 0.0).then_some(v)
+    };
+    let fps = rate("avg_frame_rate")
+        .or_else(|| rate("r_frame_rate"))
+        .unwrap_or(FOLDER_FPS);
+    let mut frames = stream["nb_frames"].as_str().and_then(|s| s.parse::<usize>().ok());
+    if frames.is_none() {
+        // Containers such as Matroska do not store a count; counting packets needs no decoding.
+        let out = Command::new("ffprobe")
+            .args([
+                "-v",
+                "error",
+                "-select_streams",
+                "v:0",
+                "-count_packets",
+                "-show_entries",
+            ])
+            .args(["stream=nb_read_packets", "-of", "csv=p=0"])
+            .arg(path)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| IoError::io(path, e))?;
+        frames = String::from_utf8_lossy(&out.stdout).trim().parse().ok();
+    }
+    Ok(VideoInfo {
+        width,
+        height,
+        fps,
+        frames,
+    })
+}
+
+/// A running ffmpeg whose stderr is collected on a thread.
+struct Ffmpeg {
+    child: Child,
+    stderr: Option<JoinHandle<String>>,
+}
+
+impl Ffmpeg {
+    fn start(mut cmd: Command, file: &Path) -> Result<Self, IoError> {
+        cmd.stderr(Stdio::piped());
+        let mut child = spawn(&mut cmd, file, "ffmpeg")?;
+        let mut err = child.stderr.take().expect("stderr is piped");
+        let stderr = std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            let _ = err.read_to_end(&mut buf);
+            let s = String::from_utf8_lossy(&buf).into_owned();
+            let cut = s.len().saturating_sub(STDERR_KEEP);
+            s[s.ceil_char_boundary_compat(cut)..].to_string()
+        });
+        Ok(Self {
+            child,
+            stderr: Some(stderr),
+        })
+    }
+
+    /// Waits for the end; ffmpeg's own message when it failed.
+    fn finish(&mut self, file: &Path, what: &str) -> Result<(), IoError> {
+        let status = self.child.wait().map_err(|e| IoError::io(file, e))?;
+        let msg = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        if status.success() {
+            Ok(())
+        } else {
+            Err(IoError::file(
+                &file.display().to_string(),
+                format!("ffmpeg failed to {what}: {}", tail(&msg)),
+            ))
+        }
+    }
+}
+
+impl Drop for Ffmpeg {
+    fn drop(&mut self) {
+        if self.stderr.is_some() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// `str::ceil_char_boundary` is not stable on our minimum Rust.
+trait CeilBoundary {
+    fn ceil_char_boundary_compat(&self, i: usize) -> usize;
+}
+
+impl CeilBoundary for str {
+    fn ceil_char_boundary_compat(&self, mut i: usize) -> usize {
+        while i < self.len() && !self.is_char_boundary(i) {
+            i += 1;
+        }
+        i.min(self.len())
+    }
+}
+
+enum Source {
+    Pipe { ff: Ffmpeg, out: ChildStdout },
+    Folder { files: Vec<PathBuf>, next: usize },
+}
+
+/// Decodes a video (or a frame folder) frame by frame, in order.
+pub struct VideoReader {
+    path: PathBuf,
+    info: VideoInfo,
+    source: Source,
+    decoded: usize,
+    done: bool,
+}
+
+impl VideoReader {
+    /// Opens `path`: a video file (through ffmpeg) or a folder of PNG/JPEG frames.
+    pub fn open(path: &Path) -> Result<Self, IoError> {
+        let info = probe(path)?;
+        let source = if is_frame_folder(path) {
+            Source::Folder {
+                files: folder_frames(path)?,
+                next: 0,
+            }
+        } else {
+            let mut cmd = Command::new("ffmpeg");
+            cmd.args(["-nostdin", "-loglevel", "error", "-i"])
+                .arg(path)
+                .args(["-map", "0:v:0", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped());
+            let mut ff = Ffmpeg::start(cmd, path)?;
+            let out = ff.child.stdout.take().expect("stdout is piped");
+            Source::Pipe { ff, out }
+        };
+        Ok(Self {
+            path: path.to_path_buf(),
+            info,
+            source,
+            decoded: 0,
+            done: false,
+        })
+    }
+
+    /// Size, rate and (when known) length.
+    pub fn info(&self) -> &VideoInfo {
+        &self.info
+    }
+
+    /// Frames returned so far.
+    pub fn position(&self) -> usize {
+        self.decoded
+    }
+
+    /// The next frame, or `None` at the end.
+    pub fn next_frame(&mut self) -> Result<Option<RgbImage>, IoError> {
+        let mut img = RgbImage::new(self.info.width, self.info.height);
+        Ok(self.read_into(&mut img)?.then_some(img))
+    }
+
+    /// Decodes the next frame into `img` (reused between calls); `false` at the end.
+    pub fn read_into(&mut self, img: &mut RgbImage) -> Result<bool, IoError> {
+        if self.done {
+            return Ok(false);
+        }
+        let name = self.path.display().to_string();
+        let got = match &mut self.source {
+            Source::Folder { files, next } => {
+                if *next >= files.len() {
+                    false
+                } else {
+                    let f = &files[*next];
+                    let frame = image::open(f)
+                        .map_err(|e| IoError::file(&f.display().to_string(), format!("not a readable image: {e}")))?
+                        .into_rgb8();
+                    if frame.dimensions() != (self.info.width, self.info.height) {
+                        return Err(IoError::file(
+                            &f.display().to_string(),
+                            format!(
+                                "frame is {}×{}, the folder's first frame is {}×{}",
+                                frame.width(),
+                                frame.height(),
+                                self.info.width,
+                                self.info.height
+                            ),
+                        ));
+                    }
+                    *img = frame;
+                    *next += 1;
+                    true
+                }
+            }
+            Source::Pipe { ff, out } => {
+                if img.dimensions() != (self.info.width, self.info.height) {
+                    *img = RgbImage::new(self.info.width, self.info.height);
+                }
+                let buf: &mut [u8] = img;
+                let mut filled = 0;
+                while filled < buf.len() {
+                    match out.read(&mut buf[filled..]) {
+                        Ok(0) => break,
+                        Ok(k) => filled += k,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                        Err(e) => return Err(IoError::io(&self.path, e)),
+                    }
+                }
+                if filled == 0 {
+                    ff.finish(&self.path, "decode the video")?;
+                    false
+                } else if filled < buf.len() {
+                    ff.finish(&self.path, "decode the video")?;
+                    return Err(IoError::file(&name, format!("frame {} is truncated", self.decoded)));
+                } else {
+                    true
+                }
+            }
+        };
+        if got {
+            self.decoded += 1;
+        } else {
+            self.done = true;
+        }
+        Ok(got)
+    }
+
+    /// Skips frames until the next one returned is frame `index` (0-based).
+    pub fn seek_forward(&mut self, index: usize, scratch: &mut RgbImage) -> Result<(), IoError> {
+        while self.decoded < index {
+            if !self.read_into(scratch)? {
+                return Err(IoError::file(
+                    &self.path.display().to_string(),
+                    format!("the video ends at frame {}, before frame {index}", self.decoded),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+enum Sink {
+    Pipe {
+        ff: Ffmpeg,
+        input: Option<ChildStdin>,
+        tmp: tempfile::NamedTempFile,
+    },
+    Folder {
+        tmp: tempfile::TempDir,
+    },
+}
+
+/// Encodes frames to an H.264 MP4 (or another container ffmpeg infers from the extension), or to
+/// a folder of PNG frames when the target has no extension or ends in `/`.
+pub struct VideoWriter {
+    path: PathBuf,
+    size: (u32, u32),
+    sink: Sink,
+    written: usize,
+}
+
+/// Whether an output path means a frame folder.
+pub fn wants_folder(path: &Path) -> bool {
+    path.as_os_str().to_string_lossy().ends_with('/') || path.is_dir() || path.extension().is_none()
+}
+
+impl VideoWriter {
+    /// Starts writing `width × height` frames at `fps` to `path`.
+    pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, IoError> {
+        let name = path.display().to_string();
+        if width == 0 || height == 0 {
+            return Err(IoError::file(&name, "cannot write a video of size 0"));
+        }
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(IoError::file(&name, format!("invalid frame rate {fps}")));
+        }
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let sink = if wants_folder(path) {
+            if path.is_dir()
+                && std::fs::read_dir(path)
+                    .map_err(|e| IoError::io(path, e))?
+                    .next()
+                    .is_some()
+            {
+                return Err(IoError::file(&name, "the output folder exists and is not empty"));
+            }
+            let tmp = crate::atomic::temp_builder(true)
+                .tempdir_in(&dir)
+                .map_err(|e| IoError::io(path, e))?;
+            Sink::Folder { tmp }
+        } else {
+            let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("mp4").to_string();
+            let tmp = crate::atomic::temp_builder(false)
+                .suffix(&format!(".{ext}"))
+                .tempfile_in(&dir)
+                .map_err(|e| IoError::io(path, e))?;
+            let mut cmd = Command::new("ffmpeg");
+            cmd.args([
+                "-nostdin",
+                "-loglevel",
+                "error",
+                "-y",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "rgb24",
+            ])
+            .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
+            .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
+            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", &H264_CRF.to_string()])
+            .args(["-pix_fmt", "yuv420p", "-movflags", "+faststart"])
+            .arg(tmp.path())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null());
+            let mut ff = Ffmpeg::start(cmd, path)?;
+            let input = ff.child.stdin.take();
+            Sink::Pipe { ff, input, tmp }
+        };
+        Ok(Self {
+            path: path.to_path_buf(),
+            size: (width, height),
+            sink,
+            written: 0,
+        })
+    }
+
+    /// Appends a frame (same size as every other).
+    pub fn write(&mut self, frame: &RgbImage) -> Result<(), IoError> {
+        if frame.dimensions() != self.size {
+            return Err(IoError::file(
+                &self.path.display().to_string(),
+                format!(
+                    "internal: frame of {}×{} written to a {}×{} video",
+                    frame.width(),
+                    frame.height(),
+                    self.size.0,
+                    self.size.1
+                ),
+            ));
+        }
+        match &mut self.sink {
+            Sink::Folder { tmp } => {
+                let f = tmp.path().join(format!("frame_{:06}.png", self.written));
+                frame
+                    .save(&f)
+                    .map_err(|e| IoError::file(&self.path.display().to_string(), e.to_string()))?;
+            }
+            Sink::Pipe { ff, input, .. } => {
+                let w = input.as_mut().expect("open until finish");
+                if let Err(e) = w.write_all(frame.as_raw()) {
+                    // ffmpeg quit: its message says why.
+                    drop(input.take());
+                    ff.finish(&self.path, "encode the video")?;
+                    return Err(IoError::io(&self.path, e));
+                }
+            }
+        }
+        self.written += 1;
+        Ok(())
+    }
+
+    /// Frames written so far.
+    pub fn frames(&self) -> usize {
+        self.written
+    }
+
+    /// Completes the file and moves it into place.
+    pub fn finish(self) -> Result<PathBuf, IoError> {
+        let path = self.path;
+        match self.sink {
+            Sink::Folder { tmp } => {
+                if path.is_dir() {
+                    // Checked empty at creation; rename cannot replace a folder.
+                    std::fs::remove_dir(&path).map_err(|e| IoError::io(&path, e))?;
+                }
+                let kept = tmp.keep();
+                std::fs::rename(&kept, &path).map_err(|e| {
+                    let _ = std::fs::remove_dir_all(&kept);
+                    IoError::io(&path, e)
+                })?;
+            }
+            Sink::Pipe { mut ff, input, tmp } => {
+                drop(input);
+                ff.finish(&path, "encode the video")?;
+                tmp.persist(&path).map_err(|e| IoError::io(&path, e.error))?;
+            }
+        }
+        Ok(path)
+    }
+}
+
+/// Writes one image (PNG or JPEG by extension) atomically.
+pub fn write_image(path: &Path, img: &RgbImage) -> Result<(), IoError> {
+    let name = path.display().to_string();
+    let format = match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("png") => image::ImageFormat::Png,
+        Some("jpg" | "jpeg") => image::ImageFormat::Jpeg,
+        _ => return Err(IoError::file(&name, "the image file must end in .png or .jpg")),
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, format)
+        .map_err(|e| IoError::file(&name, e.to_string()))?;
+    crate::atomic::write_bytes(path, bytes.get_ref())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn natural_order() {
+        let mut v = vec!["f10.png", "f2.png", "f1.png"];
+        v.sort_by_key(|s| natural_key(s));
+        assert_eq!(v, ["f1.png", "f2.png", "f10.png"]);
+    }
+
+    #[test]
+    fn folder_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("frames");
+        let mut w = VideoWriter::create(&out, 6, 4, 25.0).unwrap();
+        for k in 0..3u8 {
+            w.write(&RgbImage::from_pixel(6, 4, image::Rgb([k * 50, 0, 0])))
+                .unwrap();
+        }
+        w.finish().unwrap();
+        let mut r = VideoReader::open(&out).unwrap();
+        assert_eq!(r.info().frames, Some(3));
+        let mut n = 0;
+        while let Some(f) = r.next_frame().unwrap() {
+            assert_eq!(f.get_pixel(2, 2)[0], n * 50);
+            n += 1;
+        }
+        assert_eq!(n, 3);
+    }
+
+    #[test]
+    fn folder_output_refuses_non_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("x.txt"), "x").unwrap();
+        let err = VideoWriter::create(dir.path(), 4, 4, 30.0).err().unwrap().to_string();
+        assert!(err.contains("not empty"), "{err}");
+    }
+
+    #[test]
+    fn missing_file_is_named() {
+        let err = probe(Path::new("/no/such/video.mp4")).unwrap_err().to_string();
+        assert!(err.contains("/no/such/video.mp4"), "{err}");
+    }
+}
