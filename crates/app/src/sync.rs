@@ -42,6 +42,22 @@ pub struct SyncResult {
     pub consistency: Vec<Triple>,
 }
 
+impl SyncResult {
+    /// For each frame of the reference (`ref_frames`), the time in sequence `s`: the inverse of
+    /// `s`'s mapping onto the reference, as a sub-frame mapping (reference = A).
+    pub fn from_reference(&self, s: usize, ref_frames: &[i64]) -> Mapping {
+        let rows: Vec<&(usize, i64, f64)> = self.to_reference.iter().filter(|r| r.0 == s).collect();
+        let m = Mapping {
+            frame_a: rows.iter().map(|r| r.1).collect(),
+            frame_b: rows.iter().map(|r| r.2).collect(),
+        };
+        Mapping {
+            frame_a: ref_frames.to_vec(),
+            frame_b: invert(&m, ref_frames),
+        }
+    }
+}
+
 /// Linear interpolation of a non-decreasing table `x → y` at `t` (clamped to its ends).
 fn interp(x: &[f64], y: &[f64], t: f64) -> f64 {
     if x.is_empty() {

@@ -531,6 +531,31 @@ mod tests {
     }
 
     #[test]
+    fn stabilized_removes_the_static_points_motion() {
+        // The camera pans right 2 px per frame: the static point and the hand both move.
+        let t = Track {
+            frames: vec![0, 1, 2],
+            points: vec!["hand".into(), "pole".into()],
+            coords: vec![
+                [10.0, 5.0],
+                [50.0, 40.0],
+                [13.0, 5.0],
+                [52.0, 40.0],
+                [f64::NAN, f64::NAN],
+                [54.0, 40.0],
+            ],
+            confidence: Some(vec![1.0, 1.0, 0.9, 0.8, 0.0, 1.0]),
+        };
+        let s = stabilized(&t, "pole").unwrap();
+        assert_eq!(s.points, vec!["hand".to_string()]);
+        assert_eq!(s.coords[0], [10.0, 5.0]);
+        assert_eq!(s.coords[1], [11.0, 5.0]);
+        assert!(s.coords[2][0].is_nan());
+        assert_eq!(s.confidence.unwrap(), vec![1.0, 0.8, 0.0]);
+        assert!(stabilized(&t, "nothing").is_err());
+    }
+
+    #[test]
     fn refuses_points_outside() {
         let err = MeanShift::new(&scene(&[]), [500.0, 10.0], &TrackerOptions::default()).unwrap_err();
         assert!(err.to_string().contains("outside"), "{err}");

@@ -224,3 +224,27 @@ pub fn run_case(opts: &SynthOptions, dir: &Path, align_opts: &AlignOptions) -> R
         track_fps: frames_tracked as f64 / secs.max(1e-9),
     })
 }
+
+/// Decoding + tracking speed on a rendered H.264 case (for `viewsync bench`): `case` rendered
+/// into `dir`, each view tracked `repeats` times; the best frames/s per view, and the frames.
+pub fn bench_tracking(case: &SynthCase, dir: &Path, repeats: usize) -> Result<Vec<(usize, f64)>, AppError> {
+    let np = case.scene.points;
+    let tracker = TrackerOptions::default();
+    let mut out = Vec::new();
+    for (view, name) in [(0, "A.mp4"), (1, "B.mp4")] {
+        let path = dir.join(name);
+        write_view(case, view, &path)?;
+        let starts: Vec<(String, [f64; 2])> = (0..np)
+            .map(|p| (case.a.points[p].clone(), case.scene.clean[view][p]))
+            .collect();
+        let mut best = 0.0f64;
+        let mut frames = 0;
+        for _ in 0..repeats.max(1) {
+            let tv = track_video(&path, 0, &starts, &tracker, &|_| {})?;
+            frames = tv.frames;
+            best = best.max(tv.frames as f64 / tv.seconds.max(1e-9));
+        }
+        out.push((frames, best));
+    }
+    Ok(out)
+}

@@ -12,7 +12,7 @@ use viewsync_io::path::{write_alignment, write_ground_truth, write_mapping};
 use viewsync_io::track::write_track;
 
 /// The bundled clip (DeepMimic `dance_a`, MIT; see data/motions/README.md).
-static CLIP: &str = include_str!("../../../data/motions/dance_a.csv");
+pub static CLIP: &str = include_str!("../../../data/motions/dance_a.csv");
 /// The demo's points and noise: what a coach would mark (head, wrists, ankles) with 2 px of
 /// tracker noise.
 const JOINTS: [&str; 5] = ["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"];

@@ -183,6 +183,10 @@ struct SyncArgs {
     /// Output folder: pairs/<a>__<b>.csv, to_reference.csv, consistency.csv.
     #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
     output: Option<PathBuf>,
+    /// The videos of the tracks, in the same order (comma-separated): also writes the
+    /// synchronized mosaic synced.mp4, strip.png, and from_reference/<name>.csv.
+    #[arg(long, value_delimiter = ',', value_name = "VIDEO")]
+    videos: Vec<PathBuf>,
     /// Evaluate instead: one clip from 6 viewpoints (all joints, no anchors) per seed.
     #[arg(long, value_name = "MOTION.csv")]
     evaluate: Option<PathBuf>,
@@ -487,6 +491,7 @@ fn run() -> Result<ExitCode> {
                 )
             })?;
             println!("{}", viewsync_app::bench::table(&rows));
+            bench_video()?;
             if let Some(j) = &b.json {
                 viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
             }
@@ -507,6 +512,37 @@ fn run() -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+    }
+}
+
+/// `viewsync bench`'s video row: H.264 decoding + mean-shift tracking of 5 markers at 640×480.
+fn bench_video() -> Result<()> {
+    let motion = viewsync_io::motion::parse_motion(demo::CLIP.as_bytes(), "bundled dance_a.csv")?;
+    let case = synthesize(&SynthOptions::new(
+        Source::Motion {
+            motion,
+            points: video::VIDEO_POINTS.map(String::from).to_vec(),
+        },
+        1,
+        0.0,
+    ))?;
+    let dir = tempfile::tempdir().context("temporary folder")?;
+    match viewsync_app::video_eval::bench_tracking(&case, dir.path(), 3) {
+        Ok(views) => {
+            for (k, (frames, fps)) in views.iter().enumerate() {
+                println!(
+                    "video: decode (ffmpeg, H.264 640×480) + mean-shift tracking of 5 markers, view {}: {frames} frames, {fps:.0} frames/s (best of 3, {} threads)",
+                    ["A", "B"][k],
+                    rayon::current_num_threads()
+                );
+            }
+            Ok(())
+        }
+        Err(e) if e.to_string().contains("is ffmpeg installed") => {
+            println!("video: skipped ({e})");
+            Ok(())
+        }
+        Err(e) => Err(e.into()),
     }
 }
 
@@ -872,6 +908,13 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
             b.set_position(k as u64);
         }
     };
+    if !args.videos.is_empty() && args.videos.len() != tracks.len() {
+        bail!(
+            "--videos gives {} videos for {} tracks: one per track, in the same order",
+            args.videos.len(),
+            tracks.len()
+        );
+    }
     let r = viewsync_app::sync::sync(&tracks, reference, &anchors, &opts, &progress)?;
     let output = args.output.context("-o OUT_DIR is required")?;
     if let Some(b) = &bar {
@@ -900,6 +943,42 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
         ));
     }
     viewsync_io::atomic::write_bytes(&output.join("consistency.csv"), text.as_bytes())?;
+    if !args.videos.is_empty() {
+        // Hand over to render: each video's time at every reference frame.
+        let dir = output.join("from_reference");
+        std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+        let ref_frames = &tracks[reference].1.frames;
+        let mut videos = Vec::new();
+        for (s, (name, track)) in tracks.iter().enumerate() {
+            if s == reference {
+                continue;
+            }
+            let p = dir.join(format!("{name}.csv"));
+            write_mapping(&p, &r.from_reference(s, ref_frames))?;
+            videos.push(viewsync_app::render::VideoInput {
+                video: args.videos[s].clone(),
+                path: p,
+                track: Some(track.clone()),
+            });
+        }
+        let summary = viewsync_app::render::render(
+            &viewsync_app::render::RenderOptions {
+                reference: args.videos[reference].clone(),
+                reference_track: Some(tracks[reference].1.clone()),
+                videos,
+                output: Some(output.join("synced.mp4")),
+                strip: Some((6, output.join("strip.png"))),
+            },
+            &|_, _| {},
+        )?;
+        println!(
+            "wrote {}: {} frames of {}×{}, and strip.png",
+            output.join("synced.mp4").display(),
+            summary.frames,
+            summary.size.0,
+            summary.size.1
+        );
+    }
     let mut med: Vec<f64> = r.consistency.iter().map(|t| t.median_error).collect();
     med.sort_by(f64::total_cmp);
     println!(

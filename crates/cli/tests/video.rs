@@ -149,6 +149,25 @@ fn video_pipeline_end_to_end() {
     assert_eq!(ffprobe(&synced), (1280, 480, n_a));
     let st = image::open(&strip).unwrap();
     assert_eq!((st.width(), st.height()), (5 * 240, 2 * 180));
+    // sync hands over to render when given the videos.
+    let anchors_dir = d.join("anchors");
+    std::fs::create_dir_all(&anchors_dir).unwrap();
+    std::fs::copy(d.join("anchors.csv"), anchors_dir.join("tA__tB.csv")).unwrap();
+    let sync_out = d.join("sync");
+    let videos = format!("{},{}", s(&d.join("A.mp4")), s(&d.join("B.mp4")));
+    ok(&[
+        "sync",
+        s(&ta),
+        s(&tb),
+        "--anchors-dir",
+        s(&anchors_dir),
+        "--videos",
+        &videos,
+        "-o",
+        s(&sync_out),
+    ]);
+    assert_eq!(ffprobe(&sync_out.join("synced.mp4")), (1280, 480, n_a));
+    assert!(sync_out.join("strip.png").exists() && sync_out.join("from_reference/tB.csv").exists());
 }
 
 /// Writes a folder of `n` small frames: a colour ramp per video, the frame number as a bar.
