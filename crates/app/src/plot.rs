@@ -268,3 +268,85 @@ pub fn histogram(path: &Path, title: &str, errors: &[f64]) -> Result<(), AppErro
         |root| draw_histogram(root, title, errors),
     )
 }
+
+/// Draws a confusion matrix: rows = true labels, columns = predicted, each cell shaded by the
+/// share of its row and printed with its count.
+fn draw_confusion<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    labels: &[String],
+    counts: &[Vec<usize>],
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (w, h) = root.dim_in_pixel();
+    let k = labels.len().max(1) as i32;
+    let (left, top) = (215i32, 90i32);
+    let cell = ((w as i32 - left - 20).min(h as i32 - top - 20) / k).max(8);
+    root.draw_text(title, &("sans-serif", 22).into_font().color(&BLACK), (12, 10))
+        .map_err(|e| e.to_string())?;
+    root.draw_text("predicted →", &("sans-serif", 15).into_font().color(&BLACK), (left, 40))
+        .map_err(|e| e.to_string())?;
+    root.draw_text("true ↓", &("sans-serif", 15).into_font().color(&BLACK), (12, 60))
+        .map_err(|e| e.to_string())?;
+    let label_size = (cell as f64 * 0.45).clamp(9.0, 15.0);
+    for (i, l) in labels.iter().enumerate() {
+        let y = top + i as i32 * cell + cell / 2 - label_size as i32 / 2;
+        root.draw_text(l, &("sans-serif", label_size).into_font().color(&BLACK), (12, y))
+            .map_err(|e| e.to_string())?;
+        // Column headings: the row's index (as in the text table), keyed by the row labels.
+        let x = left + i as i32 * cell + cell / 2 - 4;
+        root.draw_text(
+            &i.to_string(),
+            &("sans-serif", label_size).into_font().color(&BLACK),
+            (x, top - 22),
+        )
+        .map_err(|e| e.to_string())?;
+        root.draw_text(
+            &i.to_string(),
+            &("sans-serif", label_size).into_font().color(&BLACK),
+            (left - 26, y),
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    for (i, row) in counts.iter().enumerate() {
+        let total: usize = row.iter().sum();
+        for (j, &c) in row.iter().enumerate() {
+            let share = if total > 0 { c as f64 / total as f64 } else { 0.0 };
+            let (x0, y0) = (left + j as i32 * cell, top + i as i32 * cell);
+            let colour = if c == 0 {
+                RGBColor(245, 245, 245)
+            } else if i == j {
+                RGBColor(
+                    (255.0 - 200.0 * share) as u8,
+                    (255.0 - 90.0 * share) as u8,
+                    (255.0 - 200.0 * share) as u8,
+                )
+            } else {
+                RGBColor(255, (255.0 - 200.0 * share) as u8, (255.0 - 200.0 * share) as u8)
+            };
+            root.draw(&Rectangle::new(
+                [(x0, y0), (x0 + cell - 1, y0 + cell - 1)],
+                colour.filled(),
+            ))
+            .map_err(|e| e.to_string())?;
+            if c > 0 {
+                root.draw_text(
+                    &c.to_string(),
+                    &("sans-serif", label_size).into_font().color(&BLACK),
+                    (x0 + cell / 2 - 4, y0 + cell / 2 - label_size as i32 / 2),
+                )
+                .map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes a confusion matrix as `.png` or `.svg` (`viewsync recognize --plot`).
+pub fn confusion(path: &Path, title: &str, labels: &[String], counts: &[Vec<usize>]) -> Result<(), AppError> {
+    render(
+        path,
+        |root| draw_confusion(root, title, labels, counts),
+        |root| draw_confusion(root, title, labels, counts),
+    )
+}

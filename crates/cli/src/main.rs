@@ -164,6 +164,9 @@ struct RecognizeArgs {
     /// Local cost (default: epipolar, anchor-free).
     #[arg(long)]
     method: Option<String>,
+    /// With --evaluate or --synthetic: also draw the confusion matrix (.png or .svg).
+    #[arg(long)]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     tuning: Tuning,
     #[command(flatten)]
@@ -996,7 +999,23 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
 fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
     use viewsync_app::recognize::{evaluate, rank, synthetic, top_labels, Entry};
     let opts = args.tuning.options(args.method.as_deref())?;
-    let quiet = |_: usize, _: usize| {};
+    let bar = std::io::stderr().is_terminal().then(|| indicatif::ProgressBar::new(0));
+    let quiet = |k: usize, total: usize| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(k as u64);
+        }
+    };
+    let finish = |c: &viewsync_app::recognize::Confusion, title: &str| -> Result<()> {
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        if let Some(p) = &args.plot {
+            plot::confusion(p, title, &c.labels, &c.counts)?;
+            println!("wrote {}", p.display());
+        }
+        Ok(())
+    };
     if let Some(dir) = &args.synthetic {
         let mut clips = Vec::new();
         let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -1015,6 +1034,10 @@ fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
         let (lib, queries) = synthetic(&clips, args.views, args.queries, args.noise)?;
         let t0 = std::time::Instant::now();
         let c = evaluate(&queries, &lib, &opts, &quiet);
+        finish(
+            &c,
+            &format!("recognition ({}): top-1 {:.1} %", opts.label(), c.accuracy()),
+        )?;
         println!(
             "recognition ({}): {} clips x {} library viewpoints, {} queries from new viewpoints, {} px: top-1 accuracy {:.1}% ({:.0} s)",
             opts.label(),
@@ -1064,6 +1087,10 @@ fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
     }
     if args.evaluate {
         let c = evaluate(&library, &library, &opts, &quiet);
+        finish(
+            &c,
+            &format!("leave-one-out ({}): top-1 {:.1} %", opts.label(), c.accuracy()),
+        )?;
         println!(
             "leave-one-out over {} sequences ({}): top-1 accuracy {:.1}%",
             library.len(),

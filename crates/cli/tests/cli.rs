@@ -848,13 +848,18 @@ fn recognize_by_view_invariant_matching() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v[0]["label"], "kick", "{v}");
     assert_eq!(v[1]["label"], "dance_a", "{v}");
-    let out = run(&["recognize", "--library", s(&lib), "--evaluate"]);
+    let conf = d.path().join("confusion.png");
+    let out = run(&["recognize", "--library", s(&lib), "--evaluate", "--plot", s(&conf)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(
         String::from_utf8_lossy(&out.stdout).contains("top-1 accuracy 100.0%"),
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
+    // The confusion matrix PNG: a diagonal of green cells.
+    let img = image::open(&conf).unwrap().into_rgb8();
+    let green = img.pixels().filter(|p| p[1] > 120 && p[0] < 100 && p[2] < 100).count();
+    assert!(green > 1000, "{green} green pixels");
     let empty = d.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     let out = run(&["recognize", "--library", s(&empty), "--query", s(&q.join("B.csv"))]);
