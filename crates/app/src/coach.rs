@@ -1,13 +1,19 @@
 //! `viewsync coach`: where a trainee differs from a master (the paper's sec. 3.4, Figs. 10–11).
 //!
-//! The trainee is aligned to the master (view-invariantly). From the warping function: for every
-//! trainee frame `j`, the master time `m(j)` and the local speed ratio `r(j) = dm/dj` (smoothed
-//! over ±[`SPEED_RADIUS`] frames): the trainee *pauses* where `r < PAUSE_RATIO`, is *slower*
-//! where `r < SLOWER_RATIO`, *faster* where `r > FASTER_RATIO`. From the geometry: every trainee
-//! point's distance to the epipolar line of the master's point at `m(j)`; a point *deviates*
-//! where its residual, smoothed over 5 frames, exceeds [`DEVIATION_SCALES`] robust noise scales
-//! (and [`DEVIATION_MIN_PX`]) — a single epipolar geometry explains every point that moves as the
-//! master's does, so a residual well above the noise is a different movement.
+//! The trainee is aligned to the master (view-invariantly). From the warping path: for every
+//! trainee frame `j`, the master time `m(j)` and the speed ratio `r(j) = dm/dj` over
+//! ±[`SPEED_RADIUS`] frames: the trainee *pauses* where `r < PAUSE_RATIO` (each paused run then
+//! grown while the master does not advance from one trainee frame to the next, which puts its
+//! ends where the master starts moving again); the tempo comes from the sub-frame mapping: the
+//! trainee is *slower* where its ratio is below `SLOWER_RATIO`, *faster* above `FASTER_RATIO`.
+//! From the geometry: every trainee point's distance to the epipolar line of the master's point
+//! at the master time that the whole body fits best (searched between the path's time and the
+//! mapping's, residuals truncated so that one deviating point cannot choose it); a point
+//! *deviates* where its residual, smoothed over 5 frames, exceeds [`DEVIATION_SCALES`] robust
+//! noise scales (and [`DEVIATION_MIN_PX`]); a deviation spans the frames around such a peak
+//! that stay above [`HYSTERESIS`] of the threshold. A single epipolar geometry explains every
+//! point that moves as the master's does, so a residual well above the noise is a different
+//! movement — except one along the epipolar line, which no two-view residual can see.
 use crate::align::{align, AlignOptions, AlignOutput};
 use crate::AppError;
 use serde::Serialize;
@@ -16,8 +22,9 @@ use viewsync_core::seq::Sequence;
 use viewsync_io::anchors::Anchors;
 use viewsync_io::track::Track;
 
-/// Half-width (frames) of the central difference that finds pauses on the path.
-pub const SPEED_RADIUS: usize = 1;
+/// Half-width (frames) of the central difference that finds pauses on the path: wide enough
+/// that the one master step a 0.05× pause takes every ~20 frames does not break it.
+pub const SPEED_RADIUS: usize = 3;
 /// Half-width (frames) of the central difference of the sub-frame mapping for the tempo.
 pub const TEMPO_RADIUS: usize = 3;
 /// Below this speed ratio the trainee pauses.
@@ -33,6 +40,16 @@ pub const MIN_SEGMENT: usize = 5;
 pub const DEVIATION_SCALES: f64 = 10.0;
 /// …and at least this many pixels.
 pub const DEVIATION_MIN_PX: f64 = 4.0;
+/// The time each trainee frame is compared at is searched in steps of this (master frames)…
+const TIME_FIT_STEP: f64 = 0.1;
+/// …from this much before the earlier of the path's and the mapping's times to this much after
+/// the later.
+const TIME_FIT_MARGIN: f64 = 0.5;
+/// Residuals are truncated at this many geometry noise scales in that search.
+const TIME_FIT_TRUNCATION_SCALES: f64 = 3.0;
+/// A deviation extends over the frames around its peak whose level stays above this fraction
+/// of the threshold.
+pub const HYSTERESIS: f64 = 0.5;
 
 /// A speed segment (trainee frames, inclusive).
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -180,7 +197,27 @@ pub fn coach(
             })
             .collect()
     };
-    let paused: Vec<bool> = pause_ratio.iter().map(|&r| r < PAUSE_RATIO).collect();
+    let mut paused: Vec<bool> = pause_ratio.iter().map(|&r| r < PAUSE_RATIO).collect();
+    // A slow pause still advances the master by a frame now and then: the path's single step
+    // inside it must not split it, and its ends are where the master starts moving again.
+    // Grow each paused run while the master does not advance from one trainee frame to the next.
+    for _ in 0..n_t {
+        let mut changed = false;
+        for j in 0..n_t {
+            if paused[j] {
+                continue;
+            }
+            let left = j > 0 && paused[j - 1] && master_time[j] - master_time[j - 1] < 0.5;
+            let right = j + 1 < n_t && paused[j + 1] && master_time[j + 1] - master_time[j] < 0.5;
+            if left || right {
+                paused[j] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
     let pauses = seg_out(paused.clone(), false);
     let slower = seg_out(
         ratio
@@ -203,22 +240,45 @@ pub fn coach(
         Sequence::single_point(&(0..t.len()).map(|f| t.at(f, p)).collect::<Vec<_>>())
     };
     let master_frame0 = master.frames[0] as f64;
-    let resid: Vec<Vec<f64>> = names
-        .iter()
-        .map(|name| {
-            let (ms, ts) = (seq(master, name), seq(trainee, name));
-            (0..n_t)
-                .map(|j| {
-                    let a = ms.interpolate(0, master_time[j] - master_frame0);
-                    let b = ts.frame(j)[0];
-                    if a[0].is_finite() && b[0].is_finite() {
-                        sampson(&g.f, a, b)
-                    } else {
-                        f64::NAN
-                    }
+    let (mseqs, tseqs): (Vec<Sequence>, Vec<Sequence>) =
+        names.iter().map(|n| (seq(master, n), seq(trainee, n))).unzip();
+    let resid_at = |p: usize, j: usize, t: f64| -> f64 {
+        let a = mseqs[p].interpolate(0, t - master_frame0);
+        let b = tseqs[p].frame(j)[0];
+        if a[0].is_finite() && b[0].is_finite() {
+            sampson(&g.f, a, b)
+        } else {
+            f64::NAN
+        }
+    };
+    // The master time each trainee frame is compared at: the path's time (sharp at pauses) and
+    // the sub-frame mapping's (smooth, not quantised) bracket it; take the time in between that
+    // the whole body fits best (truncated, so the one point that moves differently does not pick
+    // its own time).
+    let tau = TIME_FIT_TRUNCATION_SCALES * g.scale_px.max(0.1);
+    let fit_time: Vec<f64> = (0..n_t)
+        .map(|j| {
+            let (lo, hi) = (
+                master_time[j].min(smooth_time[j]) - TIME_FIT_MARGIN,
+                master_time[j].max(smooth_time[j]) + TIME_FIT_MARGIN,
+            );
+            let steps = ((hi - lo) / TIME_FIT_STEP).ceil() as usize;
+            (0..=steps)
+                .map(|k| lo + k as f64 * TIME_FIT_STEP)
+                .map(|t| {
+                    let e: f64 = (0..names.len())
+                        .map(|p| resid_at(p, j, t))
+                        .filter(|d| d.is_finite())
+                        .map(|d| (d * d).min(tau * tau))
+                        .sum();
+                    (t, e)
                 })
-                .collect()
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+                .map_or(master_time[j], |b| b.0)
         })
+        .collect();
+    let resid: Vec<Vec<f64>> = (0..names.len())
+        .map(|p| (0..n_t).map(|j| resid_at(p, j, fit_time[j])).collect())
         .collect();
     // Smoothed over 5 frames (a median: one glitch is not a deviation).
     let smooth: Vec<Vec<f64>> = resid
@@ -244,8 +304,11 @@ pub fn coach(
                 / thr
         })
         .collect();
-    let deviations: Vec<Deviation> = segments(&level.iter().map(|&l| l > 1.0).collect::<Vec<_>>())
+    // Hysteresis: a deviation is a run above HYSTERESIS of the threshold that reaches the
+    // threshold somewhere (its ramps belong to it, noise peaks that never reach it do not).
+    let deviations: Vec<Deviation> = segments(&level.iter().map(|&l| l > HYSTERESIS).collect::<Vec<_>>())
         .into_iter()
+        .filter(|&(s, e)| level[s..=e].iter().any(|&l| l > 1.0))
         .map(|(s, e)| {
             let mut pts: Vec<(String, f64)> = names
                 .iter()
@@ -331,6 +394,9 @@ pub fn coach(
     })
 }
 
+/// A deviation found: first and last trainee frame, the first-ranked point.
+pub type FoundDeviation = (i64, i64, String);
+
 /// One evaluated case of [`evaluate`].
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalCase {
@@ -340,10 +406,17 @@ pub struct EvalCase {
     pub pause_found: bool,
     /// IoU of the best reported deviation with the injected one.
     pub deviation_iou: f64,
+    /// Peak of the deviation level (1 = the threshold) inside the injected deviation.
+    pub peak_level: f64,
     /// The altered point was ranked first.
     pub point_first: bool,
     /// Deviations reported for the same trainee without the alteration (should be 0).
     pub false_deviations: usize,
+    /// The injected pause (trainee frames, inclusive) and the pauses found.
+    pub pause: ((i64, i64), Vec<(i64, i64)>),
+    /// The injected deviation (trainee frames, inclusive) and the deviations found, with their
+    /// first-ranked point.
+    pub deviation: ((i64, i64), Vec<FoundDeviation>),
 }
 
 /// The coach evaluation: per seed, a trainee made from the master (all points) seen from
@@ -414,8 +487,24 @@ pub fn evaluate(
             seed,
             pause_found,
             deviation_iou: best.map_or(0.0, |b| b.0),
+            peak_level: a.deviation_level[g0 as usize..=g1 as usize]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max),
             point_first: best.is_some_and(|b| b.1.points.first().is_some_and(|p| p == point)),
             false_deviations: clean.report.deviations.len(),
+            pause: (
+                (p0 as i64, p1 as i64),
+                a.report.pauses.iter().map(|p| (p.start, p.end)).collect(),
+            ),
+            deviation: (
+                (g0, g1),
+                a.report
+                    .deviations
+                    .iter()
+                    .map(|d| (d.start, d.end, d.points.first().cloned().unwrap_or_default()))
+                    .collect(),
+            ),
         });
     }
     Ok(out)

@@ -1135,6 +1135,31 @@ fn cmd_coach(args: CoachArgs) -> Result<ExitCode> {
         let mut ious: Vec<f64> = cases.iter().map(|c| c.deviation_iou).collect();
         ious.sort_by(f64::total_cmp);
         println!(
+            "| seed | pause (true) | pauses found | deviation (true) | deviations found | IoU | false deviations |"
+        );
+        println!("|---|---|---|---|---|---|---|");
+        for c in &cases {
+            let seg = |v: &[(i64, i64)]| v.iter().map(|(a, b)| format!("{a}–{b}")).collect::<Vec<_>>().join(", ");
+            println!(
+                "| {} | {}–{} | {} | {}–{} | {} | {:.2} (peak {:.2}) | {} |",
+                c.seed,
+                c.pause.0 .0,
+                c.pause.0 .1,
+                seg(&c.pause.1),
+                c.deviation.0 .0,
+                c.deviation.0 .1,
+                c.deviation
+                    .1
+                    .iter()
+                    .map(|(a, b, p)| format!("{a}–{b} {p}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                c.deviation_iou,
+                c.peak_level,
+                c.false_deviations
+            );
+        }
+        println!(
             "coach evaluation ({}, {} seeds, {} px, altered point {}): pause found within ±3 frames {:.0}%; deviation IoU >= 0.5 {:.0}% (median IoU {:.2}); altered point ranked first {:.0}%; unaltered trainees with a deviation reported {:.0}%",
             m.display(),
             cases.len(),
