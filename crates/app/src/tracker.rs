@@ -1,7 +1,8 @@
 //! Kernel-based mean-shift tracking (Comaniciu, Ramesh & Meer, CVPR 2000), the tracker of the
 //! paper's experiments.
 //!
-//! A target is a disc of radius `h` around a point. Its model is a colour histogram (8 levels
+//! A target is a disc of radius `h` around a point (by default sized to the blob under the point
+//! on the first frame, [`target_radius`]). Its model is a colour histogram (8 levels
 //! per channel) weighted by the Epanechnikov profile `k(r) = 1 − r²` (`r` = distance / `h`):
 //!
 //! ```text
@@ -81,14 +82,22 @@ const CONTRAST_KAPPA: f64 = 3.0;
 const MIN_DISTINCT: f64 = 0.2;
 /// Re-detection starts: this many directions on each ring around the prediction.
 const RING_STARTS: usize = 8;
+/// An automatic kernel radius is this many target radii…
+const AUTO_RADIUS_SCALE: f64 = 1.4;
+/// …plus this margin (pixels): room for the target to move between frames.
+const AUTO_RADIUS_MARGIN: f64 = 3.0;
+/// Bounds of the automatic radius (pixels).
+pub const AUTO_RADIUS_RANGE: (f64, f64) = (6.0, 40.0);
 /// Rings at these multiples of the radius.
 const RING_RADII: [f64; 3] = [1.0, 2.0, 3.0];
 
 /// Tracker settings.
 #[derive(Debug, Clone)]
 pub struct TrackerOptions {
-    /// Kernel radius `h` (pixels).
+    /// Kernel radius `h` (pixels); with `auto_radius`, only the fallback.
     pub radius: f64,
+    /// Size the kernel to each target on the first frame ([`target_radius`]).
+    pub auto_radius: bool,
     /// Relative similarity ρ/ρ₀ below which the target is lost.
     pub lost_below: f64,
 }
@@ -97,6 +106,7 @@ impl Default for TrackerOptions {
     fn default() -> Self {
         Self {
             radius: DEFAULT_RADIUS,
+            auto_radius: true,
             lost_below: DEFAULT_LOST_BELOW,
         }
     }
@@ -191,6 +201,14 @@ impl MeanShift {
                 center[0], center[1], w, h
             )));
         }
+        let mut opts = opts.clone();
+        if opts.auto_radius {
+            if let Some(t) = target_radius(frame, center) {
+                opts.radius =
+                    (AUTO_RADIUS_SCALE * t + AUTO_RADIUS_MARGIN).clamp(AUTO_RADIUS_RANGE.0, AUTO_RADIUS_RANGE.1);
+            }
+        }
+        let opts = &opts;
         let r = opts.radius;
         let mut model = vec![0.0; BINS];
         histogram(frame, center, r, &mut model);
@@ -352,10 +370,52 @@ impl MeanShift {
         }
     }
 
+    /// The kernel radius in use (pixels).
+    pub fn radius(&self) -> f64 {
+        self.opts.radius
+    }
+
     /// Whether the last frame lost the target.
     pub fn is_lost(&self) -> bool {
         self.lost
     }
+}
+
+/// The radius (pixels) of the uniformly coloured blob under `center`: the colour bins of the
+/// pixels within 1.5 px of it, followed outwards ring by ring until fewer than half of a
+/// ring's pixels have them. `None` when the point is not on such a blob (a textured patch), or
+/// the blob is larger than [`AUTO_RADIUS_RANGE`] allows.
+pub fn target_radius(frame: &RgbImage, center: [f64; 2]) -> Option<f64> {
+    let mut core = Vec::new();
+    for_disc(frame, center, 1.5, |_, _, b, _| core.push(b));
+    if core.is_empty() {
+        return None;
+    }
+    core.sort_unstable();
+    // The core's dominant bin and any bin holding a quarter of it (edge and compression shades).
+    let mut counts: Vec<(usize, usize)> = Vec::new();
+    for b in core {
+        match counts.last_mut() {
+            Some((cb, n)) if *cb == b => *n += 1,
+            _ => counts.push((b, 1)),
+        }
+    }
+    let top = counts.iter().map(|c| c.1).max().unwrap_or(0);
+    let bins: Vec<usize> = counts.iter().filter(|c| 4 * c.1 >= top).map(|c| c.0).collect();
+    let max_r = AUTO_RADIUS_RANGE.1;
+    let mut ring_in = vec![0usize; max_r as usize + 2];
+    let mut ring_all = vec![0usize; max_r as usize + 2];
+    for_disc(frame, center, max_r + 1.0, |x, y, b, _| {
+        let d = (x - center[0]).hypot(y - center[1]) as usize;
+        ring_all[d] += 1;
+        if bins.contains(&b) {
+            ring_in[d] += 1;
+        }
+    });
+    (1..ring_all.len())
+        .find(|&d| ring_all[d] > 0 && 2 * ring_in[d] < ring_all[d])
+        .map(|d| d as f64)
+        .filter(|&d| d < max_r)
 }
 
 /// Several named targets tracked together, collected into a track.
@@ -553,6 +613,31 @@ mod tests {
         assert!(s.coords[2][0].is_nan());
         assert_eq!(s.confidence.unwrap(), vec![1.0, 0.8, 0.0]);
         assert!(stabilized(&t, "nothing").is_err());
+    }
+
+    #[test]
+    fn kernel_sizes_itself_to_a_large_marker() {
+        let big = |c: [f64; 2]| {
+            RgbImage::from_fn(160, 120, |x, y| {
+                if (x as f64 - c[0]).hypot(y as f64 - c[1]) < 15.0 {
+                    Rgb([40, 200, 60])
+                } else if (x / 8 + y / 8) % 2 == 0 {
+                    Rgb([130, 125, 115])
+                } else {
+                    Rgb([95, 100, 105])
+                }
+            })
+        };
+        let r = target_radius(&big([60.0, 60.0]), [60.0, 60.0]).unwrap();
+        assert!((14.0..=16.0).contains(&r), "{r}");
+        // Clicked off-centre, on a marker twice the default kernel: found and followed.
+        let mut t = MeanShift::new(&big([60.0, 60.0]), [55.0, 62.0], &TrackerOptions::default()).unwrap();
+        assert!(t.radius() > 20.0);
+        for k in 1..8 {
+            let c = [60.0 + 5.0 * k as f64, 60.0 - 2.0 * k as f64];
+            let p = t.track(&big(c)).position.unwrap();
+            assert!((p[0] - c[0]).hypot(p[1] - c[1]) < 0.6, "frame {k}: {p:?} vs {c:?}");
+        }
     }
 
     #[test]

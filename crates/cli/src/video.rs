@@ -21,9 +21,10 @@ pub struct TrackArgs {
     /// A point to track, as NAME=X,Y in pixels on the start frame (repeat for several).
     #[arg(long = "point", value_name = "NAME=X,Y", required_unless_present = "evaluate")]
     pub points: Vec<String>,
-    /// Kernel radius in pixels (a bit more than the target's radius).
-    #[arg(long, default_value_t = DEFAULT_RADIUS)]
-    pub radius: f64,
+    /// Kernel radius in pixels (a bit more than the target's radius); by default each target's
+    /// own size on the start frame sets it (1.4 × its radius + 3 px, 6–40 px).
+    #[arg(long)]
+    pub radius: Option<f64>,
     /// The frame (0-based) the points are given on; tracking runs from it to the end and back to
     /// frame 0, so choose a frame where every target is clearly visible.
     #[arg(long, default_value_t = 0)]
@@ -88,7 +89,8 @@ pub fn cmd_track(args: TrackArgs) -> Result<ExitCode> {
     };
     let points: Vec<(String, [f64; 2])> = args.points.iter().map(|p| parse_point(p)).collect::<Result<_>>()?;
     let opts = TrackerOptions {
-        radius: args.radius,
+        radius: args.radius.unwrap_or(DEFAULT_RADIUS),
+        auto_radius: args.radius.is_none(),
         lost_below: args.lost_below,
     };
     let frames = viewsync_io::video::probe(video)?.frames;

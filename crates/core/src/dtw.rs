@@ -336,27 +336,6 @@ fn backtrack(window: &Window, back: &[u8], end: (usize, usize)) -> Vec<(usize, u
     path
 }
 
-/// The end cell: the corner, or the cheapest cell of the last column (B excerpt) or row
-/// (A excerpt).
-fn best_end(w: &Window, acc: &[f64], ends: Ends) -> (usize, usize) {
-    let (n, m) = (w.n(), w.m());
-    match ends {
-        Ends::Fixed => (n - 1, m - 1),
-        Ends::BExcerpt => {
-            let i = (0..n)
-                .min_by(|&x, &y| acc[w.index(x, m - 1)].total_cmp(&acc[w.index(y, m - 1)]))
-                .unwrap_or(n - 1);
-            (i, m - 1)
-        }
-        Ends::AExcerpt => {
-            let j = (0..m)
-                .min_by(|&x, &y| acc[w.index(n - 1, x)].total_cmp(&acc[w.index(n - 1, y)]))
-                .unwrap_or(m - 1);
-            (n - 1, j)
-        }
-    }
-}
-
 /// DTW with a path-independent cost over `opts.window`.
 pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
     dtw_blocks(cost, opts, 1)
@@ -397,12 +376,21 @@ fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) 
             "an excerpt search needs the full DTW window (no band)".into(),
         ));
     }
-    let mut acc = vec![f64::INFINITY; w.cells()];
+    let (n, m) = (w.n(), w.m());
+    // Two rows of accumulated cost, full width and offset by one (index j + 1; index 0 is the
+    // column before the first, always ∞), so the recursion reads its predecessors without
+    // range checks; only the back-pointers are kept for every cell.
+    let mut prev = vec![f64::INFINITY; m + 1];
+    let mut cur = vec![f64::INFINITY; m + 1];
+    // The range each buffer last held, to reset what the new row does not overwrite.
+    let mut cur_held = (1usize, 0usize);
+    let mut prev_held = (1usize, 0usize);
+    let mut last_col = vec![f64::INFINITY; if opts.ends == Ends::BExcerpt { n } else { 0 }];
     let mut back = vec![FROM_START; w.cells()];
     let mut buf: Vec<f64> = Vec::new();
     let mut r0 = 0;
-    while r0 < w.n() {
-        let r1 = (r0 + block.max(1)).min(w.n());
+    while r0 < n {
+        let r1 = (r0 + block.max(1)).min(n);
         let (base, len) = (w.offsets[r0], w.offsets[r1] - w.offsets[r0]);
         buf.clear();
         buf.resize(len, 0.0);
@@ -421,57 +409,90 @@ fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) 
         }
         for i in r0..r1 {
             let (lo, hi) = w.range(i);
-            // Previous row: its range and where it starts in `acc` (an empty range for row 0).
-            let (plo, phi, pbase) = if i > 0 {
-                let (a, b) = w.range(i - 1);
-                (a, b, w.offsets[i - 1])
-            } else {
-                (1, 0, 0)
-            };
             let cbase = w.offsets[i];
             let row = &buf[cbase - base..cbase - base + (hi - lo + 1)];
-            let (head, tail) = acc.split_at_mut(cbase);
-            let prev_row: &[f64] = if i > 0 { &head[pbase..] } else { &[] };
-            let cur = &mut tail[..row.len()];
             let backs = &mut back[cbase..cbase + row.len()];
-            let prev = |jj: usize| -> f64 {
-                if jj >= plo && jj <= phi {
-                    prev_row[jj - plo]
-                } else {
-                    f64::INFINITY
+            // Clear what this buffer held two rows ago outside the new range, and the cell
+            // before the range (read as the left neighbour of the first cell).
+            for j in cur_held.0..=cur_held.1 {
+                if j < lo || j > hi {
+                    cur[j + 1] = f64::INFINITY;
                 }
-            };
-            let mut left = f64::INFINITY;
-            for (q, &c) in row.iter().enumerate() {
-                let j = lo + q;
-                let fresh = match opts.ends {
-                    Ends::Fixed => i == 0 && j == 0,
-                    Ends::BExcerpt => j == 0,
-                    Ends::AExcerpt => i == 0,
-                };
-                if fresh {
-                    cur[q] = c;
-                    left = c;
-                    continue;
-                }
-                let d = if j > 0 { prev(j - 1) } else { f64::INFINITY };
-                let a = prev(j);
-                let (e, dir) = best_step(d + wd * c, a + wa * c + rho, left + wb * c + rho);
-                cur[q] = e;
-                backs[q] = dir;
-                left = e;
             }
+            cur[lo] = f64::INFINITY;
+            let fresh_row = i == 0 && opts.ends != Ends::BExcerpt;
+            if fresh_row {
+                // Row 0: (0, 0) starts the path (or, for an A excerpt, every cell may).
+                let mut left = f64::INFINITY;
+                for (q, &c) in row.iter().enumerate() {
+                    let j = lo + q;
+                    let e = if j == 0 || opts.ends == Ends::AExcerpt {
+                        backs[q] = FROM_START;
+                        c
+                    } else {
+                        backs[q] = FROM_B;
+                        left + wb * c + rho
+                    };
+                    cur[j + 1] = e;
+                    left = e;
+                }
+            } else {
+                let mut left = f64::INFINITY;
+                let mut start = 0;
+                if lo == 0 && opts.ends == Ends::BExcerpt {
+                    // A B excerpt may start at any frame of A.
+                    cur[1] = row[0];
+                    backs[0] = FROM_START;
+                    left = row[0];
+                    start = 1;
+                }
+                // The hot loop: predecessors prev[j] (diagonal) and prev[j + 1] (from A).
+                let p = &prev[lo + start..=hi + 1];
+                let out = &mut cur[lo + start + 1..=hi + 1];
+                for (((pp, o), &c), bk) in p
+                    .windows(2)
+                    .zip(out.iter_mut())
+                    .zip(&row[start..])
+                    .zip(&mut backs[start..])
+                {
+                    let (e, dir) = best_step(pp[0] + wd * c, pp[1] + wa * c + rho, left + wb * c + rho);
+                    *o = e;
+                    *bk = dir;
+                    left = e;
+                }
+            }
+            if !last_col.is_empty() && hi == m - 1 {
+                last_col[i] = cur[m];
+            }
+            cur_held = (lo, hi);
+            std::mem::swap(&mut prev, &mut cur);
+            std::mem::swap(&mut prev_held, &mut cur_held);
         }
         r0 = r1;
     }
-    let end = best_end(w, &acc, opts.ends);
+    // `prev` now holds the last row.
+    let end = match opts.ends {
+        Ends::Fixed => (n - 1, m - 1),
+        Ends::BExcerpt => (
+            (0..n)
+                .min_by(|&x, &y| last_col[x].total_cmp(&last_col[y]))
+                .unwrap_or(n - 1),
+            m - 1,
+        ),
+        Ends::AExcerpt => (
+            n - 1,
+            (0..m)
+                .min_by(|&x, &y| prev[x + 1].total_cmp(&prev[y + 1]))
+                .unwrap_or(m - 1),
+        ),
+    };
+    let total = match opts.ends {
+        Ends::BExcerpt => last_col[end.0],
+        _ => prev[end.1 + 1],
+    };
     let path = backtrack(w, &back, end);
     let costs = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
-    Ok(Alignment {
-        path,
-        costs,
-        total: acc[w.index(end.0, end.1)],
-    })
+    Ok(Alignment { path, costs, total })
 }
 
 /// DTW with a path-dependent cost over `opts.window`.
