@@ -317,6 +317,10 @@ pub struct FastRankCost<'a> {
     u: Vec<[[f64; 3]; 9]>,
     b: Vec<[f64; 3]>,
     degenerate: bool,
+    /// Pole offsets from d₁ and from d₂, and 1/(d_k − d₁) (0 for k = 0): fixed per problem.
+    g1: [f64; 9],
+    g2: [f64; 9],
+    inv_g1: [f64; 9],
 }
 
 impl<'a> FastRankCost<'a> {
@@ -364,12 +368,18 @@ impl<'a> FastRankCost<'a> {
             .zip(b.weights())
             .map(|(q, &w)| [q[0], q[1], 1.0].map(|v| v * w.sqrt()))
             .collect();
+        let g1: [f64; 9] = std::array::from_fn(|k| d[k] - d[0]);
+        let g2: [f64; 9] = std::array::from_fn(|k| d[k] - d[1]);
+        let inv_g1: [f64; 9] = std::array::from_fn(|k| if k == 0 || g1[k] <= 0.0 { 0.0 } else { 1.0 / g1[k] });
         Ok(Self {
             exact,
             d,
             u,
             b: bv,
             degenerate,
+            g1,
+            g2,
+            inv_g1,
         })
     }
 
@@ -388,9 +398,7 @@ impl<'a> FastRankCost<'a> {
             return Some(d[0]);
         }
         let gap = d[1] - d[0];
-        // Offsets of the poles from d₁ and from d₂.
-        let g1: [f64; 9] = std::array::from_fn(|k| d[k] - d[0]);
-        let g2: [f64; 9] = std::array::from_fn(|k| d[k] - d[1]);
+        let (g1, g2) = (&self.g1, &self.g2);
         // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
         let eval = |x: f64, near_first: bool| -> (f64, f64, f64) {
             let (mut f, mut df, mut mag) = (1.0, 0.0, 1.0);
@@ -411,7 +419,7 @@ impl<'a> FastRankCost<'a> {
         // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
         // root (the sum grows with μ): when it is below the midpoint the root is nearer d₁ and
         // no midpoint evaluation is needed.
-        let s0: f64 = 1.0 + (1..9).map(|k| w[k] / g1[k]).sum::<f64>();
+        let s0: f64 = 1.0 + (1..9).map(|k| w[k] * self.inv_g1[k]).sum::<f64>();
         let mu0 = w[0] / s0;
         let near_first = mu0 < mid || eval(mid, true).0 >= 0.0;
         // Bracket in the offset: [0, mid]. Near d₁, x·f rises from −z₁² to ≥ 0; near d₂ it falls
