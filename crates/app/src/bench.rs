@@ -86,11 +86,19 @@ fn measure(
     kernel: &str,
     c: &Case,
     cells: u64,
-    run: impl FnOnce() -> Result<Alignment, AppError>,
+    run: impl Fn() -> Result<Alignment, AppError>,
 ) -> Result<(BenchRow, Alignment), AppError> {
     let t0 = Instant::now();
     let al = run()?;
-    let secs = t0.elapsed().as_secs_f64();
+    let mut secs = t0.elapsed().as_secs_f64();
+    // Short runs are timed again, best of three: a single 10 ms run is mostly noise.
+    if secs < REPEAT_BELOW_S {
+        for _ in 0..2 {
+            let t = Instant::now();
+            run()?;
+            secs = secs.min(t.elapsed().as_secs_f64());
+        }
+    }
     Ok((
         BenchRow {
             kernel: kernel.to_string(),
@@ -106,6 +114,9 @@ fn measure(
         al,
     ))
 }
+
+/// Runs shorter than this (seconds) are repeated and the best time kept.
+const REPEAT_BELOW_S: f64 = 0.5;
 
 /// The naive kernel is run only up to this many cells (≈ 4 s at 3.5 µs a cell).
 pub const NAIVE_MAX_CELLS: u64 = 1_500_000;

@@ -14,6 +14,13 @@ pub trait LocalCost: Sync {
     fn shape(&self) -> (usize, usize);
     /// The cost of matching frame `i` of A with frame `j` of B; finite and ≥ 0.
     fn cost(&self, i: usize, j: usize) -> f64;
+    /// The costs of frame `i` of A against frames `lo .. lo + out.len()` of B. DTW asks for
+    /// costs a row at a time: a kernel can override this with a loop the compiler vectorises.
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        for (k, v) in out.iter_mut().enumerate() {
+            *v = self.cost(i, lo + k);
+        }
+    }
 }
 
 impl<C: LocalCost + ?Sized> LocalCost for &C {
@@ -22,6 +29,9 @@ impl<C: LocalCost + ?Sized> LocalCost for &C {
     }
     fn cost(&self, i: usize, j: usize) -> f64 {
         (**self).cost(i, j)
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        (**self).row(i, lo, out)
     }
 }
 
@@ -261,6 +271,28 @@ impl LocalCost for Euclidean<'_> {
             let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
             (dx * dx + dy * dy).sqrt()
         })
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        if !self.single {
+            for (k, v) in out.iter_mut().enumerate() {
+                *v = self.cost(i, lo + k);
+            }
+            return;
+        }
+        // One point: a straight loop over B's coordinates (vectorised square roots).
+        let p = self.a.coords()[i];
+        let bs = &self.b.coords()[lo..lo + out.len()];
+        distances(p, bs, out);
+    }
+}
+
+/// `out[k] = ‖p − bs[k]‖`: the square roots are a third of a Euclidean DTW's time (AVX2's
+/// wider square roots measured no faster here: the divider unit is the limit either way).
+#[inline(always)]
+fn distances(p: [f64; 2], bs: &[[f64; 2]], out: &mut [f64]) {
+    for (v, q) in out.iter_mut().zip(bs) {
+        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        *v = (dx * dx + dy * dy).sqrt();
     }
 }
 

@@ -336,9 +336,107 @@ fn backtrack(window: &Window, back: &[u8], end: (usize, usize)) -> Vec<(usize, u
     path
 }
 
+/// Rows whose recursions [`dtw`] interleaves: each row's cells depend on their left neighbour,
+/// a chain of dependent additions and comparisons that leaves the processor idle between
+/// steps; four rows offset by one cell each are four independent chains.
+pub const INTERLEAVE: usize = 4;
+
+/// The recursion over [`INTERLEAVE`] consecutive full rows (`0..m` each) below `prev`
+/// (offset by one: `prev[j + 1]` is column `j`, `prev[0]` = ∞), wavefront-skewed so that row
+/// `k` is one column behind row `k − 1`. Writes `out[k]` the same way, and the back-pointers.
+#[inline(never)]
+fn rows_interleaved(
+    prev: &[f64],
+    out: &mut [Vec<f64>],
+    cost: impl Fn(usize, usize) -> f64,
+    backs: &mut [u8],
+    m: usize,
+    (wd, wa, wb, rho): (f64, f64, f64, f64),
+) {
+    let [o0, o1, o2, o3] = out else {
+        unreachable!("INTERLEAVE rows of scratch")
+    };
+    for o in [&mut *o0, &mut *o1, &mut *o2, &mut *o3] {
+        o[0] = f64::INFINITY;
+    }
+    let (b0, rest) = backs.split_at_mut(m);
+    let (b1, rest) = rest.split_at_mut(m);
+    let (b2, b3) = rest.split_at_mut(m);
+    // Lengths stated once, so the indexing below needs no checks in the loop.
+    assert!(prev.len() > m && o0.len() > m && o1.len() > m && o2.len() > m && o3.len() > m);
+    assert!(b0.len() == m && b1.len() == m && b2.len() == m && b3.len() == m);
+    let unit = (wd, wa, wb, rho) == (1.0, 1.0, 1.0, 0.0);
+    if unit {
+        skewed::<true>(prev, [o0, o1, o2, o3], &cost, [b0, b1, b2, b3], m, (wd, wa, wb, rho));
+    } else {
+        skewed::<false>(prev, [o0, o1, o2, o3], &cost, [b0, b1, b2, b3], m, (wd, wa, wb, rho));
+    }
+}
+
+/// The skewed loop of [`rows_interleaved`]; `UNIT` = unit weights and no penalty, where the
+/// candidates are plain sums (the same values the general formula gives: `1·c` and `+ 0` are
+/// exact), so the decisions and the result are identical.
+#[inline(always)]
+fn skewed<const UNIT: bool>(
+    prev: &[f64],
+    [o0, o1, o2, o3]: [&mut Vec<f64>; 4],
+    cost: &impl Fn(usize, usize) -> f64,
+    [b0, b1, b2, b3]: [&mut [u8]; 4],
+    m: usize,
+    (wd, wa, wb, rho): (f64, f64, f64, f64),
+) {
+    const K: usize = INTERLEAVE;
+    #[inline(always)]
+    fn cell<const UNIT: bool>(above: &[f64], row: &mut [f64], x: f64, b: &mut [u8], j: usize, w: (f64, f64, f64, f64)) {
+        let (d, a, l) = if UNIT {
+            (above[j] + x, above[j + 1] + x, row[j] + x)
+        } else {
+            (above[j] + w.0 * x, above[j + 1] + w.1 * x + w.3, row[j] + w.2 * x + w.3)
+        };
+        let (e, dir) = best_step(d, a, l);
+        row[j + 1] = e;
+        b[j] = dir;
+    }
+    let w = (wd, wa, wb, rho);
+    // Ramp up: row k starts k steps late.
+    for t in 0..(K - 1).min(m + K - 1) {
+        if t < m {
+            cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
+        }
+        if t >= 1 && t - 1 < m {
+            cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
+        }
+        if t >= 2 && t - 2 < m {
+            cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
+        }
+    }
+    // Steady state: all four rows advance together.
+    for t in K - 1..m {
+        cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
+        cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
+        cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
+        cell::<UNIT>(o2, o3, cost(3, t - 3), b3, t - 3, w);
+    }
+    // Ramp down (for m < K − 1 the ramp-up already did the first rows' cells).
+    for t in m.max(K - 1)..m + K - 1 {
+        if t < m {
+            cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
+        }
+        if t >= 1 && t - 1 < m {
+            cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
+        }
+        if t >= 2 && t - 2 < m {
+            cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
+        }
+        if t >= 3 && t - 3 < m {
+            cell::<UNIT>(o2, o3, cost(3, t - 3), b3, t - 3, w);
+        }
+    }
+}
+
 /// DTW with a path-independent cost over `opts.window`.
 pub fn dtw(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
-    dtw_blocks(cost, opts, 1)
+    dtw_blocks(cost, opts, INTERLEAVE, false)
 }
 
 /// Rows whose costs [`dtw_parallel`] evaluates at once: enough work per task to keep the
@@ -349,18 +447,18 @@ pub const PARALLEL_BLOCK_ROWS: usize = 64;
 /// its size with `RAYON_NUM_THREADS` or a global pool). The recursion itself is sequential; the
 /// result is identical to [`dtw`].
 pub fn dtw_parallel(cost: &impl LocalCost, opts: &DtwOptions) -> Result<Alignment, CoreError> {
-    dtw_blocks(cost, opts, PARALLEL_BLOCK_ROWS)
+    dtw_blocks(cost, opts, PARALLEL_BLOCK_ROWS, true)
 }
 
 /// The recursion over `opts.window`, with the costs of `block` rows evaluated at a time (in
 /// parallel when `block > 1`).
-fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) -> Result<Alignment, CoreError> {
-    let fill = |i: usize, out: &mut [f64]| {
-        let (lo, _) = opts.window.range(i);
-        for (k, v) in out.iter_mut().enumerate() {
-            *v = cost.cost(i, lo + k);
-        }
-    };
+fn dtw_blocks<C: LocalCost + ?Sized>(
+    cost: &C,
+    opts: &DtwOptions,
+    block: usize,
+    parallel: bool,
+) -> Result<Alignment, CoreError> {
+    let fill = |i: usize, out: &mut [f64]| cost.row(i, opts.window.range(i).0, out);
     use rayon::prelude::*;
     let w = &opts.window;
     check_shape(cost.shape(), w)?;
@@ -387,6 +485,7 @@ fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) 
     let mut prev_held = (1usize, 0usize);
     let mut last_col = vec![f64::INFINITY; if opts.ends == Ends::BExcerpt { n } else { 0 }];
     let mut back = vec![FROM_START; w.cells()];
+    let mut scratch: Vec<Vec<f64>> = (0..INTERLEAVE).map(|_| vec![f64::INFINITY; m + 1]).collect();
     let mut buf: Vec<f64> = Vec::new();
     let mut r0 = 0;
     while r0 < n {
@@ -402,12 +501,43 @@ fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) 
             rows.push((i, row));
             rest = tail;
         }
-        if block > 1 {
+        if parallel {
             rows.into_par_iter().for_each(|(i, row)| fill(i, row));
         } else {
             rows.into_iter().for_each(|(i, row)| fill(i, row));
         }
-        for i in r0..r1 {
+        let mut i = r0;
+        while i < r1 {
+            // Full rows, several at a time: their recursions run interleaved (see `rows_interleaved`).
+            if i >= 1
+                && i + INTERLEAVE <= r1
+                && opts.ends != Ends::BExcerpt
+                && (i..i + INTERLEAVE).all(|r| w.range(r) == (0, m - 1))
+            {
+                let cbase = w.offsets[i];
+                let backs = &mut back[cbase..cbase + INTERLEAVE * m];
+                let costs = &buf[cbase - base..cbase - base + INTERLEAVE * m];
+                rows_interleaved(
+                    &prev,
+                    &mut scratch,
+                    |k, j| costs[k * m + j],
+                    backs,
+                    m,
+                    (wd, wa, wb, rho),
+                );
+                // The last of them becomes the previous row; the other buffer may hold anything.
+                std::mem::swap(&mut prev, &mut scratch[INTERLEAVE - 1]);
+                prev_held = (0, m - 1);
+                cur_held = (0, m - 1);
+                if !last_col.is_empty() {
+                    for (k, s) in scratch[..INTERLEAVE - 1].iter().enumerate() {
+                        last_col[i + k] = s[m];
+                    }
+                    last_col[i + INTERLEAVE - 1] = prev[m];
+                }
+                i += INTERLEAVE;
+                continue;
+            }
             let (lo, hi) = w.range(i);
             let cbase = w.offsets[i];
             let row = &buf[cbase - base..cbase - base + (hi - lo + 1)];
@@ -467,6 +597,7 @@ fn dtw_blocks<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions, block: usize) 
             cur_held = (lo, hi);
             std::mem::swap(&mut prev, &mut cur);
             std::mem::swap(&mut prev_held, &mut cur_held);
+            i += 1;
         }
         r0 = r1;
     }
