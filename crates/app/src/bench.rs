@@ -166,7 +166,20 @@ pub fn run(
         );
         push(pr, &mut rows);
         let eu = Euclidean::new(&c.a_px, &c.b_px)?;
-        let (r, _) = measure("euclidean", &c, cells, || Ok(dtw(&eu, &full)?))?;
+        let (r, eal) = measure("euclidean", &c, cells, || Ok(dtw(&eu, &full)?))?;
+        push(r, &mut rows);
+        let (mut r, lal) = measure("euclidean, linear memory (Hirschberg)", &c, cells, || {
+            Ok(viewsync_core::dtw::dtw_linear_memory(&eu, full.weights)?)
+        })?;
+        r.note = format!(
+            "used beyond {:.1e} cells; total {} the full matrix's",
+            viewsync_core::dtw::MAX_BACKPOINTER_CELLS as f64,
+            if (lal.total - eal.total).abs() <= 1e-9 * eal.total.abs().max(1.0) {
+                "equals"
+            } else {
+                "DIFFERS from"
+            }
+        );
         push(r, &mut rows);
         if cells <= EQ6_MAX_CELLS {
             let acc = AccumulatedRankCost::new(&c.a, &c.b, &c.anchors_a, &c.anchors_b)?;

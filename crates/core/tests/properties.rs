@@ -4,7 +4,8 @@ use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use proptest::prelude::*;
 use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
 use viewsync_core::dtw::{
-    dtw, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, Ends, StepWeights, Window,
+    dtw, dtw_linear_memory_with, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, Ends, StepWeights,
+    Window,
 };
 use viewsync_core::geometry::apply_homography;
 use viewsync_core::rank::{normalize_problem, rank_cost_reference, AccumulatedRankCost, RankCost};
@@ -126,6 +127,16 @@ proptest! {
         prop_assert!((al.total - total).abs() <= 1e-9 * (1.0 + total));
         prop_assert_eq!(&al.path, &path);
         validate_path(&al.path, n, m).unwrap();
+    }
+
+    #[test]
+    fn linear_memory_dtw_matches_the_full_matrix(n in 1usize..25, m in 1usize..25, data in prop::collection::vec(0.0f64..10.0, 625), w in weights(), base in 4usize..40) {
+        let c = matrix_from(&data, n, m);
+        let full = dtw(&c, &DtwOptions { window: Window::full(n, m).unwrap(), weights: w, ends: Ends::Fixed }).unwrap();
+        let lin = dtw_linear_memory_with(&c, w, base).unwrap();
+        validate_path(&lin.path, n, m).unwrap();
+        prop_assert!((lin.total - full.total).abs() <= 1e-9 * full.total.abs().max(1.0), "{} vs {}", lin.total, full.total);
+        prop_assert_eq!(lin.costs.len(), lin.path.len());
     }
 
     #[test]
