@@ -321,6 +321,8 @@ pub struct FastRankCost<'a> {
     g1: [f64; 9],
     g2: [f64; 9],
     inv_g1: [f64; 9],
+    /// 1/(d_k − (d₁ + d₂)/2) for k ≥ 3 (0 otherwise): the far poles seen from the midpoint.
+    inv_mid: [f64; 9],
 }
 
 impl<'a> FastRankCost<'a> {
@@ -371,6 +373,14 @@ impl<'a> FastRankCost<'a> {
         let g1: [f64; 9] = std::array::from_fn(|k| d[k] - d[0]);
         let g2: [f64; 9] = std::array::from_fn(|k| d[k] - d[1]);
         let inv_g1: [f64; 9] = std::array::from_fn(|k| if k == 0 || g1[k] <= 0.0 { 0.0 } else { 1.0 / g1[k] });
+        let half = 0.5 * g1[1];
+        let inv_mid: [f64; 9] = std::array::from_fn(|k| {
+            if k < 2 || g1[k] - half <= 0.0 {
+                0.0
+            } else {
+                1.0 / (g1[k] - half)
+            }
+        });
         Ok(Self {
             exact,
             d,
@@ -380,6 +390,7 @@ impl<'a> FastRankCost<'a> {
             g1,
             g2,
             inv_g1,
+            inv_mid,
         })
     }
 
@@ -419,17 +430,27 @@ impl<'a> FastRankCost<'a> {
         // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
         // root (the sum grows with μ): when it is below the midpoint the root is nearer d₁ and
         // no midpoint evaluation is needed.
-        let s0: f64 = 1.0 + (1..9).map(|k| w[k] * self.inv_g1[k]).sum::<f64>();
-        let mu0 = w[0] / s0;
-        let near_first = mu0 < mid || eval(mid, true).0 >= 0.0;
-        // Bracket in the offset: [0, mid]. Near d₁, x·f rises from −z₁² to ≥ 0; near d₂ it falls
-        // from +z₂² to < 0.
-        let (mut lo, mut hi) = (0.0f64, mid);
-        let mut x = if near_first {
-            mu0.min(mid)
+        // Which half of (d₁, d₂) holds the root, and a first guess, from the two-pole model:
+        // the far poles' terms frozen at the midpoint, c = 1 + Σ_{k≥3} z_k²/(d_k − mid), the
+        // poles d₁, d₂ exact. The far terms grow with λ, so the model's root lies on the same
+        // side of the midpoint as the true one and bounds it from the midpoint's side: a proven
+        // half and a one-sided bracket, with no evaluation at the midpoint.
+        let c: f64 = 1.0 + (2..9).map(|k| w[k] * self.inv_mid[k]).sum::<f64>();
+        let bq = c * gap + w[0] + w[1];
+        let x_model = 2.0 * w[0] * gap / (bq + (bq * bq - 4.0 * c * w[0] * gap).max(0.0).sqrt());
+        let near_first = x_model < mid;
+        // Bracket in the offset. Near d₁, x·f rises from −z₁² to ≥ 0 on [x_model, mid] (and
+        // the fixed-point step μ₀ = z₁²/(1 + Σ z_k²/g_k) lies right of the root); near d₂ it
+        // falls from +z₂² to < 0 on [ν_model, mid].
+        let (mut lo, mut hi, mut x) = if near_first {
+            let s0: f64 = 1.0 + (1..9).map(|k| w[k] * self.inv_g1[k]).sum::<f64>();
+            let mu0 = (w[0] / s0).min(mid);
+            let lo = x_model.min(mu0);
+            (lo, mu0, lo)
         } else {
-            let s0: f64 = 1.0 + (0..9).filter(|&k| k != 1).map(|k| w[k] / (g2[k] + mid)).sum::<f64>();
-            (w[1] / -s0.min(-1e-300)).abs().min(mid)
+            let nu_model = 2.0 * w[1] * gap / (bq + (bq * bq - 4.0 * c * w[1] * gap).max(0.0).sqrt());
+            let lo = nu_model.min(mid);
+            (lo, mid, lo)
         };
         for _ in 0..SECULAR_MAX_ITER {
             let (h, dh, mag) = eval(x, near_first);
