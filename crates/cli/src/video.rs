@@ -116,10 +116,14 @@ pub fn cmd_track(args: TrackArgs) -> Result<ExitCode> {
         .map(|((p, _), l)| format!("{p} lost in {l} frames"))
         .collect();
     println!(
-        "wrote {}: frames 0–{} ({n}, from frame {} both ways), points {}; {:.0} frames/s{}",
+        "wrote {}: frames 0–{} ({n}{}), points {}; {:.0} frames/s{}",
         output.display(),
         n - 1,
-        args.start,
+        if args.start > 0 {
+            format!(", tracked both ways from frame {}", args.start)
+        } else {
+            String::new()
+        },
         track.points.join(","),
         n as f64 / secs.max(1e-9),
         if lost_note.is_empty() {
