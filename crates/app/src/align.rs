@@ -786,7 +786,7 @@ pub fn align_prepared(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
                     if let Some(s) = seed {
                         c = c.with_seed(s);
                     }
-                    dtw_path_dependent(&c, &dopts)?
+                    dtw_path_dependent(&viewsync_core::rank::WarmRankCost::new(c), &dopts)?
                 }
                 Method::Rank | Method::Linear | Method::Epipolar => {
                     let c = rank_cost(a, b, &prep.anchors_a, &prep.anchors_b, opts.camera)?;

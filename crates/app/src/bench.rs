@@ -183,10 +183,20 @@ pub fn run(
         push(r, &mut rows);
         if cells <= EQ6_MAX_CELLS {
             let acc = AccumulatedRankCost::new(&c.a, &c.b, &c.anchors_a, &c.anchors_b)?;
-            let (mut r, _) = measure("rank eq. 6 (path-dependent)", &c, cells, || {
+            let (mut nr, nal) = measure("rank eq. 6 (path-dependent), naive", &c, cells, || {
                 Ok(dtw_path_dependent(&acc, &full)?)
             })?;
-            r.note = "3 eigensolves per cell (one per predecessor)".into();
+            nr.note = "reference: 3 eigensolves per cell (one per predecessor)".into();
+            let warm = viewsync_core::rank::WarmRankCost::new(acc.clone());
+            let (mut r, wal) = measure("rank eq. 6, warm-started eigenbasis", &c, cells, || {
+                Ok(dtw_path_dependent(&warm, &full)?)
+            })?;
+            r.note = format!(
+                "{:.1}x the naive kernel; {} path",
+                r.cells_per_second / nr.cells_per_second,
+                if wal.path == nal.path { "same" } else { "DIFFERENT" }
+            );
+            push(nr, &mut rows);
             push(r, &mut rows);
         }
     }

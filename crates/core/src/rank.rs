@@ -161,6 +161,123 @@ impl PathCost for AccumulatedRankCost<'_> {
     }
 }
 
+/// A path's state for [`WarmRankCost`]: the moment matrix of its matched pairs, and the
+/// smallest eigenvector of `anchors + M_P` last found (refined in place by each cost evaluation,
+/// hence the cell: the next evaluation from the same state starts from the better vector).
+#[derive(Debug, Clone)]
+pub struct WarmState {
+    m: Matrix9,
+    v: std::cell::Cell<[f64; 9]>,
+}
+
+/// Eq. 6 with an incremental eigenbasis: the same cost as [`AccumulatedRankCost`], the smallest
+/// eigenpair of each cell's moment matrix found by Rayleigh-quotient iteration from the path's
+/// previous eigenvector (the matrix changes by a few rank-one terms from cell to cell, so one
+/// or two steps converge) instead of a full eigen-decomposition.
+///
+/// Each result is certified: the residual `r = ‖A v − μ v‖` puts an eigenvalue within `r` of `μ`,
+/// and a Cholesky factorisation of `A − (μ − δ) I` proves none lies below `μ − δ`; with `r ≤ δ`
+/// the smallest eigenvalue is `μ` to within `δ` ([`WARM_RELATIVE_TOL`] of the matrix's scale).
+/// Otherwise (the path's eigenvector far from the new one, or close eigenvalues) the exact
+/// solve is used.
+#[derive(Debug, Clone)]
+pub struct WarmRankCost<'a> {
+    inner: AccumulatedRankCost<'a>,
+}
+
+/// Tolerance of [`WarmRankCost`]'s certificate, relative to the matrix's mean diagonal.
+pub const WARM_RELATIVE_TOL: f64 = 1e-11;
+/// Rayleigh-quotient steps before falling back to the exact solve.
+const WARM_MAX_STEPS: usize = 4;
+
+impl<'a> WarmRankCost<'a> {
+    /// The fast kernel for `cost` (same anchors and seed).
+    pub fn new(cost: AccumulatedRankCost<'a>) -> Self {
+        Self { inner: cost }
+    }
+}
+
+/// The smallest eigenpair of a symmetric positive semi-definite `a`, from a start vector `v0`;
+/// `None` when the certificate fails (see [`WarmRankCost`]).
+pub fn warm_smallest_eigen(a: &Matrix9, v0: &[f64; 9]) -> Option<(f64, [f64; 9])> {
+    use nalgebra::SVector;
+    let scale = (a.trace() / 9.0).abs().max(f64::MIN_POSITIVE);
+    let delta = WARM_RELATIVE_TOL * scale;
+    let mut v = SVector::<f64, 9>::from_column_slice(v0);
+    let norm = v.norm();
+    if !(norm > 0.0 && norm.is_finite()) {
+        return None;
+    }
+    v /= norm;
+    let mut mu = v.dot(&(a * v));
+    for _ in 0..WARM_MAX_STEPS {
+        let av = a * v;
+        let r = (av - v * mu).norm();
+        if r <= delta {
+            // No eigenvalue below μ − δ: the Cholesky factorisation of A − (μ − δ)I exists.
+            let shifted = a - Matrix9::identity() * (mu - delta);
+            if shifted.cholesky().is_some() {
+                let mut out = [0.0; 9];
+                out.copy_from_slice(v.as_slice());
+                return Some((mu, out));
+            }
+            return None;
+        }
+        // Rayleigh-quotient step: y = (A − μI)⁻¹ v.
+        let y = (a - Matrix9::identity() * mu).lu().solve(&v)?;
+        let ny = y.norm();
+        if !(ny > 0.0 && ny.is_finite()) {
+            return None;
+        }
+        v = y / ny;
+        mu = v.dot(&(a * v));
+    }
+    None
+}
+
+fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9]) {
+    let e = a.symmetric_eigen();
+    let k = e.eigenvalues.imin();
+    let mut v = [0.0; 9];
+    for r in 0..9 {
+        v[r] = e.eigenvectors[(r, k)];
+    }
+    (e.eigenvalues[k], v)
+}
+
+impl WarmRankCost<'_> {
+    fn smallest(&self, a: &Matrix9, state: &WarmState) -> f64 {
+        let (l, v) = warm_smallest_eigen(a, &state.v.get()).unwrap_or_else(|| exact_smallest(a));
+        state.v.set(v);
+        l
+    }
+}
+
+impl PathCost for WarmRankCost<'_> {
+    type State = WarmState;
+    fn shape(&self) -> (usize, usize) {
+        self.inner.shape()
+    }
+    fn initial(&self) -> WarmState {
+        let m = self.inner.initial();
+        WarmState {
+            v: std::cell::Cell::new(exact_smallest(&(self.inner.anchors + m)).1),
+            m,
+        }
+    }
+    fn cost(&self, state: &WarmState, i: usize, j: usize) -> f64 {
+        let mut m = self.inner.anchors + state.m;
+        add_frame_rows(&mut m, self.inner.a, self.inner.b, i, j);
+        self.smallest(&m, state).max(0.0).sqrt()
+    }
+    fn extend(&self, state: &WarmState, i: usize, j: usize) -> WarmState {
+        WarmState {
+            m: self.inner.extend(&state.m, i, j),
+            v: state.v.clone(),
+        }
+    }
+}
+
 /// The moment matrix of the rows of the matched pairs on `path`.
 pub fn path_moments(a: &Sequence, b: &Sequence, path: &[(usize, usize)]) -> Matrix9 {
     let mut m = Matrix9::zeros();

@@ -8,7 +8,10 @@ use viewsync_core::dtw::{
     Window,
 };
 use viewsync_core::geometry::apply_homography;
-use viewsync_core::rank::{normalize_problem, rank_cost_reference, AccumulatedRankCost, RankCost};
+use viewsync_core::rank::{
+    normalize_problem, rank_cost_reference, warm_smallest_eigen, AccumulatedRankCost, RankCost, WarmRankCost,
+    WARM_RELATIVE_TOL,
+};
 use viewsync_core::seq::Sequence;
 
 fn camera(yaw: f64, elev: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
@@ -257,6 +260,31 @@ proptest! {
         }
         let (total, _, _) = grid[n - 1][m - 1].clone().unwrap();
         prop_assert!((fast.total - total).abs() <= 1e-6 * (1.0 + total), "fast {} ref {}", fast.total, total);
+        // The warm-started eigenbasis: the same path, the same costs.
+        let warm = dtw_path_dependent(&WarmRankCost::new(cost.clone()), &DtwOptions::full(n, m)).unwrap();
+        prop_assert_eq!(&warm.path, &fast.path);
+        for (x, y) in warm.costs.iter().zip(&fast.costs) {
+            prop_assert!((x - y).abs() <= 1e-6 * (1.0 + y), "warm {} exact {}", x, y);
+        }
+    }
+
+    #[test]
+    fn warm_eigenpair_is_certified_or_refused(seed in prop::collection::vec(-1.0f64..1.0, 90), start in prop::collection::vec(-1.0f64..1.0, 9), gap in 0.0f64..1.0) {
+        // A random PSD matrix (9 rank-one rows plus a diagonal with a controlled low end).
+        let mut a = nalgebra::SMatrix::<f64, 9, 9>::zeros();
+        for r in 0..10 {
+            let v = nalgebra::SVector::<f64, 9>::from_column_slice(&seed[9 * r..9 * r + 9]);
+            a += v * v.transpose();
+        }
+        a[(0, 0)] += gap;
+        let exact = a.symmetric_eigenvalues().min();
+        let v0: [f64; 9] = std::array::from_fn(|k| start[k]);
+        if let Some((l, v)) = warm_smallest_eigen(&a, &v0) {
+            let scale = a.trace() / 9.0;
+            prop_assert!((l - exact).abs() <= 4.0 * WARM_RELATIVE_TOL * scale + 1e-12 * scale, "warm {} exact {}", l, exact);
+            let vv = nalgebra::SVector::<f64, 9>::from_column_slice(&v);
+            prop_assert!(((a * vv) - vv * l).norm() <= 1e-9 * scale);
+        }
     }
 
     #[test]
