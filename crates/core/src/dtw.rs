@@ -221,6 +221,11 @@ impl Default for StepWeights {
 }
 
 impl StepWeights {
+    /// `(diagonal, a_step, b_step, penalty)`, for the recursions.
+    pub fn parts(&self) -> (f64, f64, f64, f64) {
+        (self.diagonal, self.a_step, self.b_step, self.penalty)
+    }
+
     fn validate(&self) -> Result<(), CoreError> {
         for (name, v) in [
             ("diagonal", self.diagonal),
@@ -398,27 +403,10 @@ fn skewed<const UNIT: bool>(
         b[j] = dir;
     }
     let w = (wd, wa, wb, rho);
-    // Ramp up: row k starts k steps late.
-    for t in 0..(K - 1).min(m + K - 1) {
-        if t < m {
-            cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
-        }
-        if t >= 1 && t - 1 < m {
-            cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
-        }
-        if t >= 2 && t - 2 < m {
-            cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
-        }
-    }
-    // Steady state: all four rows advance together.
-    for t in K - 1..m {
-        cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
-        cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
-        cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
-        cell::<UNIT>(o2, o3, cost(3, t - 3), b3, t - 3, w);
-    }
-    // Ramp down (for m < K − 1 the ramp-up already did the first rows' cells).
-    for t in m.max(K - 1)..m + K - 1 {
+    // Row k computes column t − k at step t. The first and last K − 1 steps leave some rows
+    // idle (columns outside 0..m); the steady state in between runs all four unchecked.
+    let ramp = |t: usize, o0: &mut [f64], o1: &mut [f64], o2: &mut [f64], o3: &mut [f64], b: [&mut [u8]; 4]| {
+        let [b0, b1, b2, b3] = b;
         if t < m {
             cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
         }
@@ -431,6 +419,19 @@ fn skewed<const UNIT: bool>(
         if t >= 3 && t - 3 < m {
             cell::<UNIT>(o2, o3, cost(3, t - 3), b3, t - 3, w);
         }
+    };
+    let steady = (K - 1)..m.max(K - 1);
+    for t in 0..steady.start {
+        ramp(t, o0, o1, o2, o3, [&mut *b0, &mut *b1, &mut *b2, &mut *b3]);
+    }
+    for t in steady.clone() {
+        cell::<UNIT>(prev, o0, cost(0, t), b0, t, w);
+        cell::<UNIT>(o0, o1, cost(1, t - 1), b1, t - 1, w);
+        cell::<UNIT>(o1, o2, cost(2, t - 2), b2, t - 2, w);
+        cell::<UNIT>(o2, o3, cost(3, t - 3), b3, t - 3, w);
+    }
+    for t in steady.end..m + K - 1 {
+        ramp(t, o0, o1, o2, o3, [&mut *b0, &mut *b1, &mut *b2, &mut *b3]);
     }
 }
 
@@ -490,12 +491,7 @@ fn dtw_blocks<C: LocalCost + ?Sized>(
     let w = &opts.window;
     check_shape(cost.shape(), w)?;
     opts.weights.validate()?;
-    let StepWeights {
-        diagonal: wd,
-        a_step: wa,
-        b_step: wb,
-        penalty: rho,
-    } = opts.weights;
+    let (wd, wa, wb, rho) = opts.weights.parts();
     if opts.ends != Ends::Fixed && w.cells() != w.n() * w.m() {
         return Err(CoreError::InvalidOption(
             "an excerpt search needs the full DTW window (no band)".into(),
@@ -663,12 +659,7 @@ pub fn dtw_path_dependent<C: PathCost>(cost: &C, opts: &DtwOptions) -> Result<Al
     let w = &opts.window;
     check_shape(cost.shape(), w)?;
     opts.weights.validate()?;
-    let StepWeights {
-        diagonal: wd,
-        a_step: wa,
-        b_step: wb,
-        penalty: rho,
-    } = opts.weights;
+    let (wd, wa, wb, rho) = opts.weights.parts();
     let mut acc = vec![f64::INFINITY; w.cells()];
     let mut back = vec![FROM_START; w.cells()];
     let mut prev_states: Vec<Option<C::State>> = Vec::new();
@@ -872,12 +863,7 @@ pub fn dtw_linear_memory_with<C: LocalCost + ?Sized>(
     }
     let mut path = Vec::with_capacity(n + m);
     split(cost, weights, (0, 0), (n - 1, m - 1), base_cells.max(4), &mut path)?;
-    let StepWeights {
-        diagonal: wd,
-        a_step: wa,
-        b_step: wb,
-        penalty: rho,
-    } = weights;
+    let (wd, wa, wb, rho) = weights.parts();
     let costs: Vec<f64> = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
     let mut total = costs[0];
     for k in 1..path.len() {
@@ -922,12 +908,7 @@ fn split<C: LocalCost + ?Sized>(
         out.extend(al.path.iter().map(|&(i, j)| (s.0 + i, s.1 + j)));
         return Ok(());
     }
-    let StepWeights {
-        diagonal: wd,
-        a_step: wa,
-        b_step: wb,
-        penalty: rho,
-    } = weights;
+    let (wd, wa, wb, rho) = weights.parts();
     let h = s.0 + (rows - 1) / 2;
     let inf = f64::INFINITY;
     // Forward: E over rows s.0..=h, from E(s) = 0.
@@ -1002,12 +983,7 @@ fn forward_rows<C: LocalCost + ?Sized>(
     e_row: &mut [f64],
     c_row: &mut [f64],
 ) {
-    let StepWeights {
-        diagonal: wd,
-        a_step: wa,
-        b_step: wb,
-        penalty: rho,
-    } = weights;
+    let (wd, wa, wb, rho) = weights.parts();
     let inf = f64::INFINITY;
     e_row.iter_mut().for_each(|v| *v = inf);
     for i in s.0..=h {
