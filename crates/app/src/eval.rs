@@ -160,6 +160,8 @@ pub struct CaseResult {
     pub mapping_score: Option<Score>,
     /// For an excerpt: whether both ends were located within tolerance.
     pub located: Option<bool>,
+    /// For an excerpt: the true and the estimated A-times of B's ends.
+    pub excerpt_ends: Option<[(f64, f64); 2]>,
     /// Per-frame absolute errors.
     #[serde(skip)]
     pub errors: Vec<f64>,
@@ -332,17 +334,18 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                                     (e.start - s0).abs() <= EXCERPT_TOLERANCE && (e.end - s1).abs() <= EXCERPT_TOLERANCE
                                 });
                                 let s = crate::score::score_excerpt(&al.mapping, &case.truth);
-                                return Ok((s.clone(), s, Vec::new(), Some(located)));
+                                let ends = al.excerpt.map(|e| [(s0, s1), (e.start, e.end)]);
+                                return Ok((s.clone(), s, Vec::new(), Some(located), ends));
                             }
                             let s = score_path(&al.rows, &case.truth)?;
                             let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                             let e = crate::score::errors(&al.mapping, &case.truth)?;
-                            Ok((s, ms, e, None))
+                            Ok((s, ms, e, None, None))
                         })
                         .map_err(|e| e.to_string());
-                    let (score, mapping_score, errors, located) = match r {
-                        Ok((s, ms, e, l)) => (Ok(s), Some(ms), e, l),
-                        Err(e) => (Err(e), None, Vec::new(), None),
+                    let (score, mapping_score, errors, located, excerpt_ends) = match r {
+                        Ok((s, ms, e, l, x)) => (Ok(s), Some(ms), e, l, x),
+                        Err(e) => (Err(e), None, Vec::new(), None, None),
                     };
                     CaseResult {
                         suite: suite.name(),
@@ -353,6 +356,7 @@ pub fn run(cfg: &EvalConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result
                         score,
                         mapping_score,
                         located,
+                        excerpt_ends,
                         errors,
                     }
                 })
