@@ -324,6 +324,19 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
             "nothing to write: give -o SYNCED.mp4 and/or --strip OUT.png".into(),
         ));
     }
+    if let Some((_, strip)) = &opts.strip {
+        // Checked before any work: a bad name must not fail the command after the mosaic is written.
+        let ok = strip
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"));
+        if !ok {
+            return Err(AppError::Input(format!(
+                "--strip {}: the strip must be a .png or .jpg file",
+                strip.display()
+            )));
+        }
+    }
     let ref_info = probe(&opts.reference)?;
     let mut maps = Vec::new();
     for v in &opts.videos {

@@ -332,6 +332,24 @@ fn bad_video_input_is_refused_clearly() {
         &["p.csv", "frame_b reaches 9", "5 frames"],
         &mosaic,
     );
+    // A strip that cannot be written is refused before the mosaic is.
+    let good = format!("{}:{}", s(&d.join("v")), s(&d.join("m.csv")));
+    std::fs::write(d.join("m.csv"), "frame_a,frame_b\n0,0\n1,1\n").unwrap();
+    expect_error(
+        &[
+            "render",
+            "--reference",
+            s(&d.join("v")),
+            "--video",
+            &good,
+            "--strip",
+            s(&d.join("strip.gif")),
+            "-o",
+            s(&mosaic),
+        ],
+        &["strip.gif", ".png"],
+        &mosaic,
+    );
     // A reference shorter than the path.
     frames(&d.join("short"), 2, [10, 10, 10]);
     let arg = format!("{}:{}", s(&d.join("v")), s(&d.join("p.csv")));
