@@ -673,6 +673,9 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         focal_scale: args.telephoto,
         deviation: None,
     })?;
+    if args.video && !args.video_frames {
+        viewsync_io::video::require_ffmpeg(&args.output.join("A.mp4"))?;
+    }
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("{}: cannot create folder", args.output.display()))?;
     write_track(&args.output.join("A.csv"), &case.a)?;

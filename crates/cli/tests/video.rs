@@ -310,6 +310,16 @@ fn bad_video_input_is_refused_clearly() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("ffmpeg") && err.contains("notes.mp4"), "{err}");
     assert!(!out.exists());
+    // synth --video without ffmpeg writes nothing at all.
+    let case_dir = d.join("case");
+    let o = bin()
+        .env("PATH", d)
+        .args(["synth", "--video", "-o", s(&case_dir)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("ffmpeg"));
+    assert!(!case_dir.exists(), "synth wrote {}", case_dir.display());
     // A path for another video: frame_b beyond the end of the video.
     let mut rows = String::from("frame_a,frame_b,cost\n");
     for j in 0..8 {

@@ -115,6 +115,25 @@ fn spawn(cmd: &mut Command, file: &Path, program: &str) -> Result<Child, IoError
     })
 }
 
+/// Checks that `ffmpeg` can be run (for a command about to write videos, before it writes
+/// anything else); `for_file` names the output in the error.
+pub fn require_ffmpeg(for_file: &Path) -> Result<(), IoError> {
+    Command::new("ffmpeg")
+        .args(["-hide_banner", "-version"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .map_err(|_| missing_ffmpeg(for_file, "ffmpeg"))
+        .and_then(|st| {
+            if st.success() {
+                Ok(())
+            } else {
+                Err(missing_ffmpeg(for_file, "ffmpeg"))
+            }
+        })
+}
+
 /// The last lines of a program's stderr, as one line.
 fn tail(stderr: &str) -> String {
     let lines: Vec<&str> = stderr.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
