@@ -193,7 +193,7 @@ pub const SEARCH_ELITE: usize = 8;
 
 /// Searches F near the anchors' estimate by the cross-entropy method over anchor positions:
 /// each hypothesis is the eight-point F of the anchors moved by Gaussian noise (per-coordinate
-/// mean and spread), the best [`SEARCH_ELITE`] of each round by [`joint_objective`] refit the
+/// mean and spread), the best [`SEARCH_ELITE`] of each round by `joint_objective` refit the
 /// distribution. Starting spread `sigma0` (px) should be about the anchors' noise. With one point
 /// per frame this is what moves F towards the trajectory's evidence: alternating path and fit
 /// stalls there, since each path is chosen to fit the current F; a population copes with the
