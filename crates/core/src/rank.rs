@@ -405,6 +405,9 @@ pub fn affine_rank_cost_reference(rows: &[([f64; 2], [f64; 2], f64)]) -> f64 {
 const SECULAR_MAX_ITER: usize = 30;
 /// Relative change of μ below which the secular iteration stops.
 const SECULAR_TOL: f64 = 1e-11;
+/// Two successive Newton steps shrinking by at least this factor show the quadratic phase, where
+/// the next error can be predicted from them.
+const QUADRATIC_RATIO: f64 = 0.01;
 
 /// Eq. 5 for one point per frame without an eigensolver per cell (Golub 1973; Bunch, Nielsen &
 /// Sorensen 1978).
@@ -569,6 +572,7 @@ impl<'a> FastRankCost<'a> {
             let lo = nu_model.min(mid);
             (lo, mid, lo)
         };
+        let mut prev_step = f64::INFINITY;
         for _ in 0..SECULAR_MAX_ITER {
             let (h, dh, mag) = eval(x, near_first);
             if h.abs() <= ROUNDING * mag {
@@ -581,12 +585,25 @@ impl<'a> FastRankCost<'a> {
                 hi = hi.min(x);
             }
             let mut next = x - h / dh;
+            let mut newton = true;
             if !(next > lo && next < hi && next.is_finite()) {
                 next = 0.5 * (lo + hi);
+                newton = false;
             }
-            if (next - x).abs() <= SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE) || hi - lo <= SECULAR_TOL * hi {
+            let step = (next - x).abs();
+            let tol = SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE);
+            // Newton converges quadratically: the error left after a step is about K·step²
+            // with K ≈ step / previous_step², so a step that predicts an error below the
+            // tolerance ends the iteration without one more evaluation to confirm it.
+            let predicted = if newton && prev_step.is_finite() && step <= QUADRATIC_RATIO * prev_step {
+                step * step * step / (prev_step * prev_step)
+            } else {
+                f64::INFINITY
+            };
+            if step <= tol || predicted <= tol || hi - lo <= SECULAR_TOL * hi {
                 return Some(if near_first { d[0] + next } else { d[1] - next });
             }
+            prev_step = if newton { step } else { f64::INFINITY };
             x = next;
         }
         None
