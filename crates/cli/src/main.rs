@@ -673,6 +673,13 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
         focal_scale: args.telephoto,
         deviation: None,
     })?;
+    if args.video && case.scene.points > viewsync_app::scene::PALETTE.len() {
+        bail!(
+            "--video shows at most {} markers, the case has {} points: choose some with --points",
+            viewsync_app::scene::PALETTE.len(),
+            case.scene.points
+        );
+    }
     if args.video && !args.video_frames {
         viewsync_io::video::require_ffmpeg(&args.output.join("A.mp4"))?;
     }

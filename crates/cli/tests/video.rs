@@ -320,6 +320,22 @@ fn bad_video_input_is_refused_clearly() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("ffmpeg"));
     assert!(!case_dir.exists(), "synth wrote {}", case_dir.display());
+    // More points than marker colours: refused before anything is written.
+    let motion = repo().join("data/motions/dance_a.csv");
+    let points = "head,neck,chest,left_wrist,right_wrist,left_ankle,right_ankle,left_knee,right_knee,left_hip,right_hip,left_elbow,right_elbow";
+    let o = run(&[
+        "synth",
+        "--motion",
+        s(&motion),
+        "--points",
+        points,
+        "--video",
+        "-o",
+        s(&case_dir),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("at most 12 markers"));
+    assert!(!case_dir.exists());
     // A path for another video: frame_b beyond the end of the video.
     let mut rows = String::from("frame_a,frame_b,cost\n");
     for j in 0..8 {
