@@ -52,7 +52,10 @@
 //! ```
 use crate::AppError;
 use image::RgbImage;
+use std::path::Path;
+use std::time::Instant;
 use viewsync_io::track::Track;
+use viewsync_io::video::VideoReader;
 
 /// Histogram levels per colour channel (8³ bins). Measured on rendered H.264 cases
 /// (`viewsync track --evaluate`): 16 levels split a small marker's colour, blurred by yuv420p's
@@ -524,6 +527,107 @@ pub fn stabilized(track: &Track, name: &str) -> Result<Track, AppError> {
         points: keep.iter().map(|&p| track.points[p].clone()).collect(),
         coords,
         confidence: conf,
+    })
+}
+
+/// A tracked video.
+#[derive(Debug, Clone)]
+pub struct TrackedVideo {
+    /// The track: every frame of the video, missing where a target was lost.
+    pub track: Track,
+    /// Frames decoded.
+    pub frames: usize,
+    /// Frames in which each point was lost.
+    pub lost: Vec<usize>,
+    /// Wall time of decoding and tracking, seconds.
+    pub seconds: f64,
+}
+
+/// Frames before `--start` are kept in memory to be tracked backwards: at most this many
+/// (about 0.9 GB at 640×480).
+pub const MAX_BACKWARD_FRAMES: usize = 1000;
+
+/// Tracks `points` (positions on frame `start`) through the whole video: forwards from `start`
+/// to the end, and backwards from `start` to frame 0 (so the start can be a frame where every
+/// target is clearly visible). `progress(frames_done)`.
+pub fn track_video(
+    path: &Path,
+    start: usize,
+    points: &[(String, [f64; 2])],
+    opts: &TrackerOptions,
+    progress: &dyn Fn(usize),
+) -> Result<TrackedVideo, AppError> {
+    let t0 = Instant::now();
+    let name = path.display().to_string();
+    if start > MAX_BACKWARD_FRAMES {
+        return Err(AppError::Input(format!(
+            "{name}: --start {start}: frames before the start are tracked backwards from memory, at most {MAX_BACKWARD_FRAMES}; cut the video first"
+        )));
+    }
+    let mut reader = VideoReader::open(path)?;
+    let info = reader.info().clone();
+    let mut before = Vec::with_capacity(start);
+    let mut frame = image::RgbImage::new(info.width, info.height);
+    loop {
+        if !reader.read_into(&mut frame)? {
+            return Err(AppError::Input(format!(
+                "{name}: --start {start} is past the video's last frame ({})",
+                reader.position() as i64 - 1
+            )));
+        }
+        if reader.position() > start {
+            break;
+        }
+        before.push(frame.clone());
+    }
+    let first = frame.clone();
+    let mut fwd =
+        MultiTracker::new(&first, start as i64, points, opts).map_err(|e| AppError::Input(format!("{name}: {e}")))?;
+    let np = points.len();
+    let mut lost = vec![0; np];
+    let count = |obs: &[crate::tracker::Observation], lost: &mut Vec<usize>| {
+        for (k, o) in obs.iter().enumerate() {
+            lost[k] += o.position.is_none() as usize;
+        }
+    };
+    while reader.read_into(&mut frame)? {
+        let obs = fwd.step(&frame);
+        count(&obs, &mut lost);
+        progress(reader.position());
+    }
+    let forward = fwd.into_track();
+    let track = if before.is_empty() {
+        forward
+    } else {
+        let mut back = MultiTracker::new(&first, start as i64, points, opts)?;
+        for f in before.iter().rev() {
+            let obs = back.step(f);
+            count(&obs, &mut lost);
+        }
+        let back = back.into_track();
+        // `back` holds frames start, start−1, …, 0 in that order (numbered upwards): reverse.
+        let rows = back.len();
+        let mut coords = Vec::with_capacity((rows - 1 + forward.len()) * np);
+        let mut conf = Vec::with_capacity(coords.capacity());
+        let bc = back.confidence.as_deref().unwrap_or(&[]);
+        for r in (1..rows).rev() {
+            coords.extend_from_slice(&back.coords[r * np..(r + 1) * np]);
+            conf.extend_from_slice(&bc[r * np..(r + 1) * np]);
+        }
+        coords.extend_from_slice(&forward.coords);
+        conf.extend_from_slice(forward.confidence.as_deref().unwrap_or(&[]));
+        Track {
+            frames: (0..(rows - 1 + forward.len()) as i64).collect(),
+            points: forward.points,
+            coords,
+            confidence: Some(conf),
+        }
+    };
+    Ok(TrackedVideo {
+        frames: track.len(),
+        track,
+        lost,
+        seconds: t0.elapsed().as_secs_f64(),
     })
 }
 

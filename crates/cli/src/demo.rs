@@ -117,52 +117,26 @@ pub fn run(dir: &Path, seed: u64) -> Result<ExitCode> {
 /// align the tracked points, score, and render the synchronized pair and a key-frame strip.
 fn video(dir: &Path, case: &viewsync_app::synth::SynthCase) -> Result<String> {
     use viewsync_app::render::{render, RenderOptions, VideoInput};
-    use viewsync_app::tracker::{TrackerOptions, DEFAULT_RADIUS};
-    use viewsync_app::video_eval::{clear_frame, track_video};
-    let written = crate::video::write_synth_videos(case, dir, false)?;
-    let np = case.scene.points;
-    let mut tracks = Vec::new();
-    for (view, video) in written.iter().enumerate() {
-        let start = clear_frame(
-            &case.scene.clean[view],
-            np,
-            DEFAULT_RADIUS + viewsync_app::scene::MARKER_RADIUS_PX.1,
-        );
-        let points: Vec<(String, [f64; 2])> = (0..np)
-            .map(|p| (case.a.points[p].clone(), case.scene.clean[view][start * np + p]))
-            .collect();
-        let tv = track_video(video, start, &points, &TrackerOptions::default(), &|_| {})?;
-        let out = dir.join(format!("tracked_{}.csv", ["A", "B"][view]));
-        write_track(&out, &tv.track)?;
-        tracks.push((out, tv));
+    use viewsync_app::video_eval::{quantile, track_case};
+    let tc = track_case(case, dir)?;
+    let [ta, tb] = &tc.tracked;
+    for (name, tv) in [("A", ta), ("B", tb)] {
+        write_track(&dir.join(format!("tracked_{name}.csv")), &tv.track)?;
     }
-    let out = align(
-        &tracks[0].1.track,
-        &tracks[1].1.track,
-        Some(&case.anchors),
-        &AlignOptions::default(),
-    )?;
+    let out = align(&ta.track, &tb.track, Some(&case.anchors), &AlignOptions::default())?;
     let path = dir.join("path_tracked.csv");
     write_alignment(&path, &out.rows)?;
     let score = score_path(&out.rows, &case.truth)?;
-    let mut errs = Vec::new();
-    for (view, (_, tv)) in tracks.iter().enumerate() {
-        for (e, c) in tv.track.coords.iter().zip(&case.scene.clean[view]) {
-            if e[0].is_finite() {
-                errs.push((e[0] - c[0]).hypot(e[1] - c[1]));
-            }
-        }
-    }
-    errs.sort_by(f64::total_cmp);
-    let median = errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN);
+    let median = quantile(&mut tc.errors.clone(), 0.5);
+    let written = &tc.videos;
     let summary = render(
         &RenderOptions {
             reference: written[0].clone(),
-            reference_track: Some(tracks[0].1.track.clone()),
+            reference_track: Some(ta.track.clone()),
             videos: vec![VideoInput {
                 video: written[1].clone(),
                 path: path.clone(),
-                track: Some(tracks[1].1.track.clone()),
+                track: Some(tb.track.clone()),
             }],
             output: Some(dir.join("synced.mp4")),
             strip: Some((6, dir.join("strip.png"))),

@@ -4,7 +4,6 @@
 //! reported on one line with exit code 2.
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use viewsync_app::align::{align, AlignOptions, Method, DEFAULT_PYRAMID_RADIUS};
@@ -23,6 +22,7 @@ use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
 use viewsync_io::track::{write_track, TrackOptions, DEFAULT_MAX_GAP};
 
 mod demo;
+mod progress;
 mod video;
 
 #[derive(Parser)]
@@ -712,16 +712,11 @@ fn cmd_synth(args: SynthArgs) -> Result<ExitCode> {
             case.b.len(),
             viewsync_app::video_eval::VIDEO_FPS,
         );
-        let np = case.scene.points;
-        let gap = viewsync_app::tracker::DEFAULT_RADIUS + viewsync_app::scene::MARKER_RADIUS_PX.1;
         for (view, name) in [(0, "A"), (1, "B")] {
-            // Start where every marker is clear of the others, as a user would pick.
-            let start = viewsync_app::video_eval::clear_frame(&case.scene.clean[view], np, gap);
-            let pts: Vec<String> = (0..np)
-                .map(|p| {
-                    let c = case.scene.clean[view][start * np + p];
-                    format!("--point {}={:.2},{:.2}", case.a.points[p], c[0], c[1])
-                })
+            let (start, points) = viewsync_app::video_eval::start_points(&case, view);
+            let pts: Vec<String> = points
+                .iter()
+                .map(|(p, c)| format!("--point {p}={:.2},{:.2}", c[0], c[1]))
                 .collect();
             println!("track {name} with: --start {start} {}", pts.join(" "));
         }
@@ -794,27 +789,11 @@ fn cmd_eval(args: EvalArgs) -> Result<ExitCode> {
             exact_anchors: args.exact_anchors,
         }
     };
-    let bar = if std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases {elapsed}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Some(b)
-    } else {
-        None
-    };
-    let progress = |k: usize, total: usize| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(k as u64);
-        }
-    };
+    let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} cases {elapsed}"));
+    let progress = |k: usize, total: usize| bar.set(k, total);
     let t0 = std::time::Instant::now();
     let results = eval::run(&cfg, &progress)?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
     let rows = eval::summarize(&cfg, &results);
     println!("{}", eval::table(&rows, cfg.noise_units));
     if args.paper {
@@ -910,17 +889,8 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
             }
         }
     }
-    let bar = if std::io::stderr().is_terminal() {
-        Some(indicatif::ProgressBar::new(0))
-    } else {
-        None
-    };
-    let progress = |k: usize, total: usize| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(k as u64);
-        }
-    };
+    let bar = progress::Progress::new(None);
+    let progress = |k: usize, total: usize| bar.set(k, total);
     if !args.videos.is_empty() && args.videos.len() != tracks.len() {
         bail!(
             "--videos gives {} videos for {} tracks: one per track, in the same order",
@@ -930,9 +900,7 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
     }
     let r = viewsync_app::sync::sync(&tracks, reference, &anchors, &opts, &progress)?;
     let output = args.output.context("-o OUT_DIR is required")?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
     std::fs::create_dir_all(output.join("pairs"))
         .with_context(|| format!("{}: cannot create folder", output.display()))?;
     for (a, b, out) in &r.pairs {
@@ -1009,17 +977,10 @@ fn cmd_sync(args: SyncArgs) -> Result<ExitCode> {
 fn cmd_recognize(args: RecognizeArgs) -> Result<ExitCode> {
     use viewsync_app::recognize::{evaluate, rank, synthetic, top_labels, Entry};
     let opts = args.tuning.options(args.method.as_deref())?;
-    let bar = std::io::stderr().is_terminal().then(|| indicatif::ProgressBar::new(0));
-    let quiet = |k: usize, total: usize| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(k as u64);
-        }
-    };
+    let bar = progress::Progress::new(None);
+    let quiet = |k: usize, total: usize| bar.set(k, total);
     let finish = |c: &viewsync_app::recognize::Confusion, title: &str| -> Result<()> {
-        if let Some(b) = &bar {
-            b.finish_and_clear();
-        }
+        bar.finish();
         if let Some(p) = &args.plot {
             plot::confusion(p, title, &c.labels, &c.counts)?;
             println!("wrote {}", p.display());

@@ -1,17 +1,14 @@
 //! The video commands: `track`, `render`, and the video part of `synth --video`.
+use crate::progress::Progress;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use viewsync_app::render::{render, RenderOptions, VideoInput};
-use viewsync_app::scene::{background, render_frame};
 use viewsync_app::synth::SynthCase;
-use viewsync_app::tracker::{stabilized, TrackerOptions, DEFAULT_LOST_BELOW, DEFAULT_RADIUS};
-use viewsync_app::video_eval::track_video;
-use viewsync_app::video_eval::VIDEO_FPS;
+use viewsync_app::tracker::{stabilized, track_video, TrackerOptions, DEFAULT_LOST_BELOW, DEFAULT_RADIUS};
+use viewsync_app::video_eval::write_view;
 use viewsync_io::track::{load_track, write_track, TrackOptions};
-use viewsync_io::video::VideoWriter;
 
 #[derive(Args)]
 pub struct TrackArgs {
@@ -73,13 +70,6 @@ fn parse_point(s: &str) -> Result<(String, [f64; 2])> {
     Ok((name.to_string(), [x, y]))
 }
 
-fn bar(len: Option<u64>) -> Option<indicatif::ProgressBar> {
-    std::io::stderr().is_terminal().then(|| match len {
-        Some(n) => indicatif::ProgressBar::new(n),
-        None => indicatif::ProgressBar::new_spinner(),
-    })
-}
-
 pub fn cmd_track(args: TrackArgs) -> Result<ExitCode> {
     if !args.evaluate.is_empty() {
         return evaluate(&args);
@@ -93,16 +83,10 @@ pub fn cmd_track(args: TrackArgs) -> Result<ExitCode> {
         auto_radius: args.radius.is_none(),
         lost_below: args.lost_below,
     };
-    let frames = viewsync_io::video::probe(video)?.frames;
-    let progress = bar(frames.map(|n| n as u64));
-    let tv = track_video(video, args.start, &points, &opts, &|k| {
-        if let Some(b) = &progress {
-            b.set_position(k as u64);
-        }
-    })?;
-    if let Some(b) = progress {
-        b.finish_and_clear();
-    }
+    let frames = viewsync_io::video::probe(video)?.frames.unwrap_or(0);
+    let progress = Progress::new(None);
+    let tv = track_video(video, args.start, &points, &opts, &|k| progress.set(k, frames.max(k)))?;
+    progress.finish();
     let (n, secs, lost) = (tv.frames, tv.seconds, tv.lost);
     let mut track = tv.track;
     if let Some(s) = &args.stabilize {
@@ -247,16 +231,9 @@ pub fn cmd_render(args: RenderArgs) -> Result<ExitCode> {
         output: args.output.clone(),
         strip: args.strip.clone().map(|s| (args.keyframes, s)),
     };
-    let progress = bar(None);
-    let summary = render(&opts, &|done, total| {
-        if let Some(b) = &progress {
-            b.set_length(total);
-            b.set_position(done);
-        }
-    })?;
-    if let Some(b) = progress {
-        b.finish_and_clear();
-    }
+    let progress = Progress::new(None);
+    let summary = render(&opts, &|done, total| progress.set(done as usize, total as usize))?;
+    progress.finish();
     if let Some(o) = &args.output {
         println!(
             "wrote {}: {} frames of {}×{} (reference frames {}–{})",
@@ -296,20 +273,10 @@ pub fn write_synth_videos(case: &SynthCase, dir: &Path, folders: bool) -> Result
         if folders && path.exists() {
             std::fs::remove_dir_all(&path).with_context(|| format!("{}: cannot replace", path.display()))?;
         }
-        let bg = background(&case.scene, view);
-        let frames = case.scene.clean[view].len() / case.scene.points.max(1);
-        let mut w = VideoWriter::create(&path, bg.width(), bg.height(), VIDEO_FPS)?;
-        let progress = bar(Some(frames as u64));
-        for f in 0..frames {
-            w.write(&render_frame(&case.scene, view, f, &bg)?)?;
-            if let Some(b) = &progress {
-                b.set_position(f as u64 + 1);
-            }
-        }
-        if let Some(b) = progress {
-            b.finish_and_clear();
-        }
-        out.push(w.finish()?);
+        let progress = Progress::new(None);
+        write_view(case, view, &path, &|done, total| progress.set(done, total))?;
+        progress.finish();
+        out.push(path);
     }
     Ok(out)
 }

@@ -917,13 +917,13 @@ fn split<C: LocalCost + ?Sized>(
     forward_rows(cost, weights, s, h, cols, &mut e_row, &mut c_row);
     // Backward: H over rows h+1..=e.0, from H(e) = 0; keep row h+1.
     let mut h_row = vec![inf; cols];
+    let mut new_h = vec![inf; cols];
     let mut c_next = vec![0.0; cols];
     let mut above_costs = vec![0.0; cols];
     for i in (h + 1..=e.0).rev() {
         // Costs of row i + 1 (the successors' entering costs) are in `c_next` from the last pass.
         cost.row(i, s.1, &mut above_costs);
         let mut right = inf;
-        let mut new_h = vec![inf; cols];
         for q in (0..cols).rev() {
             let v = if i == e.0 && q == cols - 1 {
                 0.0
@@ -944,7 +944,7 @@ fn split<C: LocalCost + ?Sized>(
             new_h[q] = v;
             right = v;
         }
-        h_row = new_h;
+        std::mem::swap(&mut h_row, &mut new_h);
         std::mem::swap(&mut c_next, &mut above_costs);
     }
     // Now h_row = H(h+1, ·) and c_next = c(h+1, ·).
