@@ -21,6 +21,17 @@ pub trait LocalCost: Sync {
             *v = self.cost(i, lo + k);
         }
     }
+    /// The costs along an anti-diagonal, `out[q] = cost(i0 + q, j0 − q)`, when the kernel has a
+    /// vectorised loop for them; `false` (the default, with `out` untouched) when it has not.
+    ///
+    /// Cells of one anti-diagonal do not depend on each other, so DTW can run the whole
+    /// recursion in SIMD lanes for a cost that is cheap enough for the recursion to matter
+    /// (see [`crate::dtw::dtw`]); expensive costs are better evaluated by rows, where their
+    /// per-frame precomputations apply.
+    fn antidiagonal(&self, i0: usize, j0: usize, out: &mut [f64]) -> bool {
+        let _ = (i0, j0, out);
+        false
+    }
 }
 
 impl<C: LocalCost + ?Sized> LocalCost for &C {
@@ -32,6 +43,9 @@ impl<C: LocalCost + ?Sized> LocalCost for &C {
     }
     fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
         (**self).row(i, lo, out)
+    }
+    fn antidiagonal(&self, i0: usize, j0: usize, out: &mut [f64]) -> bool {
+        (**self).antidiagonal(i0, j0, out)
     }
 }
 
@@ -101,6 +115,17 @@ impl LocalCost for CostMatrix {
     }
     fn cost(&self, i: usize, j: usize) -> f64 {
         self.data[i * self.m + j]
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        out.copy_from_slice(&self.data[i * self.m + lo..i * self.m + lo + out.len()]);
+    }
+    fn antidiagonal(&self, i0: usize, j0: usize, out: &mut [f64]) -> bool {
+        // A stride of m − 1 through the matrix: a lookup per cell, which is all a stored
+        // matrix costs, so the vectorised recursion is the gain.
+        for (q, v) in out.iter_mut().enumerate() {
+            *v = self.data[(i0 + q) * self.m + j0 - q];
+        }
+        true
     }
 }
 
@@ -243,6 +268,18 @@ pub struct Euclidean<'a> {
     b: &'a Sequence,
     /// One point per frame and no missing value anywhere: the fast path applies.
     single: bool,
+    /// For the single-point anti-diagonal loop: A's x and y, and B's in reverse order, so that
+    /// the cells `(i0 + q, j0 − q)` read both contiguously.
+    lanes: Option<Box<Lanes>>,
+}
+
+/// Coordinates split by axis (see [`Euclidean`]'s anti-diagonal loop).
+#[derive(Debug, Clone)]
+struct Lanes {
+    ax: Vec<f64>,
+    ay: Vec<f64>,
+    bx_rev: Vec<f64>,
+    by_rev: Vec<f64>,
 }
 
 impl<'a> Euclidean<'a> {
@@ -251,7 +288,20 @@ impl<'a> Euclidean<'a> {
         check_sequences(a, b)?;
         let finite = |s: &Sequence| s.coords().iter().all(|p| p[0].is_finite() && p[1].is_finite());
         let single = a.n_points() == 1 && finite(a) && finite(b);
-        Ok(Self { a, b, single })
+        let lanes = single.then(|| {
+            let axis = |s: &Sequence, k: usize| s.coords().iter().map(|p| p[k]).collect::<Vec<f64>>();
+            let reversed = |mut v: Vec<f64>| {
+                v.reverse();
+                v
+            };
+            Box::new(Lanes {
+                ax: axis(a, 0),
+                ay: axis(a, 1),
+                bx_rev: reversed(axis(b, 0)),
+                by_rev: reversed(axis(b, 1)),
+            })
+        });
+        Ok(Self { a, b, single, lanes })
     }
 }
 
@@ -283,6 +333,33 @@ impl LocalCost for Euclidean<'_> {
         let p = self.a.coords()[i];
         let bs = &self.b.coords()[lo..lo + out.len()];
         distances(p, bs, out);
+    }
+    fn antidiagonal(&self, i0: usize, j0: usize, out: &mut [f64]) -> bool {
+        let Some(l) = &self.lanes else { return false };
+        let len = out.len();
+        // Cell (i0 + q, j0 − q) reads B's frame j0 − q, reversed index m − 1 − j0 + q.
+        let t0 = l.bx_rev.len() - 1 - j0;
+        distances_lanes(
+            &l.ax[i0..i0 + len],
+            &l.ay[i0..i0 + len],
+            &l.bx_rev[t0..t0 + len],
+            &l.by_rev[t0..t0 + len],
+            out,
+        );
+        true
+    }
+}
+
+crate::simd::dispatch! {
+    /// `out[q] = ‖(ax, ay)[q] − (bx, by)[q]‖`, the same arithmetic as [`Euclidean::cost`].
+    fn distances_lanes(ax: &[f64], ay: &[f64], bx: &[f64], by: &[f64], out: &mut [f64]) => distances_lanes_body
+}
+
+#[inline(always)]
+fn distances_lanes_body(ax: &[f64], ay: &[f64], bx: &[f64], by: &[f64], out: &mut [f64]) {
+    for ((((o, &x), &y), &u), &v) in out.iter_mut().zip(ax).zip(ay).zip(bx).zip(by) {
+        let (dx, dy) = (x - u, y - v);
+        *o = (dx * dx + dy * dy).sqrt();
     }
 }
 

@@ -44,5 +44,6 @@ pub mod linear;
 pub mod pyramid;
 pub mod rank;
 pub mod seq;
+mod simd;
 
 pub use error::CoreError;

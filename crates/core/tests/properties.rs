@@ -93,6 +93,21 @@ fn to_rows(c: &CostMatrix) -> Vec<Vec<f64>> {
     (0..c.n).map(|i| c.data[i * c.m..(i + 1) * c.m].to_vec()).collect()
 }
 
+/// A cost without its anti-diagonal loop, so that DTW runs by rows.
+struct ByRows<C>(C);
+
+impl<C: LocalCost> LocalCost for ByRows<C> {
+    fn shape(&self) -> (usize, usize) {
+        self.0.shape()
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        self.0.cost(i, j)
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        self.0.row(i, lo, out)
+    }
+}
+
 fn weights() -> impl Strategy<Value = StepWeights> {
     (0.5f64..2.0, 0.5f64..2.0, 0.5f64..2.0, 0.0f64..0.5).prop_map(|(d, a, b, p)| StepWeights {
         diagonal: d,
@@ -285,6 +300,26 @@ proptest! {
             let vv = nalgebra::SVector::<f64, 9>::from_column_slice(&v);
             prop_assert!(((a * vv) - vv * l).norm() <= 1e-9 * scale);
         }
+    }
+
+    #[test]
+    fn antidiagonal_dtw_matches_rows(n in 1usize..30, m in 1usize..30, data in prop::collection::vec(0u8..4, 900), w in weights(), unit in any::<bool>(), xs in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40), ys in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40)) {
+        // Small integer costs: many ties, where the tie-breaking must agree too.
+        let c = CostMatrix { n, m, data: data[..n * m].iter().map(|&v| f64::from(v)).collect() };
+        let w = if unit { StepWeights::default() } else { w };
+        let opts = DtwOptions { window: Window::full(n, m).unwrap(), weights: w, ends: Ends::Fixed };
+        let wave = dtw(&c, &opts).unwrap();
+        prop_assert_eq!(&wave, &dtw(&ByRows(&c), &opts).unwrap());
+        prop_assert_eq!(&wave, &viewsync_core::dtw::dtw_parallel(&c, &opts).unwrap());
+        let (total, path) = dtw_reference(&to_rows(&c), w);
+        prop_assert!((wave.total - total).abs() <= 1e-9 * (1.0 + total));
+        prop_assert_eq!(&wave.path, &path);
+        // The Euclidean kernel's own anti-diagonal loop.
+        let a = Sequence::single_point(&xs.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
+        let b = Sequence::single_point(&ys.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
+        let eu = Euclidean::new(&a, &b).unwrap();
+        let opts = DtwOptions { window: Window::full(a.len(), b.len()).unwrap(), weights: w, ends: Ends::Fixed };
+        prop_assert_eq!(dtw(&eu, &opts).unwrap(), dtw(&ByRows(&eu), &opts).unwrap());
     }
 
     #[test]
