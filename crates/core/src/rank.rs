@@ -514,100 +514,171 @@ impl<'a> FastRankCost<'a> {
         })
     }
 
-    /// The smallest eigenvalue of `diag(d) + z zᵀ`, or `None` when the iteration must give up.
+    /// The smallest eigenvalue of `diag(d) + z zᵀ` for `L` vectors `z` at once (lane `l` of
+    /// `z[k]`), and whether each lane converged (`false` for dead lanes and when the iteration
+    /// must give up: the caller then solves exactly).
     ///
     /// The root lies in `(d₁, d₂)`. Which end it is nearer is told by the sign of the secular
     /// function at the midpoint; the iteration then runs in the offset from that end (`μ` from
     /// `d₁` or `ν` from `d₂`), where the multiplied-out function `x·f` is smooth and Newton with a
     /// bisection guard converges in a few steps without cancellation (the idea of LAPACK's
     /// `dlaed4`, simplified to the smallest root).
-    #[inline]
-    fn secular(&self, z: &[f64; 9]) -> Option<f64> {
+    ///
+    /// Every step is written per lane without branches, so that `L` cells fill the SIMD lanes;
+    /// a lane's arithmetic does not depend on `L`, so [`LocalCost::cost`] (`L = 1`) and the
+    /// row loop (`L = ROW_LANES`) give bit-identical costs. Lanes that finish early idle until
+    /// the slowest one is done (all take 2–4 evaluations).
+    #[inline(always)]
+    fn secular<const L: usize>(&self, z: &[[f64; L]; 9], live: [bool; L]) -> ([f64; L], [bool; L]) {
+        use std::array::from_fn;
         let d = &self.d;
-        let w: [f64; 9] = std::array::from_fn(|k| z[k] * z[k]);
-        if w[0] == 0.0 {
-            return Some(d[0]);
-        }
+        let w: [[f64; L]; 9] = from_fn(|k| from_fn(|l| z[k][l] * z[k][l]));
         let gap = d[1] - d[0];
         let (g1, g2) = (&self.g1, &self.g2);
-        // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
-        let eval = |x: f64, near_first: bool| -> (f64, f64, f64) {
-            let (mut f, mut df, mut mag) = (1.0, 0.0, 1.0);
-            for k in 0..9 {
-                let den = if near_first { g1[k] - x } else { g2[k] + x };
-                let inv = 1.0 / den;
-                f += w[k] * inv;
-                df += w[k] * inv * inv;
-                mag += (w[k] * inv).abs();
-            }
-            // d/dx (x f) = f + x·f'(λ)·dλ/dx; `x·mag` bounds the terms summed into x·f.
-            let sign = if near_first { 1.0 } else { -1.0 };
-            (x * f, f + sign * x * df, x * mag)
-        };
         let mid = 0.5 * gap;
         // x·f is known to within a few rounding errors of its terms: closer than that is a root.
         const ROUNDING: f64 = 32.0 * f64::EPSILON;
-        // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
-        // root (the sum grows with μ): when it is below the midpoint the root is nearer d₁ and
-        // no midpoint evaluation is needed.
         // Which half of (d₁, d₂) holds the root, and a first guess, from the two-pole model:
         // the far poles' terms frozen at the midpoint, c = 1 + Σ_{k≥3} z_k²/(d_k − mid), the
         // poles d₁, d₂ exact. The far terms grow with λ, so the model's root lies on the same
         // side of the midpoint as the true one and bounds it from the midpoint's side: a proven
         // half and a one-sided bracket, with no evaluation at the midpoint.
-        let c: f64 = 1.0 + (2..9).map(|k| w[k] * self.inv_mid[k]).sum::<f64>();
-        let bq = c * gap + w[0] + w[1];
-        let x_model = 2.0 * w[0] * gap / (bq + (bq * bq - 4.0 * c * w[0] * gap).max(0.0).sqrt());
-        let near_first = x_model < mid;
-        // Bracket in the offset. Near d₁, x·f rises from −z₁² to ≥ 0 on [x_model, mid] (and
-        // the fixed-point step μ₀ = z₁²/(1 + Σ z_k²/g_k) lies right of the root); near d₂ it
-        // falls from +z₂² to < 0 on [ν_model, mid].
-        let (mut lo, mut hi, mut x) = if near_first {
-            let s0: f64 = 1.0 + (1..9).map(|k| w[k] * self.inv_g1[k]).sum::<f64>();
-            let mu0 = (w[0] / s0).min(mid);
-            let lo = x_model.min(mu0);
-            (lo, mu0, lo)
-        } else {
-            let nu_model = 2.0 * w[1] * gap / (bq + (bq * bq - 4.0 * c * w[1] * gap).max(0.0).sqrt());
-            let lo = nu_model.min(mid);
-            (lo, mid, lo)
-        };
-        let mut prev_step = f64::INFINITY;
-        for _ in 0..SECULAR_MAX_ITER {
-            let (h, dh, mag) = eval(x, near_first);
-            if h.abs() <= ROUNDING * mag {
-                return Some(if near_first { d[0] + x } else { d[1] - x });
+        let mut c = [1.0; L];
+        // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
+        // root (the sum grows with μ).
+        let mut s0 = [1.0; L];
+        for k in 1..9 {
+            for l in 0..L {
+                c[l] += w[k][l] * self.inv_mid[k];
+                s0[l] += w[k][l] * self.inv_g1[k];
             }
-            let below = if near_first { h < 0.0 } else { h > 0.0 };
-            if below {
-                lo = lo.max(x);
-            } else {
-                hi = hi.min(x);
-            }
-            let mut next = x - h / dh;
-            let mut newton = true;
-            if !(next > lo && next < hi && next.is_finite()) {
-                next = 0.5 * (lo + hi);
-                newton = false;
-            }
-            let step = (next - x).abs();
-            let tol = SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE);
-            // Newton converges quadratically: the error left after a step is about K·step²
-            // with K ≈ step / previous_step², so a step that predicts an error below the
-            // tolerance ends the iteration without one more evaluation to confirm it.
-            let predicted = if newton && prev_step.is_finite() && step <= QUADRATIC_RATIO * prev_step {
-                step * step * step / (prev_step * prev_step)
-            } else {
-                f64::INFINITY
-            };
-            if step <= tol || predicted <= tol || hi - lo <= SECULAR_TOL * hi {
-                return Some(if near_first { d[0] + next } else { d[1] - next });
-            }
-            prev_step = if newton { step } else { f64::INFINITY };
-            x = next;
         }
-        None
+        let mut near = [true; L];
+        let (mut lo, mut hi, mut x) = ([0.0; L], [0.0; L], [0.0; L]);
+        let (mut done, mut res) = ([false; L], [0.0; L]);
+        for l in 0..L {
+            let bq = c[l] * gap + w[0][l] + w[1][l];
+            let model = |wk: f64| 2.0 * wk * gap / (bq + (bq * bq - 4.0 * c[l] * wk * gap).max(0.0).sqrt());
+            let x_model = model(w[0][l]);
+            // Bracket in the offset. Near d₁, x·f rises from −z₁² to ≥ 0 on [x_model, μ₀];
+            // near d₂ it falls from +z₂² to < 0 on [ν_model, mid].
+            let mu0 = (w[0][l] / s0[l]).min(mid);
+            let nu_model = model(w[1][l]).min(mid);
+            // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
+            let untouched = w[0][l] == 0.0;
+            near[l] = x_model < mid || untouched;
+            lo[l] = if near[l] { x_model.min(mu0) } else { nu_model };
+            hi[l] = if near[l] { mu0 } else { mid };
+            x[l] = lo[l];
+            done[l] = untouched || !live[l];
+        }
+        let base: [[f64; L]; 9] = from_fn(|k| from_fn(|l| if near[l] { g1[k] } else { g2[k] }));
+        let sgn: [f64; L] = from_fn(|l| if near[l] { -1.0 } else { 1.0 });
+        let mut prev_step = [f64::INFINITY; L];
+        let mut converged = done;
+        for _ in 0..SECULAR_MAX_ITER {
+            if done.iter().all(|&v| v) {
+                break;
+            }
+            // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
+            let (mut f, mut df, mut mag) = ([1.0; L], [0.0; L], [1.0; L]);
+            for k in 0..9 {
+                // `base + sgn·x` is exactly `g1 − x` or `g2 + x`.
+                let inv: [f64; L] = from_fn(|l| 1.0 / (base[k][l] + sgn[l] * x[l]));
+                let t: [f64; L] = from_fn(|l| w[k][l] * inv[l]);
+                f = from_fn(|l| f[l] + t[l]);
+                df = from_fn(|l| df[l] + t[l] * inv[l]);
+                mag = from_fn(|l| mag[l] + t[l].abs());
+            }
+            for l in 0..L {
+                // d/dx (x f) = f + x·f'(λ)·dλ/dx; `x·mag` bounds the terms summed into x·f.
+                let sign = if near[l] { 1.0 } else { -1.0 };
+                let (h, dh) = (x[l] * f[l], f[l] + sign * x[l] * df[l]);
+                let at_root = h.abs() <= ROUNDING * x[l] * mag[l];
+                let below = if near[l] { h < 0.0 } else { h > 0.0 };
+                lo[l] = if below { lo[l].max(x[l]) } else { lo[l] };
+                hi[l] = if below { hi[l] } else { hi[l].min(x[l]) };
+                let newton = x[l] - h / dh;
+                let is_newton = newton > lo[l] && newton < hi[l] && newton.is_finite();
+                let next = if is_newton { newton } else { 0.5 * (lo[l] + hi[l]) };
+                let step = (next - x[l]).abs();
+                let tol = SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE);
+                // Newton converges quadratically: the error left after a step is about
+                // K·step² with K ≈ step / previous_step², so a step that predicts an error below
+                // the tolerance ends the iteration without one more evaluation to confirm it.
+                let quadratic = is_newton && prev_step[l].is_finite() && step <= QUADRATIC_RATIO * prev_step[l];
+                let predicted = if quadratic {
+                    step * step * step / (prev_step[l] * prev_step[l])
+                } else {
+                    f64::INFINITY
+                };
+                let small = step <= tol || predicted <= tol || hi[l] - lo[l] <= SECULAR_TOL * hi[l];
+                let finish = !done[l] && (at_root || small);
+                res[l] = if finish {
+                    if at_root {
+                        x[l]
+                    } else {
+                        next
+                    }
+                } else {
+                    res[l]
+                };
+                converged[l] |= finish;
+                done[l] |= finish;
+                prev_step[l] = if is_newton { step } else { f64::INFINITY };
+                x[l] = next;
+            }
+        }
+        let lambda = from_fn(|l| if near[l] { d[0] + res[l] } else { d[1] - res[l] });
+        (lambda, from_fn(|l| converged[l] && live[l]))
     }
+
+    /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, [`ROW_LANES`] at a
+    /// time through [`FastRankCost::secular`].
+    #[inline(always)]
+    fn row_lanes(&self, i: usize, lo: usize, out: &mut [f64]) {
+        const L: usize = ROW_LANES;
+        let u = &self.u[i];
+        if self.degenerate || !u[0][0].is_finite() {
+            for (q, v) in out.iter_mut().enumerate() {
+                *v = self.exact.cost(i, lo + q);
+            }
+            return;
+        }
+        let mut chunks = out.chunks_exact_mut(L);
+        let mut j0 = lo;
+        for chunk in &mut chunks {
+            let b: [[f64; 3]; L] = std::array::from_fn(|l| self.b[j0 + l]);
+            let live = b.map(|b| b[0].is_finite() && b[1].is_finite());
+            let z: [[f64; L]; 9] = std::array::from_fn(|k| {
+                std::array::from_fn(|l| u[k][0] * b[l][0] + u[k][1] * b[l][1] + u[k][2] * b[l][2])
+            });
+            let (lambda, ok) = self.secular::<L>(&z, live);
+            for l in 0..L {
+                chunk[l] = if ok[l] {
+                    lambda[l].max(0.0).sqrt()
+                } else {
+                    self.exact.cost(i, j0 + l)
+                };
+            }
+            j0 += L;
+        }
+        for (q, v) in chunks.into_remainder().iter_mut().enumerate() {
+            *v = self.cost(i, j0 + q);
+        }
+    }
+}
+
+/// Cells [`FastRankCost`] solves at once in a row: AVX2's four `f64` lanes.
+const ROW_LANES: usize = 4;
+
+crate::simd::dispatch! {
+    fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) => fast_rank_row_body
+}
+
+#[inline(always)]
+fn fast_rank_row_body(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
+    k.row_lanes(i, lo, out)
 }
 
 impl LocalCost for FastRankCost<'_> {
@@ -620,10 +691,13 @@ impl LocalCost for FastRankCost<'_> {
         if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
             return self.exact.cost(i, j);
         }
-        let z: [f64; 9] = std::array::from_fn(|k| u[k][0] * b[0] + u[k][1] * b[1] + u[k][2] * b[2]);
-        match self.secular(&z) {
-            Some(l) => l.max(0.0).sqrt(),
-            None => self.exact.cost(i, j),
+        let z: [[f64; 1]; 9] = std::array::from_fn(|k| [u[k][0] * b[0] + u[k][1] * b[1] + u[k][2] * b[2]]);
+        match self.secular::<1>(&z, [true]) {
+            ([l], [true]) => l.max(0.0).sqrt(),
+            _ => self.exact.cost(i, j),
         }
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        fast_rank_row(self, i, lo, out)
     }
 }

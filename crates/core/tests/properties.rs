@@ -219,6 +219,23 @@ proptest! {
         // Same alignment.
         let opts = DtwOptions::full(20, 20);
         prop_assert_eq!(dtw(&fast, &opts).unwrap().path, dtw(&exact, &opts).unwrap().path);
+        // The row loop solves several cells at once in SIMD lanes: the same costs, bit for bit,
+        // also around a missing frame of B (a dead lane) and for rows not a multiple of lanes.
+        let mut coords = prob.b.coords().to_vec();
+        coords[5] = [f64::NAN, f64::NAN];
+        let b_missing = Sequence::single_point(&coords);
+        for bseq in [&prob.b, &b_missing] {
+            let fast = viewsync_core::rank::FastRankCost::new(&prob.a, bseq, &prob.anchors_a, &prob.anchors_b).unwrap();
+            for i in 0..20 {
+                for lo in [0usize, 3] {
+                    let mut row = vec![0.0; 20 - lo];
+                    fast.row(i, lo, &mut row);
+                    for (q, &v) in row.iter().enumerate() {
+                        prop_assert_eq!(v.to_bits(), fast.cost(i, lo + q).to_bits(), "row {} col {}", i, lo + q);
+                    }
+                }
+            }
+        }
     }
 
     #[test]
