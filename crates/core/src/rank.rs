@@ -405,6 +405,9 @@ pub fn affine_rank_cost_reference(rows: &[([f64; 2], [f64; 2], f64)]) -> f64 {
 const SECULAR_MAX_ITER: usize = 30;
 /// Relative change of μ below which the secular iteration stops.
 const SECULAR_TOL: f64 = 1e-11;
+/// Eigenvalue gaps and magnitudes between which [`reciprocals`]' products of four
+/// denominators cannot underflow or overflow (10⁻⁶⁰·⁴ and 10⁶⁰·⁴ are well inside f64).
+const PRODUCT_RANGE: (f64, f64) = (1e-60, 1e60);
 /// Two successive Newton steps shrinking by at least this factor show the quadratic phase, where
 /// the next error can be predicted from them.
 const QUADRATIC_RATIO: f64 = 0.01;
@@ -468,7 +471,10 @@ impl<'a> FastRankCost<'a> {
             .map(|&c| std::array::from_fn(|r| eig.eigenvectors[(r, c)]))
             .collect();
         let scale = d[8].max(f64::MIN_POSITIVE);
-        let degenerate = d[1] - d[0] <= 1e-12 * scale;
+        // A repeated smallest eigenvalue has no secular root to find; and the grouped
+        // reciprocals of the iteration need products of four denominators (each within
+        // [gap/2, d₉]) to stay far inside f64's range.
+        let degenerate = d[1] - d[0] <= 1e-12 * scale || d[1] - d[0] < PRODUCT_RANGE.0 || d[8] > PRODUCT_RANGE.1;
         let u: Vec<[[f64; 3]; 9]> = a
             .coords()
             .iter()
@@ -543,16 +549,12 @@ impl<'a> FastRankCost<'a> {
         // poles d₁, d₂ exact. The far terms grow with λ, so the model's root lies on the same
         // side of the midpoint as the true one and bounds it from the midpoint's side: a proven
         // half and a one-sided bracket, with no evaluation at the midpoint.
-        let mut c = [1.0; L];
+        let c: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid[k + 1])));
+        let c: [f64; L] = c.map(|v| 1.0 + v);
         // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
         // root (the sum grows with μ).
-        let mut s0 = [1.0; L];
-        for k in 1..9 {
-            for l in 0..L {
-                c[l] += w[k][l] * self.inv_mid[k];
-                s0[l] += w[k][l] * self.inv_g1[k];
-            }
-        }
+        let s0: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_g1[k + 1])));
+        let s0: [f64; L] = s0.map(|v| 1.0 + v);
         let mut near = [true; L];
         let (mut lo, mut hi, mut x) = ([0.0; L], [0.0; L], [0.0; L]);
         let (mut done, mut res) = ([false; L], [0.0; L]);
@@ -563,7 +565,17 @@ impl<'a> FastRankCost<'a> {
             // Bracket in the offset. Near d₁, x·f rises from −z₁² to ≥ 0 on [x_model, μ₀];
             // near d₂ it falls from +z₂² to < 0 on [ν_model, mid].
             let mu0 = (w[0][l] / s0[l]).min(mid);
-            let nu_model = model(w[1][l]).min(mid);
+            // The same model root measured from d₂: ν solves c·ν² + (z₁² + z₂² − c·gap)·ν −
+            // z₂²·gap = 0 (not the mirror image of x's equation: the pole terms' signs differ),
+            // in the form without cancellation for either sign of the middle coefficient.
+            let bn = w[0][l] + w[1][l] - c[l] * gap;
+            let dn = (bn * bn + 4.0 * c[l] * w[1][l] * gap).sqrt();
+            let nu_model = if bn >= 0.0 {
+                2.0 * w[1][l] * gap / (bn + dn)
+            } else {
+                (dn - bn) / (2.0 * c[l])
+            };
+            let nu_model = nu_model.min(mid);
             // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
             let untouched = w[0][l] == 0.0;
             near[l] = x_model < mid || untouched;
@@ -572,30 +584,51 @@ impl<'a> FastRankCost<'a> {
             x[l] = lo[l];
             done[l] = untouched || !live[l];
         }
-        let base: [[f64; L]; 9] = from_fn(|k| from_fn(|l| if near[l] { g1[k] } else { g2[k] }));
+        // The pole the iteration runs from (d₁ near d₁, d₂ near d₂) is multiplied out:
+        // x·z_p²/(∓x) = ∓z_p² exactly. The eight other terms are the far end of (d₁, d₂) and
+        // the seven far poles, with denominators `base + sgn·x` (exactly `g1 − x` or `g2 + x`).
         let sgn: [f64; L] = from_fn(|l| if near[l] { -1.0 } else { 1.0 });
-        let mut prev_step = [f64::INFINITY; L];
+        let base: [[f64; L]; 8] = from_fn(|k| {
+            from_fn(|l| match (k, near[l]) {
+                (0, true) => g1[1],
+                (0, false) => g2[0],
+                (k, true) => g1[k + 1],
+                (k, false) => g2[k + 1],
+            })
+        });
+        let wt: [[f64; L]; 8] = from_fn(|k| {
+            from_fn(|l| match (k, near[l]) {
+                (0, true) => w[1][l],
+                (0, false) => w[0][l],
+                (k, _) => w[k + 1][l],
+            })
+        });
+        let pole: [f64; L] = from_fn(|l| if near[l] { -w[0][l] } else { w[1][l] });
+        let mut prev_step = [0.0; L];
         let mut converged = done;
         for _ in 0..SECULAR_MAX_ITER {
             if done.iter().all(|&v| v) {
                 break;
             }
             // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
-            let (mut f, mut df, mut mag) = ([1.0; L], [0.0; L], [1.0; L]);
-            for k in 0..9 {
-                // `base + sgn·x` is exactly `g1 − x` or `g2 + x`.
-                let inv: [f64; L] = from_fn(|l| 1.0 / (base[k][l] + sgn[l] * x[l]));
-                let t: [f64; L] = from_fn(|l| w[k][l] * inv[l]);
-                f = from_fn(|l| f[l] + t[l]);
-                df = from_fn(|l| df[l] + t[l] * inv[l]);
-                mag = from_fn(|l| mag[l] + t[l].abs());
-            }
+            let den: [[f64; L]; 8] = from_fn(|k| from_fn(|l| base[k][l] + sgn[l] * x[l]));
+            let inv = reciprocals(&den);
+            let t: [[f64; L]; 8] = from_fn(|k| from_fn(|l| wt[k][l] * inv[k][l]));
+            let s = tree_sum(&t);
+            let s2: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l] * inv[k][l])));
+            let mag = tree_sum(&t.map(|tk| tk.map(f64::abs)));
             for l in 0..L {
-                // d/dx (x f) = f + x·f'(λ)·dλ/dx; `x·mag` bounds the terms summed into x·f.
-                let sign = if near[l] { 1.0 } else { -1.0 };
-                let (h, dh) = (x[l] * f[l], f[l] + sign * x[l] * df[l]);
-                let at_root = h.abs() <= ROUNDING * x[l] * mag[l];
-                let below = if near[l] { h < 0.0 } else { h > 0.0 };
+                // h = x·f, and d/dx (x f) = f + x·f'(λ)·dλ/dx with the pole's terms cancelled;
+                // `x·(1 + mag) + z_p²` bounds the terms summed into h.
+                let sign = -sgn[l];
+                let f = 1.0 + s[l];
+                let (h, dh) = (x[l] * f + pole[l], f + sign * x[l] * s2[l]);
+                let at_root = h.abs() <= ROUNDING * (x[l] * (1.0 + mag[l]) + pole[l].abs());
+                // A denominator of exactly 0 (a repeated far eigenvalue at the root) leaves
+                // no sign to bisect on: the lane gives up and is solved exactly.
+                let lost = !(h.is_finite() && dh.is_finite());
+                // Left of the root in the offset: h < 0 near d₁, h > 0 near d₂.
+                let below = sgn[l] * h > 0.0;
                 lo[l] = if below { lo[l].max(x[l]) } else { lo[l] };
                 hi[l] = if below { hi[l] } else { hi[l].min(x[l]) };
                 let newton = x[l] - h / dh;
@@ -606,14 +639,12 @@ impl<'a> FastRankCost<'a> {
                 // Newton converges quadratically: the error left after a step is about
                 // K·step² with K ≈ step / previous_step², so a step that predicts an error below
                 // the tolerance ends the iteration without one more evaluation to confirm it.
-                let quadratic = is_newton && prev_step[l].is_finite() && step <= QUADRATIC_RATIO * prev_step[l];
-                let predicted = if quadratic {
-                    step * step * step / (prev_step[l] * prev_step[l])
-                } else {
-                    f64::INFINITY
-                };
-                let small = step <= tol || predicted <= tol || hi[l] - lo[l] <= SECULAR_TOL * hi[l];
-                let finish = !done[l] && (at_root || small);
+                // (prev_step = 0 after anything but a Newton step.)
+                let quadratic = is_newton && step <= QUADRATIC_RATIO * prev_step[l];
+                // step³ / prev² ≤ tol, without a division.
+                let predicted = quadratic && step * step * step <= tol * (prev_step[l] * prev_step[l]);
+                let small = step <= tol || predicted || hi[l] - lo[l] <= SECULAR_TOL * hi[l];
+                let finish = !done[l] && !lost && (at_root || small);
                 res[l] = if finish {
                     if at_root {
                         x[l]
@@ -624,8 +655,8 @@ impl<'a> FastRankCost<'a> {
                     res[l]
                 };
                 converged[l] |= finish;
-                done[l] |= finish;
-                prev_step[l] = if is_newton { step } else { f64::INFINITY };
+                done[l] |= finish || lost;
+                prev_step[l] = if is_newton { step } else { 0.0 };
                 x[l] = next;
             }
         }
@@ -636,8 +667,7 @@ impl<'a> FastRankCost<'a> {
     /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, [`ROW_LANES`] at a
     /// time through [`FastRankCost::secular`].
     #[inline(always)]
-    fn row_lanes(&self, i: usize, lo: usize, out: &mut [f64]) {
-        const L: usize = ROW_LANES;
+    fn row_lanes<const L: usize>(&self, i: usize, lo: usize, out: &mut [f64]) {
         let u = &self.u[i];
         if self.degenerate || !u[0][0].is_finite() {
             for (q, v) in out.iter_mut().enumerate() {
@@ -669,16 +699,48 @@ impl<'a> FastRankCost<'a> {
     }
 }
 
+/// `1/den` for eight denominators per lane with two divisions: in each group of four,
+/// `1/d₁ = d₂d₃d₄ · 1/(d₁d₂d₃d₄)`. Divisions are the secular iteration's bottleneck (the
+/// divider takes 8 cycles for four lanes, a multiplication half a cycle), and each reciprocal is
+/// still within a few rounding errors. The products stay in range because every denominator is
+/// at least half the gap `d₂ − d₁` and at most `d₉` ([`FastRankCost::new`] checks both).
+#[inline(always)]
+fn reciprocals<const L: usize>(den: &[[f64; L]; 8]) -> [[f64; L]; 8] {
+    let mut out = [[0.0; L]; 8];
+    for g in [0, 4] {
+        let [a, b, c, d] = [den[g], den[g + 1], den[g + 2], den[g + 3]];
+        for l in 0..L {
+            let (ab, cd) = (a[l] * b[l], c[l] * d[l]);
+            let r = 1.0 / (ab * cd);
+            let (rab, rcd) = (ab * r, cd * r);
+            out[g][l] = b[l] * rcd;
+            out[g + 1][l] = a[l] * rcd;
+            out[g + 2][l] = d[l] * rab;
+            out[g + 3][l] = c[l] * rab;
+        }
+    }
+    out
+}
+
+/// `Σ_k v[k]` per lane, pairwise: three dependent additions instead of seven, which matters
+/// because the secular iteration is a chain of dependent steps.
+#[inline(always)]
+fn tree_sum<const L: usize>(v: &[[f64; L]; 8]) -> [f64; L] {
+    std::array::from_fn(|l| ((v[0][l] + v[1][l]) + (v[2][l] + v[3][l])) + ((v[4][l] + v[5][l]) + (v[6][l] + v[7][l])))
+}
+
 /// Cells [`FastRankCost`] solves at once in a row: AVX2's four `f64` lanes.
 const ROW_LANES: usize = 4;
 
 crate::simd::dispatch! {
+    // Eight lanes (two AVX2 registers, or AVX-512) measured slower: the slowest of more lanes
+    // sets the iteration count, and the registers spill.
     fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) => fast_rank_row_body
 }
 
 #[inline(always)]
 fn fast_rank_row_body(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
-    k.row_lanes(i, lo, out)
+    k.row_lanes::<ROW_LANES>(i, lo, out)
 }
 
 impl LocalCost for FastRankCost<'_> {
