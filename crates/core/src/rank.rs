@@ -440,12 +440,13 @@ pub struct FastRankCost<'a> {
     u: Vec<[[f64; 3]; 9]>,
     b: Vec<[f64; 3]>,
     degenerate: bool,
-    /// Pole offsets from d₁ and from d₂, and 1/(d_k − d₁) (0 for k = 0): fixed per problem.
+    /// Pole offsets from d₁ and from d₂: fixed per problem.
     g1: [f64; 9],
     g2: [f64; 9],
-    inv_g1: [f64; 9],
     /// 1/(d_k − (d₁ + d₂)/2) for k ≥ 3 (0 otherwise): the far poles seen from the midpoint.
     inv_mid: [f64; 9],
+    /// `inv_mid²`: the far poles' slope at the midpoint.
+    inv_mid2: [f64; 9],
 }
 
 impl<'a> FastRankCost<'a> {
@@ -498,7 +499,6 @@ impl<'a> FastRankCost<'a> {
             .collect();
         let g1: [f64; 9] = std::array::from_fn(|k| d[k] - d[0]);
         let g2: [f64; 9] = std::array::from_fn(|k| d[k] - d[1]);
-        let inv_g1: [f64; 9] = std::array::from_fn(|k| if k == 0 || g1[k] <= 0.0 { 0.0 } else { 1.0 / g1[k] });
         let half = 0.5 * g1[1];
         let inv_mid: [f64; 9] = std::array::from_fn(|k| {
             if k < 2 || g1[k] - half <= 0.0 {
@@ -515,8 +515,8 @@ impl<'a> FastRankCost<'a> {
             degenerate,
             g1,
             g2,
-            inv_g1,
             inv_mid,
+            inv_mid2: inv_mid.map(|v| v * v),
         })
     }
 
@@ -551,37 +551,39 @@ impl<'a> FastRankCost<'a> {
         // half and a one-sided bracket, with no evaluation at the midpoint.
         let c: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid[k + 1])));
         let c: [f64; L] = c.map(|v| 1.0 + v);
-        // The first fixed-point step from d₁, μ₀ = z₁² / (1 + Σ z_k²/g_k), lies right of the
-        // root (the sum grows with μ).
-        let s0: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_g1[k + 1])));
-        let s0: [f64; L] = s0.map(|v| 1.0 + v);
+        let slope: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid2[k + 1])));
         let mut near = [true; L];
-        let (mut lo, mut hi, mut x) = ([0.0; L], [0.0; L], [0.0; L]);
+        let (mut lo, mut hi, mut x): ([f64; L], [f64; L], [f64; L]) = ([0.0; L], [0.0; L], [0.0; L]);
         let (mut done, mut res) = ([false; L], [0.0; L]);
         for l in 0..L {
-            let bq = c[l] * gap + w[0][l] + w[1][l];
-            let model = |wk: f64| 2.0 * wk * gap / (bq + (bq * bq - 4.0 * c[l] * wk * gap).max(0.0).sqrt());
-            let x_model = model(w[0][l]);
-            // Bracket in the offset. Near d₁, x·f rises from −z₁² to ≥ 0 on [x_model, μ₀];
-            // near d₂ it falls from +z₂² to < 0 on [ν_model, mid].
-            let mu0 = (w[0][l] / s0[l]).min(mid);
-            // The same model root measured from d₂: ν solves c·ν² + (z₁² + z₂² − c·gap)·ν −
-            // z₂²·gap = 0 (not the mirror image of x's equation: the pole terms' signs differ),
-            // in the form without cancellation for either sign of the middle coefficient.
-            let bn = w[0][l] + w[1][l] - c[l] * gap;
-            let dn = (bn * bn + 4.0 * c[l] * w[1][l] * gap).sqrt();
-            let nu_model = if bn >= 0.0 {
-                2.0 * w[1][l] * gap / (bn + dn)
-            } else {
-                (dn - bn) / (2.0 * c[l])
-            };
-            let nu_model = nu_model.min(mid);
+            // The model c − z₁²/x + z₂²/(gap − x) = 0 in the offset x from d₁ is
+            // c·x² − (c·gap + z₁² + z₂²)·x + z₁²·gap = 0; measured from d₂ it is
+            // c·ν² + (z₁² + z₂² − c·gap)·ν − z₂²·gap = 0 (not the mirror image: the pole terms'
+            // signs differ). Both have the same discriminant, so one square root serves, and
+            // the sign of the model at the midpoint, gap·((z₁² − z₂²)/2 − c·gap/4), tells the
+            // half without solving.
+            let (w0, w1, c) = (w[0][l], w[1][l], c[l]);
             // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
-            let untouched = w[0][l] == 0.0;
-            near[l] = x_model < mid || untouched;
-            lo[l] = if near[l] { x_model.min(mu0) } else { nu_model };
-            hi[l] = if near[l] { mu0 } else { mid };
-            x[l] = lo[l];
+            let untouched = w0 == 0.0;
+            near[l] = 2.0 * (w0 - w1) < c * gap || untouched;
+            lo[l] = 0.0;
+            hi[l] = mid;
+            // The start: the same model with the far poles' slope at the midpoint folded into
+            // the other end's weight (the fixed-weight model, taken at the midpoint, where it
+            // costs no division per pole), several times closer to the root than with the far
+            // poles frozen. In the offset y from the nearer end it is a·y² + b·y + c₀ = 0 with
+            // the root in (0, gap).
+            let sg = if near[l] { -1.0 } else { 1.0 };
+            let a = c + sg * mid * slope[l];
+            let (wp, wo) = if near[l] { (w0, w1) } else { (w1, w0) };
+            let b = sg * (wp + wo + mid * mid * slope[l]) - a * gap;
+            let c0 = -sg * wp * gap;
+            let q = -0.5 * (b + (b * b - 4.0 * a * c0).max(0.0).sqrt().copysign(b));
+            // Near d₁ the smaller positive root is c₀/q; near d₂ the positive one is c₀/q or,
+            // when b < 0, q/a (the forms without cancellation).
+            let (num, den) = if sg > 0.0 && b < 0.0 { (q, a) } else { (c0, q) };
+            let start = num / den;
+            x[l] = if start > 0.0 && start < mid { start } else { 0.5 * mid };
             done[l] = untouched || !live[l];
         }
         // The pole the iteration runs from (d₁ near d₁, d₂ near d₂) is multiplied out:
