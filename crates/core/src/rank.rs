@@ -550,7 +550,7 @@ impl<'a> FastRankCost<'a> {
         // side of the midpoint as the true one and bounds it from the midpoint's side: a proven
         // half and a one-sided bracket, with no evaluation at the midpoint.
         let c: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid[k + 1])));
-        let c: [f64; L] = c.map(|v| 1.0 + v);
+        let c: [f64; L] = from_fn(|l| 1.0 + c[l]);
         let slope: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid2[k + 1])));
         let mut near = [true; L];
         let (mut lo, mut hi, mut x): ([f64; L], [f64; L], [f64; L]) = ([0.0; L], [0.0; L], [0.0; L]);
@@ -618,7 +618,7 @@ impl<'a> FastRankCost<'a> {
             let t: [[f64; L]; 8] = from_fn(|k| from_fn(|l| wt[k][l] * inv[k][l]));
             let s = tree_sum(&t);
             let s2: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l] * inv[k][l])));
-            let mag = tree_sum(&t.map(|tk| tk.map(f64::abs)));
+            let mag: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l].abs())));
             for l in 0..L {
                 // h = x·f, and d/dx (x f) = f + x·f'(λ)·dλ/dx with the pole's terms cancelled;
                 // `x·(1 + mag) + z_p²` bounds the terms summed into h.
@@ -681,7 +681,7 @@ impl<'a> FastRankCost<'a> {
         let mut j0 = lo;
         for chunk in &mut chunks {
             let b: [[f64; 3]; L] = std::array::from_fn(|l| self.b[j0 + l]);
-            let live = b.map(|b| b[0].is_finite() && b[1].is_finite());
+            let live: [bool; L] = std::array::from_fn(|l| b[l][0].is_finite() && b[l][1].is_finite());
             let z: [[f64; L]; 9] = std::array::from_fn(|k| {
                 std::array::from_fn(|l| u[k][0] * b[l][0] + u[k][1] * b[l][1] + u[k][2] * b[l][2])
             });
