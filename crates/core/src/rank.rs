@@ -618,7 +618,9 @@ impl<'a> FastRankCost<'a> {
             let t: [[f64; L]; 8] = from_fn(|k| from_fn(|l| wt[k][l] * inv[k][l]));
             let s = tree_sum(&t);
             let s2: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l] * inv[k][l])));
-            let mag: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l].abs())));
+            // Σ|t_k|: every term but the other end's is positive (its denominator is negative
+            // only near d₂).
+            let mag: [f64; L] = from_fn(|l| s[l] - 2.0 * t[0][l].min(0.0));
             for l in 0..L {
                 // h = x·f, and d/dx (x f) = f + x·f'(λ)·dλ/dx with the pole's terms cancelled;
                 // `x·(1 + mag) + z_p²` bounds the terms summed into h.
@@ -637,7 +639,10 @@ impl<'a> FastRankCost<'a> {
                 let is_newton = newton > lo[l] && newton < hi[l] && newton.is_finite();
                 let next = if is_newton { newton } else { 0.5 * (lo[l] + hi[l]) };
                 let step = (next - x[l]).abs();
-                let tol = SECULAR_TOL * next.abs().max(f64::MIN_POSITIVE);
+                // The cost is √λ, so the tolerance is relative to λ = d₁ + x or d₂ − x (near d₂
+                // the offset is a small part of λ and needs fewer digits of its own).
+                let lambda = if sgn[l] < 0.0 { d[0] + next } else { d[1] - next };
+                let tol = SECULAR_TOL * lambda.max(next).max(f64::MIN_POSITIVE);
                 // Newton converges quadratically: the error left after a step is about
                 // K·step² with K ≈ step / previous_step², so a step that predicts an error below
                 // the tolerance ends the iteration without one more evaluation to confirm it.
