@@ -423,9 +423,10 @@ const QUADRATIC_RATIO: f64 = 0.01;
 /// h(μ) = μ · (1 + Σ_{k≥2} z_k² / (d_k − d₁ − μ)) − z₁² = 0 .
 /// ```
 ///
-/// `h` is increasing and convex there, so Newton from the right of the root (the first
-/// fixed-point step) converges monotonically, in 2–4 steps; iterates are kept inside the interval
-/// by bisection. `z` is separable:
+/// The iteration ([`FastRankCost::secular`]) runs from whichever end of `(d₁, d₂)` is nearer
+/// the root, starts from a two-pole model with the far poles folded in at the midpoint, and
+/// takes safeguarded Newton steps on the pole-free form of `h`: 2 evaluations in ~90 % of cells,
+/// 3 in most others. Rows are solved four cells at a time in SIMD lanes. `z` is separable:
 /// `z_k = ãᵀ W_k b̃` with `W_k` the k-th eigenvector reshaped to 3×3, so `u_k = W_kᵀ ã` is computed
 /// once per frame of A and a cell costs 27 multiplications plus the iteration.
 ///
@@ -524,16 +525,17 @@ impl<'a> FastRankCost<'a> {
     /// `z[k]`), and whether each lane converged (`false` for dead lanes and when the iteration
     /// must give up: the caller then solves exactly).
     ///
-    /// The root lies in `(d₁, d₂)`. Which end it is nearer is told by the sign of the secular
-    /// function at the midpoint; the iteration then runs in the offset from that end (`μ` from
+    /// The root lies in `(d₁, d₂)`. Which end it is nearer is told by the sign of a two-pole
+    /// model at the midpoint; the iteration then runs in the offset from that end (`μ` from
     /// `d₁` or `ν` from `d₂`), where the multiplied-out function `x·f` is smooth and Newton with a
     /// bisection guard converges in a few steps without cancellation (the idea of LAPACK's
-    /// `dlaed4`, simplified to the smallest root).
+    /// `dlaed4`, simplified to the smallest root). Each evaluation costs three divisions for
+    /// the nine poles (see [`reciprocals`]): the divider, not the multipliers, sets the pace.
     ///
     /// Every step is written per lane without branches, so that `L` cells fill the SIMD lanes;
     /// a lane's arithmetic does not depend on `L`, so [`LocalCost::cost`] (`L = 1`) and the
     /// row loop (`L = ROW_LANES`) give bit-identical costs. Lanes that finish early idle until
-    /// the slowest one is done (all take 2–4 evaluations).
+    /// the slowest one is done (nearly all take 2 or 3 evaluations).
     #[inline(always)]
     fn secular<const L: usize>(&self, z: &[[f64; L]; 9], live: [bool; L]) -> ([f64; L], [bool; L]) {
         use std::array::from_fn;
@@ -544,11 +546,10 @@ impl<'a> FastRankCost<'a> {
         let mid = 0.5 * gap;
         // x·f is known to within a few rounding errors of its terms: closer than that is a root.
         const ROUNDING: f64 = 32.0 * f64::EPSILON;
-        // Which half of (d₁, d₂) holds the root, and a first guess, from the two-pole model:
-        // the far poles' terms frozen at the midpoint, c = 1 + Σ_{k≥3} z_k²/(d_k − mid), the
-        // poles d₁, d₂ exact. The far terms grow with λ, so the model's root lies on the same
-        // side of the midpoint as the true one and bounds it from the midpoint's side: a proven
-        // half and a one-sided bracket, with no evaluation at the midpoint.
+        // Which half of (d₁, d₂) holds the root, from the two-pole model: the far poles' terms
+        // frozen at the midpoint, c = 1 + Σ_{k≥3} z_k²/(d_k − mid), the poles d₁, d₂ exact. The
+        // far terms grow with λ, so the model's root lies on the same side of the midpoint as
+        // the true one: a proven half, with no evaluation at the midpoint.
         let c: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid[k + 1])));
         let c: [f64; L] = from_fn(|l| 1.0 + c[l]);
         let slope: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid2[k + 1])));
@@ -556,23 +557,22 @@ impl<'a> FastRankCost<'a> {
         let (mut lo, mut hi, mut x): ([f64; L], [f64; L], [f64; L]) = ([0.0; L], [0.0; L], [0.0; L]);
         let (mut done, mut res) = ([false; L], [0.0; L]);
         for l in 0..L {
-            // The model c − z₁²/x + z₂²/(gap − x) = 0 in the offset x from d₁ is
-            // c·x² − (c·gap + z₁² + z₂²)·x + z₁²·gap = 0; measured from d₂ it is
-            // c·ν² + (z₁² + z₂² − c·gap)·ν − z₂²·gap = 0 (not the mirror image: the pole terms'
-            // signs differ). Both have the same discriminant, so one square root serves, and
-            // the sign of the model at the midpoint, gap·((z₁² − z₂²)/2 − c·gap/4), tells the
-            // half without solving.
+            // The model c − z₁²/x + z₂²/(gap − x) = 0, in the offset x from d₁
+            // c·x² − (c·gap + z₁² + z₂²)·x + z₁²·gap = 0, is negative at the midpoint, i.e. its
+            // root lies below it, exactly when (z₁² − z₂²)/2 < c·gap/4: the half, unsolved.
             let (w0, w1, c) = (w[0][l], w[1][l], c[l]);
             // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
             let untouched = w0 == 0.0;
             near[l] = 2.0 * (w0 - w1) < c * gap || untouched;
+            // The bracket in the offset: the half.
             lo[l] = 0.0;
             hi[l] = mid;
             // The start: the same model with the far poles' slope at the midpoint folded into
             // the other end's weight (the fixed-weight model, taken at the midpoint, where it
             // costs no division per pole), several times closer to the root than with the far
             // poles frozen. In the offset y from the nearer end it is a·y² + b·y + c₀ = 0 with
-            // the root in (0, gap).
+            // the root in (0, gap) (measured from d₂ the equation is not the mirror image of the
+            // one from d₁: the pole terms' signs differ).
             let sg = if near[l] { -1.0 } else { 1.0 };
             let a = c + sg * mid * slope[l];
             let (wp, wo) = if near[l] { (w0, w1) } else { (w1, w0) };
