@@ -44,10 +44,33 @@ fn rank_kernel(c: &mut Criterion) {
     g.bench_function("fast_secular", |bch| {
         bch.iter(|| black_box(fast.cost(black_box(10), black_box(20))))
     });
+    // A row: the four-lane SIMD path (per cell: divide by 64).
+    let mut row = vec![0.0; 64];
+    g.bench_function("fast_secular_row64", |bch| {
+        bch.iter(|| {
+            fast.row(black_box(10), 0, &mut row);
+            black_box(row[63])
+        })
+    });
     g.bench_function("reference_svd", |bch| {
         bch.iter(|| black_box(rank_cost_reference(&pairs, &[(a.frame(10)[0], b.frame(20)[0], 1.0)])))
     });
     g.finish();
+}
+
+/// A cost without its anti-diagonal loop, so that DTW runs by rows.
+struct ByRows<C>(C);
+
+impl<C: LocalCost> LocalCost for ByRows<C> {
+    fn shape(&self) -> (usize, usize) {
+        self.0.shape()
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        self.0.cost(i, j)
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        self.0.row(i, lo, out)
+    }
 }
 
 fn dtw_sizes(c: &mut Criterion) {
@@ -60,6 +83,10 @@ fn dtw_sizes(c: &mut Criterion) {
         let m = b.len();
         g.bench_with_input(BenchmarkId::new("windowed_full", n), &n, |bch, _| {
             bch.iter(|| black_box(dtw(&cost, &DtwOptions::full(n, m)).unwrap().total))
+        });
+        // The same recursion by rows (the cost's anti-diagonal loop hidden).
+        g.bench_with_input(BenchmarkId::new("full_by_rows", n), &n, |bch, _| {
+            bch.iter(|| black_box(dtw(&ByRows(&cost), &DtwOptions::full(n, m)).unwrap().total))
         });
         g.bench_with_input(BenchmarkId::new("band_10pct", n), &n, |bch, _| {
             let opts = DtwOptions {
