@@ -423,7 +423,7 @@ const QUADRATIC_RATIO: f64 = 0.01;
 /// h(μ) = μ · (1 + Σ_{k≥2} z_k² / (d_k − d₁ − μ)) − z₁² = 0 .
 /// ```
 ///
-/// The iteration ([`FastRankCost::secular`]) runs from whichever end of `(d₁, d₂)` is nearer
+/// The iteration runs from whichever end of `(d₁, d₂)` is nearer
 /// the root, starts from a two-pole model with the far poles folded in at the midpoint, and
 /// takes safeguarded Newton steps on the pole-free form of `h`: 2 evaluations in ~90 % of cells,
 /// 3 in most others. Rows are solved four cells at a time in SIMD lanes. `z` is separable:
