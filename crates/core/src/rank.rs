@@ -537,7 +537,7 @@ impl<'a> FastRankCost<'a> {
     /// row loop (`L = ROW_LANES`) give bit-identical costs. Lanes that finish early idle until
     /// the slowest one is done (nearly all take 2 or 3 evaluations).
     #[inline(always)]
-    fn secular<const L: usize>(&self, z: &[[f64; L]; 9], live: [bool; L]) -> ([f64; L], [bool; L]) {
+    fn secular<const L: usize, const F: bool>(&self, z: &[[f64; L]; 9], live: [bool; L]) -> ([f64; L], [bool; L]) {
         use std::array::from_fn;
         let d = &self.d;
         let w: [[f64; L]; 9] = from_fn(|k| from_fn(|l| z[k][l] * z[k][l]));
@@ -613,7 +613,7 @@ impl<'a> FastRankCost<'a> {
                 break;
             }
             // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
-            let den: [[f64; L]; 8] = from_fn(|k| from_fn(|l| base[k][l] + sgn[l] * x[l]));
+            let den: [[f64; L]; 8] = from_fn(|k| from_fn(|l| fmadd::<F>(sgn[l], x[l], base[k][l])));
             let inv = reciprocals(&den);
             let t: [[f64; L]; 8] = from_fn(|k| from_fn(|l| wt[k][l] * inv[k][l]));
             let s = tree_sum(&t);
@@ -626,7 +626,7 @@ impl<'a> FastRankCost<'a> {
                 // `x·(1 + mag) + z_p²` bounds the terms summed into h.
                 let sign = -sgn[l];
                 let f = 1.0 + s[l];
-                let (h, dh) = (x[l] * f + pole[l], f + sign * x[l] * s2[l]);
+                let (h, dh) = (fmadd::<F>(x[l], f, pole[l]), fmadd::<F>(sign * x[l], s2[l], f));
                 let at_root = h.abs() <= ROUNDING * (x[l] * (1.0 + mag[l]) + pole[l].abs());
                 // A denominator of exactly 0 (a repeated far eigenvalue at the root) leaves
                 // no sign to bisect on: the lane gives up and is solved exactly.
@@ -671,10 +671,25 @@ impl<'a> FastRankCost<'a> {
         (lambda, from_fn(|l| converged[l] && live[l]))
     }
 
+    /// One cell through the lanes' arithmetic (`L = 1`).
+    #[inline(always)]
+    fn cell<const F: bool>(&self, i: usize, j: usize) -> f64 {
+        let (u, b) = (&self.u[i], &self.b[j]);
+        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
+            return self.exact.cost(i, j);
+        }
+        let z: [[f64; 1]; 9] =
+            std::array::from_fn(|k| [fmadd::<F>(u[k][2], b[2], fmadd::<F>(u[k][1], b[1], u[k][0] * b[0]))]);
+        match self.secular::<1, F>(&z, [true]) {
+            ([l], [true]) => l.max(0.0).sqrt(),
+            _ => self.exact.cost(i, j),
+        }
+    }
+
     /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, [`ROW_LANES`] at a
     /// time through [`FastRankCost::secular`].
     #[inline(always)]
-    fn row_lanes<const L: usize>(&self, i: usize, lo: usize, out: &mut [f64]) {
+    fn row_lanes<const L: usize, const F: bool>(&self, i: usize, lo: usize, out: &mut [f64]) {
         let u = &self.u[i];
         if self.degenerate || !u[0][0].is_finite() {
             for (q, v) in out.iter_mut().enumerate() {
@@ -688,9 +703,9 @@ impl<'a> FastRankCost<'a> {
             let b: [[f64; 3]; L] = std::array::from_fn(|l| self.b[j0 + l]);
             let live: [bool; L] = std::array::from_fn(|l| b[l][0].is_finite() && b[l][1].is_finite());
             let z: [[f64; L]; 9] = std::array::from_fn(|k| {
-                std::array::from_fn(|l| u[k][0] * b[l][0] + u[k][1] * b[l][1] + u[k][2] * b[l][2])
+                std::array::from_fn(|l| fmadd::<F>(u[k][2], b[l][2], fmadd::<F>(u[k][1], b[l][1], u[k][0] * b[l][0])))
             });
-            let (lambda, ok) = self.secular::<L>(&z, live);
+            let (lambda, ok) = self.secular::<L, F>(&z, live);
             for l in 0..L {
                 chunk[l] = if ok[l] {
                     lambda[l].max(0.0).sqrt()
@@ -701,7 +716,7 @@ impl<'a> FastRankCost<'a> {
             j0 += L;
         }
         for (q, v) in chunks.into_remainder().iter_mut().enumerate() {
-            *v = self.cost(i, j0 + q);
+            *v = self.cell::<F>(i, j0 + q);
         }
     }
 }
@@ -739,32 +754,56 @@ fn tree_sum<const L: usize>(v: &[[f64; L]; 8]) -> [f64; L] {
 /// Cells [`FastRankCost`] solves at once in a row: AVX2's four `f64` lanes.
 const ROW_LANES: usize = 4;
 
-crate::simd::dispatch! {
-    // Eight lanes (two AVX2 registers, or AVX-512) measured slower: the slowest of more lanes
-    // sets the iteration count, and the registers spill.
-    fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) => fast_rank_row_body
+/// `a·b + c`, fused (one rounding, one instruction) when `F`: the secular iteration is a chain
+/// of dependent steps, and fusing shortens it. Both the row loop and the single-cell path take
+/// the same `F` on a given processor, so they stay bit-identical.
+#[inline(always)]
+fn fmadd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
 }
 
-#[inline(always)]
-fn fast_rank_row_body(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
-    k.row_lanes::<ROW_LANES>(i, lo, out)
+// Eight lanes (two AVX2 registers, or AVX-512) measured slower than four: the slowest of more
+// lanes sets the iteration count, and the registers spill.
+fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn wide(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
+            k.row_lanes::<ROW_LANES, true>(i, lo, out)
+        }
+        if crate::simd::avx2_fma() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { wide(k, i, lo, out) };
+        }
+    }
+    k.row_lanes::<ROW_LANES, false>(i, lo, out)
+}
+
+fn fast_rank_cell(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn wide(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 {
+            k.cell::<true>(i, j)
+        }
+        if crate::simd::avx2_fma() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { wide(k, i, j) };
+        }
+    }
+    k.cell::<false>(i, j)
 }
 
 impl LocalCost for FastRankCost<'_> {
     fn shape(&self) -> (usize, usize) {
         self.exact.shape()
     }
-    #[inline]
     fn cost(&self, i: usize, j: usize) -> f64 {
-        let (u, b) = (&self.u[i], &self.b[j]);
-        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
-            return self.exact.cost(i, j);
-        }
-        let z: [[f64; 1]; 9] = std::array::from_fn(|k| [u[k][0] * b[0] + u[k][1] * b[1] + u[k][2] * b[2]]);
-        match self.secular::<1>(&z, [true]) {
-            ([l], [true]) => l.max(0.0).sqrt(),
-            _ => self.exact.cost(i, j),
-        }
+        fast_rank_cell(self, i, j)
     }
     fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
         fast_rank_row(self, i, lo, out)
