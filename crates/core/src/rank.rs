@@ -440,6 +440,8 @@ pub struct FastRankCost<'a> {
     /// Per frame of A: `u_k = W_kᵀ ã` for the 9 eigenvectors (27 numbers).
     u: Vec<[[f64; 3]; 9]>,
     b: Vec<[f64; 3]>,
+    /// The same per axis (`b̃₀`, `b̃₁`, `b̃₂` of every frame), so a row's lanes load contiguously.
+    b_axes: [Vec<f64>; 3],
     degenerate: bool,
     /// Pole offsets from d₁ and from d₂: fixed per problem.
     g1: [f64; 9],
@@ -492,7 +494,7 @@ impl<'a> FastRankCost<'a> {
             .zip(a.weights())
             .map(|(uk, &w): ([[f64; 3]; 9], &f64)| uk.map(|x| x.map(|v| v * w.sqrt())))
             .collect();
-        let bv = b
+        let bv: Vec<[f64; 3]> = b
             .coords()
             .iter()
             .zip(b.weights())
@@ -512,6 +514,7 @@ impl<'a> FastRankCost<'a> {
             exact,
             d,
             u,
+            b_axes: std::array::from_fn(|k| bv.iter().map(|b: &[f64; 3]| b[k]).collect()),
             b: bv,
             degenerate,
             g1,
@@ -700,7 +703,9 @@ impl<'a> FastRankCost<'a> {
         let mut chunks = out.chunks_exact_mut(L);
         let mut j0 = lo;
         for chunk in &mut chunks {
-            let b: [[f64; 3]; L] = std::array::from_fn(|l| self.b[j0 + l]);
+            let ax = |k: usize| -> [f64; L] { self.b_axes[k][j0..j0 + L].try_into().expect("L frames") };
+            let (b0, b1, b2) = (ax(0), ax(1), ax(2));
+            let b: [[f64; 3]; L] = std::array::from_fn(|l| [b0[l], b1[l], b2[l]]);
             let live: [bool; L] = std::array::from_fn(|l| b[l][0].is_finite() && b[l][1].is_finite());
             let z: [[f64; L]; 9] = std::array::from_fn(|k| {
                 std::array::from_fn(|l| fmadd::<F>(u[k][2], b[l][2], fmadd::<F>(u[k][1], b[l][1], u[k][0] * b[l][0])))
