@@ -186,7 +186,7 @@ pub fn run(
             let (mut nr, nal) = measure("rank eq. 6 (path-dependent), naive", &c, cells, || {
                 Ok(dtw_path_dependent(&acc, &full)?)
             })?;
-            nr.note = "reference: 3 eigensolves per cell (one per predecessor)".into();
+            nr.note = "reference: a 9×9 eigensolve per predecessor tried (up to 3 a cell)".into();
             let warm = viewsync_core::rank::WarmRankCost::new(acc.clone());
             let (mut r, wal) = measure("rank eq. 6, warm-started eigenbasis", &c, cells, || {
                 Ok(dtw_path_dependent(&warm, &full)?)

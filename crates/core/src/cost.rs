@@ -65,6 +65,15 @@ pub trait PathCost: Sync {
     fn cost(&self, state: &Self::State, i: usize, j: usize) -> f64;
     /// The state after appending `(i, j)` to a path with `state`.
     fn extend(&self, state: &Self::State, i: usize, j: usize) -> Self::State;
+    /// A lower bound on the cost of any cell reached next from `state` (default 0: costs are
+    /// never negative). DTW skips a predecessor whose candidate cannot win even at this bound.
+    ///
+    /// For eq. 6 the moment matrix only gains rows along a path, so its smallest eigenvalue,
+    /// and hence the cost, never decreases: the state's own smallest eigenvalue is a bound.
+    fn floor(&self, state: &Self::State) -> f64 {
+        let _ = state;
+        0.0
+    }
 }
 
 /// Any [`LocalCost`] seen as a [`PathCost`] with no state (used to test that the path-dependent

@@ -817,28 +817,55 @@ pub fn dtw_path_dependent<C: PathCost>(cost: &C, opts: &DtwOptions) -> Result<Al
                     None
                 }
             };
-            let mut best: Option<(f64, u8, C::State)> = None;
-            let mut consider = |cand: Option<(f64, &C::State)>, weight: f64, extra: f64, dir: u8| {
-                if let Some((e, s)) = cand {
-                    let total = e + weight * cost.cost(s, i, j) + extra;
-                    if best.as_ref().is_none_or(|b| total < b.0) {
-                        best = Some((total, dir, s.clone()));
-                    }
-                }
-            };
-            consider(if j > 0 { prev(j - 1) } else { None }, wd, 0.0, FROM_DIAG);
-            consider(prev(j), wa, rho, FROM_A);
+            // The candidates (accumulated cost, step weight, penalty, direction, state); the
+            // direction is also the tie-break rank (diagonal, then A, then B).
             let left = if j > lo {
                 states[j - 1 - lo].as_ref().map(|s| (acc[k - 1], s))
             } else {
                 None
             };
-            consider(left, wb, rho, FROM_B);
+            let cands = [
+                (if j > 0 { prev(j - 1) } else { None }, wd, 0.0, FROM_DIAG),
+                (prev(j), wa, rho, FROM_A),
+                (left, wb, rho, FROM_B),
+            ];
+            // Each candidate's least possible total, from the cost's floor; evaluating the most
+            // promising first lets the others be skipped when even their floor cannot beat
+            // (or, ranked after, tie) the best so far. The winner is the one the plain
+            // recursion picks: least total, ties to the lower rank.
+            let mut order: [(f64, usize); 3] = [(f64::INFINITY, 0), (f64::INFINITY, 1), (f64::INFINITY, 2)];
+            for (q, (cand, weight, extra, _)) in cands.iter().enumerate() {
+                if let Some((e, s)) = cand {
+                    order[q] = (e + weight * cost.floor(s) + extra, q);
+                }
+            }
+            order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            // (total, direction, candidate): the winner's state is extended as it is, right
+            // after its own evaluation (which a warm-started cost refines in place).
+            let mut best: Option<(f64, u8, usize)> = None;
+            for &(bound, q) in &order {
+                let (cand, weight, extra, dir) = &cands[q];
+                let Some((e, s)) = cand else { continue };
+                if let Some(b) = &best {
+                    if bound > b.0 || (bound == b.0 && *dir > b.1) {
+                        continue;
+                    }
+                }
+                let total = e + weight * cost.cost(s, i, j) + extra;
+                let wins = best
+                    .as_ref()
+                    .is_none_or(|b| total < b.0 || (total == b.0 && *dir < b.1));
+                if wins {
+                    best = Some((total, *dir, q));
+                }
+            }
+            let best = best.and_then(|(e, dir, q)| cands[q].0.map(|(_, s)| (e, dir, s)));
             match best {
                 Some((e, dir, s)) => {
                     acc[k] = e;
                     back[k] = dir;
-                    states.push(Some(cost.extend(&s, i, j)));
+                    let next = cost.extend(s, i, j);
+                    states.push(Some(next));
                 }
                 None => states.push(None),
             }

@@ -45,5 +45,6 @@ pub mod pyramid;
 pub mod rank;
 pub mod seq;
 mod simd;
+pub mod small;
 
 pub use error::CoreError;

@@ -168,6 +168,13 @@ impl PathCost for AccumulatedRankCost<'_> {
 pub struct WarmState {
     m: Matrix9,
     v: std::cell::Cell<[f64; 9]>,
+    /// The smallest eigenvalue found with `v` (of the matrix the last evaluation solved).
+    mu: std::cell::Cell<f64>,
+    /// The gap to the second eigenvalue at the last exact solve: a hint for the shifts.
+    gap: std::cell::Cell<f64>,
+    /// A lower bound on the cost of any cell reached from this state: the smallest
+    /// eigenvalue of its own matrix, less its certificate's tolerance (see [`PathCost::floor`]).
+    floor: f64,
 }
 
 /// Eq. 6 with an incremental eigenbasis: the same cost as [`AccumulatedRankCost`], the smallest
@@ -187,8 +194,14 @@ pub struct WarmRankCost<'a> {
 
 /// Tolerance of [`WarmRankCost`]'s certificate, relative to the matrix's mean diagonal.
 pub const WARM_RELATIVE_TOL: f64 = 1e-11;
-/// Rayleigh-quotient steps before falling back to the exact solve.
-const WARM_MAX_STEPS: usize = 4;
+/// Multiples of the certificate's tolerance taken off a state's eigenvalue for its cost floor:
+/// the floor must hold for the later cells' computed costs, each within its own tolerance.
+const FLOOR_SLACK: f64 = 4.0;
+/// How far below the Rayleigh quotient, in units of its Kato–Temple bound r²/gap, the warm
+/// iteration shifts when it has a gap estimate: margin for the estimate's staleness.
+const GAP_SHIFT_MARGIN: f64 = 4.0;
+/// Inverse-iteration steps before falling back to the exact solve.
+const WARM_MAX_STEPS: usize = 8;
 
 impl<'a> WarmRankCost<'a> {
     /// The fast kernel for `cost` (same anchors and seed).
@@ -200,55 +213,87 @@ impl<'a> WarmRankCost<'a> {
 /// The smallest eigenpair of a symmetric positive semi-definite `a`, from a start vector `v0`;
 /// `None` when the certificate fails (see [`WarmRankCost`]).
 pub fn warm_smallest_eigen(a: &Matrix9, v0: &[f64; 9]) -> Option<(f64, [f64; 9])> {
-    use nalgebra::SVector;
+    warm_smallest_eigen_near(a, v0, 0.0)
+}
+
+/// [`warm_smallest_eigen`] with an estimate of the gap to the second eigenvalue (0: none),
+/// which lets the shifts approach the smallest eigenvalue faster (see below); a wrong estimate
+/// costs a retry, never a wrong result.
+fn warm_smallest_eigen_near(a: &Matrix9, v0: &[f64; 9], gap: f64) -> Option<(f64, [f64; 9])> {
     let scale = (a.trace() / 9.0).abs().max(f64::MIN_POSITIVE);
     let delta = WARM_RELATIVE_TOL * scale;
-    let mut v = SVector::<f64, 9>::from_column_slice(v0);
-    let norm = v.norm();
+    let norm = v0.iter().map(|x| x * x).sum::<f64>().sqrt();
     if !(norm > 0.0 && norm.is_finite()) {
         return None;
     }
-    v /= norm;
-    let mut mu = v.dot(&(a * v));
+    let mut v = v0.map(|x| x / norm);
+    let matvec = |v: &[f64; 9]| -> [f64; 9] { std::array::from_fn(|r| (0..9).map(|c| a[(r, c)] * v[c]).sum()) };
+    let dot = |x: &[f64; 9], y: &[f64; 9]| -> f64 { (0..9).map(|k| x[k] * y[k]).sum() };
+    let mut av = matvec(&v);
+    let mut mu = dot(&v, &av);
     for _ in 0..WARM_MAX_STEPS {
-        let av = a * v;
-        let r = (av - v * mu).norm();
+        let r = (0..9).map(|k| (av[k] - mu * v[k]).powi(2)).sum::<f64>().sqrt();
         if r <= delta {
-            // No eigenvalue below μ − δ: the Cholesky factorisation of A − (μ − δ)I exists.
-            let shifted = a - Matrix9::identity() * (mu - delta);
-            if shifted.cholesky().is_some() {
-                let mut out = [0.0; 9];
-                out.copy_from_slice(v.as_slice());
-                return Some((mu, out));
-            }
-            return None;
+            // No eigenvalue below μ − δ: A − (μ − δ)I is positive definite.
+            return crate::small::ldlt9(a, mu - delta).map(|_| (mu, v));
         }
-        // Rayleigh-quotient step: y = (A − μI)⁻¹ v.
-        let y = (a - Matrix9::identity() * mu).lu().solve(&v)?;
-        let ny = y.norm();
+        // An eigenvalue lies within r of μ; if v is near the smallest eigenvector it is the
+        // smallest, and A − σI with σ = μ − r − δ is positive definite: its LDLᵀ both confirms
+        // that (else the exact solve takes over) and gives the inverse-iteration step, whose
+        // error shrinks by (λ₁ − σ)/(λ₂ − σ) ≈ r/gap, so the residual falls quadratically.
+        // With a gap estimate g, the Rayleigh quotient is within about r²/g of λ₁ (Kato–Temple),
+        // so a shift that close makes the step converge like Rayleigh-quotient iteration; if
+        // the factorisation says the shift is not below λ₁ after all, the safe shift is used.
+        let safe = mu - r - delta;
+        let near = if gap > 0.0 {
+            mu - GAP_SHIFT_MARGIN * r * r / gap - delta
+        } else {
+            safe
+        };
+        let f = match crate::small::ldlt9(a, near.max(safe)) {
+            Some(f) => f,
+            None if near > safe => crate::small::ldlt9(a, safe)?,
+            None => return None,
+        };
+        let y = f.solve(&v);
+        let ny = y.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !(ny > 0.0 && ny.is_finite()) {
             return None;
         }
-        v = y / ny;
-        mu = v.dot(&(a * v));
+        v = y.map(|x| x / ny);
+        av = matvec(&v);
+        mu = dot(&v, &av);
     }
     None
 }
 
-fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9]) {
+/// The smallest eigenpair, and the gap to the next eigenvalue.
+fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9], f64) {
     let e = a.symmetric_eigen();
     let k = e.eigenvalues.imin();
     let mut v = [0.0; 9];
     for r in 0..9 {
         v[r] = e.eigenvectors[(r, k)];
     }
-    (e.eigenvalues[k], v)
+    let next = (0..9)
+        .filter(|&q| q != k)
+        .map(|q| e.eigenvalues[q])
+        .fold(f64::INFINITY, f64::min);
+    (e.eigenvalues[k], v, next - e.eigenvalues[k])
 }
 
 impl WarmRankCost<'_> {
     fn smallest(&self, a: &Matrix9, state: &WarmState) -> f64 {
-        let (l, v) = warm_smallest_eigen(a, &state.v.get()).unwrap_or_else(|| exact_smallest(a));
+        let (l, v) = match warm_smallest_eigen_near(a, &state.v.get(), state.gap.get()) {
+            Some(found) => found,
+            None => {
+                let (l, v, gap) = exact_smallest(a);
+                state.gap.set(gap);
+                (l, v)
+            }
+        };
         state.v.set(v);
+        state.mu.set(l);
         l
     }
 }
@@ -260,8 +305,12 @@ impl PathCost for WarmRankCost<'_> {
     }
     fn initial(&self) -> WarmState {
         let m = self.inner.initial();
+        let (mu, v, gap) = exact_smallest(&(self.inner.anchors + m));
         WarmState {
-            v: std::cell::Cell::new(exact_smallest(&(self.inner.anchors + m)).1),
+            v: std::cell::Cell::new(v),
+            mu: std::cell::Cell::new(mu),
+            gap: std::cell::Cell::new(gap),
+            floor: 0.0,
             m,
         }
     }
@@ -271,10 +320,24 @@ impl PathCost for WarmRankCost<'_> {
         self.smallest(&m, state).max(0.0).sqrt()
     }
     fn extend(&self, state: &WarmState, i: usize, j: usize) -> WarmState {
+        let m = self.inner.extend(&state.m, i, j);
+        // `state` comes from the evaluation of (i, j) itself, so `mu` is the smallest eigenvalue
+        // of anchors + m, certified to δ; rows only add to m from here on.
+        let scale = ((self.inner.anchors + m).trace() / 9.0).abs();
+        let floor = (state.mu.get() - FLOOR_SLACK * WARM_RELATIVE_TOL * scale)
+            .max(0.0)
+            .sqrt()
+            * (1.0 - 1e-9);
         WarmState {
-            m: self.inner.extend(&state.m, i, j),
+            m,
             v: state.v.clone(),
+            mu: state.mu.clone(),
+            gap: state.gap.clone(),
+            floor,
         }
+    }
+    fn floor(&self, state: &WarmState) -> f64 {
+        state.floor
     }
 }
 

@@ -340,6 +340,30 @@ proptest! {
     }
 
     #[test]
+    fn ldlt9_matches_nalgebra(seed in prop::collection::vec(-1.0f64..1.0, 81), shift in -1.0f64..3.0, b in prop::collection::vec(-1.0f64..1.0, 9)) {
+        // A symmetric matrix with eigenvalues spread over [0, ~10]; shifts on both sides of them.
+        let g = nalgebra::SMatrix::<f64, 9, 9>::from_column_slice(&seed);
+        let a = g * g.transpose();
+        let shifted = a - nalgebra::SMatrix::<f64, 9, 9>::identity() * shift;
+        let eig = shifted.symmetric_eigenvalues();
+        let least = eig.min();
+        // Away from the boundary, where rounding could decide either way.
+        prop_assume!(least.abs() > 1e-9 * eig.amax());
+        let f = viewsync_core::small::ldlt9(&a, shift);
+        prop_assert_eq!(f.is_some(), shifted.cholesky().is_some());
+        prop_assert_eq!(viewsync_core::small::positive_definite9(&shifted), least > 0.0);
+        if let Some(f) = f {
+            let bb: [f64; 9] = b.clone().try_into().unwrap();
+            let x = f.solve(&bb);
+            let reference = shifted.lu().solve(&nalgebra::SVector::<f64, 9>::from(bb)).unwrap();
+            let cond = eig.amax() / least;
+            for k in 0..9 {
+                prop_assert!((x[k] - reference[k]).abs() <= 1e-12 * cond * (1.0 + reference.amax()), "{} vs {}", x[k], reference[k]);
+            }
+        }
+    }
+
+    #[test]
     fn euclidean_dtw_paths_are_valid(xs in prop::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 1..40), ys in prop::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 1..40)) {
         let a = Sequence::single_point(&xs.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
         let b = Sequence::single_point(&ys.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>());
