@@ -170,8 +170,6 @@ pub struct WarmState {
     v: std::cell::Cell<[f64; 9]>,
     /// The smallest eigenvalue found with `v` (of the matrix the last evaluation solved).
     mu: std::cell::Cell<f64>,
-    /// The gap to the second eigenvalue at the last exact solve: a hint for the shifts.
-    gap: std::cell::Cell<f64>,
     /// A lower bound on the cost of any cell reached from this state: the smallest
     /// eigenvalue of its own matrix, less its certificate's tolerance (see [`PathCost::floor`]).
     floor: f64,
@@ -183,10 +181,14 @@ pub struct WarmState {
 /// or two steps converge) instead of a full eigen-decomposition.
 ///
 /// Each result is certified: the residual `r = ‖A v − μ v‖` puts an eigenvalue within `r` of `μ`,
-/// and a Cholesky factorisation of `A − (μ − δ) I` proves none lies below `μ − δ`; with `r ≤ δ`
-/// the smallest eigenvalue is `μ` to within `δ` ([`WARM_RELATIVE_TOL`] of the matrix's scale).
-/// Otherwise (the path's eigenvector far from the new one, or close eigenvalues) the exact
-/// solve is used.
+/// and an LDLᵀ factorisation of `A − (μ − δ) I` with positive pivots proves none lies below
+/// `μ − δ`; with `r ≤ δ` the smallest eigenvalue is `μ` to within `δ` ([`WARM_RELATIVE_TOL`] of
+/// the matrix's scale). Otherwise (the path's eigenvector far from the new one, or close
+/// eigenvalues) the exact solve is used.
+///
+/// Rows only add to a path's moment matrix, so a path's cost never falls: each state carries
+/// its own smallest eigenvalue as a floor ([`PathCost::floor`]), and DTW skips the predecessors
+/// whose floor already loses (about two thirds of them).
 #[derive(Debug, Clone)]
 pub struct WarmRankCost<'a> {
     inner: AccumulatedRankCost<'a>,
@@ -197,11 +199,8 @@ pub const WARM_RELATIVE_TOL: f64 = 1e-11;
 /// Multiples of the certificate's tolerance taken off a state's eigenvalue for its cost floor:
 /// the floor must hold for the later cells' computed costs, each within its own tolerance.
 const FLOOR_SLACK: f64 = 4.0;
-/// How far below the Rayleigh quotient, in units of its Kato–Temple bound r²/gap, the warm
-/// iteration shifts when it has a gap estimate: margin for the estimate's staleness.
-const GAP_SHIFT_MARGIN: f64 = 4.0;
-/// Inverse-iteration steps before falling back to the exact solve.
-const WARM_MAX_STEPS: usize = 8;
+/// Rayleigh-quotient steps before falling back to the exact solve.
+const WARM_MAX_STEPS: usize = 4;
 
 impl<'a> WarmRankCost<'a> {
     /// The fast kernel for `cost` (same anchors and seed).
@@ -213,13 +212,6 @@ impl<'a> WarmRankCost<'a> {
 /// The smallest eigenpair of a symmetric positive semi-definite `a`, from a start vector `v0`;
 /// `None` when the certificate fails (see [`WarmRankCost`]).
 pub fn warm_smallest_eigen(a: &Matrix9, v0: &[f64; 9]) -> Option<(f64, [f64; 9])> {
-    warm_smallest_eigen_near(a, v0, 0.0)
-}
-
-/// [`warm_smallest_eigen`] with an estimate of the gap to the second eigenvalue (0: none),
-/// which lets the shifts approach the smallest eigenvalue faster (see below); a wrong estimate
-/// costs a retry, never a wrong result.
-fn warm_smallest_eigen_near(a: &Matrix9, v0: &[f64; 9], gap: f64) -> Option<(f64, [f64; 9])> {
     let scale = (a.trace() / 9.0).abs().max(f64::MIN_POSITIVE);
     let delta = WARM_RELATIVE_TOL * scale;
     let norm = v0.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -237,24 +229,9 @@ fn warm_smallest_eigen_near(a: &Matrix9, v0: &[f64; 9], gap: f64) -> Option<(f64
             // No eigenvalue below μ − δ: A − (μ − δ)I is positive definite.
             return crate::small::ldlt9(a, mu - delta).map(|_| (mu, v));
         }
-        // An eigenvalue lies within r of μ; if v is near the smallest eigenvector it is the
-        // smallest, and A − σI with σ = μ − r − δ is positive definite: its LDLᵀ both confirms
-        // that (else the exact solve takes over) and gives the inverse-iteration step, whose
-        // error shrinks by (λ₁ − σ)/(λ₂ − σ) ≈ r/gap, so the residual falls quadratically.
-        // With a gap estimate g, the Rayleigh quotient is within about r²/g of λ₁ (Kato–Temple),
-        // so a shift that close makes the step converge like Rayleigh-quotient iteration; if
-        // the factorisation says the shift is not below λ₁ after all, the safe shift is used.
-        let safe = mu - r - delta;
-        let near = if gap > 0.0 {
-            mu - GAP_SHIFT_MARGIN * r * r / gap - delta
-        } else {
-            safe
-        };
-        let f = match crate::small::ldlt9(a, near.max(safe)) {
-            Some(f) => f,
-            None if near > safe => crate::small::ldlt9(a, safe)?,
-            None => return None,
-        };
+        // Rayleigh-quotient step y = (A − μI)⁻¹ v (cubic convergence), factorised without
+        // pivoting: only the direction of y matters, and the result is certified above.
+        let f = crate::small::ldlt9_indefinite(a, mu)?;
         let y = f.solve(&v);
         let ny = y.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !(ny > 0.0 && ny.is_finite()) {
@@ -267,31 +244,19 @@ fn warm_smallest_eigen_near(a: &Matrix9, v0: &[f64; 9], gap: f64) -> Option<(f64
     None
 }
 
-/// The smallest eigenpair, and the gap to the next eigenvalue.
-fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9], f64) {
+fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9]) {
     let e = a.symmetric_eigen();
     let k = e.eigenvalues.imin();
     let mut v = [0.0; 9];
     for r in 0..9 {
         v[r] = e.eigenvectors[(r, k)];
     }
-    let next = (0..9)
-        .filter(|&q| q != k)
-        .map(|q| e.eigenvalues[q])
-        .fold(f64::INFINITY, f64::min);
-    (e.eigenvalues[k], v, next - e.eigenvalues[k])
+    (e.eigenvalues[k], v)
 }
 
 impl WarmRankCost<'_> {
     fn smallest(&self, a: &Matrix9, state: &WarmState) -> f64 {
-        let (l, v) = match warm_smallest_eigen_near(a, &state.v.get(), state.gap.get()) {
-            Some(found) => found,
-            None => {
-                let (l, v, gap) = exact_smallest(a);
-                state.gap.set(gap);
-                (l, v)
-            }
-        };
+        let (l, v) = warm_smallest_eigen(a, &state.v.get()).unwrap_or_else(|| exact_smallest(a));
         state.v.set(v);
         state.mu.set(l);
         l
@@ -305,11 +270,10 @@ impl PathCost for WarmRankCost<'_> {
     }
     fn initial(&self) -> WarmState {
         let m = self.inner.initial();
-        let (mu, v, gap) = exact_smallest(&(self.inner.anchors + m));
+        let (mu, v) = exact_smallest(&(self.inner.anchors + m));
         WarmState {
             v: std::cell::Cell::new(v),
             mu: std::cell::Cell::new(mu),
-            gap: std::cell::Cell::new(gap),
             floor: 0.0,
             m,
         }
@@ -323,7 +287,7 @@ impl PathCost for WarmRankCost<'_> {
         let m = self.inner.extend(&state.m, i, j);
         // `state` comes from the evaluation of (i, j) itself, so `mu` is the smallest eigenvalue
         // of anchors + m, certified to δ; rows only add to m from here on.
-        let scale = ((self.inner.anchors + m).trace() / 9.0).abs();
+        let scale = ((self.inner.anchors.trace() + m.trace()) / 9.0).abs();
         let floor = (state.mu.get() - FLOOR_SLACK * WARM_RELATIVE_TOL * scale)
             .max(0.0)
             .sqrt()
@@ -332,7 +296,6 @@ impl PathCost for WarmRankCost<'_> {
             m,
             v: state.v.clone(),
             mu: state.mu.clone(),
-            gap: state.gap.clone(),
             floor,
         }
     }

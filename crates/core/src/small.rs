@@ -17,6 +17,19 @@ pub struct Ldlt9 {
 /// Cholesky's square roots: the pivots form a chain, and a division is the shorter step.
 #[inline]
 pub fn ldlt9(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
+    factor9::<true>(m, shift)
+}
+
+/// `m − shift·I = L D Lᵀ` with pivots of either sign (`None` only on a zero or non-finite
+/// pivot): unpivoted, so possibly inaccurate on an indefinite matrix, which is all inverse
+/// iteration needs (its direction, not its accuracy, matters; the caller certifies the result).
+#[inline]
+pub fn ldlt9_indefinite(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
+    factor9::<false>(m, shift)
+}
+
+#[inline(always)]
+fn factor9<const POSITIVE: bool>(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
     let mut l = [[0.0f64; 9]; 9];
     // ld[j][k] = L[j][k]·D[k], reused by every row below j.
     let mut ld = [[0.0f64; 9]; 9];
@@ -26,7 +39,8 @@ pub fn ldlt9(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
         for k in 0..j {
             d -= l[j][k] * ld[j][k];
         }
-        if !(d > 0.0 && d.is_finite()) {
+        let usable = if POSITIVE { d > 0.0 } else { d != 0.0 };
+        if !(usable && d.is_finite()) {
             return None;
         }
         let inv = 1.0 / d;
