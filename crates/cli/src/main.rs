@@ -211,7 +211,7 @@ struct SyncArgs {
 #[derive(Args)]
 struct BenchArgs {
     /// Frames of A for the full-grid kernels.
-    #[arg(long, value_delimiter = ',', default_value = "300,1000,3000")]
+    #[arg(long, value_delimiter = ',', default_value = "300,1000,3000,10000")]
     sizes: Vec<usize>,
     /// Frames of A for the pyramid run (0 = skip).
     #[arg(long, default_value_t = 100_000)]
