@@ -962,3 +962,49 @@ fn coach_writes_a_report() {
         &["nope.csv"],
     );
 }
+
+#[test]
+fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
+    // Speed is not asserted (timings live in the bench's own output); the contract is that
+    // every fast kernel reports the same alignment as the reference run beside it.
+    let dir = tmp();
+    let json = dir.path().join("bench.json");
+    let out = run(&[
+        "--threads",
+        "1",
+        "bench",
+        "--sizes",
+        "60",
+        "--pyramid",
+        "2000",
+        "--json",
+        s(&json),
+    ]);
+    assert!(
+        out.status.success(),
+        "bench failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = rows.as_array().expect("rows");
+    let kernels: Vec<&str> = rows.iter().map(|r| r["kernel"].as_str().unwrap()).collect();
+    for k in [
+        "rank eq. 5, naive eigensolver",
+        "rank eq. 5, secular kernel",
+        "euclidean",
+        "euclidean, linear memory (Hirschberg)",
+        "rank eq. 6, warm-started eigenbasis",
+    ] {
+        assert!(kernels.contains(&k), "no row for {k}: {kernels:?}");
+    }
+    for r in rows {
+        let note = r["note"].as_str().unwrap_or("");
+        assert!(!note.contains("DIFFERENT") && !note.contains("DIFFERS"), "{r}");
+        assert!(r["cells_per_second"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    let secular = rows
+        .iter()
+        .find(|r| r["kernel"] == "rank eq. 5, secular kernel")
+        .unwrap();
+    assert!(secular["note"].as_str().unwrap().contains("same path"), "{secular}");
+}
