@@ -2,7 +2,7 @@
 //! and DTW (windowed against the plain reference) across sizes.
 //! Run with `cargo bench -p viewsync-core`.
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
-use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost};
+use viewsync_core::cost::{ByRows, CostMatrix, Euclidean, LocalCost};
 use viewsync_core::dtw::{dtw, dtw_reference, DtwOptions, Ends, StepWeights, Window};
 #[allow(unused_imports)]
 use viewsync_core::rank::FastRankCost;
@@ -56,21 +56,6 @@ fn rank_kernel(c: &mut Criterion) {
         bch.iter(|| black_box(rank_cost_reference(&pairs, &[(a.frame(10)[0], b.frame(20)[0], 1.0)])))
     });
     g.finish();
-}
-
-/// A cost without its anti-diagonal loop, so that DTW runs by rows.
-struct ByRows<C>(C);
-
-impl<C: LocalCost> LocalCost for ByRows<C> {
-    fn shape(&self) -> (usize, usize) {
-        self.0.shape()
-    }
-    fn cost(&self, i: usize, j: usize) -> f64 {
-        self.0.cost(i, j)
-    }
-    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
-        self.0.row(i, lo, out)
-    }
 }
 
 fn dtw_sizes(c: &mut Criterion) {

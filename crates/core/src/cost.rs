@@ -49,6 +49,23 @@ impl<C: LocalCost + ?Sized> LocalCost for &C {
     }
 }
 
+/// A cost with its anti-diagonal loop hidden, so that DTW runs by rows: for comparing the two
+/// recursions (tests and benchmarks); the result is the same.
+#[derive(Debug, Clone, Copy)]
+pub struct ByRows<C>(pub C);
+
+impl<C: LocalCost> LocalCost for ByRows<C> {
+    fn shape(&self) -> (usize, usize) {
+        self.0.shape()
+    }
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        self.0.cost(i, j)
+    }
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        self.0.row(i, lo, out)
+    }
+}
+
 /// A path-dependent cost: the cost of cell `(i, j)` depends on the best path that reaches it.
 ///
 /// DTW keeps one `State` per cell of the current and previous rows: the state of the path

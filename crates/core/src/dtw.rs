@@ -323,10 +323,15 @@ fn best_step(diag: f64, from_a: f64, from_b: f64) -> (f64, u8) {
 }
 
 fn backtrack(window: &Window, back: &[u8], end: (usize, usize)) -> Vec<(usize, usize)> {
+    backtrack_by(|i, j| window.index(i, j), back, end)
+}
+
+/// The path into `end` following the back-pointers, `index` placing cell `(i, j)` in `back`.
+fn backtrack_by(index: impl Fn(usize, usize) -> usize, back: &[u8], end: (usize, usize)) -> Vec<(usize, usize)> {
     let (mut i, mut j) = end;
     let mut path = vec![(i, j)];
     loop {
-        match back[window.index(i, j)] {
+        match back[index(i, j)] {
             FROM_DIAG => {
                 i -= 1;
                 j -= 1;
@@ -506,21 +511,7 @@ fn dtw_wavefront<C: LocalCost + ?Sized>(cost: &C, opts: &DtwOptions) -> Option<R
     }
     let total = d1[n];
     let index = |i: usize, j: usize| starts[i + j] + i - antidiagonal_range(i + j, n, m).0;
-    let (mut i, mut j) = (n - 1, m - 1);
-    let mut path = vec![(i, j)];
-    loop {
-        match back[index(i, j)] {
-            FROM_DIAG => {
-                i -= 1;
-                j -= 1;
-            }
-            FROM_A => i -= 1,
-            FROM_B => j -= 1,
-            _ => break,
-        }
-        path.push((i, j));
-    }
-    path.reverse();
+    let path = backtrack_by(index, &back, (n - 1, m - 1));
     let costs = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
     Some(Ok(Alignment { path, costs, total }))
 }

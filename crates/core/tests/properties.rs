@@ -2,7 +2,7 @@
 #![allow(clippy::needless_range_loop)]
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use proptest::prelude::*;
-use viewsync_core::cost::{CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
+use viewsync_core::cost::{ByRows, CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
 use viewsync_core::dtw::{
     dtw, dtw_linear_memory_with, dtw_path_dependent, dtw_reference, validate_path, DtwOptions, Ends, StepWeights,
     Window,
@@ -91,21 +91,6 @@ fn matrix_from(v: &[f64], n: usize, m: usize) -> CostMatrix {
 
 fn to_rows(c: &CostMatrix) -> Vec<Vec<f64>> {
     (0..c.n).map(|i| c.data[i * c.m..(i + 1) * c.m].to_vec()).collect()
-}
-
-/// A cost without its anti-diagonal loop, so that DTW runs by rows.
-struct ByRows<C>(C);
-
-impl<C: LocalCost> LocalCost for ByRows<C> {
-    fn shape(&self) -> (usize, usize) {
-        self.0.shape()
-    }
-    fn cost(&self, i: usize, j: usize) -> f64 {
-        self.0.cost(i, j)
-    }
-    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
-        self.0.row(i, lo, out)
-    }
 }
 
 fn weights() -> impl Strategy<Value = StepWeights> {
