@@ -292,10 +292,9 @@ fn mean_over_points(a: &Sequence, b: &Sequence, i: usize, j: usize, f: impl Fn([
 pub struct Euclidean<'a> {
     a: &'a Sequence,
     b: &'a Sequence,
-    /// One point per frame and no missing value anywhere: the fast path applies.
-    single: bool,
-    /// For the single-point anti-diagonal loop: A's x and y, and B's in reverse order, so that
-    /// the cells `(i0 + q, j0 − q)` read both contiguously.
+    /// Present when there is one point per frame and no missing value anywhere (the fast paths
+    /// apply): A's x and y, and B's in reverse order, so that the anti-diagonal cells
+    /// `(i0 + q, j0 − q)` read both contiguously.
     lanes: Option<Box<Lanes>>,
 }
 
@@ -327,7 +326,7 @@ impl<'a> Euclidean<'a> {
                 by_rev: reversed(axis(b, 1)),
             })
         });
-        Ok(Self { a, b, single, lanes })
+        Ok(Self { a, b, lanes })
     }
 }
 
@@ -337,7 +336,7 @@ impl LocalCost for Euclidean<'_> {
     }
     #[inline]
     fn cost(&self, i: usize, j: usize) -> f64 {
-        if self.single {
+        if self.lanes.is_some() {
             // One point: the weighted mean is the distance itself (NaN-free by construction).
             let (p, q) = (self.a.coords()[i], self.b.coords()[j]);
             let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
@@ -349,7 +348,7 @@ impl LocalCost for Euclidean<'_> {
         })
     }
     fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
-        if !self.single {
+        if self.lanes.is_none() {
             for (k, v) in out.iter_mut().enumerate() {
                 *v = self.cost(i, lo + k);
             }

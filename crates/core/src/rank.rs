@@ -465,8 +465,8 @@ pub struct FastRankCost<'a> {
     d: [f64; 9],
     /// Per frame of A: `u_k = W_kᵀ ã` for the 9 eigenvectors (27 numbers).
     u: Vec<[[f64; 3]; 9]>,
-    b: Vec<[f64; 3]>,
-    /// The same per axis (`b̃₀`, `b̃₁`, `b̃₂` of every frame), so a row's lanes load contiguously.
+    /// Per axis, `b̃₀`, `b̃₁`, `b̃₂` of every frame of B (weighted), so a row's lanes load
+    /// contiguously.
     b_axes: [Vec<f64>; 3],
     degenerate: bool,
     /// Pole offsets from d₁ and from d₂: fixed per problem.
@@ -541,7 +541,6 @@ impl<'a> FastRankCost<'a> {
             d,
             u,
             b_axes: std::array::from_fn(|k| bv.iter().map(|b: &[f64; 3]| b[k]).collect()),
-            b: bv,
             degenerate,
             g1,
             g2,
@@ -703,7 +702,8 @@ impl<'a> FastRankCost<'a> {
     /// One cell through the lanes' arithmetic (`L = 1`).
     #[inline(always)]
     fn cell<const F: bool>(&self, i: usize, j: usize) -> f64 {
-        let (u, b) = (&self.u[i], &self.b[j]);
+        let ax = &self.b_axes;
+        let (u, b) = (&self.u[i], [ax[0][j], ax[1][j], ax[2][j]]);
         if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
             return self.exact.cost(i, j);
         }
@@ -797,36 +797,24 @@ fn fmadd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-// Eight lanes (two AVX2 registers, or AVX-512) measured slower than four: the slowest of more
-// lanes sets the iteration count, and the registers spill.
-fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn wide(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
-            k.row_lanes::<ROW_LANES, true>(i, lo, out)
-        }
-        if crate::simd::avx2_fma() {
-            // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { wide(k, i, lo, out) };
-        }
-    }
-    k.row_lanes::<ROW_LANES, false>(i, lo, out)
+crate::simd::dispatch! {
+    // Eight lanes (two AVX2 registers, or AVX-512) measured slower than four: the slowest of
+    // more lanes sets the iteration count, and the registers spill.
+    fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) -> () => fma fast_rank_row_body
 }
 
-fn fast_rank_cell(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn wide(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 {
-            k.cell::<true>(i, j)
-        }
-        if crate::simd::avx2_fma() {
-            // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { wide(k, i, j) };
-        }
-    }
-    k.cell::<false>(i, j)
+#[inline(always)]
+fn fast_rank_row_body<const F: bool>(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
+    k.row_lanes::<ROW_LANES, F>(i, lo, out)
+}
+
+crate::simd::dispatch! {
+    fn fast_rank_cell(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 => fma fast_rank_cell_body
+}
+
+#[inline(always)]
+fn fast_rank_cell_body<const F: bool>(k: &FastRankCost<'_>, i: usize, j: usize) -> f64 {
+    k.cell::<F>(i, j)
 }
 
 impl LocalCost for FastRankCost<'_> {

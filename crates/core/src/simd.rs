@@ -32,24 +32,40 @@ pub(crate) fn avx2_fma() -> bool {
     }
 }
 
-/// Defines `$name` calling the `#[inline(always)]` function `$body` with the same arguments,
-/// compiled with AVX2 when the processor has it and for the baseline otherwise.
+/// Defines `$name` calling an `#[inline(always)]` body with the same arguments, compiled a
+/// second time with wider instructions and chosen at run time:
+///
+/// - `fn name(args) => body`: `body` with AVX2 when the processor has it, for the baseline
+///   otherwise;
+/// - `fn name(args) -> R => fma body`: `body::<true>` (fused multiply-adds) with AVX2 and FMA,
+///   `body::<false>` otherwise.
 macro_rules! dispatch {
     ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $body:ident) => {
-        $(#[$m])*
-        $vis fn $name($($arg: $ty),*) {
+        $crate::simd::dispatch!(@emit [$(#[$m])*] [$vis] $name ($($arg: $ty),*) -> (),
+            "avx2", $crate::simd::avx2, [$body], [$body]);
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => fma $body:ident) => {
+        $crate::simd::dispatch!(@emit [$(#[$m])*] [$vis] $name ($($arg: $ty),*) -> $ret,
+            "avx2,fma", $crate::simd::avx2_fma, [$body::<true>], [$body::<false>]);
+    };
+    (@emit [$($m:tt)*] [$($vis:tt)*] $name:ident ($($arg:ident: $ty:ty),*) -> $ret:ty,
+        $feat:literal, $check:path, [$($wide:tt)*], [$($base:tt)*]) => {
+        $($m)*
+        #[allow(clippy::unused_unit)]
+        $($vis)* fn $name($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2")]
-                unsafe fn wide($($arg: $ty),*) {
-                    $body($($arg),*)
+                #[target_feature(enable = $feat)]
+                #[allow(clippy::unused_unit)]
+                unsafe fn wide($($arg: $ty),*) -> $ret {
+                    $($wide)*($($arg),*)
                 }
-                if $crate::simd::avx2() {
-                    // SAFETY: the processor has AVX2 (checked just above).
+                if $check() {
+                    // SAFETY: the processor has the features (checked just above).
                     return unsafe { wide($($arg),*) };
                 }
             }
-            $body($($arg),*)
+            $($base)*($($arg),*)
         }
     };
 }
