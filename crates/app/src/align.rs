@@ -86,6 +86,9 @@ pub struct AlignOptions {
     pub stabilize: Option<String>,
     /// Camera model: perspective (8-point geometry) or affine (distant or zoomed cameras).
     pub camera: CameraModel,
+    /// `epipolar` with one point per frame: the smooth warp (a prior on changes of tempo) in
+    /// place of the DTW path (`false` keeps DTW's path, the `+dtw` label).
+    pub smooth_warp: bool,
 }
 
 /// The rank cost of the camera model (eq. 5, or its affine form on rows `[x', y', x, y, 1]`);
@@ -138,6 +141,7 @@ impl Default for AlignOptions {
             subsequence: false,
             stabilize: None,
             camera: CameraModel::Perspective,
+            smooth_warp: true,
         }
     }
 }
@@ -174,6 +178,9 @@ impl AlignOptions {
         }
         if self.method == Method::Epipolar && self.prior != viewsync_core::epipolar::DEFAULT_PENALTY {
             s.push_str(&format!("+prior{}", self.prior));
+        }
+        if self.method == Method::Epipolar && !self.smooth_warp {
+            s.push_str("+dtw");
         }
         s
     }
@@ -602,6 +609,7 @@ pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
 pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment, Geometry, Vec<f64>), AppError> {
     use viewsync_core::epipolar::{refine, RefineOptions};
     use viewsync_core::geometry::fit_fundamental_robust;
+    use viewsync_core::warp::WarpPrior;
     let (sa, sb, noise) = epipolar_inputs(prep);
     let (a, b) = (&sa, &sb);
     let (n, m) = (a.len(), b.len());
@@ -628,6 +636,7 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             Ends::Fixed
         },
         model: opts.camera,
+        warp: opts.smooth_warp.then(WarpPrior::default),
         ..RefineOptions::default()
     };
     let starts: Vec<nalgebra::Matrix3<f64>> = if !anchors.is_empty() {

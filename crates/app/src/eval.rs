@@ -91,6 +91,7 @@ pub fn parse_label(label: &str) -> Option<AlignOptions> {
         match p {
             "eq6" => o.accumulate = true,
             "raw" => o.normalize = false,
+            "dtw" => o.smooth_warp = false,
             _ if p.starts_with("pyr") => {
                 let rest = &p[3..];
                 let (digits, seed) = match rest.strip_suffix("seed") {

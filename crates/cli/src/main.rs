@@ -304,6 +304,10 @@ struct Tuning {
     /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
     #[arg(long, value_name = "K", default_value_t = viewsync_core::epipolar::DEFAULT_PENALTY)]
     prior: f64,
+    /// Epipolar with one point per frame: `smooth` finds the warp under a prior on changes of
+    /// tempo (the default, measured better), `dtw` keeps the DTW path.
+    #[arg(long, default_value = "smooth", value_name = "smooth|dtw")]
+    warp: String,
 }
 
 impl Tuning {
@@ -345,6 +349,11 @@ impl Tuning {
                 "perspective" => CameraModel::Perspective,
                 "affine" => CameraModel::Affine,
                 c => bail!("unknown --camera '{c}': use perspective or affine"),
+            },
+            smooth_warp: match self.warp.as_str() {
+                "smooth" => true,
+                "dtw" => false,
+                w => bail!("unknown --warp '{w}': use smooth or dtw"),
             },
         })
     }

@@ -17,10 +17,17 @@
 //! large enough to stop the path from zig-zagging along noise. B's points at the path's times
 //! are Catmull–Rom interpolated, so F is not biased by the half-frame rounding of an integer
 //! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
+//!
+//! With one point per frame a path carries little evidence: where the point moves along its
+//! epipolar line, or stands still, any timing fits, and DTW's first-order prior lets the path
+//! drift. There, after the search for F, the warp is taken from [`smooth_warp`] (a prior on
+//! changes of tempo) inside a band around the DTW path, F is refitted once to the anchors and the
+//! warp's pairs, and the warp found again ([`warp_single_point`]).
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
 use crate::seq::Sequence;
+use crate::warp::{smooth_warp, WarpPrior};
 use crate::CoreError;
 use nalgebra::Matrix3;
 
@@ -267,6 +274,9 @@ pub struct RefineOptions {
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
+    /// With one point per frame, fixed ends and noise of at least [`WARP_MIN_NOISE_PX`], the warp
+    /// prior of [`warp_single_point`] (`None`: keep the DTW path).
+    pub warp: Option<WarpPrior>,
 }
 
 impl Default for RefineOptions {
@@ -280,6 +290,7 @@ impl Default for RefineOptions {
             noise_px: None,
             ends: Ends::Fixed,
             model: CameraModel::Perspective,
+            warp: Some(WarpPrior::default()),
         }
     }
 }
@@ -431,9 +442,24 @@ pub fn refine(
             break;
         }
     }
-    let al = last.expect("at least one iteration");
+    let mut al = last.expect("at least one iteration");
+    let mut guess = path_times(&al.path, n);
+    let warp = opts
+        .warp
+        .as_ref()
+        .filter(|_| !alternate && opts.ends == Ends::Fixed && noise >= WARP_MIN_NOISE_PX);
+    if let Some(prior) = warp {
+        let w = warp_single_point(a, b, anchors, f, &al.path, noise, prior, opts.model)?;
+        f = w.f;
+        al = Alignment {
+            path: path_from_times(&w.times, m),
+            costs: Vec::new(),
+            total: w.total,
+        };
+        guess = w.times;
+    }
     // Final statistics with the final F.
-    let times = subframe_mapping(a, b, &f, &path_times(&al.path, n), TAU_SCALES * cell.max(scale), scale);
+    let times = subframe_mapping(a, b, &f, &guess, TAU_SCALES * cell.max(scale), scale);
     let (pairs, _) = path_pairs(a, b, anchors, &times);
     let d: Vec<f64> = pairs.iter().map(|&(p, q)| sampson(&f, p, q)).collect();
     let path_d = &d[anchors.len()..];
@@ -453,6 +479,127 @@ pub fn refine(
         objective,
         times,
     })
+}
+
+/// Half-width (frames of B) of the band around the DTW path that [`warp_single_point`]
+/// searches: DTW's drifts where one point says little are a few frames, rarely ten; the band
+/// keeps the cost linear in the length.
+pub const WARP_BAND_FRAMES: f64 = 12.0;
+/// Below this measured tracker noise (px) [`refine`] keeps the DTW path: clean data pin the
+/// timing (DTW's path and the sub-frame mapping are then within a few hundredths of a frame),
+/// while the warp's quarter-frame grid leaves residuals larger than such noise, so its data term
+/// would be flattened by the truncation and the prior would take over. Measured: at σ = 0 the
+/// suites' tracks measure below 0.25 px, at σ = 0.5 above 0.45 px.
+pub const WARP_MIN_NOISE_PX: f64 = 0.3;
+/// Weight of each anchor against one pair of the warp when F is refitted: the anchors are
+/// static and sure, the warp's pairs are many and each a little off in time; measured best of
+/// 1, 5, 10 and 20 on the one-point suites.
+pub const WARP_ANCHOR_WEIGHT: f64 = 10.0;
+
+/// A warp of one point per frame with its refitted geometry.
+#[derive(Debug, Clone)]
+pub struct SinglePointWarp {
+    /// The time in B of each frame of A (on the warp's grid).
+    pub times: Vec<f64>,
+    /// The geometry refitted to the anchors and the warp's pairs.
+    pub f: Matrix3<f64>,
+    /// The warp's energy under the final F.
+    pub total: f64,
+}
+
+/// The warp of a one-point alignment: [`smooth_warp`] with data cost
+/// `D_i(t) = min(d_S(a_i, b(t))², τ²) / 2σ²` (σ the noise, τ = 3σ, B Catmull–Rom interpolated) within [`WARP_BAND_FRAMES`] of `path`; then F refitted
+/// robustly to the anchors (weight [`WARP_ANCHOR_WEIGHT`]) and the warp's pairs, and the warp
+/// found again under it. One refit: measured, a second one does not help.
+// The arguments are the problem (sequences, anchors, start, path) and the model's settings.
+#[allow(clippy::too_many_arguments)]
+pub fn warp_single_point(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[Pair],
+    f: Matrix3<f64>,
+    path: &[(usize, usize)],
+    noise_px: f64,
+    prior: &WarpPrior,
+    model: CameraModel,
+) -> Result<SinglePointWarp, CoreError> {
+    let (n, m) = (a.len(), b.len());
+    let top = (m.max(1) - 1) as f64;
+    let mut band = vec![(f64::INFINITY, f64::NEG_INFINITY); n];
+    for &(i, j) in path {
+        band[i].0 = band[i].0.min(j as f64 - WARP_BAND_FRAMES).max(0.0);
+        band[i].1 = band[i].1.max(j as f64 + WARP_BAND_FRAMES).min(top);
+    }
+    if n > 0 {
+        band[0].0 = 0.0;
+        band[n - 1].1 = top;
+    }
+    let sigma = noise_px.max(MIN_NOISE_PX);
+    let (t2, s2) = ((TAU_SCALES * sigma).powi(2), 2.0 * sigma * sigma);
+    let solve = |f: &Matrix3<f64>| {
+        let data = |i: usize, t: f64| {
+            let mut e = 0.0;
+            for p in 0..a.n_points() {
+                let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
+                if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                    e += a.frame_weights(i)[p] * sampson(f, pa, pb).powi(2).min(t2);
+                }
+            }
+            e / s2
+        };
+        smooth_warp(n, m, Some(&band), &data, prior)
+    };
+    let first = solve(&f)?;
+    let mut pairs: Vec<Pair> = anchors.to_vec();
+    let mut weights = vec![WARP_ANCHOR_WEIGHT; anchors.len()];
+    for (i, &t) in first.times.iter().enumerate() {
+        for p in 0..a.n_points() {
+            let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
+            if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                pairs.push((pa, pb));
+                weights.push(a.frame_weights(i)[p]);
+            }
+        }
+    }
+    let f = fit_fundamental_robust(&pairs, &weights, Some(f), SEARCH_SIGMA_SCALES * sigma, model).0;
+    let w = solve(&f)?;
+    Ok(SinglePointWarp {
+        times: w.times,
+        f,
+        total: w.total,
+    })
+}
+
+/// A DTW path through the rounded times of A's frames (non-decreasing, from `(0, 0)` to
+/// `(n−1, m−1)`): the B frames a warp skips between two frames of A go to the nearer of them.
+pub fn path_from_times(times: &[f64], m: usize) -> Vec<(usize, usize)> {
+    let top = m.max(1) - 1;
+    let mut path = Vec::with_capacity(times.len() + m);
+    let mut prev = 0usize;
+    for (i, &t) in times.iter().enumerate() {
+        let j = if i + 1 == times.len() {
+            top
+        } else {
+            (t.round().max(0.0) as usize).clamp(prev, top)
+        };
+        if i == 0 {
+            path.extend((0..=j).map(|j| (0, j)));
+        } else {
+            // Frames strictly between prev and j: the first half stays on row i − 1.
+            let t_prev = times[i - 1];
+            let mut x = prev + 1;
+            while x < j && (x as f64 - t_prev) < (t - x as f64) {
+                path.push((i - 1, x));
+                x += 1;
+            }
+            path.extend((x..=j).map(|x| (i, x)));
+            if x > j {
+                path.push((i, j));
+            }
+        }
+        prev = j;
+    }
+    path
 }
 
 /// Sub-frame step of the search for the best B time around a guess.

@@ -20,6 +20,7 @@
 //!   plain reference implementation beside it.
 //! * [`pyramid`]: spline subsampling and the coarse-to-fine refinement of sec. 2.3.
 //! * [`linear`]: the exhaustive linear warp `C(i) = a·i + b` baseline.
+//! * [`warp`]: smooth warps by dynamic programming under a second-order (tempo-change) prior.
 //!
 //! ```
 //! use viewsync_core::{cost::Euclidean, dtw::{dtw, DtwOptions}, seq::Sequence};
@@ -46,5 +47,6 @@ pub mod rank;
 pub mod seq;
 mod simd;
 pub mod small;
+pub mod warp;
 
 pub use error::CoreError;

@@ -471,3 +471,54 @@ fn excerpt_search_finds_where_b_lies_in_a() {
     };
     assert!(dtw(&cost, &opts).is_err());
 }
+
+/// Every non-decreasing grid sequence of length `n` from 0 to `top` (the brute-force reference
+/// of the warp's dynamic programme).
+fn grid_sequences(n: usize, top: usize) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let mut cur = vec![0usize; n];
+    fn rec(i: usize, n: usize, top: usize, cur: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+        if i == n - 1 {
+            cur[i] = top;
+            out.push(cur.clone());
+            return;
+        }
+        for k in cur[i - 1]..=top {
+            cur[i] = k;
+            rec(i + 1, n, top, cur, out);
+        }
+    }
+    rec(1, n, top, &mut cur, &mut out);
+    out
+}
+
+proptest! {
+    /// The warp's dynamic programme finds the minimum of its energy over every grid warp
+    /// (enumerated), jumps and slope changes included, and reports that energy.
+    #[test]
+    fn smooth_warp_is_the_exhaustive_minimum(
+        costs in proptest::collection::vec(0.0f64..10.0, 5 * 7),
+        lambda in 0.0f64..30.0,
+        cap in 0.5f64..20.0,
+        jump in 0.0f64..10.0,
+    ) {
+        use viewsync_core::warp::{smooth_warp, warp_energy, WarpPrior};
+        // n = 5 frames of A, m = 4 of B, half-frame grid (7 times), ordinary steps up to one
+        // frame (3 slopes): steps of 1.5 frames or more are jumps.
+        let (n, m) = (5, 4);
+        let prior = WarpPrior { slope_change: lambda, slope_change_cap: cap, jump, subdivisions: 2, max_slope: 1.0 };
+        let data = |i: usize, t: f64| costs[i * 7 + (t * 2.0).round() as usize];
+        let w = smooth_warp(n, m, None, &data, &prior).unwrap();
+        let best = grid_sequences(n, 6)
+            .iter()
+            .map(|k| warp_energy(&k.iter().map(|&k| k as f64 / 2.0).collect::<Vec<_>>(), m, &data, &prior))
+            .fold(f64::INFINITY, f64::min);
+        prop_assert!((w.total - best).abs() <= 1e-9 * (1.0 + best), "dp {} vs exhaustive {}", w.total, best);
+        let e = warp_energy(&w.times, m, &data, &prior);
+        prop_assert!((e - w.total).abs() <= 1e-9 * (1.0 + e), "energy of the dp's warp {} vs its total {}", e, w.total);
+        // A band that holds the optimum changes nothing.
+        let band: Vec<(f64, f64)> = w.times.iter().map(|&t| ((t - 0.5).max(0.0), (t + 0.5).min(3.0))).collect();
+        let wb = smooth_warp(n, m, Some(&band), &data, &prior).unwrap();
+        prop_assert!((wb.total - w.total).abs() <= 1e-9 * (1.0 + w.total));
+    }
+}
