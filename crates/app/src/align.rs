@@ -86,8 +86,8 @@ pub struct AlignOptions {
     pub stabilize: Option<String>,
     /// Camera model: perspective (8-point geometry) or affine (distant or zoomed cameras).
     pub camera: CameraModel,
-    /// `epipolar` with one point per frame: the smooth warp (a prior on changes of tempo) in
-    /// place of the DTW path (`false` keeps DTW's path, the `+dtw` label).
+    /// `epipolar`: the smooth warp (a prior on changes of tempo) in place of the DTW path on
+    /// noisy tracks (`false` keeps DTW's path, the `+dtw` label).
     pub smooth_warp: bool,
 }
 

@@ -110,8 +110,8 @@ pub fn parse_label(label: &str) -> Option<AlignOptions> {
 }
 
 /// The methods `viewsync eval` compares by default: the baselines, the paper's variants, and the
-/// normalised default.
-pub const DEFAULT_METHODS: [&str; 9] = [
+/// normalised default, and the default with the DTW path in place of the smooth warp.
+pub const DEFAULT_METHODS: [&str; 10] = [
     "euclidean",
     "fmatrix",
     "linear",
@@ -120,6 +120,7 @@ pub const DEFAULT_METHODS: [&str; 9] = [
     "rank+eq6",
     "rank+pyr3",
     "rank+eq6+pyr3seed",
+    "epipolar+dtw",
     "epipolar",
 ];
 

@@ -304,7 +304,7 @@ struct Tuning {
     /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
     #[arg(long, value_name = "K", default_value_t = viewsync_core::epipolar::DEFAULT_PENALTY)]
     prior: f64,
-    /// Epipolar with one point per frame: `smooth` finds the warp under a prior on changes of
+    /// Epipolar on noisy tracks: `smooth` finds the warp under a prior on changes of
     /// tempo (the default, measured better), `dtw` keeps the DTW path.
     #[arg(long, default_value = "smooth", value_name = "smooth|dtw")]
     warp: String,

@@ -18,11 +18,13 @@
 //! are Catmull–Rom interpolated, so F is not biased by the half-frame rounding of an integer
 //! path. [`subframe_mapping`] then times each frame of A to a fraction of a frame of B.
 //!
-//! With one point per frame a path carries little evidence: where the point moves along its
-//! epipolar line, or stands still, any timing fits, and DTW's first-order prior lets the path
-//! drift. There, after the search for F, the warp is taken from [`smooth_warp`] (a prior on
-//! changes of tempo) inside a band around the DTW path, F is refitted once to the anchors and the
-//! warp's pairs, and the warp found again ([`warp_single_point`]).
+//! A path often carries little evidence: where a point moves along its epipolar line, or stands
+//! still, any timing fits, and DTW's first-order prior lets the path drift. So once F is found
+//! (searched with one point, alternated with several) the warp is taken from [`smooth_warp`] (a
+//! prior on changes of tempo) inside a band around the DTW path, F is refitted once to the
+//! anchors and the warp's pairs, and the warp found again ([`warp_refine`]). Clean tracks
+//! (below [`WARP_MIN_NOISE_PX`], or [`WARP_MIN_NOISE_MULTI_PX`] with several points) and
+//! excerpts keep the DTW path.
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
@@ -274,8 +276,8 @@ pub struct RefineOptions {
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
-    /// With one point per frame, fixed ends and noise of at least [`WARP_MIN_NOISE_PX`], the warp
-    /// prior of [`warp_single_point`] (`None`: keep the DTW path).
+    /// With fixed ends and noisy tracks ([`WARP_MIN_NOISE_PX`], [`WARP_MIN_NOISE_MULTI_PX`]),
+    /// the warp prior of [`warp_refine`] (`None`: keep the DTW path).
     pub warp: Option<WarpPrior>,
 }
 
@@ -444,12 +446,20 @@ pub fn refine(
     }
     let mut al = last.expect("at least one iteration");
     let mut guess = path_times(&al.path, n);
-    let warp = opts
-        .warp
-        .as_ref()
-        .filter(|_| !alternate && opts.ends == Ends::Fixed && noise >= WARP_MIN_NOISE_PX);
+    let warp = opts.warp.as_ref().filter(|_| {
+        let floor = if alternate {
+            WARP_MIN_NOISE_MULTI_PX
+        } else {
+            WARP_MIN_NOISE_PX
+        };
+        opts.ends == Ends::Fixed && noise >= floor
+    });
     if let Some(prior) = warp {
-        let w = warp_single_point(a, b, anchors, f, &al.path, noise, prior, opts.model)?;
+        // The warp's noise scale: with one point the tracks as given, so the measured noise;
+        // with several the caller smoothed them, and the alternation's residual scales measure
+        // what is left (the larger of the two: the cell scale includes the timing error).
+        let sigma = if alternate { scale.max(cell) } else { noise };
+        let w = warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model)?;
         f = w.f;
         al = Alignment {
             path: path_from_times(&w.times, m),
@@ -481,7 +491,7 @@ pub fn refine(
     })
 }
 
-/// Half-width (frames of B) of the band around the DTW path that [`warp_single_point`]
+/// Half-width (frames of B) of the band around the DTW path that [`warp_refine`]
 /// searches: DTW's drifts where one point says little are a few frames, rarely ten; the band
 /// keeps the cost linear in the length.
 pub const WARP_BAND_FRAMES: f64 = 12.0;
@@ -491,14 +501,18 @@ pub const WARP_BAND_FRAMES: f64 = 12.0;
 /// would be flattened by the truncation and the prior would take over. Measured: at σ = 0 the
 /// suites' tracks measure below 0.25 px, at σ = 0.5 above 0.45 px.
 pub const WARP_MIN_NOISE_PX: f64 = 0.3;
+/// The same threshold with several points per frame: there the data pin the timing up to more
+/// noise. Measured on `joints5` and `glitches`: at σ = 0.5 and 1 px the warp lost 1–3 points of
+/// mean accuracy against DTW's path, at 2 and 4 px it gained 3–9.
+pub const WARP_MIN_NOISE_MULTI_PX: f64 = 1.5;
 /// Weight of each anchor against one pair of the warp when F is refitted: the anchors are
 /// static and sure, the warp's pairs are many and each a little off in time; measured best of
 /// 1, 5, 10 and 20 on the one-point suites.
 pub const WARP_ANCHOR_WEIGHT: f64 = 10.0;
 
-/// A warp of one point per frame with its refitted geometry.
+/// A warp with its refitted geometry.
 #[derive(Debug, Clone)]
-pub struct SinglePointWarp {
+pub struct RefinedWarp {
     /// The time in B of each frame of A (on the warp's grid).
     pub times: Vec<f64>,
     /// The geometry refitted to the anchors and the warp's pairs.
@@ -507,13 +521,13 @@ pub struct SinglePointWarp {
     pub total: f64,
 }
 
-/// The warp of a one-point alignment: [`smooth_warp`] with data cost
-/// `D_i(t) = min(d_S(a_i, b(t))², τ²) / 2σ²` (σ the noise, τ = 3σ, B Catmull–Rom interpolated) within [`WARP_BAND_FRAMES`] of `path`; then F refitted
+/// The warp of an alignment: [`smooth_warp`] with data cost
+/// `D_i(t) = Σ_p w_p min(d_S(a_i^p, b^p(t))², τ²) / 2σ²` (σ the noise, τ = 3σ, B Catmull–Rom interpolated) within [`WARP_BAND_FRAMES`] of `path`; then F refitted
 /// robustly to the anchors (weight [`WARP_ANCHOR_WEIGHT`]) and the warp's pairs, and the warp
 /// found again under it. One refit: measured, a second one does not help.
 // The arguments are the problem (sequences, anchors, start, path) and the model's settings.
 #[allow(clippy::too_many_arguments)]
-pub fn warp_single_point(
+pub fn warp_refine(
     a: &Sequence,
     b: &Sequence,
     anchors: &[Pair],
@@ -522,7 +536,7 @@ pub fn warp_single_point(
     noise_px: f64,
     prior: &WarpPrior,
     model: CameraModel,
-) -> Result<SinglePointWarp, CoreError> {
+) -> Result<RefinedWarp, CoreError> {
     let (n, m) = (a.len(), b.len());
     let top = (m.max(1) - 1) as f64;
     let mut band = vec![(f64::INFINITY, f64::NEG_INFINITY); n];
@@ -563,7 +577,7 @@ pub fn warp_single_point(
     }
     let f = fit_fundamental_robust(&pairs, &weights, Some(f), SEARCH_SIGMA_SCALES * sigma, model).0;
     let w = solve(&f)?;
-    Ok(SinglePointWarp {
+    Ok(RefinedWarp {
         times: w.times,
         f,
         total: w.total,
