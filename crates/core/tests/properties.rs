@@ -522,3 +522,29 @@ proptest! {
         prop_assert!((wb.total - w.total).abs() <= 1e-9 * (1.0 + w.total));
     }
 }
+
+proptest! {
+    /// The path built from a warp's times is a valid DTW path (monotone, unit steps, spanning
+    /// both sequences), and each frame's mean B frame stays between the midpoints to its
+    /// neighbours' times (the B frames a step skips go to the nearer frame of A).
+    #[test]
+    fn path_from_warp_times_is_valid(steps in proptest::collection::vec(0usize..16, 2..40), extra in 0usize..20) {
+        use viewsync_core::epipolar::{path_from_times, path_times};
+        let mut times = vec![0.0];
+        for s in &steps {
+            times.push(times.last().unwrap() + *s as f64 * 0.25);
+        }
+        let m = (times.last().unwrap().ceil() as usize + 1 + extra).max(1);
+        *times.last_mut().unwrap() = (m - 1) as f64;
+        let n = times.len();
+        let path = path_from_times(&times, m);
+        prop_assert!(validate_path(&path, n, m).is_ok(), "{:?}", validate_path(&path, n, m));
+        for (i, (&t, est)) in times.iter().zip(path_times(&path, n)).enumerate().take(n - 1).skip(1) {
+            let (lo, hi) = (0.5 * (times[i - 1] + t), 0.5 * (t + times[i + 1]));
+            prop_assert!(
+                est >= t.round().min(lo) - 0.5 - 1e-9 && est <= t.round().max(hi) + 0.5 + 1e-9,
+                "frame {}: {} vs {}", i, est, t
+            );
+        }
+    }
+}
