@@ -459,14 +459,20 @@ pub fn refine(
         // with several the caller smoothed them, and the alternation's residual scales measure
         // what is left (the larger of the two: the cell scale includes the timing error).
         let sigma = if alternate { scale.max(cell) } else { noise };
-        let w = warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model)?;
-        f = w.f;
-        al = Alignment {
-            path: path_from_times(&w.times, m),
-            costs: Vec::new(),
-            total: w.total,
-        };
-        guess = w.times;
+        match warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model) {
+            Ok(w) => {
+                f = w.f;
+                al = Alignment {
+                    path: path_from_times(&w.times, m),
+                    costs: Vec::new(),
+                    total: w.total,
+                };
+                guess = w.times;
+            }
+            // Too long for the warp's back-pointers: DTW's path (linear memory) stands.
+            Err(CoreError::TooLarge(_)) => {}
+            Err(e) => return Err(e),
+        }
     }
     // Final statistics with the final F.
     let times = subframe_mapping(a, b, &f, &guess, TAU_SCALES * cell.max(scale), scale);
