@@ -9,7 +9,7 @@
 //!          pairs = anchors ∪ { (a_i^p, b^p(t_i)) : every point p, t_i the path's time of i }
 //!          F     = robust IRLS fit on pairs (Sampson-weighted, Cauchy, then hard 3c cut)
 //!          c     = max(c_min, 1.4826 · median d_S over the path's pairs)   (noise scale, px)
-//! until the path stops changing
+//! until the path stops changing; keep the iteration with the lowest objective
 //! ```
 //!
 //! `τ = 3c` truncates the cost so that one bad point cannot veto a match, and `λ = κ c²` is a
@@ -417,6 +417,12 @@ pub fn refine(
     // refit only confirms it (while the half-frame timing errors of the path bias it).
     let alternate = a.n_points() >= opts.min_points_to_refit;
     let mut last: Option<Alignment> = None;
+    // The best (path, refitted F, scales) by the objective so far: alternation is not a descent
+    // on any one objective, and on a hard case it can walk away from a good path (the scale
+    // grows, the truncation widens, F follows the wider path). Measured: an excerpt at 1 px
+    // found at the right place in two iterations, then drifted ten frames off in ten more.
+    let mut best: Option<(f64, Alignment, Matrix3<f64>, f64, f64)> = None;
+    let t2_objective = objective_tau * objective_tau;
     let mut iterations = 0;
     for it in 0..opts.max_iterations.max(1) {
         iterations += 1;
@@ -438,11 +444,21 @@ pub fn refine(
         let (f_new, d) = fit_fundamental_robust(&pairs, &prior, Some(f), scale.max(cell), opts.model);
         scale = (1.4826 * median(d[anchors.len()..].to_vec())).max(MIN_NOISE_PX);
         f = f_new;
+        let objective = d.iter().map(|x| (x * x).min(t2_objective)).sum::<f64>() / d.len().max(1) as f64;
+        if best.as_ref().is_none_or(|b| objective < b.0) {
+            best = Some((objective, al.clone(), f, cell, scale));
+        }
         let same = it > 0 && last.as_ref().is_some_and(|l| l.path == al.path);
         last = Some(al);
         if same {
             break;
         }
+    }
+    if let Some((_, b_al, b_f, b_cell, b_scale)) = best {
+        last = Some(b_al);
+        f = b_f;
+        cell = b_cell;
+        scale = b_scale;
     }
     let mut al = last.expect("at least one iteration");
     let mut guess = path_times(&al.path, n);
@@ -686,8 +702,14 @@ pub fn subframe_estimates(
                 samples[k],
                 energy(i, (tk + 0.5).min(top)),
             );
-            let curv = ((e0 - 2.0 * e1 + e2) / 0.25).max(0.0);
-            if k > 0 && k + 1 < samples.len() {
+            // A neighbour without a usable pair (B's point missing there) says nothing about
+            // the curvature or the vertex: the estimate then stands alone with no weight.
+            let curv = if e0.is_finite() && e2.is_finite() {
+                ((e0 - 2.0 * e1 + e2) / 0.25).max(0.0)
+            } else {
+                0.0
+            };
+            if k > 0 && k + 1 < samples.len() && samples[k - 1].is_finite() && samples[k + 1].is_finite() {
                 let (s0, s1, s2) = (samples[k - 1], samples[k], samples[k + 1]);
                 let den = s0 - 2.0 * s1 + s2;
                 if den > 0.0 {
@@ -903,6 +925,22 @@ mod tests {
             .collect();
         let est = track_noise(&Sequence::single_point(&noisy));
         assert!((est - 2.0).abs() < 0.3, "noise estimate {est}");
+    }
+
+    #[test]
+    fn a_missing_sample_next_to_a_match_leaves_the_mapping_finite() {
+        // Regression: B's point missing at frame 1 made the energy infinite on one side of the
+        // first frame's minimum, and the parabola through it poisoned the whole smoother.
+        let f = Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0); // same row: y' = y
+        let pts: Vec<[f64; 2]> = (0..12).map(|i| [i as f64, 3.0 * i as f64]).collect();
+        let a = Sequence::single_point(&pts);
+        let mut with_gap = pts.clone();
+        with_gap[1] = [f64::NAN; 2];
+        let b = Sequence::single_point(&with_gap);
+        let guess: Vec<f64> = (0..12).map(|i| i as f64).collect();
+        let t = subframe_mapping(&a, &b, &f, &guess, 3.0, 0.5);
+        assert!(t.iter().all(|v| v.is_finite()), "{t:?}");
+        assert!(t.iter().zip(&guess).all(|(x, g)| (x - g).abs() < 0.5), "{t:?}");
     }
 
     #[test]
