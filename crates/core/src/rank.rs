@@ -161,7 +161,8 @@ impl PathCost for AccumulatedRankCost<'_> {
     }
 }
 
-/// A path's state for [`WarmRankCost`]: the moment matrix of its matched pairs, and the
+/// A path's state for [`WarmRankCost`]: the moment matrix of the anchors and its matched pairs
+/// (the anchors added once, not at every evaluation), and the
 /// smallest eigenvector of `anchors + M_P` last found (refined in place by each cost evaluation,
 /// hence the cell: the next evaluation from the same state starts from the better vector).
 #[derive(Debug, Clone)]
@@ -173,6 +174,12 @@ pub struct WarmState {
     /// A lower bound on the cost of any cell reached from this state: the smallest
     /// eigenvalue of its own matrix, less its certificate's tolerance (see [`PathCost::floor`]).
     floor: f64,
+    /// A lower bound on the second-smallest eigenvalue of every matrix reached from this state:
+    /// that of the initial state's matrix (rows only add, and by interlacing adding a row never
+    /// lowers an eigenvalue).
+    second: f64,
+    /// No lift of `second` is tried until the smallest eigenvalue exceeds this.
+    retry: f64,
 }
 
 /// Eq. 6 with an incremental eigenbasis: the same cost as [`AccumulatedRankCost`], the smallest
@@ -183,7 +190,11 @@ pub struct WarmState {
 /// Each result is certified: the residual `r = ‖A v − μ v‖` puts an eigenvalue within `r` of `μ`,
 /// and an LDLᵀ factorisation of `A − (μ − δ) I` with positive pivots proves none lies below
 /// `μ − δ`; with `r ≤ δ` the smallest eigenvalue is `μ` to within `δ` ([`WARM_RELATIVE_TOL`] of
-/// the matrix's scale). Otherwise (the path's eigenvector far from the new one, or close
+/// the matrix's scale). Most cells need no factorisation for the second half: when
+/// `μ + r + δ < λ₂⁻`, a lower bound on the second-smallest eigenvalue, the eigenvalue within `r`
+/// of `μ` can only be the smallest. Rows only add to the path's matrix and, by interlacing,
+/// adding `r rᵀ` never lowers an eigenvalue (`λ_k(A) ≤ λ_k(A + r rᵀ)`), so the start's `λ₂`
+/// bounds every matrix of every path. Otherwise (the path's eigenvector far from the new one, or close
 /// eigenvalues) the exact solve is used.
 ///
 /// Rows only add to a path's moment matrix, so a path's cost never falls: each state carries
@@ -199,6 +210,18 @@ pub const WARM_RELATIVE_TOL: f64 = 1e-11;
 /// Multiples of the certificate's tolerance taken off a state's eigenvalue for its cost floor:
 /// the floor must hold for the later cells' computed costs, each within its own tolerance.
 const FLOOR_SLACK: f64 = 4.0;
+/// Multiples of the certificate's tolerance taken off the start's second-smallest eigenvalue:
+/// the eigensolver computes it to a few rounding errors of the matrix's scale, far inside this.
+const SECOND_SLACK: f64 = 4.0;
+/// A state's bound on λ₂ is lifted when its smallest eigenvalue passes this fraction of it:
+/// the next cells' costs grow a little from there, and must stay clear of the bound.
+const SECOND_MARGIN: f64 = 1.5;
+/// How far above the smallest eigenvalue a lifted bound on λ₂ is tried, in turn: far enough
+/// that it is seldom lifted again (one factorisation per ~2.7× growth of the cost along a
+/// path), then nearer, where λ₂ of a path's matrix is more often above it.
+const SECOND_REACH: [f64; 2] = [4.0, 2.0];
+/// After a failed lift, the growth of the cost before the next try.
+const SECOND_RETRY: f64 = 1.25;
 /// Rayleigh-quotient steps before falling back to the exact solve.
 const WARM_MAX_STEPS: usize = 4;
 
@@ -212,6 +235,12 @@ impl<'a> WarmRankCost<'a> {
 /// The smallest eigenpair of a symmetric positive semi-definite `a`, from a start vector `v0`;
 /// `None` when the certificate fails (see [`WarmRankCost`]).
 pub fn warm_smallest_eigen(a: &Matrix9, v0: &[f64; 9]) -> Option<(f64, [f64; 9])> {
+    warm_smallest_eigen_bounded(a, v0, f64::NEG_INFINITY)
+}
+
+/// [`warm_smallest_eigen`] given `second`, a lower bound on `a`'s second-smallest eigenvalue:
+/// a converged `μ` clear of it needs no factorisation to be certified (see [`WarmRankCost`]).
+pub fn warm_smallest_eigen_bounded(a: &Matrix9, v0: &[f64; 9], second: f64) -> Option<(f64, [f64; 9])> {
     let scale = (a.trace() / 9.0).abs().max(f64::MIN_POSITIVE);
     let delta = WARM_RELATIVE_TOL * scale;
     let norm = v0.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -226,6 +255,10 @@ pub fn warm_smallest_eigen(a: &Matrix9, v0: &[f64; 9]) -> Option<(f64, [f64; 9])
     for _ in 0..WARM_MAX_STEPS {
         let r = (0..9).map(|k| (av[k] - mu * v[k]).powi(2)).sum::<f64>().sqrt();
         if r <= delta {
+            // An eigenvalue lies within r of μ; below the second-smallest, it is the smallest.
+            if mu + r + delta < second {
+                return Some((mu, v));
+            }
             // No eigenvalue below μ − δ: A − (μ − δ)I is positive definite.
             return crate::small::ldlt9(a, mu - delta).map(|_| (mu, v));
         }
@@ -256,7 +289,7 @@ fn exact_smallest(a: &Matrix9) -> (f64, [f64; 9]) {
 
 impl WarmRankCost<'_> {
     fn smallest(&self, a: &Matrix9, state: &WarmState) -> f64 {
-        let (l, v) = warm_smallest_eigen(a, &state.v.get()).unwrap_or_else(|| exact_smallest(a));
+        let (l, v) = warm_smallest_eigen_bounded(a, &state.v.get(), state.second).unwrap_or_else(|| exact_smallest(a));
         state.v.set(v);
         state.mu.set(l);
         l
@@ -270,33 +303,66 @@ impl PathCost for WarmRankCost<'_> {
     }
     fn initial(&self) -> WarmState {
         let m = self.inner.initial();
-        let (mu, v) = exact_smallest(&(self.inner.anchors + m));
+        let full = self.inner.anchors + m;
+        let e = full.symmetric_eigen();
+        let k = e.eigenvalues.imin();
+        let v: [f64; 9] = std::array::from_fn(|r| e.eigenvectors[(r, k)]);
+        let mu = e.eigenvalues[k];
+        // The second-smallest, less the eigensolver's own error (a few δ of the scale).
+        let mut sorted: Vec<f64> = e.eigenvalues.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        let scale = (full.trace() / 9.0).abs();
+        let second = sorted[1] - SECOND_SLACK * WARM_RELATIVE_TOL * scale;
         WarmState {
             v: std::cell::Cell::new(v),
             mu: std::cell::Cell::new(mu),
             floor: 0.0,
-            m,
+            second: if second.is_finite() { second } else { f64::NEG_INFINITY },
+            retry: 0.0,
+            m: full,
         }
     }
     fn cost(&self, state: &WarmState, i: usize, j: usize) -> f64 {
-        let mut m = self.inner.anchors + state.m;
+        let mut m = state.m;
         add_frame_rows(&mut m, self.inner.a, self.inner.b, i, j);
         self.smallest(&m, state).max(0.0).sqrt()
     }
     fn extend(&self, state: &WarmState, i: usize, j: usize) -> WarmState {
         let m = self.inner.extend(&state.m, i, j);
         // `state` comes from the evaluation of (i, j) itself, so `mu` is the smallest eigenvalue
-        // of anchors + m, certified to δ; rows only add to m from here on.
-        let scale = ((self.inner.anchors.trace() + m.trace()) / 9.0).abs();
+        // of m (anchors included), certified to δ; rows only add to m from here on.
+        let scale = (m.trace() / 9.0).abs();
         let floor = (state.mu.get() - FLOOR_SLACK * WARM_RELATIVE_TOL * scale)
             .max(0.0)
             .sqrt()
             * (1.0 - 1e-9);
+        // Keep the bound on λ₂ ahead of the growing cost: when μ nears it, try to lift it to
+        // SECOND_REACH·μ. For any v and c ≥ 0, λ₁(A + c v vᵀ) ≤ λ₂(A) (interlacing), so a
+        // positive-definite A + c v vᵀ − σI (v the eigenvector just found, c lifting its
+        // direction above σ) proves λ₂(A) > σ, by the stable positive-definite factorisation.
+        let mu = state.mu.get();
+        let (mut second, mut retry) = (state.second, state.retry);
+        if SECOND_MARGIN * mu > second && mu > retry {
+            let base = m;
+            let v = state.v.get();
+            let holds = |sigma: f64| {
+                let mut lifted = base;
+                crate::geometry::add_outer(&mut lifted, &v, 2.0 * sigma);
+                crate::small::ldlt9(&lifted, sigma).is_some()
+            };
+            match SECOND_REACH.iter().map(|r| r * mu).find(|&s| holds(s)) {
+                Some(sigma) => second = sigma,
+                // λ₂ is close to λ₁ here: try again only once the cost has grown.
+                None => retry = SECOND_RETRY * mu,
+            }
+        }
         WarmState {
             m,
             v: state.v.clone(),
             mu: state.mu.clone(),
             floor,
+            second,
+            retry,
         }
     }
     fn floor(&self, state: &WarmState) -> f64 {

@@ -305,6 +305,31 @@ proptest! {
     }
 
     #[test]
+    fn interlacing_certificate_bounds_the_second_eigenvalue(seed in prop::collection::vec(-1.0f64..1.0, 90), start in prop::collection::vec(-1.0f64..1.0, 9), reach in 0.5f64..8.0) {
+        // The two facts the warm eq. 6 solve relies on, against nalgebra's eigenvalues: a
+        // positive-definite A + 2σ v vᵀ − σI (any v) proves λ₂(A) > σ; and with a true lower
+        // bound on λ₂ the bounded solve returns the smallest eigenvalue.
+        let mut a = nalgebra::SMatrix::<f64, 9, 9>::zeros();
+        for r in 0..10 {
+            let v = nalgebra::SVector::<f64, 9>::from_column_slice(&seed[9 * r..9 * r + 9]);
+            a += v * v.transpose();
+        }
+        let mut ev: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
+        ev.sort_by(f64::total_cmp);
+        let v0: [f64; 9] = std::array::from_fn(|k| start[k]);
+        let scale = a.trace() / 9.0;
+        let sigma = reach * ev[0].max(1e-3 * scale);
+        let mut lifted = a;
+        viewsync_core::geometry::add_outer(&mut lifted, &v0, 2.0 * sigma * (1.0 + 1.0 / v0.iter().map(|x| x * x).sum::<f64>()));
+        if viewsync_core::small::ldlt9(&lifted, sigma).is_some() {
+            prop_assert!(ev[1] > sigma * (1.0 - 1e-12), "λ₂ {} not above {}", ev[1], sigma);
+        }
+        if let Some((l, _)) = viewsync_core::rank::warm_smallest_eigen_bounded(&a, &v0, ev[1] * (1.0 - 1e-9)) {
+            prop_assert!((l - ev[0]).abs() <= 4.0 * WARM_RELATIVE_TOL * scale + 1e-12 * scale, "warm {} exact {}", l, ev[0]);
+        }
+    }
+
+    #[test]
     fn antidiagonal_dtw_matches_rows(n in 1usize..30, m in 1usize..30, data in prop::collection::vec(0u8..4, 900), w in weights(), unit in any::<bool>(), xs in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40), ys in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40)) {
         // Small integer costs: many ties, where the tie-breaking must agree too.
         let c = CostMatrix { n, m, data: data[..n * m].iter().map(|&v| f64::from(v)).collect() };
