@@ -287,12 +287,8 @@ proptest! {
 
     #[test]
     fn warm_eigenpair_is_certified_or_refused(seed in prop::collection::vec(-1.0f64..1.0, 90), start in prop::collection::vec(-1.0f64..1.0, 9), gap in 0.0f64..1.0) {
-        // A random PSD matrix (9 rank-one rows plus a diagonal with a controlled low end).
-        let mut a = nalgebra::SMatrix::<f64, 9, 9>::zeros();
-        for r in 0..10 {
-            let v = nalgebra::SVector::<f64, 9>::from_column_slice(&seed[9 * r..9 * r + 9]);
-            a += v * v.transpose();
-        }
+        // A random PSD matrix (ten rank-one rows plus a diagonal with a controlled low end).
+        let mut a = psd_from_rows(&seed);
         a[(0, 0)] += gap;
         let exact = a.symmetric_eigenvalues().min();
         let v0: [f64; 9] = std::array::from_fn(|k| start[k]);
@@ -309,11 +305,7 @@ proptest! {
         // The two facts the warm eq. 6 solve relies on, against nalgebra's eigenvalues: a
         // positive-definite A + 2σ v vᵀ − σI (any v) proves λ₂(A) > σ; and with a true lower
         // bound on λ₂ the bounded solve returns the smallest eigenvalue.
-        let mut a = nalgebra::SMatrix::<f64, 9, 9>::zeros();
-        for r in 0..10 {
-            let v = nalgebra::SVector::<f64, 9>::from_column_slice(&seed[9 * r..9 * r + 9]);
-            a += v * v.transpose();
-        }
+        let a = psd_from_rows(&seed);
         let mut ev: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
         ev.sort_by(f64::total_cmp);
         let v0: [f64; 9] = std::array::from_fn(|k| start[k]);
@@ -495,6 +487,16 @@ fn excerpt_search_finds_where_b_lies_in_a() {
         weights: StepWeights::default(),
     };
     assert!(dtw(&cost, &opts).is_err());
+}
+
+/// `Σ r rᵀ` over the rows of nine values in `seed`: a random positive semi-definite 9×9 matrix.
+fn psd_from_rows(seed: &[f64]) -> nalgebra::SMatrix<f64, 9, 9> {
+    let mut a = nalgebra::SMatrix::<f64, 9, 9>::zeros();
+    for r in seed.chunks_exact(9) {
+        let v = nalgebra::SVector::<f64, 9>::from_column_slice(r);
+        a += v * v.transpose();
+    }
+    a
 }
 
 /// Every non-decreasing grid sequence of length `n` from 0 to `top` (the brute-force reference
