@@ -2,43 +2,23 @@
 //!
 //! Golden files live in `tests/golden/`; regenerate them with
 //! `VIEWSYNC_BLESS=1 cargo test -p viewsync --test cli` and review the diff.
+mod common;
+use common::{run, run_ok, s};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_viewsync"))
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("run viewsync")
-}
+use std::process::Command;
 
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().expect("tempdir")
 }
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 fn synth(dir: &Path, extra: &[&str]) {
     let mut args = vec!["synth", "-o", s(dir)];
     args.extend_from_slice(extra);
-    let out = run(&args);
-    assert!(
-        out.status.success(),
-        "synth failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&args);
 }
 
 fn score(path: &Path, gt: &Path) -> serde_json::Value {
-    let out = run(&["score", s(path), s(gt)]);
-    assert!(
-        out.status.success(),
-        "score failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&["score", s(path), s(gt)]);
     serde_json::from_slice(&out.stdout).expect("score prints JSON")
 }
 
@@ -65,7 +45,7 @@ fn noise_free_curve_aligns_within_one_frame() {
         synth(d.path(), &["--seed", seed, "--pause"]);
         let p = d.path().join("path.csv");
         let m = d.path().join("map.csv");
-        let out = run(&[
+        let out = run_ok(&[
             "align",
             s(&d.path().join("A.csv")),
             s(&d.path().join("B.csv")),
@@ -78,7 +58,6 @@ fn noise_free_curve_aligns_within_one_frame() {
             "--plot",
             s(&d.path().join("plot.png")),
         ]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let summary = String::from_utf8_lossy(&out.stdout);
         assert!(
             summary.starts_with("method=epipolar ")
@@ -161,8 +140,7 @@ fn every_method_and_option_writes_a_valid_path() {
                 args.push(s(&plot));
             }
         }
-        let out = run(&args);
-        assert!(out.status.success(), "{v:?}: {}", String::from_utf8_lossy(&out.stderr));
+        run_ok(&args);
         // `score` re-validates the path (steps, spanning ends).
         let sc = score(&p, &d.path().join("gt.csv"));
         assert!(sc["frames"].as_u64().unwrap() > 100, "{v:?}");
@@ -380,7 +358,7 @@ fn score_output_and_eval_table_are_stable() {
     golden("score_seed11_noise1.json", &String::from_utf8_lossy(&sc.stdout));
     assert!(d.path().join("h.png").exists());
     let motions = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions");
-    let ev = run(&[
+    let ev = run_ok(&[
         "eval",
         "--seeds",
         "2",
@@ -391,15 +369,13 @@ fn score_output_and_eval_table_are_stable() {
         "--motions",
         s(&motions),
     ]);
-    assert!(ev.status.success(), "{}", String::from_utf8_lossy(&ev.stderr));
     golden("eval_small.md", &String::from_utf8_lossy(&ev.stdout));
 }
 
 #[test]
 fn demo_runs_on_bundled_data() {
     let d = tmp();
-    let out = run(&["demo", "-o", s(d.path())]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    run_ok(&["demo", "-o", s(d.path())]);
     for f in [
         "A.csv",
         "B.csv",
@@ -438,7 +414,7 @@ fn subsequence_locates_an_excerpt() {
     let first: f64 = gt.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
     let last: f64 = gt.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
     let p = d.path().join("p.csv");
-    let out = run(&[
+    let out = run_ok(&[
         "align",
         s(&d.path().join("A.csv")),
         s(&d.path().join("B.csv")),
@@ -448,7 +424,6 @@ fn subsequence_locates_an_excerpt() {
         "-o",
         s(&p),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let summary = String::from_utf8_lossy(&out.stdout).to_string();
     let field = |name: &str| -> f64 {
         let k = summary.find(name).unwrap_or_else(|| panic!("no {name} in {summary}"));
@@ -505,16 +480,14 @@ fn openpose_folders_align_without_anchors_and_convert() {
     to_openpose(&d.path().join("A.csv"), &oa);
     to_openpose(&d.path().join("B.csv"), &ob);
     let p = d.path().join("p.csv");
-    let out = run(&["align", s(&oa), s(&ob), "-o", s(&p)]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run_ok(&["align", s(&oa), s(&ob), "-o", s(&p)]);
     let summary = String::from_utf8_lossy(&out.stdout);
     assert!(summary.contains("points=13 "), "the 13 shared BODY_25 names: {summary}");
     let sc = score(&p, &d.path().join("gt.csv"));
     assert!(sc["within_1"].as_f64().unwrap() >= 95.0, "{sc}");
     // convert writes our track format, with the confidence column.
     let t = d.path().join("a_track.csv");
-    let out = run(&["convert", s(&oa), "-o", s(&t)]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    run_ok(&["convert", s(&oa), "-o", s(&t)]);
     let text = std::fs::read_to_string(&t).unwrap();
     assert!(
         text.starts_with("frame,point,x,y,confidence\n0,neck,"),
@@ -614,7 +587,7 @@ fn stabilize_undoes_a_panning_camera() {
         d.path().join("anchors_pan.csv"),
     );
     let p = d.path().join("p.csv");
-    let o = run(&[
+    run_ok(&[
         "align",
         s(&pa),
         s(&pb),
@@ -627,7 +600,6 @@ fn stabilize_undoes_a_panning_camera() {
         "--plot",
         s(&d.path().join("p.png")),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stab = score(&p, &d.path().join("gt.csv"));
     assert!(stab["within_1"].as_f64().unwrap() >= 95.0, "{stab}");
     expect_bad(
@@ -669,7 +641,7 @@ fn affine_camera_model_with_four_anchors() {
     let (a, b) = (d.path().join("A.csv"), d.path().join("B.csv"));
     for method in ["rank", "epipolar", "fmatrix"] {
         let p = d.path().join(format!("{method}.csv"));
-        let out = run(&[
+        run_ok(&[
             "align",
             s(&a),
             s(&b),
@@ -682,11 +654,6 @@ fn affine_camera_model_with_four_anchors() {
             "-o",
             s(&p),
         ]);
-        assert!(
-            out.status.success(),
-            "{method}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let sc = score(&p, &d.path().join("gt.csv"));
         // A telephoto camera is nearly, not exactly, affine.
         assert!(sc["within_1"].as_f64().unwrap() >= 90.0, "{method}: {sc}");
@@ -744,7 +711,7 @@ fn sync_maps_every_track_onto_the_reference() {
         files.push(dst);
     }
     let out = d.path().join("synced");
-    let o = run(&[
+    run_ok(&[
         "sync",
         s(&files[0]),
         s(&files[1]),
@@ -754,7 +721,6 @@ fn sync_maps_every_track_onto_the_reference() {
         "-o",
         s(&out),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in [
         "pairs/ref__left.csv",
         "pairs/ref__right.csv",
@@ -834,7 +800,7 @@ fn recognize_by_view_invariant_matching() {
         &q,
         &["--motion", s(&motions.join("kick.csv")), "--seed", "23", "--noise", "1"],
     );
-    let out = run(&[
+    let out = run_ok(&[
         "recognize",
         "--library",
         s(&lib),
@@ -844,13 +810,11 @@ fn recognize_by_view_invariant_matching() {
         "2",
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v[0]["label"], "kick", "{v}");
     assert_eq!(v[1]["label"], "dance_a", "{v}");
     let conf = d.path().join("confusion.png");
-    let out = run(&["recognize", "--library", s(&lib), "--evaluate", "--plot", s(&conf)]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run_ok(&["recognize", "--library", s(&lib), "--evaluate", "--plot", s(&conf)]);
     assert!(
         String::from_utf8_lossy(&out.stdout).contains("top-1 accuracy 100.0%"),
         "{}",
@@ -876,7 +840,7 @@ fn coach_writes_a_report() {
         &["--motion", s(&motion), "--seed", "3", "--noise", "1", "--pause"],
     );
     let out = d.path().join("report");
-    let o = run(&[
+    run_ok(&[
         "coach",
         "--master",
         s(&d.path().join("A.csv")),
@@ -885,7 +849,6 @@ fn coach_writes_a_report() {
         "-o",
         s(&out),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     for k in ["pauses", "slower", "faster", "deviations"] {
@@ -969,7 +932,7 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
     // every fast kernel reports the same alignment as the reference run beside it.
     let dir = tmp();
     let json = dir.path().join("bench.json");
-    let out = run(&[
+    run_ok(&[
         "--threads",
         "1",
         "bench",
@@ -980,11 +943,6 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "--json",
         s(&json),
     ]);
-    assert!(
-        out.status.success(),
-        "bench failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = rows.as_array().expect("rows");
     let kernels: Vec<&str> = rows.iter().map(|r| r["kernel"].as_str().unwrap()).collect();
