@@ -586,17 +586,10 @@ pub fn warp_refine(
         smooth_warp(n, m, Some(&band), &data, prior)
     };
     let first = solve(&f)?;
-    let mut pairs: Vec<Pair> = anchors.to_vec();
-    let mut weights = vec![WARP_ANCHOR_WEIGHT; anchors.len()];
-    for (i, &t) in first.times.iter().enumerate() {
-        for p in 0..a.n_points() {
-            let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
-            if pa.iter().chain(&pb).all(|v| v.is_finite()) {
-                pairs.push((pa, pb));
-                weights.push(a.frame_weights(i)[p]);
-            }
-        }
-    }
+    let (pairs, mut weights) = path_pairs(a, b, anchors, &first.times);
+    weights[..anchors.len()]
+        .iter_mut()
+        .for_each(|w| *w *= WARP_ANCHOR_WEIGHT);
     let f = fit_fundamental_robust(&pairs, &weights, Some(f), SEARCH_SIGMA_SCALES * sigma, model).0;
     let w = solve(&f)?;
     Ok(RefinedWarp {
