@@ -194,11 +194,18 @@ proptest! {
         let prob = normalize_problem(&c.a, &b, &aa, &ab, true);
         let fast = viewsync_core::rank::FastRankCost::new(&prob.a, &prob.b, &prob.anchors_a, &prob.anchors_b).unwrap();
         let exact = RankCost::new(&prob.a, &prob.b, &prob.anchors_a, &prob.anchors_b).unwrap();
+        // ‖r‖² of a row r = ã ⊗ b̃ is (|a|² + 1)(|b|² + 1): the moment matrix's trace.
+        let row2 = |p: [f64; 2], q: [f64; 2]| (p[0] * p[0] + p[1] * p[1] + 1.0) * (q[0] * q[0] + q[1] * q[1] + 1.0);
+        let anchor_trace: f64 = prob.anchors_a.iter().zip(&prob.anchors_b).map(|(&p, &q)| row2(p, q)).sum();
         for i in 0..20 {
             for j in 0..20 {
                 let (x, y) = (fast.cost(i, j), exact.cost(i, j));
-                // Both take √ of a smallest eigenvalue exact to ~1e-16 of the largest.
-                prop_assert!((x - y).abs() <= 1e-9 * y.max(1e-3) + 1e-7, "({}, {}): fast {} exact {}", i, j, x, y);
+                // Both take √ of a smallest eigenvalue exact to a few rounding errors of the
+                // trace, so near a zero cost the difference is up to √(64 ε · trace) (~1e-6 here;
+                // a fixed 1e-7 failed on an exact correspondence with exact anchors).
+                let trace = anchor_trace + row2(prob.a.frame(i)[0], prob.b.frame(j)[0]);
+                let floor = (64.0 * f64::EPSILON * trace).sqrt();
+                prop_assert!((x - y).abs() <= 1e-9 * y.max(1e-3) + floor, "({}, {}): fast {} exact {}", i, j, x, y);
             }
         }
         // Same alignment.
