@@ -32,6 +32,7 @@
 use crate::cost::{check_sequences, LocalCost, PathCost};
 use crate::geometry::{add_outer, epipolar_row, moment_matrix, Matrix9};
 use crate::seq::Sequence;
+use crate::simd::Lanes;
 use crate::CoreError;
 use nalgebra::DMatrix;
 
@@ -615,26 +616,28 @@ impl<'a> FastRankCost<'a> {
         })
     }
 
-    /// The smallest eigenvalue of `diag(d) + z zᵀ` for `L` vectors `z` at once (lane `l` of
-    /// `z[k]`), and whether each lane converged (`false` for dead lanes and when the iteration
-    /// must give up: the caller then solves exactly).
+    /// The smallest eigenvalue of `diag(d) + z zᵀ` for the vectors `z` of each lane of `V`
+    /// (one cell as `f64`, four as [`F64x4`](crate::simd::F64x4)), and whether each lane
+    /// converged (`false` for dead lanes and when the iteration must give up: the caller then
+    /// solves exactly).
     ///
     /// The root lies in `(d₁, d₂)`. Which end it is nearer is told by the sign of a two-pole
     /// model at the midpoint; the iteration then runs in the offset from that end (`μ` from
     /// `d₁` or `ν` from `d₂`), where the multiplied-out function `x·f` is smooth and Newton with a
     /// bisection guard converges in a few steps without cancellation (the idea of LAPACK's
     /// `dlaed4`, simplified to the smallest root). Each evaluation costs three divisions for
-    /// the nine poles (see [`reciprocals`]): the divider, not the multipliers, sets the pace.
+    /// the nine poles (see [`reciprocals`]).
     ///
-    /// Every step is written per lane without branches, so that `L` cells fill the SIMD lanes;
-    /// a lane's arithmetic does not depend on `L`, so [`LocalCost::cost`] (`L = 1`) and the
-    /// row loop (`L = ROW_LANES`) give bit-identical costs. Lanes that finish early idle until
-    /// the slowest one is done (nearly all take 2 or 3 evaluations).
+    /// Every step is a lane operation without branches, so four cells fill an AVX2 register;
+    /// the lane operations are the same IEEE operations on one `f64`, so [`LocalCost::cost`]
+    /// and the row loop give bit-identical costs. Lanes that finish early idle until the
+    /// slowest one is done (nearly all take 2 or 3 evaluations).
     #[inline(always)]
-    fn secular<const L: usize, const F: bool>(&self, z: &[[f64; L]; 9], live: [bool; L]) -> ([f64; L], [bool; L]) {
+    fn secular<V: Lanes, const F: bool>(&self, z: &[V; 9], live: V::Mask) -> (V, V::Mask) {
         use std::array::from_fn;
+        let sp = V::splat;
         let d = &self.d;
-        let w: [[f64; L]; 9] = from_fn(|k| from_fn(|l| z[k][l] * z[k][l]));
+        let w: [V; 9] = from_fn(|k| z[k].mul(z[k]));
         let gap = d[1] - d[0];
         let (g1, g2) = (&self.g1, &self.g2);
         let mid = 0.5 * gap;
@@ -644,177 +647,169 @@ impl<'a> FastRankCost<'a> {
         // frozen at the midpoint, c = 1 + Σ_{k≥3} z_k²/(d_k − mid), the poles d₁, d₂ exact. The
         // far terms grow with λ, so the model's root lies on the same side of the midpoint as
         // the true one: a proven half, with no evaluation at the midpoint.
-        let c: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid[k + 1])));
-        let c: [f64; L] = from_fn(|l| 1.0 + c[l]);
-        let slope: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| w[k + 1][l] * self.inv_mid2[k + 1])));
-        let mut near = [true; L];
-        let (mut lo, mut hi, mut x): ([f64; L], [f64; L], [f64; L]) = ([0.0; L], [0.0; L], [0.0; L]);
-        let (mut done, mut res) = ([false; L], [0.0; L]);
-        for l in 0..L {
-            // The model c − z₁²/x + z₂²/(gap − x) = 0, in the offset x from d₁
-            // c·x² − (c·gap + z₁² + z₂²)·x + z₁²·gap = 0, is negative at the midpoint, i.e. its
-            // root lies below it, exactly when (z₁² − z₂²)/2 < c·gap/4: the half, unsolved.
-            let (w0, w1, c) = (w[0][l], w[1][l], c[l]);
-            // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
-            let untouched = w0 == 0.0;
-            near[l] = 2.0 * (w0 - w1) < c * gap || untouched;
-            // The bracket in the offset: the half.
-            lo[l] = 0.0;
-            hi[l] = mid;
-            // The start: the same model with the far poles' slope at the midpoint folded into
-            // the other end's weight (the fixed-weight model, taken at the midpoint, where it
-            // costs no division per pole), several times closer to the root than with the far
-            // poles frozen. In the offset y from the nearer end it is a·y² + b·y + c₀ = 0 with
-            // the root in (0, gap) (measured from d₂ the equation is not the mirror image of the
-            // one from d₁: the pole terms' signs differ).
-            let sg = if near[l] { -1.0 } else { 1.0 };
-            let a = c + sg * mid * slope[l];
-            let (wp, wo) = if near[l] { (w0, w1) } else { (w1, w0) };
-            let b = sg * (wp + wo + mid * mid * slope[l]) - a * gap;
-            let c0 = -sg * wp * gap;
-            let q = -0.5 * (b + (b * b - 4.0 * a * c0).max(0.0).sqrt().copysign(b));
-            // Near d₁ the smaller positive root is c₀/q; near d₂ the positive one is c₀/q or,
-            // when b < 0, q/a (the forms without cancellation).
-            let (num, den) = if sg > 0.0 && b < 0.0 { (q, a) } else { (c0, q) };
-            let start = num / den;
-            x[l] = if start > 0.0 && start < mid { start } else { 0.5 * mid };
-            done[l] = untouched || !live[l];
-        }
+        let c = sp(1.0).add(tree_sum(&from_fn(|k| w[k + 1].mul(sp(self.inv_mid[k + 1])))));
+        let slope = tree_sum(&from_fn(|k| w[k + 1].mul(sp(self.inv_mid2[k + 1]))));
+        // The model c − z₁²/x + z₂²/(gap − x) = 0, in the offset x from d₁
+        // c·x² − (c·gap + z₁² + z₂²)·x + z₁²·gap = 0, is negative at the midpoint, i.e. its
+        // root lies below it, exactly when (z₁² − z₂²)/2 < c·gap/4: the half, unsolved.
+        let (w0, w1) = (w[0], w[1]);
+        // z₁ = 0: the smallest eigenpair is untouched (offset 0 from d₁).
+        let untouched = w0.eq(sp(0.0));
+        let near = V::or(sp(2.0).mul(w0.sub(w1)).lt(c.mul(sp(gap))), untouched);
+        // −1 near d₁ (λ = d₁ + x), +1 near d₂ (λ = d₂ − x).
+        let sgn = V::select(near, sp(-1.0), sp(1.0));
+        // The bracket in the offset: the half.
+        let mut lo = sp(0.0);
+        let mut hi = sp(mid);
+        // The start: the same model with the far poles' slope at the midpoint folded into the
+        // other end's weight (the fixed-weight model, taken at the midpoint, where it costs no
+        // division per pole), several times closer to the root than with the far poles
+        // frozen. In the offset y from the nearer end it is a·y² + b·y + c₀ = 0 with the root
+        // in (0, gap) (measured from d₂ the equation is not the mirror image of the one from
+        // d₁: the pole terms' signs differ).
+        let a = c.add(sgn.mul(sp(mid)).mul(slope));
+        let (wp, wo) = (V::select(near, w0, w1), V::select(near, w1, w0));
+        let b = sgn.mul(wp.add(wo).add(sp(mid * mid).mul(slope))).sub(a.mul(sp(gap)));
+        let c0 = sgn.neg().mul(wp).mul(sp(gap));
+        let disc = b.mul(b).sub(sp(4.0).mul(a).mul(c0)).max_num(sp(0.0));
+        let q = sp(-0.5).mul(b.add(disc.sqrt().copysign(b)));
+        // Near d₁ the smaller positive root is c₀/q; near d₂ the positive one is c₀/q or,
+        // when b < 0, q/a (the forms without cancellation).
+        let far_neg = V::and(sp(0.0).lt(sgn), b.lt(sp(0.0)));
+        let start = V::select(far_neg, q, c0).div(V::select(far_neg, a, q));
+        let mut x = V::select(V::and(sp(0.0).lt(start), start.lt(sp(mid))), start, sp(0.5 * mid));
+        let mut done = V::or(untouched, V::not(live));
+        let mut res = sp(0.0);
         // The pole the iteration runs from (d₁ near d₁, d₂ near d₂) is multiplied out:
         // x·z_p²/(∓x) = ∓z_p² exactly. The eight other terms are the far end of (d₁, d₂) and
         // the seven far poles, with denominators `base + sgn·x` (exactly `g1 − x` or `g2 + x`).
-        let sgn: [f64; L] = from_fn(|l| if near[l] { -1.0 } else { 1.0 });
-        let base: [[f64; L]; 8] = from_fn(|k| {
-            from_fn(|l| match (k, near[l]) {
-                (0, true) => g1[1],
-                (0, false) => g2[0],
-                (k, true) => g1[k + 1],
-                (k, false) => g2[k + 1],
-            })
+        let base: [V; 8] = from_fn(|k| {
+            let (from_d1, from_d2) = if k == 0 { (g1[1], g2[0]) } else { (g1[k + 1], g2[k + 1]) };
+            V::select(near, sp(from_d1), sp(from_d2))
         });
-        let wt: [[f64; L]; 8] = from_fn(|k| {
-            from_fn(|l| match (k, near[l]) {
-                (0, true) => w[1][l],
-                (0, false) => w[0][l],
-                (k, _) => w[k + 1][l],
-            })
-        });
-        let pole: [f64; L] = from_fn(|l| if near[l] { -w[0][l] } else { w[1][l] });
-        let mut prev_step = [0.0; L];
+        let wt: [V; 8] = from_fn(|k| if k == 0 { V::select(near, w1, w0) } else { w[k + 1] });
+        let pole = V::select(near, w0.neg(), w1);
+        let mut prev_step = sp(0.0);
         let mut converged = done;
         for _ in 0..SECULAR_MAX_ITER {
-            if done.iter().all(|&v| v) {
+            if V::all(done) {
                 break;
             }
             // x·f and its derivative in x, with λ = d₁ + x (near d₁) or λ = d₂ − x (near d₂).
-            let den: [[f64; L]; 8] = from_fn(|k| from_fn(|l| fmadd::<F>(sgn[l], x[l], base[k][l])));
+            let den: [V; 8] = from_fn(|k| V::fma::<F>(sgn, x, base[k]));
             let inv = reciprocals(&den);
-            let t: [[f64; L]; 8] = from_fn(|k| from_fn(|l| wt[k][l] * inv[k][l]));
+            let t: [V; 8] = from_fn(|k| wt[k].mul(inv[k]));
             let s = tree_sum(&t);
-            let s2: [f64; L] = tree_sum::<L>(&from_fn(|k| from_fn(|l| t[k][l] * inv[k][l])));
+            let s2 = tree_sum(&from_fn(|k| t[k].mul(inv[k])));
             // Σ|t_k|: every term but the other end's is positive (its denominator is negative
             // only near d₂).
-            let mag: [f64; L] = from_fn(|l| s[l] - 2.0 * t[0][l].min(0.0));
-            for l in 0..L {
-                // h = x·f, and d/dx (x f) = f + x·f'(λ)·dλ/dx with the pole's terms cancelled;
-                // `x·(1 + mag) + z_p²` bounds the terms summed into h.
-                let sign = -sgn[l];
-                let f = 1.0 + s[l];
-                let (h, dh) = (fmadd::<F>(x[l], f, pole[l]), fmadd::<F>(sign * x[l], s2[l], f));
-                let at_root = h.abs() <= ROUNDING * (x[l] * (1.0 + mag[l]) + pole[l].abs());
-                // A denominator of exactly 0 (a repeated far eigenvalue at the root) leaves
-                // no sign to bisect on: the lane gives up and is solved exactly.
-                let lost = !(h.is_finite() && dh.is_finite());
-                // Left of the root in the offset: h < 0 near d₁, h > 0 near d₂.
-                let below = sgn[l] * h > 0.0;
-                lo[l] = if below { lo[l].max(x[l]) } else { lo[l] };
-                hi[l] = if below { hi[l] } else { hi[l].min(x[l]) };
-                let newton = x[l] - h / dh;
-                let is_newton = newton > lo[l] && newton < hi[l] && newton.is_finite();
-                let next = if is_newton { newton } else { 0.5 * (lo[l] + hi[l]) };
-                let step = (next - x[l]).abs();
-                // The cost is √λ, so the tolerance is relative to λ = d₁ + x or d₂ − x (near d₂
-                // the offset is a small part of λ and needs fewer digits of its own).
-                let lambda = if sgn[l] < 0.0 { d[0] + next } else { d[1] - next };
-                let tol = SECULAR_TOL * lambda.max(next).max(f64::MIN_POSITIVE);
-                // Newton converges quadratically: the error left after a step is about
-                // K·step² with K ≈ step / previous_step², so a step that predicts an error below
-                // the tolerance ends the iteration without one more evaluation to confirm it.
-                // (prev_step = 0 after anything but a Newton step.)
-                let quadratic = is_newton && step <= QUADRATIC_RATIO * prev_step[l];
-                // step³ / prev² ≤ tol, without a division.
-                let predicted = quadratic && step * step * step <= tol * (prev_step[l] * prev_step[l]);
-                let small = step <= tol || predicted || hi[l] - lo[l] <= SECULAR_TOL * hi[l];
-                let finish = !done[l] && !lost && (at_root || small);
-                res[l] = if finish {
-                    if at_root {
-                        x[l]
-                    } else {
-                        next
-                    }
-                } else {
-                    res[l]
-                };
-                converged[l] |= finish;
-                done[l] |= finish || lost;
-                prev_step[l] = if is_newton { step } else { 0.0 };
-                x[l] = next;
-            }
+            let mag = s.sub(sp(2.0).mul(t[0].min_num(sp(0.0))));
+            // h = x·f, and d/dx (x f) = f + x·f'(λ)·dλ/dx with the pole's terms cancelled;
+            // `x·(1 + mag) + z_p²` bounds the terms summed into h.
+            let f = sp(1.0).add(s);
+            let h = V::fma::<F>(x, f, pole);
+            let dh = V::fma::<F>(sgn.neg().mul(x), s2, f);
+            let at_root = h.abs().le(sp(ROUNDING).mul(x.mul(sp(1.0).add(mag)).add(pole.abs())));
+            // A denominator of exactly 0 (a repeated far eigenvalue at the root) leaves no
+            // sign to bisect on: the lane gives up and is solved exactly.
+            let lost = V::not(V::and(h.is_finite(), dh.is_finite()));
+            // Left of the root in the offset: h < 0 near d₁, h > 0 near d₂.
+            let below = sp(0.0).lt(sgn.mul(h));
+            lo = V::select(below, lo.max_num(x), lo);
+            hi = V::select(below, hi, hi.min_num(x));
+            let newton = x.sub(h.div(dh));
+            let is_newton = V::and(V::and(lo.lt(newton), newton.lt(hi)), newton.is_finite());
+            let next = V::select(is_newton, newton, sp(0.5).mul(lo.add(hi)));
+            let step = next.sub(x).abs();
+            // The cost is √λ, so the tolerance is relative to λ = d₁ + x or d₂ − x (near d₂
+            // the offset is a small part of λ and needs fewer digits of its own).
+            let lambda = V::select(near, sp(d[0]).add(next), sp(d[1]).sub(next));
+            let tol = sp(SECULAR_TOL).mul(lambda.max_num(next).max_num(sp(f64::MIN_POSITIVE)));
+            // Newton converges quadratically: the error left after a step is about K·step²
+            // with K ≈ step / previous_step², so a step that predicts an error below the
+            // tolerance ends the iteration without one more evaluation to confirm it.
+            // (prev_step = 0 after anything but a Newton step.)
+            let quadratic = V::and(is_newton, step.le(sp(QUADRATIC_RATIO).mul(prev_step)));
+            // step³ / prev² ≤ tol, without a division.
+            let predicted = V::and(
+                quadratic,
+                step.mul(step).mul(step).le(tol.mul(prev_step.mul(prev_step))),
+            );
+            let small = V::or(V::or(step.le(tol), predicted), hi.sub(lo).le(sp(SECULAR_TOL).mul(hi)));
+            let finish = V::and(V::and(V::not(done), V::not(lost)), V::or(at_root, small));
+            res = V::select(finish, V::select(at_root, x, next), res);
+            converged = V::or(converged, finish);
+            done = V::or(done, V::or(finish, lost));
+            prev_step = V::select(is_newton, step, sp(0.0));
+            x = next;
         }
-        let lambda = from_fn(|l| if near[l] { d[0] + res[l] } else { d[1] - res[l] });
-        (lambda, from_fn(|l| converged[l] && live[l]))
+        let lambda = V::select(near, sp(d[0]).add(res), sp(d[1]).sub(res));
+        (lambda, V::and(converged, live))
     }
 
-    /// One cell through the lanes' arithmetic (`L = 1`).
+    /// `z = Vᵀ r` for the cells of frame `i` of A against `b̃ = (b0, b1, b2)`.
+    #[inline(always)]
+    fn z<V: Lanes, const F: bool>(&self, i: usize, b: [V; 3]) -> [V; 9] {
+        let u = &self.u[i];
+        let sp = V::splat;
+        std::array::from_fn(|k| V::fma::<F>(sp(u[k][2]), b[2], V::fma::<F>(sp(u[k][1]), b[1], sp(u[k][0]).mul(b[0]))))
+    }
+
+    /// One cell through the lanes' arithmetic on one `f64`.
     #[inline(always)]
     fn cell<const F: bool>(&self, i: usize, j: usize) -> f64 {
         let ax = &self.b_axes;
-        let (u, b) = (&self.u[i], [ax[0][j], ax[1][j], ax[2][j]]);
-        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && u[0][0].is_finite()) {
+        let b = [ax[0][j], ax[1][j], ax[2][j]];
+        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && self.u[i][0][0].is_finite()) {
             return self.exact.cost(i, j);
         }
-        let z: [[f64; 1]; 9] =
-            std::array::from_fn(|k| [fmadd::<F>(u[k][2], b[2], fmadd::<F>(u[k][1], b[1], u[k][0] * b[0]))]);
-        match self.secular::<1, F>(&z, [true]) {
-            ([l], [true]) => l.max(0.0).sqrt(),
+        match self.secular::<f64, F>(&self.z::<f64, F>(i, b), true) {
+            (l, true) => l.max_num(0.0).sqrt(),
             _ => self.exact.cost(i, j),
         }
     }
 
-    /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, [`ROW_LANES`] at a
-    /// time through [`FastRankCost::secular`].
+    /// Whether row `i` must be solved exactly throughout.
+    fn row_is_exact(&self, i: usize) -> bool {
+        self.degenerate || !self.u[i][0][0].is_finite()
+    }
+
+    /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, one cell at a time
+    /// (the path without AVX2).
     #[inline(always)]
-    fn row_lanes<const L: usize, const F: bool>(&self, i: usize, lo: usize, out: &mut [f64]) {
-        let u = &self.u[i];
-        if self.degenerate || !u[0][0].is_finite() {
-            for (q, v) in out.iter_mut().enumerate() {
-                *v = self.exact.cost(i, lo + q);
-            }
-            return;
+    fn row_cells<const F: bool>(&self, i: usize, lo: usize, out: &mut [f64]) {
+        for (q, v) in out.iter_mut().enumerate() {
+            *v = self.cell::<F>(i, lo + q);
         }
-        let mut chunks = out.chunks_exact_mut(L);
+    }
+
+    /// The costs of frame `i` of A against B's frames `lo..lo + out.len()`, four at a time in
+    /// AVX2 lanes through [`FastRankCost::secular`]; the last few one at a time.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn row_x4(&self, i: usize, lo: usize, out: &mut [f64]) {
+        use crate::simd::F64x4;
+        if self.row_is_exact(i) {
+            return self.row_cells::<true>(i, lo, out);
+        }
+        let mut chunks = out.chunks_exact_mut(ROW_LANES);
         let mut j0 = lo;
         for chunk in &mut chunks {
-            let ax = |k: usize| -> [f64; L] { self.b_axes[k][j0..j0 + L].try_into().expect("L frames") };
-            let (b0, b1, b2) = (ax(0), ax(1), ax(2));
-            let b: [[f64; 3]; L] = std::array::from_fn(|l| [b0[l], b1[l], b2[l]]);
-            let live: [bool; L] = std::array::from_fn(|l| b[l][0].is_finite() && b[l][1].is_finite());
-            let z: [[f64; L]; 9] = std::array::from_fn(|k| {
-                std::array::from_fn(|l| fmadd::<F>(u[k][2], b[l][2], fmadd::<F>(u[k][1], b[l][1], u[k][0] * b[l][0])))
-            });
-            let (lambda, ok) = self.secular::<L, F>(&z, live);
-            for l in 0..L {
-                chunk[l] = if ok[l] {
-                    lambda[l].max(0.0).sqrt()
-                } else {
-                    self.exact.cost(i, j0 + l)
-                };
+            let b: [F64x4; 3] = std::array::from_fn(|k| F64x4::load(&self.b_axes[k][j0..]));
+            let live = F64x4::and(b[0].is_finite(), b[1].is_finite());
+            let (lambda, ok) = self.secular::<F64x4, true>(&self.z::<F64x4, true>(i, b), live);
+            // All lanes' roots at once; a lane that did not converge is rare and solved
+            // exactly.
+            lambda.max_num(F64x4::splat(0.0)).sqrt().store(chunk);
+            if !F64x4::all(ok) {
+                let ok = F64x4::lanes(ok);
+                for l in (0..ROW_LANES).filter(|&l| !ok[l]) {
+                    chunk[l] = self.exact.cost(i, j0 + l);
+                }
             }
-            j0 += L;
+            j0 += ROW_LANES;
         }
-        for (q, v) in chunks.into_remainder().iter_mut().enumerate() {
-            *v = self.cell::<F>(i, j0 + q);
-        }
+        self.row_cells::<true>(i, j0, chunks.into_remainder());
     }
 }
 
@@ -824,19 +819,17 @@ impl<'a> FastRankCost<'a> {
 /// still within a few rounding errors. The products stay in range because every denominator is
 /// at least half the gap `d₂ − d₁` and at most `d₉` ([`FastRankCost::new`] checks both).
 #[inline(always)]
-fn reciprocals<const L: usize>(den: &[[f64; L]; 8]) -> [[f64; L]; 8] {
-    let mut out = [[0.0; L]; 8];
+fn reciprocals<V: Lanes>(den: &[V; 8]) -> [V; 8] {
+    let mut out = [V::splat(0.0); 8];
     for g in [0, 4] {
         let [a, b, c, d] = [den[g], den[g + 1], den[g + 2], den[g + 3]];
-        for l in 0..L {
-            let (ab, cd) = (a[l] * b[l], c[l] * d[l]);
-            let r = 1.0 / (ab * cd);
-            let (rab, rcd) = (ab * r, cd * r);
-            out[g][l] = b[l] * rcd;
-            out[g + 1][l] = a[l] * rcd;
-            out[g + 2][l] = d[l] * rab;
-            out[g + 3][l] = c[l] * rab;
-        }
+        let (ab, cd) = (a.mul(b), c.mul(d));
+        let r = V::splat(1.0).div(ab.mul(cd));
+        let (rab, rcd) = (ab.mul(r), cd.mul(r));
+        out[g] = b.mul(rcd);
+        out[g + 1] = a.mul(rcd);
+        out[g + 2] = d.mul(rab);
+        out[g + 3] = c.mul(rab);
     }
     out
 }
@@ -844,34 +837,27 @@ fn reciprocals<const L: usize>(den: &[[f64; L]; 8]) -> [[f64; L]; 8] {
 /// `Σ_k v[k]` per lane, pairwise: three dependent additions instead of seven, which matters
 /// because the secular iteration is a chain of dependent steps.
 #[inline(always)]
-fn tree_sum<const L: usize>(v: &[[f64; L]; 8]) -> [f64; L] {
-    std::array::from_fn(|l| ((v[0][l] + v[1][l]) + (v[2][l] + v[3][l])) + ((v[4][l] + v[5][l]) + (v[6][l] + v[7][l])))
+fn tree_sum<V: Lanes>(v: &[V; 8]) -> V {
+    (v[0].add(v[1]).add(v[2].add(v[3]))).add(v[4].add(v[5]).add(v[6].add(v[7])))
 }
 
-/// Cells [`FastRankCost`] solves at once in a row: AVX2's four `f64` lanes.
+/// Cells [`FastRankCost`] solves at once in a row: AVX2's four `f64` lanes. (Eight lanes, in
+/// two registers or AVX-512, measured slower: the slowest of more lanes sets the iteration
+/// count, and the registers spill.)
 const ROW_LANES: usize = 4;
 
-/// `a·b + c`, fused (one rounding, one instruction) when `F`: the secular iteration is a chain
-/// of dependent steps, and fusing shortens it. Both the row loop and the single-cell path take
-/// the same `F` on a given processor, so they stay bit-identical.
-#[inline(always)]
-fn fmadd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if F {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
-}
-
 crate::simd::dispatch! {
-    // Eight lanes (two AVX2 registers, or AVX-512) measured slower than four: the slowest of
-    // more lanes sets the iteration count, and the registers spill.
     fn fast_rank_row(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) -> () => fma fast_rank_row_body
 }
 
+/// With AVX2 and FMA (`F`), four cells at a time; otherwise one at a time without fusing.
 #[inline(always)]
 fn fast_rank_row_body<const F: bool>(k: &FastRankCost<'_>, i: usize, lo: usize, out: &mut [f64]) {
-    k.row_lanes::<ROW_LANES, F>(i, lo, out)
+    #[cfg(target_arch = "x86_64")]
+    if F {
+        return k.row_x4(i, lo, out);
+    }
+    k.row_cells::<false>(i, lo, out)
 }
 
 crate::simd::dispatch! {
