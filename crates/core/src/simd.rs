@@ -39,8 +39,8 @@ pub(crate) fn avx2_fma() -> bool {
 /// Defines `$name` calling an `#[inline(always)]` body with the same arguments, compiled a
 /// second time with wider instructions and chosen at run time:
 ///
-/// - `fn name(args) => body`: `body` with AVX2 when the processor has it, for the baseline
-///   otherwise;
+/// - `fn name(args) => body` or `fn name(args) -> R => body`: `body` with AVX2 when the
+///   processor has it, for the baseline otherwise;
 /// - `fn name(args) -> R => fma body`: `body::<true>` (fused multiply-adds) with AVX2 and FMA,
 ///   `body::<false>` otherwise.
 macro_rules! dispatch {
@@ -51,6 +51,10 @@ macro_rules! dispatch {
     ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => fma $body:ident) => {
         $crate::simd::dispatch!(@emit [$(#[$m])*] [$vis] $name ($($arg: $ty),*) -> $ret,
             "avx2,fma", $crate::simd::avx2_fma, [$body::<true>], [$body::<false>]);
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => $body:ident) => {
+        $crate::simd::dispatch!(@emit [$(#[$m])*] [$vis] $name ($($arg: $ty),*) -> $ret,
+            "avx2", $crate::simd::avx2, [$body], [$body]);
     };
     (@emit [$($m:tt)*] [$($vis:tt)*] $name:ident ($($arg:ident: $ty:ty),*) -> $ret:ty,
         $feat:literal, $check:path, [$($wide:tt)*], [$($base:tt)*]) => {

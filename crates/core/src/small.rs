@@ -15,7 +15,7 @@ pub struct Ldlt9 {
 /// The factorisation of `m − shift·I` when every pivot is positive (the matrix is positive
 /// definite: no eigenvalue of `m` at or below `shift`), `None` otherwise. Divisions instead of
 /// Cholesky's square roots: the pivots form a chain, and a division is the shorter step.
-#[inline]
+#[inline(always)]
 pub fn ldlt9(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
     factor9::<true>(m, shift)
 }
@@ -23,7 +23,7 @@ pub fn ldlt9(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
 /// `m − shift·I = L D Lᵀ` with pivots of either sign (`None` only on a zero or non-finite
 /// pivot): unpivoted, so possibly inaccurate on an indefinite matrix, which is all inverse
 /// iteration needs (its direction, not its accuracy, matters; the caller certifies the result).
-#[inline]
+#[inline(always)]
 pub fn ldlt9_indefinite(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
     factor9::<false>(m, shift)
 }
@@ -60,7 +60,7 @@ fn factor9<const POSITIVE: bool>(m: &Matrix9, shift: f64) -> Option<Ldlt9> {
 
 impl Ldlt9 {
     /// `x = (L D Lᵀ)⁻¹ b`.
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, b: &[f64; 9]) -> [f64; 9] {
         let l = &self.l;
         let mut y = *b;

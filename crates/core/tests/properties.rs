@@ -329,6 +329,24 @@ proptest! {
     }
 
     #[test]
+    fn kato_temple_certifies_near_eigenvectors(seed in prop::collection::vec(-1.0f64..1.0, 90), dir in prop::collection::vec(-1.0f64..1.0, 9), tilt in -8.0f64..-1.0, slack in 0.0f64..0.9) {
+        // The warm solve's usual case: a start near the smallest eigenvector (the path's last
+        // one), certified by Kato–Temple, μ − r²/(α − μ) ≤ λ₁ ≤ μ for any α ≤ λ₂ above μ, long
+        // before the residual reaches δ. Any such α (here between λ₁ and λ₂) must give λ₁.
+        let a = psd_from_rows(&seed);
+        let e = a.symmetric_eigen();
+        let mut order: Vec<usize> = (0..9).collect();
+        order.sort_by(|&x, &y| e.eigenvalues[x].total_cmp(&e.eigenvalues[y]));
+        let (l1, l2) = (e.eigenvalues[order[0]], e.eigenvalues[order[1]]);
+        let v0: [f64; 9] = std::array::from_fn(|r| e.eigenvectors[(r, order[0])] + 10f64.powf(tilt) * dir[r]);
+        let scale = a.trace() / 9.0;
+        let alpha = l2 - slack * (l2 - l1);
+        if let Some((l, _)) = viewsync_core::rank::warm_smallest_eigen_bounded(&a, &v0, alpha) {
+            prop_assert!((l - l1).abs() <= 4.0 * WARM_RELATIVE_TOL * scale + 1e-12 * scale, "warm {} exact {}", l, l1);
+        }
+    }
+
+    #[test]
     fn antidiagonal_dtw_matches_rows(n in 1usize..30, m in 1usize..30, data in prop::collection::vec(0u8..4, 900), w in weights(), unit in any::<bool>(), xs in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40), ys in prop::collection::vec((-50.0f64..50.0, -50.0f64..50.0), 1..40)) {
         // Small integer costs: many ties, where the tie-breaking must agree too.
         let c = CostMatrix { n, m, data: data[..n * m].iter().map(|&v| f64::from(v)).collect() };
