@@ -570,7 +570,7 @@ const START_SCALE_PX: f64 = 10.0;
 /// Truncation (px) of the objective that compares refinements from different starts.
 const OBJECTIVE_TAU_PX: f64 = 6.0;
 
-/// Half-window (frames) of the Savitzky–Golay smoothing of noisy multi-point tracks: 9 frames
+/// Half-window (frames) of the Savitzky–Golay smoothing of noisy tracks: 9 frames
 /// keep cubic motion and a third of a 30 fps second, and measured best of 7, 9 and 11 frames on
 /// the `joints5` and `joints18-noanchors` suites.
 pub const SMOOTHING_HALF_WINDOW: usize = 4;
@@ -578,16 +578,33 @@ pub const SMOOTHING_HALF_WINDOW: usize = 4;
 /// Below this tracker noise (px) smoothing the tracks would only blur real motion.
 pub const SMOOTH_MIN_NOISE_PX: f64 = 0.3;
 
-/// The sequences `epipolar` aligns (pixels) and the measured tracker noise σ (px).
+/// The noise (as a fraction of the measured σ) a single smoothed point is aligned with. The
+/// smoother keeps c₀ = 0.255 of white noise's variance (√c₀ ≈ 0.5 of its σ), but what is left
+/// is correlated over the window, so per-frame terms that took it as independent would count it
+/// several times: 0.6 (the likelihood tempered) measured better than 0.5 and than the raw σ.
+/// Measured on 100 seeds at 1 px (`viewsync eval --suite curve,mocap-joint --noise 0.5,1,2
+/// --seeds 100 --methods epipolar`): curve 81.4 → 86.3 %, mocap joint 72.0 → 74.8 % within 1
+/// frame; at 2 px 65.0 → 72.1 and 51.7 → 61.0; at 0.5 px unchanged (93.4 → 92.9, 84.4 → 84.6).
+pub const SMOOTHED_SINGLE_NOISE_FACTOR: f64 = 0.6;
+
+/// The sequences `epipolar` aligns (pixels) and the tracker noise σ (px) to align them with.
 ///
-/// With several points: glitches dropped (a missing point is skipped, a wrong one misleads), then
-/// the tracks denoised when noisy (a temporal prior on the motion itself). With one point neither
-/// measured better: a dropped sample leaves its frame with nothing, and the search's objective
-/// prefers the raw samples.
+/// Noisy tracks are denoised (a temporal prior on the motion itself). With several points,
+/// glitches are dropped first (a missing point is skipped, a wrong one misleads), and the
+/// measured σ is kept (the alternation measures what is left). With one point nothing is
+/// dropped (a dropped sample leaves its frame with nothing), and the σ is scaled by
+/// [`SMOOTHED_SINGLE_NOISE_FACTOR`].
 pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
     use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
     if prep.points.len() < 2 {
+        if noise > SMOOTH_MIN_NOISE_PX {
+            return (
+                savitzky_golay(&prep.a_px, SMOOTHING_HALF_WINDOW),
+                savitzky_golay(&prep.b_px, SMOOTHING_HALF_WINDOW),
+                noise * SMOOTHED_SINGLE_NOISE_FACTOR,
+            );
+        }
         return (prep.a_px.clone(), prep.b_px.clone(), noise);
     }
     let (ca, cb) = (
