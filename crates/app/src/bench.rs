@@ -91,12 +91,17 @@ fn measure(
     let t0 = Instant::now();
     let al = run()?;
     let mut secs = t0.elapsed().as_secs_f64();
-    // Short runs are timed again, best of three: a single 10 ms run is mostly noise.
+    // Short runs are timed again (at least three times, and until REPEAT_BELOW_S has been
+    // spent), best kept: a single 2 ms run is mostly noise.
     if secs < REPEAT_BELOW_S {
-        for _ in 0..2 {
+        let (mut spent, mut runs) = (secs, 1);
+        while runs < 3 || (spent < REPEAT_BELOW_S && runs < MAX_REPEATS) {
             let t = Instant::now();
             run()?;
-            secs = secs.min(t.elapsed().as_secs_f64());
+            let e = t.elapsed().as_secs_f64();
+            secs = secs.min(e);
+            spent += e;
+            runs += 1;
         }
     }
     Ok((
@@ -117,6 +122,8 @@ fn measure(
 
 /// Runs shorter than this (seconds) are repeated and the best time kept.
 const REPEAT_BELOW_S: f64 = 0.5;
+/// At most this many repetitions of a short run.
+const MAX_REPEATS: usize = 200;
 
 /// The naive kernel is run only up to this many cells (≈ 4 s at 3.5 µs a cell).
 pub const NAIVE_MAX_CELLS: u64 = 1_500_000;
