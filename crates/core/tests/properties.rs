@@ -341,7 +341,13 @@ proptest! {
         let v0: [f64; 9] = std::array::from_fn(|r| e.eigenvectors[(r, order[0])] + 10f64.powf(tilt) * dir[r]);
         let scale = a.trace() / 9.0;
         let alpha = l2 - slack * (l2 - l1);
-        if let Some((l, _)) = viewsync_core::rank::warm_smallest_eigen_bounded(&a, &v0, alpha) {
+        let got = viewsync_core::rank::warm_smallest_eigen_bounded(&a, &v0, alpha);
+        // Not vacuous: a start within 1e-3 of the eigenvector, with λ₂ well separated and the
+        // bound at least half-way up to it, is certified.
+        if tilt <= -3.0 && slack <= 0.5 && l2 - l1 > 1e-3 * scale {
+            prop_assert!(got.is_some(), "no certificate: λ₁ {} λ₂ {} α {}", l1, l2, alpha);
+        }
+        if let Some((l, _)) = got {
             prop_assert!((l - l1).abs() <= 4.0 * WARM_RELATIVE_TOL * scale + 1e-12 * scale, "warm {} exact {}", l, l1);
         }
     }
