@@ -597,25 +597,25 @@ pub const SMOOTHED_SINGLE_NOISE_FACTOR: f64 = 0.6;
 pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
     use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
-    if prep.points.len() < 2 {
-        if noise > SMOOTH_MIN_NOISE_PX {
-            return (
-                savitzky_golay(&prep.a_px, SMOOTHING_HALF_WINDOW),
-                savitzky_golay(&prep.b_px, SMOOTHING_HALF_WINDOW),
-                noise * SMOOTHED_SINGLE_NOISE_FACTOR,
-            );
-        }
-        return (prep.a_px.clone(), prep.b_px.clone(), noise);
-    }
-    let (ca, cb) = (
-        reject_glitches(&prep.a_px, noise).0,
-        reject_glitches(&prep.b_px, noise).0,
-    );
+    let single = prep.points.len() < 2;
+    let (ca, cb) = if single {
+        (prep.a_px.clone(), prep.b_px.clone())
+    } else {
+        (
+            reject_glitches(&prep.a_px, noise).0,
+            reject_glitches(&prep.b_px, noise).0,
+        )
+    };
     if noise > SMOOTH_MIN_NOISE_PX {
+        let aligned_noise = if single {
+            noise * SMOOTHED_SINGLE_NOISE_FACTOR
+        } else {
+            noise
+        };
         (
             savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
             savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),
-            noise,
+            aligned_noise,
         )
     } else {
         (ca, cb, noise)

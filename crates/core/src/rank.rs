@@ -782,7 +782,7 @@ impl<'a> FastRankCost<'a> {
     fn cell<const F: bool>(&self, i: usize, j: usize) -> f64 {
         let ax = &self.b_axes;
         let b = [ax[0][j], ax[1][j], ax[2][j]];
-        if self.degenerate || !(b[0].is_finite() && b[1].is_finite() && self.u[i][0][0].is_finite()) {
+        if self.row_is_exact(i) || !(b[0].is_finite() && b[1].is_finite()) {
             return self.exact.cost(i, j);
         }
         match self.secular::<f64, F>(&self.z::<f64, F>(i, b), true) {
