@@ -29,7 +29,7 @@ use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
 use crate::seq::Sequence;
-use crate::warp::{smooth_warp, WarpPrior};
+use crate::warp::{smooth_warp, warp_states, WarpPrior};
 use crate::CoreError;
 use nalgebra::Matrix3;
 
@@ -519,8 +519,8 @@ pub fn refine(
 pub const WARP_BAND_FRAMES: f64 = 12.0;
 /// Below this measured tracker noise (px) [`refine`] keeps the DTW path: clean data pin the
 /// timing (DTW's path and the sub-frame mapping are then within a few hundredths of a frame),
-/// while the warp's quarter-frame grid leaves residuals larger than such noise, so its data term
-/// would be flattened by the truncation and the prior would take over. Measured: at σ = 0 the
+/// while the warp's prior then only adds the grid's rounding, and its data term is flattened by
+/// the truncation at such small scales. Measured: at σ = 0 the
 /// suites' tracks measure below 0.25 px, at σ = 0.5 above 0.45 px.
 pub const WARP_MIN_NOISE_PX: f64 = 0.3;
 /// The same threshold with several points per frame: there the data pin the timing up to more
@@ -531,6 +531,14 @@ pub const WARP_MIN_NOISE_MULTI_PX: f64 = 1.5;
 /// static and sure, the warp's pairs are many and each a little off in time; measured best of
 /// 1, 5, 10 and 20 on the one-point suites.
 pub const WARP_ANCHOR_WEIGHT: f64 = 10.0;
+
+/// Back-pointers [`warp_refine`] keeps at most before it halves the warp's grid (4 bytes
+/// each: 128 MB). With the default band, the default sixteenth-frame grid fits about 1600
+/// frames of A, an eighth about 6400.
+pub const WARP_STATE_BUDGET: usize = 32_000_000;
+/// The coarsest grid [`warp_refine`] halves to (quarter frames), then
+/// [`crate::warp::MAX_STATES`] decides.
+pub const WARP_MIN_SUBDIVISIONS: usize = 4;
 
 /// A warp with its refitted geometry.
 #[derive(Debug, Clone)]
@@ -570,6 +578,12 @@ pub fn warp_refine(
         band[0].0 = 0.0;
         band[n - 1].1 = top;
     }
+    // A coarser grid where the finer one would not fit the memory budget (long sequences).
+    let mut prior = *prior;
+    while prior.subdivisions > WARP_MIN_SUBDIVISIONS && warp_states(n, m, Some(&band), &prior) > WARP_STATE_BUDGET {
+        prior.subdivisions /= 2;
+    }
+    let prior = &prior;
     let sigma = noise_px.max(MIN_NOISE_PX);
     let (t2, s2) = ((TAU_SCALES * sigma).powi(2), 2.0 * sigma * sigma);
     let solve = |f: &Matrix3<f64>| {

@@ -15,8 +15,17 @@
 //! truncated at `C` so that a real change of tempo costs a bounded amount; a *jump* (a step
 //! steeper than `s_max`, i.e. B pausing while A moves on) costs `J` and keeps the slope before
 //! it, so no pause is ever ruled out. The state of the dynamic programme is `(t_i, s_i)`: `n ×
-//! T × S` states with `S` transitions each (`T` grid times in the band, `S = q·s_max + 1`
-//! slopes), and jumps through a running minimum, so the cost is `O(n·T·S²)`.
+//! T × S` states (`T` grid times in the band, `S = q·s_max + 1` slopes). A slope change of more
+//! than `R = ⌊q·√(C/λ)⌋` grid units costs the cap `C` whatever its size, so each state looks at
+//! the `2R + 1` nearer slopes of its predecessor time and at that time's best slope (plus `C`);
+//! jumps go through a running minimum. The cost is `O(n·T·S·R)`, against `O(n·T·S²)` for
+//! trying every transition ([`smooth_warp_reference`]).
+//!
+//! The grid matters more than it seems: on a grid of `1/q` frame a true slope between two grid
+//! slopes is only followed by alternating them, and each alternation pays `λ/q²`, so the prior
+//! pulls the warp towards grid slopes where the data are weak. Measured on the one-point suites
+//! at 1 px (100 seeds): `q = 4` 86.3 / 74.8 % within one frame (curve / mocap joint), `q = 8`
+//! 89.6 / 77.2, `q = 16` 89.9 / 79.2.
 //!
 //! ```
 //! use viewsync_core::warp::{smooth_warp, WarpPrior};
@@ -33,16 +42,18 @@ use crate::CoreError;
 /// suites (one point, 1 px of noise): see `docs/eval.md`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WarpPrior {
-    /// `λ`: cost of a slope change of one B frame per A frame (squared). 64 makes a change of
-    /// a quarter frame per frame cost 4 nats, about two noise-σ² of one residual: the tempo
-    /// changes only where several frames agree that it must.
+    /// `λ`: cost of a slope change of one B frame per A frame (squared). 96 makes a change of
+    /// a quarter frame per frame cost 6 nats, about three noise-σ² of one residual: the tempo
+    /// changes only where several frames agree that it must. Measured against 64 and 128 on
+    /// the one-point suites (100 seeds): within a point of both, best on the mocap joint.
     pub slope_change: f64,
     /// `C`: the most one slope change costs (a real change of tempo is not ruled out).
     pub slope_change_cap: f64,
     /// `J`: the cost of a jump (B pausing for more than `max_slope` frames while A moves one).
     pub jump: f64,
-    /// `q`: grid points per frame of B. Four keep the grid error (1/8 frame) well below the
-    /// accuracy that matters, and slopes in quarter frames.
+    /// `q`: grid points per frame of B. Sixteen: slopes in sixteenths, so that the smallest
+    /// slope change costs `λ/256` (0.4 nats) and the prior no longer pulls the warp towards
+    /// grid slopes (see the module docs for the measured effect of 4, 8 and 16).
     pub subdivisions: usize,
     /// `s_max`: the steepest ordinary step, B frames per A frame; steeper is a jump.
     pub max_slope: f64,
@@ -51,10 +62,10 @@ pub struct WarpPrior {
 impl Default for WarpPrior {
     fn default() -> Self {
         Self {
-            slope_change: 64.0,
+            slope_change: 96.0,
             slope_change_cap: 20.0,
             jump: 20.0,
-            subdivisions: 4,
+            subdivisions: 16,
             max_slope: 3.0,
         }
     }
@@ -84,6 +95,55 @@ pub fn smooth_warp(
     data: &dyn Fn(usize, f64) -> f64,
     prior: &WarpPrior,
 ) -> Result<Warp, CoreError> {
+    warp_dp(n, m, band, data, prior, true)
+}
+
+/// [`smooth_warp`] with every transition tried (`O(n·T·S²)`): the plain reference the
+/// neighbourhood-limited programme is tested against. Same energy, bit for bit; on exact ties
+/// the two may return different (equally good) warps.
+pub fn smooth_warp_reference(
+    n: usize,
+    m: usize,
+    band: Option<&[(f64, f64)]>,
+    data: &dyn Fn(usize, f64) -> f64,
+    prior: &WarpPrior,
+) -> Result<Warp, CoreError> {
+    warp_dp(n, m, band, data, prior, false)
+}
+
+/// Grid range of each row (grid units of `1/q` frame), clamped to B.
+fn grid_rows(n: usize, m: usize, band: Option<&[(f64, f64)]>, q: usize) -> Vec<(usize, usize)> {
+    let top = (m.max(1) - 1) * q;
+    (0..n)
+        .map(|i| {
+            let (lo, hi) = band.and_then(|b| b.get(i).copied()).unwrap_or((0.0, (m.max(1) - 1) as f64));
+            let lo = (lo * q as f64).ceil().max(0.0) as usize;
+            let hi = ((hi * q as f64).floor().max(0.0) as usize).min(top);
+            (lo, hi)
+        })
+        .collect()
+}
+
+/// The number of states [`smooth_warp`] would keep a back-pointer for (4 bytes each) with
+/// this band and prior: what a caller compares with its memory budget before choosing `q`.
+pub fn warp_states(n: usize, m: usize, band: Option<&[(f64, f64)]>, prior: &WarpPrior) -> usize {
+    let ns = (prior.max_slope * prior.subdivisions as f64).floor() as usize + 1;
+    grid_rows(n, m, band, prior.subdivisions)
+        .iter()
+        .map(|&(lo, hi)| (hi + 1).saturating_sub(lo) * ns)
+        .sum()
+}
+
+/// The dynamic programme; `limited`: slope changes beyond the cap's reach are taken through
+/// the previous time's best slope (see [`smooth_warp`]).
+fn warp_dp(
+    n: usize,
+    m: usize,
+    band: Option<&[(f64, f64)]>,
+    data: &dyn Fn(usize, f64) -> f64,
+    prior: &WarpPrior,
+    limited: bool,
+) -> Result<Warp, CoreError> {
     if n == 0 || m == 0 {
         return Err(CoreError::EmptySequence(if n == 0 { "A" } else { "B" }));
     }
@@ -107,15 +167,7 @@ pub fn smooth_warp(
             )));
         }
     }
-    // Grid range of each row, clamped to B.
-    let rows: Vec<(usize, usize)> = (0..n)
-        .map(|i| {
-            let (lo, hi) = band.map_or((0.0, (m - 1) as f64), |b| b[i]);
-            let lo = (lo * q as f64).ceil().max(0.0) as usize;
-            let hi = ((hi * q as f64).floor().max(0.0) as usize).min(top);
-            (lo, hi)
-        })
-        .collect();
+    let rows = grid_rows(n, m, band, q);
     if rows[0].0 != 0 || rows[n - 1].1 != top || rows.iter().any(|&(lo, hi)| lo > hi) {
         return Err(CoreError::InvalidWindow(
             "a warp band must be non-empty in every frame and contain both ends".into(),
@@ -135,6 +187,14 @@ pub fn smooth_warp(
             (p.slope_change * (d / qf).powi(2)).min(p.slope_change_cap)
         })
         .collect();
+    // Slope changes of more than `reach` grid units cost the cap whatever their size, so the
+    // best of them is the previous time's best slope plus the cap: only the `2·reach + 1`
+    // nearer slopes need the penalty table. With λ = 96, C = 20 and q = 16 that is 15 of 49.
+    let reach = if limited && p.slope_change > 0.0 {
+        ((qf * (p.slope_change_cap / p.slope_change).sqrt()).floor() as usize).min(ns - 1)
+    } else {
+        ns - 1
+    };
     let inf = f64::INFINITY;
     let (lo0, hi0) = rows[0];
     // The first frame is at t = 0 (the band contains it); its slope is free.
@@ -146,6 +206,7 @@ pub fn smooth_warp(
     // back[row i][state]: the previous state as (grid time · ns + slope), u32::MAX at none.
     let mut back: Vec<Vec<u32>> = Vec::with_capacity(n.saturating_sub(1));
     let mut prefix: Vec<(f64, u32)> = Vec::new();
+    let mut row_best: Vec<(f64, usize)> = Vec::new();
     for i in 1..n {
         let (plo, phi) = rows[i - 1];
         let (lo, hi) = rows[i];
@@ -163,6 +224,14 @@ pub fn smooth_warp(
                 };
             }
         }
+        // The best slope at each previous time: the origin of every capped slope change.
+        row_best.clear();
+        row_best.extend((plo..=phi).map(|k| {
+            let r = &v[(k - plo) * ns..(k - plo + 1) * ns];
+            r.iter()
+                .enumerate()
+                .fold((inf, 0), |b, (s, &c)| if c < b.0 { (c, s) } else { b })
+        }));
         let mut nv = vec![inf; (hi - lo + 1) * ns];
         let mut bk = vec![u32::MAX; (hi - lo + 1) * ns];
         for k in lo..=hi {
@@ -176,7 +245,14 @@ pub fn smooth_warp(
                 let (mut best, mut arg) = (inf, u32::MAX);
                 if (plo..=phi).contains(&kp) {
                     let pr = (kp - plo) * ns;
-                    for sp in 0..ns {
+                    if reach + 1 < ns {
+                        let (c, sp) = row_best[kp - plo];
+                        if c + p.slope_change_cap < best {
+                            best = c + p.slope_change_cap;
+                            arg = (kp * ns + sp) as u32;
+                        }
+                    }
+                    for sp in s.saturating_sub(reach)..=(s + reach).min(ns - 1) {
                         let c = v[pr + sp] + pen[sp * ns + s];
                         if c < best {
                             best = c;

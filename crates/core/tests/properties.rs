@@ -582,6 +582,56 @@ proptest! {
 }
 
 proptest! {
+    /// The neighbourhood-limited warp programme gives the plain one's energy bit for bit (only
+    /// slope changes the cap already flattens are taken through the best slope), on grids and
+    /// priors where the limit bites, with a band and missing frames; and its warp has that
+    /// energy.
+    #[test]
+    fn smooth_warp_matches_the_plain_programme(
+        n in 2usize..30,
+        m in 2usize..30,
+        q in 1usize..9,
+        lambda in 0.0f64..200.0,
+        cap in 0.0f64..30.0,
+        jump in 0.0f64..30.0,
+        max_slope in 0.5f64..3.5,
+        seed in 0u64..1_000_000,
+        half_band in 1.0f64..40.0,
+        missing in 0usize..4,
+    ) {
+        use viewsync_core::warp::{smooth_warp, smooth_warp_reference, warp_energy, WarpPrior};
+        let prior = WarpPrior { slope_change: lambda, slope_change_cap: cap, jump, subdivisions: q, max_slope };
+        // A rough landscape (hash of the cell) with a few forbidden cells.
+        let data = |i: usize, t: f64| {
+            let k = (t * q as f64).round() as u64;
+            let h = (seed ^ (i as u64).wrapping_mul(0x9E37_79B9) ^ k.wrapping_mul(0x85EB_CA6B)).wrapping_mul(0xC2B2_AE35);
+            if missing > 0 && i % 7 == missing && h % 5 == 0 { f64::NAN } else { (h % 1000) as f64 / 100.0 }
+        };
+        let slope = (m - 1) as f64 / (n - 1) as f64;
+        let top = (m - 1) as f64;
+        let band: Vec<(f64, f64)> = (0..n)
+            .map(|i| ((i as f64 * slope - half_band).max(0.0), (i as f64 * slope + half_band).min(top)))
+            .collect();
+        let mut band = band;
+        band[0].0 = 0.0;
+        band[n - 1].1 = top;
+        for b in [None, Some(&band[..])] {
+            let fast = smooth_warp(n, m, b, &data, &prior);
+            let plain = smooth_warp_reference(n, m, b, &data, &prior);
+            match (fast, plain) {
+                (Ok(f), Ok(p)) => {
+                    prop_assert_eq!(f.total.to_bits(), p.total.to_bits(), "fast {} vs plain {}", f.total, p.total);
+                    let e = warp_energy(&f.times, m, &data, &prior);
+                    prop_assert!((e - f.total).abs() <= 1e-9 * (1.0 + e), "energy {} vs total {}", e, f.total);
+                }
+                (Err(_), Err(_)) => {}
+                (f, p) => prop_assert!(false, "fast {:?} vs plain {:?}", f.map(|w| w.total), p.map(|w| w.total)),
+            }
+        }
+    }
+}
+
+proptest! {
     /// The path built from a warp's times is a valid DTW path (monotone, unit steps, spanning
     /// both sequences), and each frame's mean B frame stays between the midpoints to its
     /// neighbours' times (the B frames a step skips go to the nearer frame of A).
