@@ -23,8 +23,7 @@
 //! (searched with one point, alternated with several) the warp is taken from [`smooth_warp`] (a
 //! prior on changes of tempo) inside a band around the DTW path, F is refitted once to the
 //! anchors and the warp's pairs, and the warp found again ([`warp_refine`]). Clean tracks
-//! (below [`WARP_MIN_NOISE_PX`], or [`WARP_MIN_NOISE_MULTI_PX`] with several points) and
-//! excerpts keep the DTW path.
+//! (below [`WARP_MIN_NOISE_PX`]) and excerpts keep the DTW path.
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
 use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
@@ -276,7 +275,7 @@ pub struct RefineOptions {
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
-    /// With fixed ends and noisy tracks ([`WARP_MIN_NOISE_PX`], [`WARP_MIN_NOISE_MULTI_PX`]),
+    /// With fixed ends and noisy tracks ([`WARP_MIN_NOISE_PX`]),
     /// the warp prior of [`warp_refine`] (`None`: keep the DTW path).
     pub warp: Option<WarpPrior>,
 }
@@ -462,14 +461,10 @@ pub fn refine(
     }
     let mut al = last.expect("at least one iteration");
     let mut guess = path_times(&al.path, n);
-    let warp = opts.warp.as_ref().filter(|_| {
-        let floor = if alternate {
-            WARP_MIN_NOISE_MULTI_PX
-        } else {
-            WARP_MIN_NOISE_PX
-        };
-        opts.ends == Ends::Fixed && noise >= floor
-    });
+    let warp = opts
+        .warp
+        .as_ref()
+        .filter(|_| opts.ends == Ends::Fixed && noise >= WARP_MIN_NOISE_PX);
     if let Some(prior) = warp {
         // The warp's noise scale: with one point the tracks as given, so the measured noise;
         // with several the caller smoothed them, and the alternation's residual scales measure
@@ -521,12 +516,11 @@ pub const WARP_BAND_FRAMES: f64 = 12.0;
 /// timing (DTW's path and the sub-frame mapping are then within a few hundredths of a frame),
 /// while the warp's prior then only adds the grid's rounding, and its data term is flattened by
 /// the truncation at such small scales. Measured: at σ = 0 the
-/// suites' tracks measure below 0.25 px, at σ = 0.5 above 0.45 px.
+/// suites' tracks measure below 0.25 px, at σ = 0.5 above 0.45 px. The same with several points
+/// per frame: on the quarter-frame grid the warp lost 1–3 points there at 0.5 and 1 px, so it
+/// waited for 1.5 px; on the sixteenth-frame grid it gains 0.6–1.8 points of median on `joints5`
+/// and `glitches` at 0.5 and 1 px (40 seeds).
 pub const WARP_MIN_NOISE_PX: f64 = 0.3;
-/// The same threshold with several points per frame: there the data pin the timing up to more
-/// noise. Measured on `joints5` and `glitches`: at σ = 0.5 and 1 px the warp lost 1–3 points of
-/// mean accuracy against DTW's path, at 2 and 4 px it gained 3–9.
-pub const WARP_MIN_NOISE_MULTI_PX: f64 = 1.5;
 /// Weight of each anchor against one pair of the warp when F is refitted: the anchors are
 /// static and sure, the warp's pairs are many and each a little off in time; measured best of
 /// 1, 5, 10 and 20 on the one-point suites.
