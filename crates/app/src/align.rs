@@ -587,14 +587,28 @@ pub const SMOOTH_MIN_NOISE_PX: f64 = 0.3;
 /// frame; at 2 px 65.0 → 72.1 and 51.7 → 61.0; at 0.5 px unchanged (93.4 → 92.9, 84.4 → 84.6).
 pub const SMOOTHED_SINGLE_NOISE_FACTOR: f64 = 0.6;
 
-/// The sequences `epipolar` aligns (pixels) and the tracker noise σ (px) to align them with.
+/// What `epipolar` aligns: the sequences (pixels) and the noise to align them with.
+#[derive(Debug, Clone)]
+pub struct EpipolarInputs {
+    /// A, denoised when noisy.
+    pub a: Sequence,
+    /// B, denoised when noisy.
+    pub b: Sequence,
+    /// The σ (px) the tracks are aligned with.
+    pub noise_px: f64,
+    /// The tracker noise σ (px) measured on the raw tracks: the anchors' noise (they are
+    /// located as the tracks are, and not smoothed).
+    pub measured_noise_px: f64,
+}
+
+/// The sequences `epipolar` aligns and the tracker noise σ to align them with.
 ///
 /// Noisy tracks are denoised (a temporal prior on the motion itself). With several points,
 /// glitches are dropped first (a missing point is skipped, a wrong one misleads), and the
 /// measured σ is kept (the alternation measures what is left). With one point nothing is
 /// dropped (a dropped sample leaves its frame with nothing), and the σ is scaled by
 /// [`SMOOTHED_SINGLE_NOISE_FACTOR`].
-pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
+pub fn epipolar_inputs(prep: &Prepared) -> EpipolarInputs {
     use viewsync_core::epipolar::{reject_glitches, savitzky_golay, track_noise};
     let noise = (0.5 * (track_noise(&prep.a_px).powi(2) + track_noise(&prep.b_px).powi(2))).sqrt();
     let single = prep.points.len() < 2;
@@ -606,7 +620,7 @@ pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
             reject_glitches(&prep.b_px, noise).0,
         )
     };
-    if noise > SMOOTH_MIN_NOISE_PX {
+    let (a, b, noise_px) = if noise > SMOOTH_MIN_NOISE_PX {
         let aligned_noise = if single {
             noise * SMOOTHED_SINGLE_NOISE_FACTOR
         } else {
@@ -619,6 +633,12 @@ pub fn epipolar_inputs(prep: &Prepared) -> (Sequence, Sequence, f64) {
         )
     } else {
         (ca, cb, noise)
+    };
+    EpipolarInputs {
+        a,
+        b,
+        noise_px,
+        measured_noise_px: noise,
     }
 }
 
@@ -627,8 +647,8 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
     use viewsync_core::epipolar::{refine, RefineOptions};
     use viewsync_core::geometry::fit_fundamental_robust;
     use viewsync_core::warp::WarpPrior;
-    let (sa, sb, noise) = epipolar_inputs(prep);
-    let (a, b) = (&sa, &sb);
+    let inputs = epipolar_inputs(prep);
+    let (a, b, noise) = (&inputs.a, &inputs.b, inputs.noise_px);
     let (n, m) = (a.len(), b.len());
     if opts.pyramid > 1 || opts.accumulate {
         return Err(AppError::Input(
@@ -647,6 +667,7 @@ pub fn align_epipolar(prep: &Prepared, opts: &AlignOptions) -> Result<(Alignment
             None => None,
         },
         noise_px: Some(noise),
+        anchor_noise_px: Some(inputs.measured_noise_px),
         ends: if opts.subsequence {
             excerpt_ends(n, m)
         } else {

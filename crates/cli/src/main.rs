@@ -635,8 +635,10 @@ pub(crate) fn draw_alignment_plot(
             let g = out.geometry.as_ref().context("epipolar output without geometry")?;
             // The cost the path was found with: on the cleaned tracks, with the final F.
             let tau = viewsync_core::epipolar::TAU_SCALES * g.cell_scale_px;
-            let (sa, sb, _) = viewsync_app::align::epipolar_inputs(&prep);
-            CostMatrix::from_cost(&viewsync_core::cost::SegmentEpipolar::new(&sa, &sb, &g.f, tau)?)
+            let inputs = viewsync_app::align::epipolar_inputs(&prep);
+            CostMatrix::from_cost(&viewsync_core::cost::SegmentEpipolar::new(
+                &inputs.a, &inputs.b, &g.f, tau,
+            )?)
         }
     };
     let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());

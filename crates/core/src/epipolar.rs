@@ -275,6 +275,9 @@ pub struct RefineOptions {
     /// The tracks' noise σ (px) when known (e.g. measured before smoothing them); estimated with
     /// [`track_noise`] otherwise.
     pub noise_px: Option<f64>,
+    /// The anchors' noise σ (px) when it differs from the tracks' (the tracks were smoothed,
+    /// the anchors not); `noise_px` otherwise. It weighs the anchors in [`warp_refine`]'s search.
+    pub anchor_noise_px: Option<f64>,
     /// With fixed ends and noisy tracks ([`WARP_MIN_NOISE_PX`]),
     /// the warp prior of [`warp_refine`] (`None`: keep the DTW path).
     pub warp: Option<WarpPrior>,
@@ -289,6 +292,7 @@ impl Default for RefineOptions {
             search: true,
             min_points_to_refit: 2,
             noise_px: None,
+            anchor_noise_px: None,
             ends: Ends::Fixed,
             model: CameraModel::Perspective,
             warp: Some(WarpPrior::default()),
@@ -470,7 +474,10 @@ pub fn refine(
         // with several the caller smoothed them, and the alternation's residual scales measure
         // what is left (the larger of the two: the cell scale includes the timing error).
         let sigma = if alternate { scale.max(cell) } else { noise };
-        match warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model) {
+        // With one point the warp's energy is what measures F against the trajectory (the
+        // alternation stalls there); with several the alternation has done it.
+        let search = (!alternate).then(|| opts.anchor_noise_px.unwrap_or(noise));
+        match warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model, search) {
             Ok(w) => {
                 f = w.f;
                 al = Alignment {
@@ -549,6 +556,16 @@ pub struct RefinedWarp {
 /// `D_i(t) = Σ_p w_p min(d_S(a_i^p, b^p(t))², τ²) / 2σ²` (σ the noise, τ = 3σ, B Catmull–Rom interpolated) within [`WARP_BAND_FRAMES`] of `path`; then F refitted
 /// robustly to the anchors (weight [`WARP_ANCHOR_WEIGHT`]) and the warp's pairs, and the warp
 /// found again under it. One refit: measured, a second one does not help.
+///
+/// With `search = Some(σ_a)` (the anchors' noise) F is then searched near the refit by the
+/// energy of the warp itself plus the anchors' untruncated term,
+/// `E(F) = min_t [Σ_i D_i(t_i) + prior(t)] + Σ_k d_S(a_k, b_k; F)² / 2σ_a²`, the warps kept within
+/// [`WARP_SEARCH_BAND_FRAMES`] of the current one on a [`WARP_SEARCH_SUBDIVISIONS`] grid, and
+/// the warp found again under the best F. This is for one point per frame: there the
+/// alternation of fit and warp stalls (each warp is chosen to fit the current F), while the
+/// energy, a negative log-likelihood of F with the warp minimised out, keeps falling towards
+/// the true F. Measured on the one-point suites at 1 px: the true F's energy is below the
+/// refit's in three cases of four.
 // The arguments are the problem (sequences, anchors, start, path) and the model's settings.
 #[allow(clippy::too_many_arguments)]
 pub fn warp_refine(
@@ -560,6 +577,7 @@ pub fn warp_refine(
     noise_px: f64,
     prior: &WarpPrior,
     model: CameraModel,
+    search: Option<f64>,
 ) -> Result<RefinedWarp, CoreError> {
     let (n, m) = (a.len(), b.len());
     let top = (m.max(1) - 1) as f64;
@@ -580,7 +598,7 @@ pub fn warp_refine(
     let prior = &prior;
     let sigma = noise_px.max(MIN_NOISE_PX);
     let (t2, s2) = ((TAU_SCALES * sigma).powi(2), 2.0 * sigma * sigma);
-    let solve = |f: &Matrix3<f64>| {
+    let solve = |f: &Matrix3<f64>, band: &[(f64, f64)], prior: &WarpPrior| {
         let data = |i: usize, t: f64| {
             let mut e = 0.0;
             for p in 0..a.n_points() {
@@ -591,20 +609,133 @@ pub fn warp_refine(
             }
             e / s2
         };
-        smooth_warp(n, m, Some(&band), &data, prior)
+        smooth_warp(n, m, Some(band), &data, prior)
     };
-    let first = solve(&f)?;
+    let first = solve(&f, &band, prior)?;
     let (pairs, mut weights) = path_pairs(a, b, anchors, &first.times);
     weights[..anchors.len()]
         .iter_mut()
         .for_each(|w| *w *= WARP_ANCHOR_WEIGHT);
-    let f = fit_fundamental_robust(&pairs, &weights, Some(f), SEARCH_SIGMA_SCALES * sigma, model).0;
-    let w = solve(&f)?;
+    let mut f = fit_fundamental_robust(&pairs, &weights, Some(f), SEARCH_SIGMA_SCALES * sigma, model).0;
+    let mut w = solve(&f, &band, prior)?;
+    if let Some(anchor_sigma) = search.filter(|_| anchors.len() >= model.min_points()) {
+        let coarse = WarpPrior {
+            subdivisions: WARP_SEARCH_SUBDIVISIONS,
+            ..*prior
+        };
+        let near = band_around(&w.times, m, WARP_SEARCH_BAND_FRAMES);
+        let energy = |f: &Matrix3<f64>| -> Result<f64, CoreError> {
+            let s2 = 2.0 * anchor_sigma.max(MIN_NOISE_PX).powi(2);
+            let an: f64 = anchors.iter().map(|&(p, q)| sampson(f, p, q).powi(2) / s2).sum();
+            Ok(solve(f, &near, &coarse)?.total + an)
+        };
+        let searched = search_offsets(
+            anchors,
+            f,
+            WARP_SEARCH_SPREAD * anchor_sigma.max(MIN_NOISE_PX),
+            model,
+            energy,
+        )?;
+        if searched != f {
+            f = searched;
+            w = solve(&f, &band_around(&w.times, m, WARP_BAND_FRAMES), prior)?;
+        }
+    }
     Ok(RefinedWarp {
         times: w.times,
         f,
         total: w.total,
     })
+}
+
+/// Times of B within `half` frames of `times` (both ends included).
+fn band_around(times: &[f64], m: usize, half: f64) -> Vec<(f64, f64)> {
+    let top = (m.max(1) - 1) as f64;
+    let n = times.len();
+    let mut band: Vec<(f64, f64)> = times
+        .iter()
+        .map(|&t| ((t - half).max(0.0), (t + half).min(top)))
+        .collect();
+    if n > 0 {
+        band[0].0 = 0.0;
+        band[n - 1].1 = top;
+    }
+    band
+}
+
+/// Rounds of [`warp_refine`]'s search.
+pub const WARP_SEARCH_ROUNDS: usize = 10;
+/// Hypotheses per round of the search.
+pub const WARP_SEARCH_POPULATION: usize = 16;
+/// Hypotheses kept to refit the sampling distribution.
+pub const WARP_SEARCH_ELITE: usize = 4;
+/// Starting spread of the anchors' offsets, in anchor noise σ. Measured (40 seeds, one point at
+/// 1 px): 0.25–0.5 gain 4–5 points of mean on the curve and 2–3 on a mocap joint; 1.5 gains half
+/// as much and 2.5 nothing — the better F is near, and a wide spread mostly pays the anchor term.
+pub const WARP_SEARCH_SPREAD: f64 = 0.35;
+/// Half-width (frames) of the band around the current warp the search's warps stay in: a
+/// small change of F moves the warp a little.
+pub const WARP_SEARCH_BAND_FRAMES: f64 = 6.0;
+/// Grid of the search's warps (quarter frames: 1/20 of the states of the final grid); the
+/// final warp is found on the prior's own grid.
+pub const WARP_SEARCH_SUBDIVISIONS: usize = 4;
+
+/// The cross-entropy search of [`warp_refine`]: each hypothesis moves every anchor's B point
+/// along the normal of its epipolar line under `f` (one offset per anchor: with eight anchors
+/// exactly F's degrees of freedom, and offset zero reproduces `f` when it fits the anchors) and
+/// takes the anchors' fit. The best by `energy` over the rounds, `f` included, is returned.
+fn search_offsets(
+    anchors: &[Pair],
+    f: Matrix3<f64>,
+    spread0: f64,
+    model: CameraModel,
+    energy: impl Fn(&Matrix3<f64>) -> Result<f64, CoreError>,
+) -> Result<Matrix3<f64>, CoreError> {
+    let ft = f.transpose();
+    // (A's point, B's point moved onto its line, the line's unit normal in B).
+    let mut base: Vec<(Pair, [f64; 2])> = Vec::with_capacity(anchors.len());
+    for &(p, q) in anchors {
+        let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
+        let norm = l[0].hypot(l[1]);
+        if !(norm.is_finite() && norm > 0.0) {
+            return Ok(f);
+        }
+        let nrm = [l[0] / norm, l[1] / norm];
+        let d = (l[0] * q[0] + l[1] * q[1] + l[2]) / norm;
+        base.push(((p, [q[0] - d * nrm[0], q[1] - d * nrm[1]]), nrm));
+    }
+    let k = base.len();
+    let ones = vec![1.0; k];
+    let mut rng = SplitMix(0x000F_F5E7_5EED);
+    let mut mean = vec![0.0; k];
+    let mut spread = vec![spread0; k];
+    let mut best = (energy(&f)?, f);
+    for _ in 0..WARP_SEARCH_ROUNDS {
+        let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(WARP_SEARCH_POPULATION);
+        for _ in 0..WARP_SEARCH_POPULATION {
+            let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
+            let pairs: Vec<Pair> = base
+                .iter()
+                .zip(&v)
+                .map(|(&((p, c), nrm), &o)| (p, [c[0] + o * nrm[0], c[1] + o * nrm[1]]))
+                .collect();
+            let g = model.fit(&pairs, &ones);
+            pop.push((energy(&g)?, v, g));
+        }
+        pop.sort_by(|x, y| x.0.total_cmp(&y.0));
+        if pop[0].0 < best.0 {
+            best = (pop[0].0, pop[0].2);
+        }
+        let elite = &pop[..WARP_SEARCH_ELITE.min(pop.len())];
+        for d in 0..k {
+            let mu = elite.iter().map(|e| e.1[d]).sum::<f64>() / elite.len() as f64;
+            let var = elite.iter().map(|e| (e.1[d] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
+            mean[d] = mu;
+            // The same floor as the anchors' search: it keeps the search alive.
+            spread[d] = var.sqrt().max(0.05 * spread0);
+        }
+    }
+    Ok(best.1)
 }
 
 /// A DTW path through the rounded times of A's frames (non-decreasing, from `(0, 0)` to

@@ -116,7 +116,9 @@ fn grid_rows(n: usize, m: usize, band: Option<&[(f64, f64)]>, q: usize) -> Vec<(
     let top = (m.max(1) - 1) * q;
     (0..n)
         .map(|i| {
-            let (lo, hi) = band.and_then(|b| b.get(i).copied()).unwrap_or((0.0, (m.max(1) - 1) as f64));
+            let (lo, hi) = band
+                .and_then(|b| b.get(i).copied())
+                .unwrap_or((0.0, (m.max(1) - 1) as f64));
             let lo = (lo * q as f64).ceil().max(0.0) as usize;
             let hi = ((hi * q as f64).floor().max(0.0) as usize).min(top);
             (lo, hi)

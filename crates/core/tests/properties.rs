@@ -605,7 +605,7 @@ proptest! {
         let data = |i: usize, t: f64| {
             let k = (t * q as f64).round() as u64;
             let h = (seed ^ (i as u64).wrapping_mul(0x9E37_79B9) ^ k.wrapping_mul(0x85EB_CA6B)).wrapping_mul(0xC2B2_AE35);
-            if missing > 0 && i % 7 == missing && h % 5 == 0 { f64::NAN } else { (h % 1000) as f64 / 100.0 }
+            if missing > 0 && i % 7 == missing && h.is_multiple_of(5) { f64::NAN } else { (h % 1000) as f64 / 100.0 }
         };
         let slope = (m - 1) as f64 / (n - 1) as f64;
         let top = (m - 1) as f64;
