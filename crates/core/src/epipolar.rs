@@ -598,19 +598,13 @@ pub fn warp_refine(
     let prior = &prior;
     let sigma = noise_px.max(MIN_NOISE_PX);
     let (t2, s2) = ((TAU_SCALES * sigma).powi(2), 2.0 * sigma * sigma);
-    let solve = |f: &Matrix3<f64>, band: &[(f64, f64)], prior: &WarpPrior| {
-        let data = |i: usize, t: f64| {
-            let mut e = 0.0;
-            for p in 0..a.n_points() {
-                let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
-                if pa.iter().chain(&pb).all(|v| v.is_finite()) {
-                    e += a.frame_weights(i)[p] * sampson(f, pa, pb).powi(2).min(t2);
-                }
-            }
-            e / s2
-        };
+    let fine = GridPositions::new(b, prior.subdivisions);
+    let solve_on = |grid: &GridPositions, f: &Matrix3<f64>, band: &[(f64, f64)], prior: &WarpPrior| {
+        let cost = grid.epipolar(a, f);
+        let data = |i: usize, t: f64| cost.at(i, t, t2) / s2;
         smooth_warp(n, m, Some(band), &data, prior)
     };
+    let solve = |f: &Matrix3<f64>, band: &[(f64, f64)], prior: &WarpPrior| solve_on(&fine, f, band, prior);
     let first = solve(&f, &band, prior)?;
     let (pairs, mut weights) = path_pairs(a, b, anchors, &first.times);
     weights[..anchors.len()]
@@ -624,10 +618,11 @@ pub fn warp_refine(
             ..*prior
         };
         let near = band_around(&w.times, m, WARP_SEARCH_BAND_FRAMES);
+        let grid = GridPositions::new(b, coarse.subdivisions);
         let energy = |f: &Matrix3<f64>| -> Result<f64, CoreError> {
             let s2 = 2.0 * anchor_sigma.max(MIN_NOISE_PX).powi(2);
             let an: f64 = anchors.iter().map(|&(p, q)| sampson(f, p, q).powi(2) / s2).sum();
-            Ok(solve(f, &near, &coarse)?.total + an)
+            Ok(solve_on(&grid, f, &near, &coarse)?.total + an)
         };
         let searched = search_offsets(
             anchors,
@@ -646,6 +641,85 @@ pub fn warp_refine(
         f,
         total: w.total,
     })
+}
+
+/// B's positions on a warp's grid (`q` per frame), interpolated once: a warp's data cost asks
+/// for every grid time, under every F a search tries, and the interpolation was most of a
+/// cell's work.
+struct GridPositions {
+    q: usize,
+    points: usize,
+    /// `(grid time, point)`, row-major; NaN where B's point is missing.
+    pos: Vec<[f64; 2]>,
+}
+
+impl GridPositions {
+    fn new(b: &Sequence, q: usize) -> Self {
+        let points = b.n_points();
+        let times = (b.len().max(1) - 1) * q + 1;
+        let pos = (0..times)
+            .flat_map(|k| (0..points).map(move |p| b.interpolate(p, k as f64 / q as f64)))
+            .collect();
+        Self { q, points, pos }
+    }
+
+    /// The Sampson terms' factors under `f`: per (A frame, point) `Fᵀã`, per (grid time,
+    /// point) the first two entries of `F b̃`.
+    fn epipolar<'a>(&'a self, a: &'a Sequence, f: &Matrix3<f64>) -> GridEpipolar<'a> {
+        let ft = f.transpose();
+        let lines = a
+            .coords()
+            .iter()
+            .map(|p| {
+                let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                [l[0], l[1], l[2]]
+            })
+            .collect();
+        let fb = self
+            .pos
+            .iter()
+            .map(|q| {
+                let v = f * nalgebra::Vector3::new(q[0], q[1], 1.0);
+                [v[0], v[1]]
+            })
+            .collect();
+        GridEpipolar {
+            grid: self,
+            a,
+            lines,
+            fb,
+        }
+    }
+}
+
+/// [`GridPositions`] under one F.
+struct GridEpipolar<'a> {
+    grid: &'a GridPositions,
+    a: &'a Sequence,
+    lines: Vec<[f64; 3]>,
+    fb: Vec<[f64; 2]>,
+}
+
+impl GridEpipolar<'_> {
+    /// `Σ_p w_p min(d_S², τ²)` of A's frame `i` at grid time `t` of B (`τ² = t2`); missing
+    /// points are skipped. The same Sampson distance as [`sampson`], from the stored factors.
+    fn at(&self, i: usize, t: f64, t2: f64) -> f64 {
+        let np = self.grid.points;
+        let k = (t * self.grid.q as f64).round() as usize;
+        let w = self.a.frame_weights(i);
+        let mut e = 0.0;
+        for p in 0..np {
+            let (l, q, g) = (self.lines[i * np + p], self.grid.pos[k * np + p], self.fb[k * np + p]);
+            let r = l[0] * q[0] + l[1] * q[1] + l[2];
+            if !r.is_finite() {
+                continue;
+            }
+            let den = g[0] * g[0] + g[1] * g[1] + l[0] * l[0] + l[1] * l[1];
+            let d2 = if den > 0.0 { r * r / den } else { r * r };
+            e += w[p] * d2.min(t2);
+        }
+        e
+    }
 }
 
 /// Times of B within `half` frames of `times` (both ends included).
