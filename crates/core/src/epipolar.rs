@@ -221,38 +221,73 @@ pub fn search_geometry(
 ) -> Result<Matrix3<f64>, CoreError> {
     let ones = vec![1.0; anchors.len()];
     let k = anchors.len();
-    let mut rng = SplitMix(0x5EED_F00D);
     let flat: Vec<f64> = anchors.iter().flat_map(|&(p, q)| [p[0], p[1], q[0], q[1]]).collect();
-    let mut mean = flat.clone();
-    let mut spread = vec![sigma0; flat.len()];
-    let mut best = (joint_objective(a, b, anchors, &f0, dopts, tau)?.0, f0);
-    let unflat = |v: &[f64]| -> Vec<Pair> {
-        (0..k)
-            .map(|i| ([v[4 * i], v[4 * i + 1]], [v[4 * i + 2], v[4 * i + 3]]))
-            .collect()
+    let start = (joint_objective(a, b, anchors, &f0, dopts, tau)?.0, f0);
+    let settings = CrossEntropy {
+        rounds: SEARCH_ROUNDS,
+        population: SEARCH_POPULATION,
+        elite: SEARCH_ELITE,
+        spread: sigma0,
+        seed: 0x5EED_F00D,
     };
-    for _ in 0..SEARCH_ROUNDS {
-        let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(SEARCH_POPULATION);
-        for _ in 0..SEARCH_POPULATION {
-            let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
-            let f = model.fit(&unflat(&v), &ones);
-            let j = joint_objective(a, b, anchors, &f, dopts, tau)?.0;
-            pop.push((j, v, f));
+    settings.minimise(flat, start, |v| {
+        let moved: Vec<Pair> = (0..k)
+            .map(|i| ([v[4 * i], v[4 * i + 1]], [v[4 * i + 2], v[4 * i + 3]]))
+            .collect();
+        let f = model.fit(&moved, &ones);
+        Ok((joint_objective(a, b, anchors, &f, dopts, tau)?.0, f))
+    })
+}
+
+/// The cross-entropy method both geometry searches use: each round samples `population`
+/// hypotheses from independent Gaussians (per-coordinate mean and spread), and the best `elite`
+/// refit them; the best hypothesis over all rounds, the start included, wins.
+struct CrossEntropy {
+    rounds: usize,
+    population: usize,
+    elite: usize,
+    /// Starting spread of every coordinate.
+    spread: f64,
+    seed: u64,
+}
+
+impl CrossEntropy {
+    /// Minimises `eval` (a vector to its objective and geometry) from `mean`; `start` is the
+    /// incumbent.
+    fn minimise(
+        &self,
+        mut mean: Vec<f64>,
+        start: (f64, Matrix3<f64>),
+        mut eval: impl FnMut(&[f64]) -> Result<(f64, Matrix3<f64>), CoreError>,
+    ) -> Result<Matrix3<f64>, CoreError> {
+        let mut rng = SplitMix(self.seed);
+        let mut spread = vec![self.spread; mean.len()];
+        let mut best = start;
+        for _ in 0..self.rounds {
+            let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(self.population);
+            for _ in 0..self.population {
+                let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
+                let (j, f) = eval(&v)?;
+                pop.push((j, v, f));
+            }
+            pop.sort_by(|x, y| x.0.total_cmp(&y.0));
+            if pop.first().is_some_and(|p| p.0 < best.0) {
+                best = (pop[0].0, pop[0].2);
+            }
+            let elite = &pop[..self.elite.min(pop.len())];
+            if elite.is_empty() {
+                break;
+            }
+            for d in 0..mean.len() {
+                let mu = elite.iter().map(|e| e.1[d]).sum::<f64>() / elite.len() as f64;
+                let var = elite.iter().map(|e| (e.1[d] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
+                mean[d] = mu;
+                // A floor keeps the search alive; 5% of the start is below any useful resolution.
+                spread[d] = var.sqrt().max(0.05 * self.spread);
+            }
         }
-        pop.sort_by(|x, y| x.0.total_cmp(&y.0));
-        if pop[0].0 < best.0 {
-            best = (pop[0].0, pop[0].2);
-        }
-        let elite = &pop[..SEARCH_ELITE.min(pop.len())];
-        for d in 0..mean.len() {
-            let mu = elite.iter().map(|e| e.1[d]).sum::<f64>() / elite.len() as f64;
-            let var = elite.iter().map(|e| (e.1[d] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
-            mean[d] = mu;
-            // A floor keeps the search alive; 5% of the start is below any useful resolution.
-            spread[d] = var.sqrt().max(0.05 * sigma0);
-        }
+        Ok(best.1)
     }
-    Ok(best.1)
 }
 
 /// Options of the refinement.
@@ -780,36 +815,23 @@ fn search_offsets(
     }
     let k = base.len();
     let ones = vec![1.0; k];
-    let mut rng = SplitMix(0x000F_F5E7_5EED);
-    let mut mean = vec![0.0; k];
-    let mut spread = vec![spread0; k];
-    let mut best = (energy(&f)?, f);
-    for _ in 0..WARP_SEARCH_ROUNDS {
-        let mut pop: Vec<(f64, Vec<f64>, Matrix3<f64>)> = Vec::with_capacity(WARP_SEARCH_POPULATION);
-        for _ in 0..WARP_SEARCH_POPULATION {
-            let v: Vec<f64> = mean.iter().zip(&spread).map(|(m, s)| m + s * rng.normal()).collect();
-            let pairs: Vec<Pair> = base
-                .iter()
-                .zip(&v)
-                .map(|(&((p, c), nrm), &o)| (p, [c[0] + o * nrm[0], c[1] + o * nrm[1]]))
-                .collect();
-            let g = model.fit(&pairs, &ones);
-            pop.push((energy(&g)?, v, g));
-        }
-        pop.sort_by(|x, y| x.0.total_cmp(&y.0));
-        if pop[0].0 < best.0 {
-            best = (pop[0].0, pop[0].2);
-        }
-        let elite = &pop[..WARP_SEARCH_ELITE.min(pop.len())];
-        for d in 0..k {
-            let mu = elite.iter().map(|e| e.1[d]).sum::<f64>() / elite.len() as f64;
-            let var = elite.iter().map(|e| (e.1[d] - mu).powi(2)).sum::<f64>() / elite.len() as f64;
-            mean[d] = mu;
-            // The same floor as the anchors' search: it keeps the search alive.
-            spread[d] = var.sqrt().max(0.05 * spread0);
-        }
-    }
-    Ok(best.1)
+    let start = (energy(&f)?, f);
+    let settings = CrossEntropy {
+        rounds: WARP_SEARCH_ROUNDS,
+        population: WARP_SEARCH_POPULATION,
+        elite: WARP_SEARCH_ELITE,
+        spread: spread0,
+        seed: 0x000F_F5E7_5EED,
+    };
+    settings.minimise(vec![0.0; k], start, |v| {
+        let pairs: Vec<Pair> = base
+            .iter()
+            .zip(v)
+            .map(|(&((p, c), nrm), &o)| (p, [c[0] + o * nrm[0], c[1] + o * nrm[1]]))
+            .collect();
+        let g = model.fit(&pairs, &ones);
+        Ok((energy(&g)?, g))
+    })
 }
 
 /// A DTW path through the rounded times of A's frames (non-decreasing, from `(0, 0)` to
@@ -1154,5 +1176,65 @@ mod tests {
         assert_eq!(isotonic(&[1.0, 3.0, 2.0, 4.0]), vec![1.0, 2.5, 2.5, 4.0]);
         assert_eq!(isotonic(&[3.0, 2.0, 1.0]), vec![2.0, 2.0, 2.0]);
         assert_eq!(path_times(&[(0, 0), (1, 1), (1, 2), (2, 3)], 3), vec![0.0, 1.5, 3.0]);
+    }
+
+    /// Eight anchors seen by two cameras (B turned 40° about the vertical and moved aside).
+    fn exact_anchors() -> Vec<Pair> {
+        let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
+        let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
+        let t = nalgebra::Vector3::new(-3.0, 0.2, 1.0);
+        let project = |x: nalgebra::Vector3<f64>| {
+            let v = k * x;
+            [v[0] / v[2], v[1] / v[2]]
+        };
+        (0..8)
+            .map(|i| {
+                let u = i as f64;
+                let x = nalgebra::Vector3::new((u * 2.3).sin(), (u * 1.7 + 0.5).cos(), 6.0 + (u * 0.9).sin());
+                (project(x), project(r * x + t))
+            })
+            .collect()
+    }
+
+    fn unit(f: &Matrix3<f64>) -> Matrix3<f64> {
+        let g = f / f.norm();
+        if g[(2, 2)] < 0.0 {
+            -g
+        } else {
+            g
+        }
+    }
+
+    #[test]
+    fn offset_search_reaches_a_nearby_geometry_and_never_worsens() {
+        let anchors = exact_anchors();
+        let ones = vec![1.0; anchors.len()];
+        let model = CameraModel::Perspective;
+        let f = model.fit(&anchors, &ones);
+        // The target: the anchors' B points moved 0.3–0.5 px off their lines, so the target
+        // is in the search's family but not at its start.
+        let moved: Vec<Pair> = anchors
+            .iter()
+            .enumerate()
+            .map(|(i, &(p, q))| {
+                let l = f.transpose() * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                let n = l[0].hypot(l[1]);
+                let o = if i % 2 == 0 { 0.4 } else { -0.3 } + 0.02 * i as f64;
+                (p, [q[0] + o * l[0] / n, q[1] + o * l[1] / n])
+            })
+            .collect();
+        let target = unit(&model.fit(&moved, &ones));
+        let energy = |g: &Matrix3<f64>| Ok((unit(g) - target).norm_squared() * 1e8);
+        let start = energy(&f).unwrap();
+        let found = search_offsets(&anchors, f, 0.35, model, energy).unwrap();
+        let end = energy(&found).unwrap();
+        assert!(end <= start, "the search returned a worse geometry: {end} > {start}");
+        assert!(
+            end < 0.1 * start,
+            "the search did not approach the target: {end} vs {start}"
+        );
+        // A start that is already the minimum comes back unchanged.
+        let at_target = search_offsets(&moved, target, 0.35, model, |g| Ok((unit(g) - target).norm_squared())).unwrap();
+        assert_eq!(unit(&at_target), target);
     }
 }
