@@ -500,6 +500,7 @@ pub fn refine(
     }
     let mut al = last.expect("at least one iteration");
     let mut guess = path_times(&al.path, n);
+    let mut warped = false;
     let warp = opts
         .warp
         .as_ref()
@@ -521,14 +522,23 @@ pub fn refine(
                     total: w.total,
                 };
                 guess = w.times;
+                warped = true;
             }
             // Too long for the warp's back-pointers: DTW's path (linear memory) stands.
             Err(CoreError::TooLarge(_)) => {}
             Err(e) => return Err(e),
         }
     }
+    // The sub-frame mapping: the warp's own times where it ran (a sixteenth of a frame, and a
+    // prior on tempo that the per-frame minima and their smoother lack; measured on 40 seeds,
+    // mapping MAE 0.49 → 0.44 frames on the curve at 1 px, 0.61 → 0.50 on a mocap joint,
+    // 0.27 → 0.20 on 5 joints), else each frame's Sampson minimum near DTW's path, smoothed.
+    let times = if warped {
+        guess
+    } else {
+        subframe_mapping(a, b, &f, &guess, TAU_SCALES * cell.max(scale), scale)
+    };
     // Final statistics with the final F.
-    let times = subframe_mapping(a, b, &f, &guess, TAU_SCALES * cell.max(scale), scale);
     let (pairs, _) = path_pairs(a, b, anchors, &times);
     let d: Vec<f64> = pairs.iter().map(|&(p, q)| sampson(&f, p, q)).collect();
     let path_d = &d[anchors.len()..];

@@ -287,8 +287,10 @@ proptest! {
         // The warm-started eigenbasis: the same path, the same costs.
         let warm = dtw_path_dependent(&WarmRankCost::new(cost.clone()), &DtwOptions::full(n, m)).unwrap();
         prop_assert_eq!(&warm.path, &fast.path);
+        // The certificate bounds the eigenvalue λ = cost² (to 1e-11 of the matrix's scale), not
+        // its square root: near a rank deficiency √ magnifies an error of 1e-12 in λ to 1e-6.
         for (x, y) in warm.costs.iter().zip(&fast.costs) {
-            prop_assert!((x - y).abs() <= 1e-6 * (1.0 + y), "warm {} exact {}", x, y);
+            prop_assert!((x * x - y * y).abs() <= 1e-9 * (1.0 + y * y), "warm {} exact {}", x, y);
         }
     }
 
