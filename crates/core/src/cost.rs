@@ -185,12 +185,11 @@ impl SegmentEpipolar {
             return Err(CoreError::InvalidOption(format!("truncation must be > 0, got {tau}")));
         }
         let np = a.n_points();
-        let ft = f.transpose();
         let lines = a
             .coords()
             .iter()
             .map(|p| {
-                let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                let l = crate::geometry::epipolar_line(f, *p);
                 let nrm = l[0].hypot(l[1]);
                 if p[0].is_finite() && p[1].is_finite() && nrm > 0.0 {
                     [l[0] / nrm, l[1] / nrm, l[2] / nrm]

@@ -26,7 +26,7 @@
 //! (below [`WARP_MIN_NOISE_PX`]) and excerpts keep the DTW path.
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_parallel as dtw, Alignment, DtwOptions, Ends, StepWeights, Window};
-use crate::geometry::{fit_fundamental_robust, sampson, CameraModel, Pair};
+use crate::geometry::{epipolar_line, fit_fundamental_robust, sampson, CameraModel, Pair};
 use crate::seq::Sequence;
 use crate::warp::{smooth_warp, warp_states, WarpPrior};
 use crate::CoreError;
@@ -664,9 +664,9 @@ pub fn warp_refine(
         };
         let near = band_around(&w.times, m, WARP_SEARCH_BAND_FRAMES);
         let grid = GridPositions::new(b, coarse.subdivisions);
+        let anchor_s2 = 2.0 * anchor_sigma.max(MIN_NOISE_PX).powi(2);
         let energy = |f: &Matrix3<f64>| -> Result<f64, CoreError> {
-            let s2 = 2.0 * anchor_sigma.max(MIN_NOISE_PX).powi(2);
-            let an: f64 = anchors.iter().map(|&(p, q)| sampson(f, p, q).powi(2) / s2).sum();
+            let an: f64 = anchors.iter().map(|&(p, q)| sampson(f, p, q).powi(2) / anchor_s2).sum();
             Ok(solve_on(&grid, f, &near, &coarse)?.total + an)
         };
         let searched = search_offsets(
@@ -711,15 +711,7 @@ impl GridPositions {
     /// The Sampson terms' factors under `f`: per (A frame, point) `Fᵀã`, per (grid time,
     /// point) the first two entries of `F b̃`.
     fn epipolar<'a>(&'a self, a: &'a Sequence, f: &Matrix3<f64>) -> GridEpipolar<'a> {
-        let ft = f.transpose();
-        let lines = a
-            .coords()
-            .iter()
-            .map(|p| {
-                let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
-                [l[0], l[1], l[2]]
-            })
-            .collect();
+        let lines = a.coords().iter().map(|&p| epipolar_line(f, p)).collect();
         let fb = self
             .pos
             .iter()
@@ -810,11 +802,10 @@ fn search_offsets(
     model: CameraModel,
     energy: impl Fn(&Matrix3<f64>) -> Result<f64, CoreError>,
 ) -> Result<Matrix3<f64>, CoreError> {
-    let ft = f.transpose();
     // (A's point, B's point moved onto its line, the line's unit normal in B).
     let mut base: Vec<(Pair, [f64; 2])> = Vec::with_capacity(anchors.len());
     for &(p, q) in anchors {
-        let l = ft * nalgebra::Vector3::new(p[0], p[1], 1.0);
+        let l = epipolar_line(&f, p);
         let norm = l[0].hypot(l[1]);
         if !(norm.is_finite() && norm > 0.0) {
             return Ok(f);
@@ -1227,7 +1218,7 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(i, &(p, q))| {
-                let l = f.transpose() * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                let l = epipolar_line(&f, p);
                 let n = l[0].hypot(l[1]);
                 let o = if i % 2 == 0 { 0.4 } else { -0.3 } + 0.02 * i as f64;
                 (p, [q[0] + o * l[0] / n, q[1] + o * l[1] / n])

@@ -405,6 +405,12 @@ pub fn sampson_gradient2(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
     fb[0] * fb[0] + fb[1] * fb[1] + fta[0] * fta[0] + fta[1] * fta[1]
 }
 
+/// `l = Fᵀã`: the epipolar line in B of A's point `a` (`l · b̃ = 0` on it), not normalised.
+pub fn epipolar_line(f: &Matrix3<f64>, a: [f64; 2]) -> [f64; 3] {
+    let l = f.transpose() * Vector3::new(a[0], a[1], 1.0);
+    [l[0], l[1], l[2]]
+}
+
 /// The algebraic epipolar residual `ãᵀ F b̃`.
 pub fn epipolar_residual(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
     Vector3::new(a[0], a[1], 1.0).dot(&(f * Vector3::new(b[0], b[1], 1.0)))

@@ -59,6 +59,14 @@ pub struct WarpPrior {
     pub max_slope: f64,
 }
 
+impl WarpPrior {
+    /// `S = ⌊q·s_max⌋ + 1`: the ordinary slopes, in grid units `0..S`; a step of `S` or more
+    /// grid units is a jump.
+    pub fn slopes(&self) -> usize {
+        (self.max_slope * self.subdivisions as f64).floor() as usize + 1
+    }
+}
+
 impl Default for WarpPrior {
     fn default() -> Self {
         Self {
@@ -129,7 +137,7 @@ fn grid_rows(n: usize, m: usize, band: Option<&[(f64, f64)]>, q: usize) -> Vec<(
 /// The number of states [`smooth_warp`] would keep a back-pointer for (4 bytes each) with
 /// this band and prior: what a caller compares with its memory budget before choosing `q`.
 pub fn warp_states(n: usize, m: usize, band: Option<&[(f64, f64)]>, prior: &WarpPrior) -> usize {
-    let ns = (prior.max_slope * prior.subdivisions as f64).floor() as usize + 1;
+    let ns = prior.slopes();
     grid_rows(n, m, band, prior.subdivisions)
         .iter()
         .map(|&(lo, hi)| (hi + 1).saturating_sub(lo) * ns)
@@ -160,7 +168,7 @@ fn warp_dp(
     }
     let q = p.subdivisions;
     let top = (m - 1) * q;
-    let ns = (p.max_slope * q as f64).floor() as usize + 1;
+    let ns = p.slopes();
     if let Some(b) = band {
         if b.len() != n {
             return Err(CoreError::InvalidWindow(format!(
@@ -307,7 +315,7 @@ fn warp_dp(
 /// carried across it; the first slope is free (the cheapest choice is taken).
 pub fn warp_energy(times: &[f64], m: usize, data: &dyn Fn(usize, f64) -> f64, prior: &WarpPrior) -> f64 {
     let q = prior.subdivisions as f64;
-    let ns = (prior.max_slope * q).floor() as usize + 1;
+    let ns = prior.slopes();
     let n = times.len();
     let k: Vec<i64> = times.iter().map(|t| (t * q).round() as i64).collect();
     if n == 0 || k[0] != 0 || k[n - 1] != ((m - 1) * prior.subdivisions) as i64 {
