@@ -34,3 +34,9 @@ impl Progress {
         }
     }
 }
+
+impl viewsync_pipeline::Progress for Progress {
+    fn set(&self, done: u64, total: u64) {
+        Progress::set(self, done as usize, total as usize);
+    }
+}

@@ -3,6 +3,7 @@ use thiserror::Error;
 
 /// Everything that can go wrong in the core on user data.
 #[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum CoreError {
     /// Fewer anchor correspondences than the method needs.
     #[error("need at least {needed} anchor correspondences, got {got}")]
@@ -48,6 +49,17 @@ pub enum CoreError {
     /// Invalid numeric option.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// Too few points per frame to estimate the geometry without anchors.
+    #[error("without anchors the epipolar method needs at least {needed} points per frame shared by both tracks (they share {shared})")]
+    TooFewPoints {
+        /// Points per frame needed.
+        needed: usize,
+        /// Points per frame the sequences share.
+        shared: usize,
+    },
+    /// The caller asked the work to stop.
+    #[error("cancelled")]
+    Cancelled,
     /// A problem too large for the chosen method.
     #[error("problem too large: {0}")]
     TooLarge(String),

@@ -42,11 +42,14 @@ pub mod epipolar;
 pub mod error;
 pub mod geometry;
 pub mod linear;
+pub mod par;
+pub mod progress;
 pub mod pyramid;
 pub mod rank;
 pub mod seq;
 mod simd;
 pub mod small;
+pub mod stats;
 pub mod warp;
 
 pub use error::CoreError;

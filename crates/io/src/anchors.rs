@@ -1,26 +1,13 @@
-//! Anchors CSV: `xa,ya,xb,yb`, one static correspondence per row, at least 8 rows.
+//! Anchors CSV: `xa,ya,xb,yb`, one static correspondence per row.
 use crate::error::{csv_error, IoError};
 use std::io::Read;
 use std::path::Path;
-use viewsync_core::geometry::{validate_anchors, validate_anchors_affine, CameraModel};
+pub use viewsync_types::Anchors;
 
-/// Anchor correspondences `a[k] ↔ b[k]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Anchors {
-    /// Points in view A.
-    pub a: Vec<[f64; 2]>,
-    /// Points in view B.
-    pub b: Vec<[f64; 2]>,
-}
-
-/// Reads and validates anchors for perspective cameras (at least 8, not degenerate); `file`
-/// names them in errors.
+/// Reads anchors (every value a finite number); `file` names them in errors. How many a method
+/// needs and whether they are degenerate is checked where they are used, for the camera model
+/// in use (`viewsync_pipeline::check_anchors`).
 pub fn parse_anchors(reader: impl Read, file: &str) -> Result<Anchors, IoError> {
-    parse_anchors_for(reader, file, CameraModel::Perspective)
-}
-
-/// Reads and validates anchors for a camera model (8 for perspective, 4 for affine cameras).
-pub fn parse_anchors_for(reader: impl Read, file: &str, model: CameraModel) -> Result<Anchors, IoError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(file, e))?.clone();
     let find = |n: &str| {
@@ -65,23 +52,19 @@ pub fn parse_anchors_for(reader: impl Read, file: &str, model: CameraModel) -> R
         a.push([v[0], v[1]]);
         b.push([v[2], v[3]]);
     }
-    match model {
-        CameraModel::Perspective => validate_anchors(&a, &b),
-        CameraModel::Affine => validate_anchors_affine(&a, &b),
+    if a.is_empty() {
+        return Err(IoError::file(
+            file,
+            "no anchors (one `xa,ya,xb,yb` row per correspondence)",
+        ));
     }
-    .map_err(|e| IoError::file(file, e.to_string()))?;
-    Ok(Anchors { a, b })
+    Anchors::new(a, b).map_err(|e| IoError::file(file, e.to_string()))
 }
 
-/// Reads an anchors file (perspective cameras).
+/// Reads an anchors file.
 pub fn load_anchors(path: &Path) -> Result<Anchors, IoError> {
-    load_anchors_for(path, CameraModel::Perspective)
-}
-
-/// Reads an anchors file for a camera model.
-pub fn load_anchors_for(path: &Path, model: CameraModel) -> Result<Anchors, IoError> {
     let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
-    parse_anchors_for(std::io::BufReader::new(f), &path.display().to_string(), model)
+    parse_anchors(std::io::BufReader::new(f), &path.display().to_string())
 }
 
 /// Writes anchors, atomically.
@@ -109,11 +92,12 @@ mod tests {
         );
         assert!(p("a,b,c,d\n").starts_with("an.csv:1: header"));
         assert!(p("xa,ya,xb,yb\n1,2,3,x\n").starts_with("an.csv:2: yb value 'x'"));
+        assert!(
+            p("xa,ya,xb,yb\n").starts_with("an.csv: no anchors"),
+            "{}",
+            p("xa,ya,xb,yb\n")
+        );
         let few = "xa,ya,xb,yb\n1,2,3,4\n5,6,7,9\n";
-        assert!(p(few).contains("at least 8"), "{}", p(few));
-        let collinear: String = std::iter::once("xa,ya,xb,yb\n".to_string())
-            .chain((0..8).map(|k| format!("{k},{},{},{}\n", 2 * k, k * k, k + 3)))
-            .collect();
-        assert!(p(&collinear).contains("one line"), "{}", p(&collinear));
+        assert_eq!(parse_anchors(few.as_bytes(), "an.csv").unwrap().len(), 2);
     }
 }

@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// An input or output error, with its place.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum IoError {
     /// Malformed content.
     #[error("{}", Place(.file, *.line, .message))]
@@ -15,6 +16,27 @@ pub enum IoError {
         line: Option<u64>,
         /// What is wrong.
         message: String,
+    },
+    /// Content beyond a reading limit (named by its option: `max_gap`, …): a front end can
+    /// say which setting would accept it.
+    #[error("{file}: {message}")]
+    Limit {
+        /// The file.
+        file: String,
+        /// The option that sets the limit.
+        option: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A program the file needs (ffmpeg, ffprobe) cannot be run.
+    #[error(
+        "{file}: cannot run '{program}': is ffmpeg installed? (Debian: apt-get install ffmpeg, or `bash scripts/setup.sh ffmpeg`); a folder of PNG/JPEG frames works without it"
+    )]
+    ToolMissing {
+        /// The file being read or written.
+        file: String,
+        /// The program.
+        program: String,
     },
     /// The file could not be read or written.
     #[error("{file}: {source}")]
@@ -50,6 +72,15 @@ impl IoError {
     /// A format error about the whole file.
     pub fn file(file: &str, message: impl Into<String>) -> Self {
         Self::at(file, None, message)
+    }
+
+    /// Content beyond the limit set by `option`.
+    pub fn limit(file: &str, option: &'static str, message: impl Into<String>) -> Self {
+        Self::Limit {
+            file: file.to_string(),
+            option,
+            message: message.into(),
+        }
     }
 
     /// A system error on a path.

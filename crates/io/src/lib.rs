@@ -6,7 +6,13 @@
 //! * anchors CSV `xa,ya,xb,yb`;
 //! * alignment CSV `frame_a,frame_b,cost`;
 //! * ground-truth CSV `frame_a,frame_b_true` and sub-frame mapping CSV `frame_a,frame_b`;
-//! * videos through ffmpeg pipes, and folders of PNG/JPEG frames ([`video`]).
+//! * 3-D motion CSV `frame,point,X,Y,Z` ([`motion`]);
+//! * pose-estimator outputs: OpenPose folders, COCO JSON, DeepLabCut CSV ([`pose`]);
+//! * videos through ffmpeg pipes, and folders of PNG/JPEG frames ([`video`], feature `video`).
+//!
+//! Modules: [`anchors`], [`atomic`] (temporary-and-rename writes), [`error`], [`library`], [`motion`],
+//! [`path`], [`pose`], [`sync`], [`track`], [`video`]. The values themselves live in `viewsync-types`;
+//! this crate only parses and writes them.
 //!
 //! Every error names the file and, where there is one, the line. Outputs go to a temporary file
 //! beside the target and are renamed into place, so a failure never leaves half a file.
@@ -24,10 +30,13 @@
 pub mod anchors;
 pub mod atomic;
 pub mod error;
+pub mod library;
 pub mod motion;
 pub mod path;
 pub mod pose;
+pub mod sync;
 pub mod track;
+#[cfg(feature = "video")]
 pub mod video;
 
 pub use error::IoError;

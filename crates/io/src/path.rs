@@ -4,17 +4,7 @@ use crate::atomic::write_atomic;
 use crate::error::{csv_error, IoError};
 use std::io::Read;
 use std::path::Path;
-
-/// One step of a warping path, in the tracks' frame numbers.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PathRow {
-    /// Frame of A.
-    pub frame_a: i64,
-    /// Frame of B.
-    pub frame_b: i64,
-    /// Local cost of the step.
-    pub cost: f64,
-}
+pub use viewsync_types::{Mapping, PathRow};
 
 /// Writes an alignment, atomically.
 pub fn write_alignment(path: &Path, rows: &[PathRow]) -> Result<(), IoError> {
@@ -135,15 +125,6 @@ pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, Io
 pub fn load_alignment(path: &Path) -> Result<Vec<PathRow>, IoError> {
     let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
     parse_alignment(std::io::BufReader::new(f), &path.display().to_string())
-}
-
-/// A per-frame mapping from A's frames to (fractional) times in B.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Mapping {
-    /// Frames of A, increasing.
-    pub frame_a: Vec<i64>,
-    /// The corresponding time in B, in frames.
-    pub frame_b: Vec<f64>,
 }
 
 fn parse_mapping(reader: impl Read, file: &str, col: &str) -> Result<Mapping, IoError> {

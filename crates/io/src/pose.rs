@@ -191,12 +191,13 @@ fn track_from_frames(
     if frames.is_empty() {
         return Err(IoError::file(file, "no frames"));
     }
-    let mut track = Track {
+    let mut track = Track::new(
         frames,
-        points: names.iter().map(|s| s.to_string()).collect(),
+        names.iter().map(|s| s.to_string()).collect(),
         coords,
-        confidence: Some(conf),
-    };
+        Some(conf),
+    )
+    .map_err(|e| IoError::file(file, e.to_string()))?;
     // Keypoints never detected at all are dropped rather than refused: estimators list every
     // keypoint of their model, and a side view never sees the far ear.
     let keep: Vec<usize> = (0..np)
@@ -206,29 +207,10 @@ fn track_from_frames(
         return Err(IoError::file(file, "no keypoint is detected in any frame"));
     }
     if keep.len() < np {
-        track = select_points(&track, &keep);
+        track = track.select_points(&keep);
     }
     let filled = fill_gaps(&mut track, file, opts.track.max_gap)?;
     Ok(LoadedTrack { track, filled })
-}
-
-fn select_points(t: &Track, keep: &[usize]) -> Track {
-    let np = t.points.len();
-    let pick = |v: &[[f64; 2]]| -> Vec<[f64; 2]> {
-        (0..t.len())
-            .flat_map(|f| keep.iter().map(move |&p| v[f * np + p]))
-            .collect()
-    };
-    Track {
-        frames: t.frames.clone(),
-        points: keep.iter().map(|&p| t.points[p].clone()).collect(),
-        coords: pick(&t.coords),
-        confidence: t.confidence.as_ref().map(|c| {
-            (0..t.len())
-                .flat_map(|f| keep.iter().map(move |&p| c[f * np + p]))
-                .collect()
-        }),
-    }
 }
 
 fn numbers(file: &str, v: &Value, what: &str) -> Result<Vec<f64>, IoError> {
@@ -266,7 +248,7 @@ pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoEr
     if files.is_empty() {
         return Err(IoError::file(
             &dname,
-            "no *_keypoints.json files (is this an OpenPose --write_json folder?)",
+            "no *_keypoints.json files (is this a folder of OpenPose JSON output?)",
         ));
     }
     files.sort();

@@ -4,6 +4,7 @@ use crate::error::{csv_error, IoError};
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::Path;
+pub use viewsync_types::Track;
 
 /// Interpolating across more missing frames than this is guessing: a tracker that lost the
 /// target for a third of a second at 30 fps should be re-run, not papered over.
@@ -25,41 +26,6 @@ impl Default for TrackOptions {
         Self {
             max_gap: DEFAULT_MAX_GAP,
         }
-    }
-}
-
-/// Tracked points: every point has a value (possibly `NaN`) at every frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Track {
-    /// Frame numbers, increasing.
-    pub frames: Vec<i64>,
-    /// Point names, in order of first appearance.
-    pub points: Vec<String>,
-    /// `frames.len() × points.len()` coordinates, frame-major; `NaN` = missing.
-    pub coords: Vec<[f64; 2]>,
-    /// Per-(frame, point) confidence in 0..1, when the file has the column.
-    pub confidence: Option<Vec<f64>>,
-}
-
-impl Track {
-    /// Number of frames.
-    pub fn len(&self) -> usize {
-        self.frames.len()
-    }
-
-    /// True when there are no frames.
-    pub fn is_empty(&self) -> bool {
-        self.frames.is_empty()
-    }
-
-    /// Index of a point by name.
-    pub fn point_index(&self, name: &str) -> Option<usize> {
-        self.points.iter().position(|p| p == name)
-    }
-
-    /// The coordinate of point `p` at frame index `f`.
-    pub fn at(&self, f: usize, p: usize) -> [f64; 2] {
-        self.coords[f * self.points.len() + p]
     }
 }
 
@@ -239,12 +205,8 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             any_conf |= ci_conf.is_some();
         }
     }
-    let mut track = Track {
-        frames,
-        points: order,
-        coords,
-        confidence: any_conf.then_some(conf),
-    };
+    let mut track =
+        Track::new(frames, order, coords, any_conf.then_some(conf)).map_err(|e| IoError::file(file, e.to_string()))?;
     let filled = fill_gaps(&mut track, file, opts.max_gap)?;
     Ok(LoadedTrack { track, filled })
 }
@@ -284,10 +246,11 @@ pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<Fi
             f += 1;
         }
         if f - start > max_gap {
-            return Err(IoError::file(
+            return Err(IoError::limit(
                 file,
+                "max_gap",
                 format!(
-                    "no point has a value in {} consecutive frames ({}..={}); at most {max_gap} can be interpolated (--max-gap)",
+                    "no point has a value in {} consecutive frames ({}..={}); at most {max_gap} can be interpolated",
                     f - start,
                     track.frames[start],
                     track.frames[f - 1]
@@ -333,10 +296,11 @@ fn interpolate_gaps(
                 return Err(IoError::file(file, format!("point '{name}' has no value at any frame")));
             }
             if len > max_gap {
-                return Err(IoError::file(
+                return Err(IoError::limit(
                     file,
+                    "max_gap",
                     format!(
-                        "point '{name}' is missing for {len} frames ({}..={}); at most {max_gap} can be interpolated (--max-gap)",
+                        "point '{name}' is missing for {len} frames ({}..={}); at most {max_gap} can be interpolated",
                         track.frames[start],
                         track.frames[end - 1]
                     ),

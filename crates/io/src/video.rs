@@ -96,13 +96,10 @@ fn natural_key(s: &str) -> Vec<(u8, u64, String)> {
 }
 
 fn missing_ffmpeg(file: &Path, program: &str) -> IoError {
-    IoError::file(
-        &file.display().to_string(),
-        format!(
-            "cannot run '{program}': is ffmpeg installed? (Debian: apt-get install ffmpeg, or \
-             `bash scripts/setup.sh ffmpeg`); a folder of PNG/JPEG frames works without it"
-        ),
-    )
+    IoError::ToolMissing {
+        file: file.display().to_string(),
+        program: program.to_string(),
+    }
 }
 
 fn spawn(cmd: &mut Command, file: &Path, program: &str) -> Result<Child, IoError> {

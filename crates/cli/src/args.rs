@@ -1,0 +1,257 @@
+//! Arguments shared by several commands: how inputs are read, and the alignment options as
+//! flags (turned into the pipeline's typed options here, refusing flags that do not apply).
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::Path;
+use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
+use viewsync_io::track::{FilledGap, LoadedTrack, TrackOptions, DEFAULT_MAX_GAP};
+use viewsync_pipeline::options::DEFAULT_PYRAMID_RADIUS;
+use viewsync_pipeline::{AlignOptions, Aligner, CameraModel, Method, Par, Pyramid, Search, Warp};
+use viewsync_types::Anchors;
+
+/// How track inputs are read.
+#[derive(Args)]
+pub struct InputArgs {
+    /// Input format: track, openpose, coco, dlc (default: detected from the path).
+    #[arg(long)]
+    pub format: Option<String>,
+    /// Which person of a multi-person pose file (0 = first listed).
+    #[arg(long, default_value_t = 0)]
+    pub person: usize,
+    /// Longest run of missing values per point that is interpolated.
+    #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
+    pub max_gap: usize,
+}
+
+impl InputArgs {
+    /// Reads a track in any supported format, printing a note for every interpolated gap.
+    pub fn load(&self, path: &Path) -> Result<LoadedTrack> {
+        let format = match &self.format {
+            None => None,
+            Some(f) => Some(
+                PoseFormat::parse(f)
+                    .with_context(|| format!("unknown --format '{f}': use track, openpose, coco or dlc"))?,
+            ),
+        };
+        let opts = PoseOptions {
+            person: self.person,
+            track: TrackOptions { max_gap: self.max_gap },
+            ..PoseOptions::default()
+        };
+        let l = load_any(path, format, &opts)?;
+        note_filled(path, &l.filled);
+        Ok(l)
+    }
+}
+
+/// Prints a note for every gap that was interpolated while reading `file`.
+pub fn note_filled(file: &Path, filled: &[FilledGap]) {
+    for g in filled {
+        eprintln!(
+            "viewsync: note: {}: interpolated point '{}' over missing frames {}..={}",
+            file.display(),
+            g.point,
+            g.first_frame,
+            g.last_frame
+        );
+    }
+}
+
+/// Reads an anchors file and checks it for the camera model (errors name the file).
+pub fn load_anchors(path: &Path, camera: CameraModel) -> Result<Anchors> {
+    let an = viewsync_io::anchors::load_anchors(path)?;
+    viewsync_pipeline::check_anchors(&an, camera).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    Ok(an)
+}
+
+/// The alignment options as flags.
+#[derive(Args, Clone)]
+pub struct Tuning {
+    /// Eq. 6: accumulate the rows of the pairs matched on the path (rank).
+    #[arg(long)]
+    pub accumulate: bool,
+    /// Temporal pyramid levels (sec. 2.3; rank, euclidean, fmatrix); 1 = none.
+    #[arg(long)]
+    pub pyramid: Option<usize>,
+    /// Frames around the propagated path searched at each finer pyramid level.
+    #[arg(long)]
+    pub pyramid_radius: Option<usize>,
+    /// Seed eq. 6 at each finer level with the coarser level's matches (sec. 2.3 step 3).
+    #[arg(long)]
+    pub pyramid_seed: bool,
+    /// Use pixel coordinates as they are (the paper, literally; rank, linear); default is
+    /// Hartley normalisation.
+    #[arg(long)]
+    pub no_normalize: bool,
+    /// Sakoe–Chiba band: search only within R frames of B of the straight diagonal.
+    #[arg(long, value_name = "R")]
+    pub band: Option<f64>,
+    /// Step weights diagonal,a_step,b_step (a_step: A advances while B waits; rank, euclidean,
+    /// fmatrix).
+    #[arg(long, value_name = "D,A,B")]
+    pub weights: Option<String>,
+    /// Additive penalty on each non-diagonal step (rank, euclidean, fmatrix).
+    #[arg(long)]
+    pub penalty: Option<f64>,
+    /// Partial overlap: the shorter track is an excerpt of the longer (open begin and end); the
+    /// summary reports where it starts and ends.
+    #[arg(long)]
+    pub subsequence: bool,
+    /// Camera model: perspective, or affine for distant or zoomed cameras (rank test on rows
+    /// [x', y', x, y, 1]; 4 anchors suffice).
+    #[arg(long, default_value = "perspective")]
+    pub camera: String,
+    /// Moving camera: subtract this static point's track from the other points of each view
+    /// (the point must be tracked in both).
+    #[arg(long, value_name = "POINT")]
+    pub stabilize: Option<String>,
+    /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
+    #[arg(long, value_name = "K")]
+    pub prior: Option<f64>,
+    /// Epipolar on noisy tracks: `smooth` finds the warp under a prior on changes of
+    /// tempo (the default, measured better), `dtw` keeps the DTW path.
+    #[arg(long, value_name = "smooth|dtw")]
+    pub warp: Option<String>,
+}
+
+impl Tuning {
+    /// The typed options: `--method` (a method name or a label such as `rank+eq6+pyr3seed`)
+    /// refined by the flags; a flag that does not apply to the method is refused.
+    pub fn options(&self, method: Option<&str>) -> Result<AlignOptions> {
+        let mut o: AlignOptions = match method {
+            None => AlignOptions::default(),
+            Some(m) => m.parse().map_err(|e| anyhow::anyhow!("unknown --method '{m}': {e}"))?,
+        };
+        let name = o.method.name();
+        let refuse =
+            |flag: &str, applies: &str| -> Result<()> { bail!("{flag} applies to {applies}, not method {name}") };
+        o.subsequence |= self.subsequence;
+        if self.stabilize.is_some() {
+            o.stabilize = self.stabilize.clone();
+        }
+        o.camera = match self.camera.as_str() {
+            "perspective" => o.camera,
+            "affine" => CameraModel::Affine,
+            c => bail!("unknown --camera '{c}': use perspective or affine"),
+        };
+        if let Some(p) = self.prior {
+            if !(p.is_finite() && p >= 0.0) {
+                bail!("--prior must be a finite number >= 0, got {p}");
+            }
+        }
+        let weights = match &self.weights {
+            None => None,
+            Some(w) => {
+                let v: Vec<f64> = w
+                    .split(',')
+                    .map(|s| s.trim().parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .ok()
+                    .filter(|v: &Vec<f64>| v.len() == 3 && v.iter().all(|x| x.is_finite() && *x >= 0.0))
+                    .with_context(|| format!("--weights must be three numbers D,A,B >= 0, got '{w}'"))?;
+                Some(v)
+            }
+        };
+        if let Some(p) = self.penalty {
+            if !(p.is_finite() && p >= 0.0) {
+                bail!("--penalty must be a finite number >= 0, got {p}");
+            }
+        }
+        let pyramid = match self.pyramid {
+            Some(0) => bail!("--pyramid must be at least 1 (1 = no pyramid)"),
+            Some(l) if l > 1 => Some(l),
+            _ => None,
+        };
+        if pyramid.is_some() && self.band.is_some() {
+            bail!("--band and --pyramid cannot be combined: the pyramid already limits the search");
+        }
+        match &mut o.method {
+            Method::Epipolar(e) => {
+                if self.accumulate || pyramid.is_some() {
+                    bail!("--pyramid and --accumulate apply to method rank, not epipolar");
+                }
+                if self.no_normalize {
+                    refuse("--no-normalize", "methods rank and linear")?;
+                }
+                if self.weights.is_some() || self.penalty.is_some() {
+                    refuse("--weights and --penalty", "methods rank, euclidean and fmatrix")?;
+                }
+                if let Some(p) = self.prior {
+                    e.prior = p;
+                }
+                match self.warp.as_deref() {
+                    None => {}
+                    Some("smooth") => e.warp = Warp::Smooth,
+                    Some("dtw") => e.warp = Warp::Dtw,
+                    Some(w) => bail!("unknown --warp '{w}': use smooth or dtw"),
+                }
+                if self.band.is_some() {
+                    e.band = self.band;
+                }
+            }
+            Method::Linear(l) => {
+                if self.accumulate {
+                    bail!("--accumulate (eq. 6) applies to method rank, not linear");
+                }
+                if pyramid.is_some() || self.band.is_some() || self.weights.is_some() || self.penalty.is_some() {
+                    refuse("--pyramid, --band, --weights and --penalty", "the DTW methods")?;
+                }
+                l.normalize &= !self.no_normalize;
+            }
+            m => {
+                if self.accumulate {
+                    match m {
+                        Method::Rank(r) => r.accumulate = true,
+                        _ => bail!("--accumulate (eq. 6) applies to method rank, not {name}"),
+                    }
+                }
+                if self.no_normalize {
+                    match m {
+                        Method::Rank(r) => r.normalize = false,
+                        _ => refuse("--no-normalize", "methods rank and linear")?,
+                    }
+                }
+                let d = m.dtw_mut().context("a DTW method")?;
+                if let Some(levels) = pyramid {
+                    let radius = self.pyramid_radius.unwrap_or(DEFAULT_PYRAMID_RADIUS);
+                    d.search = Search::Pyramid(Pyramid {
+                        levels,
+                        radius,
+                        seed: self.pyramid_seed,
+                    });
+                } else if let Some(r) = self.band {
+                    d.search = Search::Band(r);
+                }
+                if let Some(w) = weights {
+                    d.weights.diagonal = w[0];
+                    d.weights.a_step = w[1];
+                    d.weights.b_step = w[2];
+                }
+                if let Some(p) = self.penalty {
+                    d.weights.penalty = p;
+                }
+            }
+        }
+        if !matches!(o.method, Method::Epipolar(_)) && (self.prior.is_some() || self.warp.is_some()) {
+            refuse("--prior and --warp", "method epipolar")?;
+        }
+        if o.method.pyramid().is_none() && (self.pyramid_seed || self.pyramid_radius.is_some()) {
+            bail!("--pyramid-seed and --pyramid-radius need --pyramid N (N >= 2)");
+        }
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// An aligner with these options and `threads` threads.
+    pub fn aligner(&self, method: Option<&str>, threads: Option<usize>) -> Result<Aligner> {
+        Ok(Aligner::builder()
+            .options(self.options(method)?)
+            .par(par(threads))
+            .build()?)
+    }
+}
+
+/// The threads to use: all cores by default, never more than the cores.
+pub fn par(threads: Option<usize>) -> Par {
+    Par::rayon(threads.unwrap_or(0))
+}

@@ -1,0 +1,94 @@
+//! `viewsync align`: B aligned to A; the path, the mapping, a plot.
+use crate::args::{load_anchors, InputArgs, Tuning};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use viewsync_io::path::{load_ground_truth, write_alignment, write_mapping};
+use viewsync_pipeline::{cost_matrix, AlignOutput};
+use viewsync_report::plot;
+use viewsync_types::{Anchors, Mapping, Track};
+
+/// Arguments of `viewsync align`.
+#[derive(Args)]
+pub struct AlignArgs {
+    /// Track of view A (the reference): track CSV, OpenPose folder, COCO JSON or DeepLabCut CSV.
+    pub a: PathBuf,
+    /// Track of view B (same choices).
+    pub b: PathBuf,
+    /// Static correspondences between the views (xa,ya,xb,yb; at least 8).
+    #[arg(long)]
+    pub anchors: Option<PathBuf>,
+    /// Local cost: epipolar (the default, the best measured), rank (the paper's), euclidean,
+    /// fmatrix, linear; or a label such as rank+eq6+pyr3seed (as in `viewsync eval`).
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Output alignment CSV (frame_a,frame_b,cost).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write the per-frame mapping A → B (frame_a,frame_b).
+    #[arg(long)]
+    pub mapping: Option<PathBuf>,
+    /// Also draw the cost matrix with the path (.png or .svg).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Ground truth to draw on the plot.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    #[command(flatten)]
+    pub tuning: Tuning,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// `viewsync align`.
+pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
+    let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
+    let la = args.input.load(&args.a)?;
+    let lb = args.input.load(&args.b)?;
+    let anchors = args
+        .anchors
+        .as_deref()
+        .map(|p| load_anchors(p, aligner.options().camera))
+        .transpose()?;
+    let truth = args.truth.as_deref().map(load_ground_truth).transpose()?;
+    let out = aligner
+        .align(&la.track, &lb.track, anchors.as_ref())
+        .with_context(|| format!("{}, {}", args.a.display(), args.b.display()))?;
+    // Everything is computed before anything is written.
+    write_alignment(&args.output, &out.rows)?;
+    if let Some(m) = &args.mapping {
+        write_mapping(m, &out.mapping)?;
+    }
+    if let Some(p) = &args.plot {
+        draw_alignment_plot(p, &la.track, &lb.track, anchors.as_ref(), &out, truth.as_ref())?;
+    }
+    println!("{}", out.summary());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Draws the cost matrix behind `out` (the method's own cost) with its path and the truth.
+pub fn draw_alignment_plot(
+    file: &Path,
+    a: &Track,
+    b: &Track,
+    anchors: Option<&Anchors>,
+    out: &AlignOutput,
+    truth: Option<&Mapping>,
+) -> Result<()> {
+    let costs = cost_matrix(a, b, anchors, out).with_context(|| file.display().to_string())?;
+    let (n, m) = out.shape;
+    let truth_b: Option<Vec<f64>> = truth.map(|t| t.frame_b.iter().map(|v| v - b.frames[0] as f64).collect());
+    plot::heatmap(
+        file,
+        &plot::Heatmap {
+            title: format!("{} cost, warping path ({} x {} frames)", out.options.label(), n, m),
+            costs: &costs.data,
+            n,
+            m,
+            path: &out.alignment.path,
+            truth: truth_b.as_deref(),
+        },
+    )?;
+    Ok(())
+}

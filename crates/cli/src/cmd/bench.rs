@@ -1,0 +1,71 @@
+//! `viewsync bench`: kernels timed beside their naive references, and the video row.
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use viewsync_synth::{synthesize, Source, SynthOptions};
+
+/// Arguments of `viewsync bench`.
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Frames of A for the full-grid kernels.
+    #[arg(long, value_delimiter = ',', default_value = "300,1000,3000,10000")]
+    pub sizes: Vec<usize>,
+    /// Frames of A for the pyramid run (0 = skip).
+    #[arg(long, default_value_t = 100_000)]
+    pub pyramid: usize,
+    /// Also write the rows as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `viewsync bench`.
+pub fn run(b: BenchArgs) -> Result<ExitCode> {
+    let rows = viewsync_lab::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
+        eprintln!(
+            "viewsync: bench: {} {}x{}: {:.3} s",
+            r.kernel, r.frames_a, r.frames_b, r.seconds
+        )
+    })?;
+    println!("{}", viewsync_lab::bench::table(&rows));
+    bench_video(viewsync_core::par::available_cores())?;
+    if let Some(j) = &b.json {
+        viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `viewsync bench`'s video row: H.264 decoding + mean-shift tracking of 5 markers at 640×480.
+fn bench_video(threads: usize) -> Result<()> {
+    let motion = viewsync_io::motion::parse_motion(super::demo::CLIP.as_bytes(), "bundled dance_a.csv")?;
+    let case = synthesize(&SynthOptions::new(
+        Source::Motion {
+            motion,
+            points: super::synth::VIDEO_POINTS.map(String::from).to_vec(),
+        },
+        1,
+        0.0,
+    ))?;
+    let dir = tempfile::tempdir().context("temporary folder")?;
+    match viewsync_lab::video_eval::bench_tracking(&case, dir.path(), 3) {
+        Ok(views) => {
+            for (k, (frames, fps)) in views.iter().enumerate() {
+                println!(
+                    "video: decode (ffmpeg, H.264 640×480) + mean-shift tracking of 5 markers, view {}: {frames} frames, {fps:.0} frames/s (best of 3, {} threads)",
+                    ["A", "B"][k],
+                    threads
+                );
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let e = anyhow::Error::from(e);
+            if crate::errors::is_tool_missing(&e) {
+                println!("video: skipped ({})", crate::errors::render(&e));
+                Ok(())
+            } else {
+                Err(e)
+            }
+        }
+    }
+}

@@ -1,0 +1,31 @@
+//! `viewsync convert`: pose-estimator output to a track CSV.
+use crate::args::InputArgs;
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use viewsync_io::track::write_track;
+
+#[derive(Args)]
+pub struct ConvertArgs {
+    /// OpenPose JSON folder, COCO keypoint JSON, DeepLabCut CSV (or a track CSV).
+    pub input: PathBuf,
+    #[command(flatten)]
+    pub input_args: InputArgs,
+    /// Output track CSV.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+}
+
+pub fn run(c: ConvertArgs) -> Result<ExitCode> {
+    let l = c.input_args.load(&c.input)?;
+    write_track(&c.output, &l.track)?;
+    println!(
+        "wrote {}: frames={} points={} ({})",
+        c.output.display(),
+        l.track.len(),
+        l.track.points.len(),
+        l.track.points.join(",")
+    );
+    Ok(ExitCode::SUCCESS)
+}

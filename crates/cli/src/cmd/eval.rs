@@ -1,0 +1,115 @@
+//! `viewsync eval`: methods × noise × seeds on generated cases.
+use crate::progress;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use viewsync_lab::eval::{self, EvalConfig, Suite};
+use viewsync_synth::NoiseUnits;
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Case families: curve, mocap-joint (one joint, anchors), joints5 (head, wrists, ankles,
+    /// anchors), joints18-noanchors (all 18 joints, no anchors).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "curve,mocap-joint,joints5,joints18-noanchors,excerpt,glitches"
+    )]
+    suite: Vec<String>,
+    /// Noise levels (px, or normalised units with --paper).
+    #[arg(long, value_delimiter = ',')]
+    noise: Option<Vec<f64>>,
+    /// Seeds per cell.
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Method labels, e.g. rank, rank+eq6, rank+eq6+pyr3seed, rank+raw, euclidean, fmatrix, linear.
+    #[arg(long, value_delimiter = ',')]
+    methods: Option<Vec<String>>,
+    /// Folder with the motion clips (as shared/data/motions).
+    #[arg(long, default_value = "data/motions")]
+    motions: PathBuf,
+    /// Reproduce the paper's Table 1 / Fig. 2: the curve, σ = 0 and 1e-5 in normalised units,
+    /// the rank and F-matrix methods, with error histograms.
+    #[arg(long)]
+    paper: bool,
+    /// Also write every case's scores as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Noise-free anchors for the aligners (tracks stay noisy): the ceiling with exact geometry.
+    #[arg(long)]
+    exact_anchors: bool,
+}
+
+pub fn run(args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
+    let suites: Vec<Suite> = args
+        .suite
+        .iter()
+        .map(|s| {
+            Suite::parse(s).with_context(|| {
+                format!(
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt or glitches"
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    let cfg = if args.paper {
+        EvalConfig {
+            suites: vec![Suite::Curve],
+            noises: args.noise.unwrap_or_else(|| vec![0.0, 1e-5]),
+            noise_units: NoiseUnits::Normalized,
+            seeds: args.seeds,
+            methods: args.methods.unwrap_or_else(|| {
+                ["rank+raw", "rank", "rank+eq6+pyr3seed", "fmatrix"]
+                    .map(String::from)
+                    .to_vec()
+            }),
+            motions_dir: args.motions,
+            exact_anchors: args.exact_anchors,
+        }
+    } else {
+        EvalConfig {
+            suites,
+            noises: args.noise.unwrap_or_else(|| vec![0.0, 0.5, 1.0, 2.0, 4.0]),
+            noise_units: NoiseUnits::Pixels,
+            seeds: args.seeds,
+            methods: args
+                .methods
+                .unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
+            motions_dir: args.motions,
+            exact_anchors: args.exact_anchors,
+        }
+    };
+    let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} cases {elapsed}"));
+    let progress = |k: usize, total: usize| bar.set(k, total);
+    let t0 = std::time::Instant::now();
+    let results = eval::run(&cfg, crate::args::par(threads), &progress)?;
+    bar.finish();
+    let rows = eval::summarize(&cfg, &results);
+    println!("{}", eval::table(&rows, cfg.noise_units));
+    if args.paper {
+        println!("Error histograms over all seeds (frames of A per integer error, the paper's Fig. 2):\n");
+        println!("{}", eval::error_histograms(&cfg, &results));
+    }
+    for r in results.iter().filter(|r| r.score.is_err()).take(5) {
+        eprintln!(
+            "viewsync: note: {} seed {} σ={} {}: {}",
+            r.case,
+            r.seed,
+            r.noise,
+            r.method,
+            r.score.as_ref().err().map_or("", |s| s)
+        );
+    }
+    eprintln!(
+        "viewsync: eval: {} cases × {} methods in {:.1} s",
+        results.len() / cfg.methods.len().max(1),
+        cfg.methods.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    if let Some(j) = &args.json {
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "rows": rows, "cases": results }))?;
+        viewsync_io::atomic::write_bytes(j, text.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,208 @@
+//! `viewsync sync`: N recordings onto one timeline (and `sync --evaluate`).
+use crate::args::{load_anchors, InputArgs, Tuning};
+use crate::progress;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use viewsync_io::path::{write_alignment, write_mapping};
+use viewsync_io::sync::{write_consistency, write_to_reference, ConsistencyRow};
+use viewsync_lab::sync_eval;
+use viewsync_pipeline::sync::sync;
+
+/// Arguments of `viewsync sync`.
+#[derive(Args)]
+pub struct SyncArgs {
+    /// Track files (any input format); names are the file stems.
+    pub tracks: Vec<PathBuf>,
+    /// The reference: a track's name or its 1-based position (default: the first).
+    #[arg(long)]
+    pub reference: Option<String>,
+    /// Folder of anchors files `<a>__<b>.csv` for the pairs that have them.
+    #[arg(long)]
+    pub anchors_dir: Option<PathBuf>,
+    /// Output folder: pairs/<a>__<b>.csv, to_reference.csv, consistency.csv.
+    #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
+    pub output: Option<PathBuf>,
+    /// The videos of the tracks, in the same order (comma-separated): also writes the
+    /// synchronized mosaic synced.mp4, strip.png, and from_reference/<name>.csv.
+    #[arg(long, value_delimiter = ',', value_name = "VIDEO")]
+    pub videos: Vec<PathBuf>,
+    /// Evaluate instead: one clip from 6 viewpoints (all joints, no anchors) per seed.
+    #[arg(long, value_name = "MOTION.csv")]
+    pub evaluate: Option<PathBuf>,
+    /// Seeds for --evaluate.
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Noise σ (px) for --evaluate.
+    #[arg(long, default_value_t = 2.0)]
+    pub noise: f64,
+    /// Local cost (default: epipolar).
+    #[arg(long)]
+    pub method: Option<String>,
+    #[command(flatten)]
+    pub tuning: Tuning,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// `viewsync sync`.
+pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
+    let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
+    if let Some(m) = &args.evaluate {
+        let motion = viewsync_io::motion::load_motion(m)?;
+        let res = sync_eval::evaluate(&motion, args.seeds, args.noise, 6, &aligner)?;
+        let s = sync_eval::summarize(&res);
+        println!(
+            "sync evaluation ({}, 6 views, {} seeds, {} px, {}): sequences mapped to the reference with >= 95% of frames within 1 frame: {}/{}; median {:.1}%, worst {:.1}%; median consistency error {:.3} frames (worst seed {:.3})",
+            m.display(),
+            args.seeds,
+            args.noise,
+            aligner.options().label(),
+            s.sequences_ok,
+            s.sequences,
+            s.median_pct,
+            s.worst_pct,
+            s.median_consistency,
+            s.worst_consistency
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.tracks.len() < 2 {
+        bail!("sync needs at least two track files (or --evaluate MOTION.csv)");
+    }
+    let output = args.output.clone().context("-o OUT_DIR is required")?;
+    if !args.videos.is_empty() && args.videos.len() != args.tracks.len() {
+        bail!(
+            "--videos gives {} videos for {} tracks: one per track, in the same order",
+            args.videos.len(),
+            args.tracks.len()
+        );
+    }
+    let mut tracks = Vec::new();
+    for p in &args.tracks {
+        let l = args.input.load(p)?;
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| p.display().to_string());
+        if tracks.iter().any(|(n, _): &(String, _)| n == &name) {
+            bail!("{}: two tracks are named '{name}' (names are file stems)", p.display());
+        }
+        tracks.push((name, l.track));
+    }
+    let reference = match &args.reference {
+        None => 0,
+        Some(r) => match tracks.iter().position(|(n, _)| n == r) {
+            Some(k) => k,
+            None => match r.parse::<usize>() {
+                Ok(k) if k >= 1 && k <= tracks.len() => k - 1,
+                _ => bail!(
+                    "--reference {r}: no track of that name, and not a position 1..={}",
+                    tracks.len()
+                ),
+            },
+        },
+    };
+    let mut anchors = HashMap::new();
+    if let Some(dir) = &args.anchors_dir {
+        for a in 0..tracks.len() {
+            for b in a + 1..tracks.len() {
+                let p = dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0));
+                if p.exists() {
+                    anchors.insert((a, b), load_anchors(&p, aligner.options().camera)?);
+                }
+            }
+        }
+    }
+    let bar = progress::Progress::new(None);
+    let r = sync(&tracks, reference, &anchors, &aligner, &bar)?;
+    bar.finish();
+    std::fs::create_dir_all(output.join("pairs"))
+        .with_context(|| format!("{}: cannot create folder", output.display()))?;
+    for (a, b, out) in &r.pairs {
+        write_alignment(
+            &output
+                .join("pairs")
+                .join(format!("{}__{}.csv", r.names[*a], r.names[*b])),
+            &out.rows,
+        )?;
+    }
+    let rows: Vec<(&str, i64, f64)> = r
+        .to_reference
+        .iter()
+        .map(|(s, f, t)| (r.names[*s].as_str(), *f, *t))
+        .collect();
+    write_to_reference(&output.join("to_reference.csv"), &rows)?;
+    let triples: Vec<ConsistencyRow> = r
+        .consistency
+        .iter()
+        .map(|t| ConsistencyRow {
+            names: t.names.clone(),
+            frames: t.frames,
+            median_error: t.median_error,
+            mean_error: t.mean_error,
+            max_error: t.max_error,
+        })
+        .collect();
+    write_consistency(&output.join("consistency.csv"), &triples)?;
+    if !args.videos.is_empty() {
+        render_videos(&args.videos, &tracks, reference, &r, &output)?;
+    }
+    println!(
+        "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
+        r.names.len(),
+        r.names[r.reference],
+        r.pairs.len(),
+        r.consistency.len(),
+        r.median_consistency(),
+        output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The synchronized mosaic: each video's time at every reference frame handed to render.
+fn render_videos(
+    paths: &[PathBuf],
+    tracks: &[(String, viewsync_types::Track)],
+    reference: usize,
+    r: &viewsync_pipeline::sync::SyncResult,
+    output: &std::path::Path,
+) -> Result<()> {
+    use viewsync_vision::render::{render, RenderOptions, VideoInput};
+    let dir = output.join("from_reference");
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    let ref_frames = &tracks[reference].1.frames;
+    let mut videos = Vec::new();
+    for (s, (name, track)) in tracks.iter().enumerate() {
+        if s == reference {
+            continue;
+        }
+        let p = dir.join(format!("{name}.csv"));
+        write_mapping(&p, &r.from_reference(s, ref_frames))?;
+        videos.push(VideoInput {
+            video: paths[s].clone(),
+            path: p,
+            track: Some(track.clone()),
+        });
+    }
+    let summary = render(
+        &RenderOptions {
+            reference: paths[reference].clone(),
+            reference_track: Some(tracks[reference].1.clone()),
+            videos,
+            output: Some(output.join("synced.mp4")),
+            strip: Some((6, output.join("strip.png"))),
+        },
+        &|_, _| {},
+    )?;
+    println!(
+        "wrote {}: {} frames of {}×{}, and strip.png",
+        output.join("synced.mp4").display(),
+        summary.frames,
+        summary.size.0,
+        summary.size.1
+    );
+    Ok(())
+}

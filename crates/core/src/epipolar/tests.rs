@@ -1,0 +1,149 @@
+use super::*;
+
+#[test]
+fn whittaker_smoother_solves_its_system() {
+    // No smoothing: the estimates come back. A line is kept exactly for any smoothing.
+    let est: Vec<(f64, f64)> = (0..30).map(|i| (1.5 * i as f64 + 2.0, 1.0)).collect();
+    for lam in [1e-9, 1.0, 100.0] {
+        let t = smooth_mapping(&est, 100, lam, 1.0);
+        for (i, v) in t.iter().enumerate() {
+            assert!((v - (1.5 * i as f64 + 2.0)).abs() < 1e-6, "{lam}: {i} {v}");
+        }
+    }
+    // Noise is reduced.
+    let noisy: Vec<(f64, f64)> = (0..60)
+        .map(|i| (i as f64 + if i % 2 == 0 { 0.4 } else { -0.4 }, 1.0))
+        .collect();
+    let t = smooth_mapping(&noisy, 100, 5.0, 1.0);
+    let err: f64 = t
+        .iter()
+        .enumerate()
+        .skip(3)
+        .take(54)
+        .map(|(i, v)| (v - i as f64).abs())
+        .fold(0.0, f64::max);
+    assert!(err < 0.15, "{err}");
+}
+
+#[test]
+fn smoothing_keeps_cubics_and_glitches_are_dropped() {
+    let cubic: Vec<[f64; 2]> = (0..40)
+        .map(|t| {
+            let t = t as f64 * 0.1;
+            [t * t * t - 2.0 * t, 3.0 * t * t]
+        })
+        .collect();
+    let seq = Sequence::single_point(&cubic);
+    let sm = savitzky_golay(&seq, 4);
+    for (p, q) in seq.coords().iter().zip(sm.coords()) {
+        assert!((p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9);
+    }
+    let mut bad = cubic.clone();
+    bad[17] = [bad[17][0] + 40.0, bad[17][1] - 30.0];
+    let (clean, dropped) = reject_glitches(&Sequence::single_point(&bad), 1.0);
+    assert_eq!(dropped, 1);
+    assert!(clean.frame(17)[0][0].is_nan());
+    // A noise estimate from the data: smooth motion + 2 px noise gives about 2 px.
+    let mut state = 12345u64;
+    let mut gauss = || {
+        let mut s = 0.0;
+        for _ in 0..12 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s += (state >> 11) as f64 / (1u64 << 53) as f64;
+        }
+        s - 6.0
+    };
+    let noisy: Vec<[f64; 2]> = (0..400)
+        .map(|t| {
+            let t = t as f64 * 0.05;
+            [100.0 * t.sin() + 2.0 * gauss(), 80.0 * (0.7 * t).cos() + 2.0 * gauss()]
+        })
+        .collect();
+    let est = track_noise(&Sequence::single_point(&noisy));
+    assert!((est - 2.0).abs() < 0.3, "noise estimate {est}");
+}
+
+#[test]
+fn a_missing_sample_next_to_a_match_leaves_the_mapping_finite() {
+    // Regression: B's point missing at frame 1 made the energy infinite on one side of the
+    // first frame's minimum, and the parabola through it poisoned the whole smoother.
+    let f = Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0); // same row: y' = y
+    let pts: Vec<[f64; 2]> = (0..12).map(|i| [i as f64, 3.0 * i as f64]).collect();
+    let a = Sequence::single_point(&pts);
+    let mut with_gap = pts.clone();
+    with_gap[1] = [f64::NAN; 2];
+    let b = Sequence::single_point(&with_gap);
+    let guess: Vec<f64> = (0..12).map(|i| i as f64).collect();
+    let t = subframe_mapping(&a, &b, &f, &guess, 3.0, 0.5);
+    assert!(t.iter().all(|v| v.is_finite()), "{t:?}");
+    assert!(t.iter().zip(&guess).all(|(x, g)| (x - g).abs() < 0.5), "{t:?}");
+}
+
+#[test]
+fn isotonic_fits() {
+    assert_eq!(isotonic(&[1.0, 3.0, 2.0, 4.0]), vec![1.0, 2.5, 2.5, 4.0]);
+    assert_eq!(isotonic(&[3.0, 2.0, 1.0]), vec![2.0, 2.0, 2.0]);
+    assert_eq!(path_times(&[(0, 0), (1, 1), (1, 2), (2, 3)], 3), vec![0.0, 1.5, 3.0]);
+}
+
+/// Eight anchors seen by two cameras (B turned 40° about the vertical and moved aside).
+fn exact_anchors() -> Vec<Pair> {
+    let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
+    let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
+    let t = nalgebra::Vector3::new(-3.0, 0.2, 1.0);
+    let project = |x: nalgebra::Vector3<f64>| {
+        let v = k * x;
+        [v[0] / v[2], v[1] / v[2]]
+    };
+    (0..8)
+        .map(|i| {
+            let u = i as f64;
+            let x = nalgebra::Vector3::new((u * 2.3).sin(), (u * 1.7 + 0.5).cos(), 6.0 + (u * 0.9).sin());
+            (project(x), project(r * x + t))
+        })
+        .collect()
+}
+
+fn unit(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let g = f / f.norm();
+    if g[(2, 2)] < 0.0 {
+        -g
+    } else {
+        g
+    }
+}
+
+#[test]
+fn offset_search_reaches_a_nearby_geometry_and_never_worsens() {
+    let anchors = exact_anchors();
+    let ones = vec![1.0; anchors.len()];
+    let model = CameraModel::Perspective;
+    let f = model.fit(&anchors, &ones);
+    // The target: the anchors' B points moved 0.3–0.5 px off their lines, so the target
+    // is in the search's family but not at its start.
+    let moved: Vec<Pair> = anchors
+        .iter()
+        .enumerate()
+        .map(|(i, &(p, q))| {
+            let l = epipolar_line(&f, p);
+            let n = l[0].hypot(l[1]);
+            let o = if i % 2 == 0 { 0.4 } else { -0.3 } + 0.02 * i as f64;
+            (p, [q[0] + o * l[0] / n, q[1] + o * l[1] / n])
+        })
+        .collect();
+    let target = unit(&model.fit(&moved, &ones));
+    let energy = |g: &Matrix3<f64>| Ok((unit(g) - target).norm_squared() * 1e8);
+    let start = energy(&f).unwrap();
+    let found = search_offsets(&anchors, f, 0.35, model, energy).unwrap();
+    let end = energy(&found).unwrap();
+    assert!(end <= start, "the search returned a worse geometry: {end} > {start}");
+    assert!(
+        end < 0.1 * start,
+        "the search did not approach the target: {end} vs {start}"
+    );
+    // A start that is already the minimum comes back unchanged.
+    let at_target = search_offsets(&moved, target, 0.35, model, |g| Ok((unit(g) - target).norm_squared())).unwrap();
+    assert_eq!(unit(&at_target), target);
+}

@@ -1,0 +1,75 @@
+//! Explicit parallelism: every function that can use several threads takes a [`Par`].
+//!
+//! In the spirit of faer's `Par`: the caller decides, nothing reads a global setting.
+//! `Par::Seq` runs on the caller's thread; `Par::Rayon(n)` runs on a pool of `n` threads (one
+//! pool per size, made once and kept). Results never depend on the choice: the parallel
+//! engines are tested bit-identical to the sequential ones.
+//!
+//! ```
+//! use viewsync_core::par::Par;
+//! assert_eq!(Par::rayon(1), Par::Seq);
+//! assert_eq!(Par::rayon(2).install(|| 1 + 1), 2);
+//! ```
+use std::collections::HashMap;
+use std::num::NonZeroUsize;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// How many threads a computation may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Par {
+    /// On the caller's thread only.
+    #[default]
+    Seq,
+    /// On a rayon pool of this many threads.
+    Rayon(NonZeroUsize),
+}
+
+/// The machine's cores (1 when unknown).
+pub fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+impl Par {
+    /// `threads` threads, at most the machine's cores (more would only add contention);
+    /// 0 means all cores, 1 is [`Par::Seq`].
+    pub fn rayon(threads: usize) -> Par {
+        let cores = available_cores();
+        let t = if threads == 0 { cores } else { threads.min(cores) };
+        match NonZeroUsize::new(t) {
+            Some(n) if n.get() > 1 => Par::Rayon(n),
+            _ => Par::Seq,
+        }
+    }
+
+    /// The number of threads.
+    pub fn threads(self) -> usize {
+        match self {
+            Par::Seq => 1,
+            Par::Rayon(n) => n.get(),
+        }
+    }
+
+    /// Runs `f` with this parallelism: on the caller's thread for `Seq`, inside the pool of
+    /// this size for `Rayon` (rayon's parallel iterators in `f` then use that pool).
+    pub fn install<R: Send>(self, f: impl FnOnce() -> R + Send) -> R {
+        match self {
+            Par::Seq => f(),
+            Par::Rayon(n) => match pool(n.get()) {
+                Some(p) => p.install(f),
+                None => f(),
+            },
+        }
+    }
+}
+
+/// The pool of `n` threads, made on first use (`None` if the system refuses threads).
+fn pool(n: usize) -> Option<Arc<rayon::ThreadPool>> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS.get_or_init(Default::default).lock().ok()?;
+    if let Some(p) = pools.get(&n) {
+        return Some(p.clone());
+    }
+    let p = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().ok()?);
+    pools.insert(n, p.clone());
+    Some(p)
+}

@@ -1,0 +1,69 @@
+//! Order statistics with one policy for every caller.
+//!
+//! * `NaN` values are ignored (they are missing values, never data);
+//! * an empty input (or one with only `NaN`) has no statistic: `None`, and the caller says
+//!   what that means in its context (0, `NaN`, an error);
+//! * the input is not reordered (a copy is sorted).
+//!
+//! Two medians are kept because both are used on purpose: [`median`] is the textbook one (the
+//! mean of the two middle values of an even count), used for reporting; [`upper_median`] is
+//! the value at index `⌊n/2⌋` of the sorted values, an actual sample, used inside robust
+//! estimators (a noise scale is then one of the residuals).
+//!
+//! ```
+//! use viewsync_core::stats::{median, quantile, upper_median};
+//! assert_eq!(median(&[3.0, 1.0, f64::NAN, 2.0, 4.0]), Some(2.5));
+//! assert_eq!(upper_median(&[3.0, 1.0, 2.0, 4.0]), Some(3.0));
+//! assert_eq!(quantile(&[1.0, 2.0, 3.0, 4.0, 5.0], 0.9), Some(5.0));
+//! assert_eq!(median(&[f64::NAN]), None);
+//! ```
+
+fn sorted(v: &[f64]) -> Vec<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    s.sort_by(f64::total_cmp);
+    s
+}
+
+/// The median: the middle value, or the mean of the two middle values of an even count.
+pub fn median(v: &[f64]) -> Option<f64> {
+    let s = sorted(v);
+    let k = s.len();
+    match k {
+        0 => None,
+        _ if k % 2 == 1 => Some(s[k / 2]),
+        _ => Some((s[k / 2 - 1] + s[k / 2]) / 2.0),
+    }
+}
+
+/// The upper median: the sorted values' element at index `⌊n/2⌋` (a sample, never a mean).
+pub fn upper_median(v: &[f64]) -> Option<f64> {
+    let s = sorted(v);
+    s.get(s.len() / 2).copied()
+}
+
+/// The `q`-quantile (`q` in 0..1) by nearest rank: the sorted values' element at
+/// `round((n − 1)·q)`.
+pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
+    let s = sorted(v);
+    if s.is_empty() {
+        return None;
+    }
+    let k = ((s.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    Some(s[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn policy() {
+        assert_eq!(median(&[]), None);
+        assert_eq!(upper_median(&[]), None);
+        assert_eq!(quantile(&[], 0.5), None);
+        assert_eq!(median(&[2.0]), Some(2.0));
+        assert_eq!(upper_median(&[5.0, f64::NAN, 1.0]), Some(5.0));
+        assert_eq!(quantile(&[1.0, 2.0, 3.0], 0.0), Some(1.0));
+        assert_eq!(quantile(&[1.0, 2.0, 3.0], 1.0), Some(3.0));
+    }
+}

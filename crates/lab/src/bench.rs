@@ -1,0 +1,279 @@
+//! `viewsync bench`: wall time, cells per second and peak memory of each kernel at several
+//! sizes, with the naive reference kernel run in the same invocation so speed-ups are ratios
+//! measured side by side. Single-threaded: the DTW recursion is sequential, and the cost kernels
+//! are not yet evaluated in parallel.
+use crate::score::score_path;
+use crate::LabError as AppError;
+use serde::Serialize;
+use std::time::Instant;
+use viewsync_core::cost::{Euclidean, LocalCost};
+use viewsync_core::dtw::{dtw, dtw_path_dependent, Alignment, DtwOptions, Ends, StepWeights, Window};
+use viewsync_core::pyramid::{coarse_to_fine, level_lengths, resample_sequence};
+use viewsync_core::rank::{AccumulatedRankCost, FastRankCost, RankCost};
+use viewsync_synth::{synthesize, Source, SynthOptions};
+use viewsync_types::PathRow;
+
+/// One measurement.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    /// Kernel.
+    pub kernel: String,
+    /// Frames of A.
+    pub frames_a: usize,
+    /// Frames of B.
+    pub frames_b: usize,
+    /// Cells evaluated (window size summed over levels).
+    pub cells: u64,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// Cells per second.
+    pub cells_per_second: f64,
+    /// Peak resident memory of the process so far, MiB.
+    pub peak_rss_mib: f64,
+    /// % of A's frames within 1 frame of the truth.
+    pub within_1: f64,
+    /// Remarks (speed-up against the naive kernel, same path or not).
+    pub note: String,
+}
+
+/// Peak resident set size of this process (Linux `VmHWM`), MiB; 0 where unknown.
+pub fn peak_rss_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// A generated case, prepared as `viewsync align` prepares it.
+struct Case {
+    p: viewsync_pipeline::prepare::Prepared,
+    truth: viewsync_types::Mapping,
+}
+
+impl std::ops::Deref for Case {
+    type Target = viewsync_pipeline::prepare::Prepared;
+    fn deref(&self) -> &Self::Target {
+        &self.p
+    }
+}
+
+fn case(frames: usize) -> Result<Case, AppError> {
+    let c = synthesize(&SynthOptions::new(Source::Curve { frames }, 1, 0.0))?;
+    Ok(Case {
+        p: viewsync_pipeline::prepare::prepare(&c.a, &c.b, Some(&c.anchors), true)?,
+        truth: c.truth,
+    })
+}
+
+fn within_1(al: &Alignment, truth: &viewsync_types::Mapping) -> f64 {
+    let rows: Vec<PathRow> = al
+        .path
+        .iter()
+        .map(|&(i, j)| PathRow {
+            frame_a: i as i64,
+            frame_b: j as i64,
+            cost: 0.0,
+        })
+        .collect();
+    score_path(&rows, truth).map_or(f64::NAN, |s| s.within_1)
+}
+
+fn measure(
+    kernel: &str,
+    c: &Case,
+    cells: u64,
+    run: impl Fn() -> Result<Alignment, AppError>,
+) -> Result<(BenchRow, Alignment), AppError> {
+    let t0 = Instant::now();
+    let al = run()?;
+    let mut secs = t0.elapsed().as_secs_f64();
+    // Short runs are timed again (at least three times, and until REPEAT_BELOW_S has been
+    // spent), best kept: a single 2 ms run is mostly noise.
+    if secs < REPEAT_BELOW_S {
+        let (mut spent, mut runs) = (secs, 1);
+        while runs < 3 || (spent < REPEAT_BELOW_S && runs < MAX_REPEATS) {
+            let t = Instant::now();
+            run()?;
+            let e = t.elapsed().as_secs_f64();
+            secs = secs.min(e);
+            spent += e;
+            runs += 1;
+        }
+    }
+    Ok((
+        BenchRow {
+            kernel: kernel.to_string(),
+            frames_a: c.a.len(),
+            frames_b: c.b.len(),
+            cells,
+            seconds: secs,
+            cells_per_second: cells as f64 / secs.max(1e-9),
+            peak_rss_mib: peak_rss_mib(),
+            within_1: within_1(&al, &c.truth),
+            note: String::new(),
+        },
+        al,
+    ))
+}
+
+/// Runs shorter than this (seconds) are repeated and the best time kept.
+const REPEAT_BELOW_S: f64 = 0.5;
+/// At most this many repetitions of a short run.
+const MAX_REPEATS: usize = 200;
+
+/// The naive kernel is run only up to this many cells (≈ 4 s at 3.5 µs a cell).
+pub const NAIVE_MAX_CELLS: u64 = 1_500_000;
+/// The path-dependent (eq. 6) kernel is run up to this many cells.
+pub const EQ6_MAX_CELLS: u64 = 300_000;
+/// The top level of the benchmark's pyramid has at most this many frames.
+pub const PYRAMID_TOP: usize = 400;
+
+/// Runs the benchmark at each size (frames of A; B is 2/3–1.5× as long) and, if given, the
+/// pyramid at `pyramid_size` frames.
+pub fn run(
+    sizes: &[usize],
+    pyramid_size: Option<usize>,
+    progress: &dyn Fn(&BenchRow),
+) -> Result<Vec<BenchRow>, AppError> {
+    let mut rows = Vec::new();
+    let push = |r: BenchRow, rows: &mut Vec<BenchRow>| {
+        progress(&r);
+        rows.push(r);
+    };
+    for &n in sizes {
+        let c = case(n)?;
+        let (na, nb) = (c.a.len(), c.b.len());
+        let cells = (na * nb) as u64;
+        let full = DtwOptions::full(na, nb);
+        let fast = FastRankCost::new(&c.a, &c.b, &c.anchors_a, &c.anchors_b)?;
+        let (mut fr, fal) = measure("rank eq. 5, secular kernel", &c, cells, || Ok(dtw(&fast, &full)?))?;
+        if cells <= NAIVE_MAX_CELLS {
+            let naive = RankCost::new(&c.a, &c.b, &c.anchors_a, &c.anchors_b)?;
+            let (mut nr, nal) = measure("rank eq. 5, naive eigensolver", &c, cells, || Ok(dtw(&naive, &full)?))?;
+            nr.note = "reference".into();
+            fr.note = format!(
+                "{:.0}x the naive kernel; {} path",
+                fr.cells_per_second / nr.cells_per_second,
+                if nal.path == fal.path { "same" } else { "DIFFERENT" }
+            );
+            push(nr, &mut rows);
+        }
+        push(fr, &mut rows);
+        let (mut pr, pal) = measure("rank eq. 5, secular kernel, parallel rows", &c, cells, || {
+            Ok(viewsync_core::dtw::dtw_parallel(&fast, &full)?)
+        })?;
+        pr.note = format!(
+            "{} threads; {} path",
+            rayon::current_num_threads(),
+            if pal.path == fal.path { "same" } else { "DIFFERENT" }
+        );
+        push(pr, &mut rows);
+        let eu = Euclidean::new(&c.a_px, &c.b_px)?;
+        let (r, eal) = measure("euclidean", &c, cells, || Ok(dtw(&eu, &full)?))?;
+        push(r, &mut rows);
+        let (mut r, lal) = measure("euclidean, linear memory (Hirschberg)", &c, cells, || {
+            Ok(viewsync_core::dtw::dtw_linear_memory(&eu, full.weights)?)
+        })?;
+        r.note = format!(
+            "used beyond {:.1e} cells; total {} the full matrix's",
+            viewsync_core::dtw::MAX_BACKPOINTER_CELLS as f64,
+            if (lal.total - eal.total).abs() <= 1e-9 * eal.total.abs().max(1.0) {
+                "equals"
+            } else {
+                "DIFFERS from"
+            }
+        );
+        push(r, &mut rows);
+        if cells <= EQ6_MAX_CELLS {
+            let acc = AccumulatedRankCost::new(&c.a, &c.b, &c.anchors_a, &c.anchors_b)?;
+            let (mut nr, nal) = measure("rank eq. 6 (path-dependent), naive", &c, cells, || {
+                Ok(dtw_path_dependent(&acc, &full)?)
+            })?;
+            nr.note = "reference: a 9×9 eigensolve per predecessor tried (up to 3 a cell)".into();
+            let warm = viewsync_core::rank::WarmRankCost::new(acc.clone());
+            let (mut r, wal) = measure("rank eq. 6, warm-started eigenbasis", &c, cells, || {
+                Ok(dtw_path_dependent(&warm, &full)?)
+            })?;
+            r.note = format!(
+                "{:.1}x the naive kernel; {} path",
+                r.cells_per_second / nr.cells_per_second,
+                if wal.path == nal.path { "same" } else { "DIFFERENT" }
+            );
+            push(nr, &mut rows);
+            push(r, &mut rows);
+        }
+    }
+    if let Some(n) = pyramid_size {
+        let c = case(n)?;
+        let (na, nb) = (c.a.len(), c.b.len());
+        let mut levels = 1;
+        while level_lengths(na.min(nb), levels).last().copied().unwrap_or(1) > PYRAMID_TOP {
+            levels += 1;
+        }
+        let la = level_lengths(na, levels);
+        let lb = level_lengths(nb, levels);
+        let mut cells = 0u64;
+        let t0 = Instant::now();
+        let al = coarse_to_fine(na, nb, levels, 2, |level, window: Window, _| {
+            cells += window.cells() as u64;
+            let (a, b) = if level == 0 {
+                (c.a.clone(), c.b.clone())
+            } else {
+                (resample_sequence(&c.a, la[level]), resample_sequence(&c.b, lb[level]))
+            };
+            let cost = FastRankCost::new(&a, &b, &c.anchors_a, &c.anchors_b)?;
+            let _ = cost.shape();
+            dtw(
+                &cost,
+                &DtwOptions {
+                    window,
+                    weights: StepWeights::default(),
+                    ends: Ends::Fixed,
+                },
+            )
+        })?;
+        let secs = t0.elapsed().as_secs_f64();
+        push(
+            BenchRow {
+                kernel: format!("rank eq. 5, secular kernel, {levels}-level pyramid, parallel rows"),
+                frames_a: na,
+                frames_b: nb,
+                cells,
+                seconds: secs,
+                cells_per_second: cells as f64 / secs.max(1e-9),
+                peak_rss_mib: peak_rss_mib(),
+                within_1: within_1(&al, &c.truth),
+                note: format!(
+                    "radius 2; {} full-grid cells avoided",
+                    (na as u64 * nb as u64).saturating_sub(cells)
+                ),
+            },
+            &mut rows,
+        );
+    }
+    Ok(rows)
+}
+
+/// The table as Markdown.
+pub fn table(rows: &[BenchRow]) -> String {
+    let mut s = String::from("| kernel | frames A × B | cells | wall (s) | cells/s | peak RSS (MiB) | ≤1 frame % | note |\n|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} × {} | {:.3e} | {:.3} | {:.3e} | {:.0} | {:.1} | {} |\n",
+            r.kernel,
+            r.frames_a,
+            r.frames_b,
+            r.cells as f64,
+            r.seconds,
+            r.cells_per_second,
+            r.peak_rss_mib,
+            r.within_1,
+            r.note
+        ));
+    }
+    s
+}

@@ -1,0 +1,117 @@
+//! Tracked 2-D points over frames.
+use crate::TypesError;
+
+/// Tracked points: every point has a value (possibly `NaN`, missing) at every frame.
+///
+/// Built with [`Track::new`], which checks the invariants below; the fields can be read
+/// directly (they are the layout numeric code wants) but not assembled outside this crate.
+///
+/// ```
+/// use viewsync_types::Track;
+/// let t = Track::new(vec![0, 1], vec!["hand".into()], vec![[1.0, 2.0], [3.0, f64::NAN]], None).unwrap();
+/// assert_eq!(t.at(1, 0)[0], 3.0);
+/// assert!(Track::new(vec![1, 0], vec!["hand".into()], vec![[0.0; 2]; 2], None).is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Track {
+    /// Frame numbers, strictly increasing.
+    pub frames: Vec<i64>,
+    /// Point names, distinct, in order of first appearance.
+    pub points: Vec<String>,
+    /// `frames.len() × points.len()` coordinates, frame-major; `NaN` = missing.
+    pub coords: Vec<[f64; 2]>,
+    /// Per-(frame, point) confidence in 0..1, when the source has it.
+    pub confidence: Option<Vec<f64>>,
+}
+
+impl Track {
+    /// A track, checked: frames strictly increasing, point names distinct and not empty, one
+    /// coordinate (finite or `NaN`) and, when given, one confidence (0..1 or `NaN`) per frame
+    /// and point.
+    pub fn new(
+        frames: Vec<i64>,
+        points: Vec<String>,
+        coords: Vec<[f64; 2]>,
+        confidence: Option<Vec<f64>>,
+    ) -> Result<Self, TypesError> {
+        let cells = frames.len() * points.len();
+        if coords.len() != cells {
+            return Err(TypesError::Shape {
+                what: "track coordinates",
+                expected: cells,
+                found: coords.len(),
+            });
+        }
+        if let Some(c) = &confidence {
+            if c.len() != cells {
+                return Err(TypesError::Shape {
+                    what: "track confidences",
+                    expected: cells,
+                    found: c.len(),
+                });
+            }
+            if let Some(v) = c.iter().find(|v| !(v.is_nan() || (0.0..=1.0).contains(*v))) {
+                return Err(TypesError::Invalid(format!("confidence {v} is outside 0..1")));
+            }
+        }
+        if let Some(w) = frames.windows(2).find(|w| w[1] <= w[0]) {
+            return Err(TypesError::Invalid(format!(
+                "frame numbers must increase: {} follows {}",
+                w[1], w[0]
+            )));
+        }
+        for (k, p) in points.iter().enumerate() {
+            if p.is_empty() {
+                return Err(TypesError::Invalid("a point name is empty".into()));
+            }
+            if points[..k].contains(p) {
+                return Err(TypesError::Invalid(format!("point '{p}' is named twice")));
+            }
+        }
+        if let Some(v) = coords.iter().flatten().find(|v| v.is_infinite()) {
+            return Err(TypesError::Invalid(format!("coordinate {v} is not finite")));
+        }
+        Ok(Self {
+            frames,
+            points,
+            coords,
+            confidence,
+        })
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// True when there are no frames.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// Index of a point by name.
+    pub fn point_index(&self, name: &str) -> Option<usize> {
+        self.points.iter().position(|p| p == name)
+    }
+
+    /// The coordinate of point `p` at frame index `f`.
+    pub fn at(&self, f: usize, p: usize) -> [f64; 2] {
+        self.coords[f * self.points.len() + p]
+    }
+
+    /// The track restricted to the points at `keep` (in that order), confidences kept.
+    pub fn select_points(&self, keep: &[usize]) -> Track {
+        let np = self.points.len();
+        let pick = |f: usize| keep.iter().map(move |&p| f * np + p);
+        Track {
+            frames: self.frames.clone(),
+            points: keep.iter().map(|&p| self.points[p].clone()).collect(),
+            coords: (0..self.len()).flat_map(pick).map(|i| self.coords[i]).collect(),
+            confidence: self
+                .confidence
+                .as_ref()
+                .map(|c| (0..self.len()).flat_map(pick).map(|i| c[i]).collect()),
+        }
+    }
+}

@@ -1,0 +1,518 @@
+//! Synchronized videos and key-frame strips (the paper's Figs. 6, 7 and 9).
+//!
+//! Every frame of the reference is shown beside the frame of each other video that the
+//! alignment matched to it: a grid mosaic, each cell labelled with its video and frame number,
+//! optionally with the tracked points drawn over it. The key-frame strip shows `N` evenly spaced
+//! reference frames, one column each, with the matched frames of every video below.
+//!
+//! A video's correspondence comes from an alignment CSV (`frame_a,frame_b,cost`, A = the
+//! reference) or a sub-frame mapping (`frame_a,frame_b`, rounded): for a reference frame matched
+//! to several frames on the path, the middle one is shown.
+use crate::VisionError as AppError;
+use image::{imageops, Rgb, RgbImage};
+use std::path::{Path, PathBuf};
+use viewsync_io::path::{load_alignment, load_mapping};
+use viewsync_io::video::{probe, write_image, VideoReader, VideoWriter};
+use viewsync_io::IoError;
+use viewsync_types::Track;
+
+/// Marker colours, one per point, in order: saturated hues far from the scene's greys and
+/// browns and from each other (at most this many points can be rendered). Channel values sit at
+/// the centres of the tracker's 8-level histogram bins, so compression noise does not split a
+/// marker's colour over two bins.
+pub const POINT_COLOURS: [[u8; 3]; 12] = [
+    [240, 16, 16],
+    [16, 208, 48],
+    [48, 80, 240],
+    [240, 208, 16],
+    [208, 16, 208],
+    [16, 208, 240],
+    [240, 144, 16],
+    [144, 48, 208],
+    [176, 240, 48],
+    [240, 80, 176],
+    [16, 144, 112],
+    [112, 48, 16],
+];
+
+/// A mosaic wider than this is scaled down (a 1080p screen shows it whole).
+pub const MAX_MOSAIC_WIDTH: u32 = 1920;
+/// Height of each cell's label bar (pixels).
+const LABEL_BAR: u32 = 22;
+/// Width of a key-frame thumbnail (pixels).
+pub const THUMB_WIDTH: u32 = 240;
+/// Radius of the overlay rings drawn at tracked points.
+const OVERLAY_RADIUS: f64 = 9.0;
+
+/// One video to show beside the reference.
+#[derive(Debug, Clone)]
+pub struct VideoInput {
+    /// The video file or frame folder.
+    pub video: PathBuf,
+    /// The alignment (reference = A) or mapping file.
+    pub path: PathBuf,
+    /// Points to draw over it.
+    pub track: Option<Track>,
+}
+
+/// What to render.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    /// The reference video.
+    pub reference: PathBuf,
+    /// Points to draw over the reference.
+    pub reference_track: Option<Track>,
+    /// The other videos.
+    pub videos: Vec<VideoInput>,
+    /// The synchronized mosaic video (or frame folder).
+    pub output: Option<PathBuf>,
+    /// Key-frame strip: `(frames, PNG file)`.
+    pub strip: Option<(usize, PathBuf)>,
+}
+
+/// What was rendered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSummary {
+    /// Reference frames shown (first, last).
+    pub reference_frames: (usize, usize),
+    /// Frames written to the mosaic.
+    pub frames: usize,
+    /// Mosaic size.
+    pub size: (u32, u32),
+    /// Key frames of the strip (reference frame numbers).
+    pub keyframes: Vec<usize>,
+}
+
+/// For each reference frame `first..=last`, the frame of the other video shown beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameMap {
+    /// First reference frame covered.
+    pub first: usize,
+    /// The matched frame of each reference frame from `first` on.
+    pub matched: Vec<usize>,
+}
+
+impl FrameMap {
+    /// Last reference frame covered.
+    pub fn last(&self) -> usize {
+        self.first + self.matched.len() - 1
+    }
+
+    /// The frame matched to reference frame `r`.
+    pub fn at(&self, r: usize) -> Option<usize> {
+        r.checked_sub(self.first).and_then(|k| self.matched.get(k).copied())
+    }
+}
+
+/// Reads an alignment or mapping file as a [`FrameMap`], checked against both videos' lengths.
+pub fn load_frame_map(
+    path: &Path,
+    ref_frames: Option<usize>,
+    frames: Option<usize>,
+    video: &Path,
+) -> Result<FrameMap, AppError> {
+    let name = path.display().to_string();
+    let header = std::fs::read_to_string(path)
+        .map_err(|e| IoError::io(path, e))?
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    let pairs: Vec<(i64, f64)> = if header.split(',').any(|c| c.trim() == "cost") {
+        load_alignment(path)?
+            .iter()
+            .map(|r| (r.frame_a, r.frame_b as f64))
+            .collect()
+    } else {
+        let m = load_mapping(path)?;
+        m.frame_a.iter().copied().zip(m.frame_b.iter().copied()).collect()
+    };
+    if pairs.is_empty() {
+        return Err(IoError::file(&name, "no rows").into());
+    }
+    let lo = pairs.iter().map(|p| p.0).min().unwrap_or(0);
+    let hi = pairs.iter().map(|p| p.0).max().unwrap_or(0);
+    if lo < 0 || pairs.iter().any(|p| p.1 < -0.5) {
+        return Err(IoError::file(&name, "negative frame numbers cannot index a video").into());
+    }
+    if let Some(n) = ref_frames {
+        if hi as usize >= n {
+            return Err(IoError::file(
+                &name,
+                format!("frame_a reaches {hi}, but the reference video has {n} frames (0–{}): this path is for another video", n.saturating_sub(1)),
+            )
+            .into());
+        }
+    }
+    let mut groups: Vec<Vec<f64>> = vec![Vec::new(); (hi - lo + 1) as usize];
+    for &(a, b) in &pairs {
+        groups[(a - lo) as usize].push(b);
+    }
+    let mut matched = Vec::with_capacity(groups.len());
+    for (k, g) in groups.iter_mut().enumerate() {
+        if g.is_empty() {
+            return Err(IoError::file(
+                &name,
+                format!("reference frame {} has no match (the path has a gap)", lo + k as i64),
+            )
+            .into());
+        }
+        g.sort_by(f64::total_cmp);
+        matched.push(g[(g.len() - 1) / 2].round().max(0.0) as usize);
+    }
+    if let Some(n) = frames {
+        if let Some(&m) = matched.iter().max() {
+            if m >= n {
+                return Err(IoError::file(
+                    &name,
+                    format!(
+                        "frame_b reaches {m}, but {} has {n} frames (0–{}): this path is for another video",
+                        video.display(),
+                        n.saturating_sub(1)
+                    ),
+                )
+                .into());
+            }
+        }
+    }
+    if matched.windows(2).any(|w| w[1] < w[0]) {
+        return Err(IoError::file(&name, "frame_b goes backwards: not a monotone alignment").into());
+    }
+    Ok(FrameMap {
+        first: lo as usize,
+        matched,
+    })
+}
+
+/// Draws `text` at `(x, y)` (top-left) in white with the bundled font.
+fn text(img: &mut RgbImage, x: i32, y: i32, s: &str, size: f64) {
+    viewsync_report::text::draw_text(img, x, y, s, size);
+}
+
+/// Darkens a band across the top of `img` for a label.
+fn bar(img: &mut RgbImage, height: u32) {
+    let h = height.min(img.height());
+    for y in 0..h {
+        for x in 0..img.width() {
+            let p = img.get_pixel_mut(x, y);
+            p.0 = p.0.map(|v| (v as u32 * 2 / 7) as u8);
+        }
+    }
+}
+
+/// A ring of radius `r` around `c`.
+fn ring(img: &mut RgbImage, c: [f64; 2], r: f64, colour: [u8; 3]) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    for y in ((c[1] - r - 2.0).floor() as i64).max(0)..=((c[1] + r + 2.0).ceil() as i64).min(h - 1) {
+        for x in ((c[0] - r - 2.0).floor() as i64).max(0)..=((c[0] + r + 2.0).ceil() as i64).min(w - 1) {
+            let d = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt();
+            let cover = (1.0 - (d - r).abs()).clamp(0.0, 1.0);
+            if cover > 0.0 {
+                let p = img.get_pixel_mut(x as u32, y as u32);
+                for k in 0..3 {
+                    p.0[k] = (p.0[k] as f64 * (1.0 - cover) + colour[k] as f64 * cover).round() as u8;
+                }
+            }
+        }
+    }
+}
+
+/// Draws a track's points of frame number `frame` (scaled by `scale`).
+fn overlay(img: &mut RgbImage, track: &Track, frame: usize, scale: f64) {
+    let Ok(row) = track.frames.binary_search(&(frame as i64)) else {
+        return;
+    };
+    for p in 0..track.points.len() {
+        let c = track.at(row, p);
+        if c[0].is_finite() && c[1].is_finite() {
+            let colour = POINT_COLOURS[p % POINT_COLOURS.len()];
+            ring(
+                img,
+                [c[0] * scale, c[1] * scale],
+                OVERLAY_RADIUS * scale.max(0.5),
+                colour,
+            );
+        }
+    }
+}
+
+/// One labelled cell: `frame` scaled to `size`, points drawn, label bar on top.
+fn cell(frame: &RgbImage, size: (u32, u32), label: &str, track: Option<(&Track, usize)>) -> RgbImage {
+    let mut img = if frame.dimensions() == size {
+        frame.clone()
+    } else {
+        imageops::resize(frame, size.0, size.1, imageops::FilterType::Triangle)
+    };
+    if let Some((t, f)) = track {
+        overlay(&mut img, t, f, size.0 as f64 / frame.width() as f64);
+    }
+    bar(&mut img, LABEL_BAR);
+    text(&mut img, 6, 3, label, 15.0);
+    img
+}
+
+/// Grid layout of `n` cells: columns, rows.
+pub fn grid(n: usize) -> (u32, u32) {
+    let cols = (n as f64).sqrt().ceil().max(1.0) as u32;
+    let rows = (n as u32).div_ceil(cols);
+    (cols, rows)
+}
+
+/// Cell size for a mosaic of `n` videos whose reference is `w × h`.
+pub fn cell_size(n: usize, w: u32, h: u32) -> (u32, u32) {
+    let (cols, _) = grid(n);
+    let s = (MAX_MOSAIC_WIDTH as f64 / (cols * w) as f64).min(1.0);
+    let even = |v: f64| ((v / 2.0).floor() as u32 * 2).max(2);
+    (even(w as f64 * s), even(h as f64 * s))
+}
+
+/// Pastes cells into a grid.
+pub fn mosaic(cells: &[RgbImage], size: (u32, u32)) -> RgbImage {
+    let (cols, rows) = grid(cells.len());
+    let mut out = RgbImage::from_pixel(cols * size.0, rows * size.1, Rgb([0, 0, 0]));
+    for (k, c) in cells.iter().enumerate() {
+        let (x, y) = ((k as u32 % cols) * size.0, (k as u32 / cols) * size.1);
+        imageops::replace(&mut out, c, x as i64, y as i64);
+    }
+    out
+}
+
+/// A short label for a file.
+fn short(p: &Path) -> String {
+    p.file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+/// Keeps a decoder positioned on the frame last asked for.
+struct Follower {
+    reader: VideoReader,
+    current: RgbImage,
+    index: Option<usize>,
+    name: PathBuf,
+}
+
+impl Follower {
+    fn open(path: &Path) -> Result<Self, AppError> {
+        let reader = VideoReader::open(path)?;
+        let (w, h) = (reader.info().width, reader.info().height);
+        Ok(Self {
+            reader,
+            current: RgbImage::new(w, h),
+            index: None,
+            name: path.to_path_buf(),
+        })
+    }
+
+    fn goto(&mut self, k: usize) -> Result<&RgbImage, AppError> {
+        while self.index.is_none_or(|i| i < k) {
+            if !self.reader.read_into(&mut self.current)? {
+                return Err(IoError::file(
+                    &self.name.display().to_string(),
+                    format!(
+                        "the video ends at frame {}, but the path asks for frame {k}",
+                        self.reader.position()
+                    ),
+                )
+                .into());
+            }
+            self.index = Some(self.reader.position() - 1);
+        }
+        Ok(&self.current)
+    }
+}
+
+/// A frame to show: its label, the image, and the track to draw with the frame number.
+type Shown<'a> = (String, RgbImage, Option<(&'a Track, usize)>);
+
+/// Renders the synchronized mosaic and/or the key-frame strip; `progress(done, total)`.
+pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<RenderSummary, AppError> {
+    if opts.videos.is_empty() {
+        return Err(AppError::options(
+            "videos",
+            "at least one video to show beside the reference is needed",
+        ));
+    }
+    if opts.output.is_none() && opts.strip.is_none() {
+        return Err(AppError::options(
+            "output",
+            "nothing to write: neither a mosaic nor a strip is asked for",
+        ));
+    }
+    if let Some((_, strip)) = &opts.strip {
+        // Checked before any work: a bad name must not fail the command after the mosaic is written.
+        let ok = strip
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"));
+        if !ok {
+            return Err(AppError::options(
+                "strip",
+                format!("{}: the strip must be a .png or .jpg file", strip.display()),
+            ));
+        }
+    }
+    let ref_info = probe(&opts.reference)?;
+    let mut maps = Vec::new();
+    for v in &opts.videos {
+        let info = probe(&v.video)?;
+        maps.push(load_frame_map(&v.path, ref_info.frames, info.frames, &v.video)?);
+    }
+    let first = maps.iter().map(|m| m.first).max().unwrap_or(0);
+    let last = maps.iter().map(FrameMap::last).min().unwrap_or(0);
+    if first > last {
+        return Err(AppError::Input(format!(
+            "the paths cover no common reference frames (they start as late as {first} and end as early as {last})"
+        )));
+    }
+    let n = opts.videos.len() + 1;
+    let size = cell_size(n, ref_info.width, ref_info.height);
+    let keyframes: Vec<usize> = match &opts.strip {
+        Some((k, _)) if *k == 0 => return Err(AppError::options("keyframes", "must be at least 1")),
+        Some((k, _)) => {
+            let span = (last - first) as f64;
+            let mut v: Vec<usize> = (0..*k)
+                .map(|i| {
+                    first
+                        + if *k == 1 {
+                            span / 2.0
+                        } else {
+                            span * i as f64 / (*k - 1) as f64
+                        }
+                        .round() as usize
+                })
+                .collect();
+            v.dedup();
+            v
+        }
+        None => Vec::new(),
+    };
+    let thumb = (
+        THUMB_WIDTH,
+        ((THUMB_WIDTH as f64 * ref_info.height as f64 / ref_info.width as f64) / 2.0).round() as u32 * 2,
+    );
+    let mut strip_cells: Vec<Vec<RgbImage>> = vec![Vec::new(); n];
+    let mut writer = match &opts.output {
+        Some(p) => {
+            let (cols, rows) = grid(n);
+            Some(VideoWriter::create(p, cols * size.0, rows * size.1, ref_info.fps)?)
+        }
+        None => None,
+    };
+    let mut reference = Follower::open(&opts.reference)?;
+    let mut others: Vec<Follower> = opts
+        .videos
+        .iter()
+        .map(|v| Follower::open(&v.video))
+        .collect::<Result<_, _>>()?;
+    let total = (last - first + 1) as u64;
+    let mut out_size = (0, 0);
+    // Without a mosaic only the key frames need composing.
+    for r in first..=last {
+        let key = keyframes.binary_search(&r).is_ok();
+        if writer.is_none() && !key {
+            continue;
+        }
+        let mut frames: Vec<Shown> = Vec::with_capacity(n);
+        let rf = reference.goto(r)?.clone();
+        frames.push((
+            format!("reference {} · frame {r}", short(&opts.reference)),
+            rf,
+            opts.reference_track.as_ref().map(|t| (t, r)),
+        ));
+        for ((v, m), f) in opts.videos.iter().zip(&maps).zip(others.iter_mut()) {
+            let k = m.at(r).expect("inside the common range");
+            let img = f.goto(k)?.clone();
+            frames.push((
+                format!("{} · frame {k}", short(&v.video)),
+                img,
+                v.track.as_ref().map(|t| (t, k)),
+            ));
+        }
+        if let Some(w) = writer.as_mut() {
+            let cells: Vec<RgbImage> = frames.iter().map(|(l, f, t)| cell(f, size, l, *t)).collect();
+            let m = mosaic(&cells, size);
+            out_size = m.dimensions();
+            w.write(&m)?;
+        }
+        if key {
+            for (k, (_, f, t)) in frames.iter().enumerate() {
+                let label = if k == 0 {
+                    format!("ref {r}")
+                } else {
+                    format!(
+                        "{} {}",
+                        short(&opts.videos[k - 1].video),
+                        maps[k - 1].at(r).unwrap_or(0)
+                    )
+                };
+                strip_cells[k].push(cell(f, thumb, &label, *t));
+            }
+        }
+        progress(r as u64 - first as u64 + 1, total);
+    }
+    let frames = writer.as_ref().map_or(0, VideoWriter::frames);
+    if let Some(w) = writer {
+        w.finish()?;
+    }
+    if let Some((_, path)) = &opts.strip {
+        let cols = keyframes.len() as u32;
+        let mut strip = RgbImage::from_pixel(cols * thumb.0, n as u32 * thumb.1, Rgb([0, 0, 0]));
+        for (row, cells) in strip_cells.iter().enumerate() {
+            for (col, c) in cells.iter().enumerate() {
+                imageops::replace(
+                    &mut strip,
+                    c,
+                    (col as u32 * thumb.0) as i64,
+                    (row as u32 * thumb.1) as i64,
+                );
+            }
+        }
+        write_image(path, &strip)?;
+    }
+    Ok(RenderSummary {
+        reference_frames: (first, last),
+        frames,
+        size: out_size,
+        keyframes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_shapes() {
+        assert_eq!(grid(1), (1, 1));
+        assert_eq!(grid(2), (2, 1));
+        assert_eq!(grid(3), (2, 2));
+        assert_eq!(grid(6), (3, 2));
+        assert_eq!(cell_size(2, 640, 480), (640, 480));
+        assert_eq!(cell_size(6, 640, 480), (640, 480));
+        assert_eq!(cell_size(16, 640, 480), (480, 360));
+    }
+
+    #[test]
+    fn frame_map_takes_the_middle_match_and_checks_lengths() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.csv");
+        std::fs::write(&p, "frame_a,frame_b,cost\n0,0,0\n1,1,0\n1,2,0\n1,3,0\n2,4,0\n").unwrap();
+        let m = load_frame_map(&p, Some(3), Some(5), Path::new("v.mp4")).unwrap();
+        assert_eq!(m.matched, vec![0, 2, 4]);
+        let err = load_frame_map(&p, Some(3), Some(4), Path::new("v.mp4"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("p.csv") && err.contains("4 frames"), "{err}");
+        let err = load_frame_map(&p, Some(2), Some(5), Path::new("v.mp4"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("reference video has 2 frames"), "{err}");
+        let q = dir.path().join("m.csv");
+        std::fs::write(&q, "frame_a,frame_b\n0,0.2\n1,1.6\n2,2.4\n").unwrap();
+        assert_eq!(
+            load_frame_map(&q, None, None, Path::new("v")).unwrap().matched,
+            vec![0, 2, 2]
+        );
+    }
+}
