@@ -37,6 +37,7 @@ fn flag(option: &str) -> &'static str {
         "output" => "-o and --strip",
         "seeds" => "--seeds",
         "views" => "--views",
+        "queries" => "--queries",
         "motions" => "--motions",
         "methods" => "--methods",
         _ => "an option",

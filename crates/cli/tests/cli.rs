@@ -32,10 +32,66 @@ fn golden(name: &str, actual: &str) {
     }
     let want = std::fs::read_to_string(&path)
         .unwrap_or_else(|_| panic!("missing golden {}; run with VIEWSYNC_BLESS=1", path.display()));
-    assert_eq!(
-        actual, want,
-        "golden {name} differs; if intended, regenerate with VIEWSYNC_BLESS=1"
-    );
+    if let Err(why) = same_within_last_digit(actual, &want) {
+        panic!("golden {name} differs ({why}); if intended, regenerate with VIEWSYNC_BLESS=1\n--- got:\n{actual}");
+    }
+}
+
+/// The numbers of a text with the text around them.
+fn numbers(s: &str) -> (Vec<String>, Vec<(f64, f64)>) {
+    let (mut words, mut nums, mut cur, mut num) = (Vec::new(), Vec::new(), String::new(), String::new());
+    let flush = |num: &mut String, nums: &mut Vec<(f64, f64)>, cur: &mut String| {
+        if let Ok(v) = num.parse::<f64>() {
+            // One unit of the last printed digit (mantissa digits for exponent forms).
+            let mant = num.split(['e', 'E']).next().unwrap_or("");
+            let decimals = mant.split('.').nth(1).map_or(0, str::len) as i32;
+            let exp: i32 = num.split(['e', 'E']).nth(1).and_then(|e| e.parse().ok()).unwrap_or(0);
+            nums.push((v, 10f64.powi(exp - decimals)));
+            cur.push('#');
+        } else {
+            cur.push_str(num);
+        }
+        num.clear();
+    };
+    for ch in s.chars() {
+        let starts = ch.is_ascii_digit() || (num.is_empty() && ch == '-');
+        let continues = !num.is_empty()
+            && (ch.is_ascii_digit() || ch == '.' || ch == 'e' || ch == 'E' || (ch == '-' && num.ends_with(['e', 'E'])));
+        if starts || continues {
+            num.push(ch);
+        } else {
+            flush(&mut num, &mut nums, &mut cur);
+            cur.push(ch);
+        }
+    }
+    flush(&mut num, &mut nums, &mut cur);
+    words.push(cur);
+    (words, nums)
+}
+
+/// Text goldens compare their words exactly and their numbers to one unit of the last printed
+/// digit: floating-point contraction (FMA) differs between processors, the figures must not.
+fn same_within_last_digit(actual: &str, want: &str) -> Result<(), String> {
+    let (wa, na) = numbers(actual);
+    let (ww, nw) = numbers(want);
+    if wa != ww || na.len() != nw.len() {
+        return Err("the text around the numbers differs".into());
+    }
+    for ((a, ua), (w, uw)) in na.iter().zip(&nw) {
+        let tol = ua.max(*uw) * 1.01;
+        if (a - w).abs() > tol && !(a.is_nan() && w.is_nan()) {
+            return Err(format!("{a} against {w} (tolerance {tol})"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn goldens_tolerate_the_last_digit_only() {
+    assert!(same_within_last_digit("a 1.25 b 3e-2", "a 1.26 b 3e-2").is_ok());
+    assert!(same_within_last_digit("a 1.25", "a 1.27").is_err());
+    assert!(same_within_last_digit("a 1.25", "b 1.25").is_err());
+    assert!(same_within_last_digit("x=4.000000e-3", "x=4.000001e-3").is_ok());
 }
 
 #[test]

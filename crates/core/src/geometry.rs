@@ -439,30 +439,63 @@ pub fn apply_homography(h: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
     [v[0] / v[2], v[1] / v[2]]
 }
 
+/// The projection matrix `K [R | t]` of a pinhole camera at `center` looking at `target`:
+/// focal length `focal` (pixels), principal point `principal`, image `x` right and `y` down,
+/// turned by `roll` (radians) about the viewing direction; world `z` is up (world `x` when
+/// looking straight down or up).
+///
+/// The one camera of viewsync's generated cases and tests.
+///
+/// ```
+/// use viewsync_core::geometry::{look_at, project};
+/// let p = look_at([0.0, -5.0, 0.0], [0.0; 3], 800.0, [320.0, 240.0], 0.0);
+/// let c = project(&p, [0.0; 3]);
+/// assert!((c[0] - 320.0).abs() < 1e-9 && (c[1] - 240.0).abs() < 1e-9);
+/// ```
+pub fn look_at(
+    center: [f64; 3],
+    target: [f64; 3],
+    focal: f64,
+    principal: [f64; 2],
+    roll: f64,
+) -> nalgebra::Matrix3x4<f64> {
+    let center = Vector3::new(center[0], center[1], center[2]);
+    let target = Vector3::new(target[0], target[1], target[2]);
+    let fwd = (target - center).normalize();
+    let up = if fwd.cross(&Vector3::z()).norm() < 1e-6 {
+        Vector3::x()
+    } else {
+        Vector3::z()
+    };
+    let right0 = fwd.cross(&up).normalize();
+    let down0 = fwd.cross(&right0);
+    let (s, c) = roll.sin_cos();
+    let right = right0 * c + down0 * s;
+    let down = -right0 * s + down0 * c;
+    let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
+    let t = -r * center;
+    let k = Matrix3::new(focal, 0.0, principal[0], 0.0, focal, principal[1], 0.0, 0.0, 1.0);
+    let mut rt = nalgebra::Matrix3x4::zeros();
+    rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    rt.set_column(3, &t);
+    k * rt
+}
+
+/// The image of the 3-D point `x` under the projection matrix `p`.
+pub fn project(p: &nalgebra::Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
+    let v = p * nalgebra::Vector4::new(x[0], x[1], x[2], 1.0);
+    [v[0] / v[2], v[1] / v[2]]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Matrix3x4, Vector4};
+    use nalgebra::Matrix3x4;
 
+    /// A camera on a circle looking at the origin.
     pub(crate) fn camera(yaw: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
         let (s, c) = yaw.sin_cos();
-        // Camera on a circle looking at the origin; world Z up, camera y down.
-        let center = Vector3::new(dist * c, dist * s, 0.3);
-        let fwd = (-center).normalize();
-        let right = fwd.cross(&Vector3::z()).normalize();
-        let down = fwd.cross(&right);
-        let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
-        let t = -r * center;
-        let k = Matrix3::new(f, 0.0, 320.0, 0.0, f, 240.0, 0.0, 0.0, 1.0);
-        let mut rt = Matrix3x4::zeros();
-        rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
-        rt.set_column(3, &t);
-        k * rt
-    }
-
-    pub(crate) fn project(p: &Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
-        let v = p * Vector4::new(x[0], x[1], x[2], 1.0);
-        [v[0] / v[2], v[1] / v[2]]
+        look_at([dist * c, dist * s, 0.3], [0.0; 3], f, [320.0, 240.0], 0.0)
     }
 
     fn scene() -> Vec<[f64; 3]> {

@@ -21,6 +21,16 @@
 //! * [`pyramid`]: spline subsampling and the coarse-to-fine refinement of sec. 2.3.
 //! * [`linear`]: the exhaustive linear warp `C(i) = a·i + b` baseline.
 //! * [`warp`]: smooth warps by dynamic programming under a second-order (tempo-change) prior.
+//! * [`epipolar`]: the default method whole, beyond the paper — cleaning (`clean`), the
+//!   geometry search (`search`), the path/F alternation (`refine`), the smooth warp
+//!   (`warp_refine`), sub-frame timing (`subframe`), and the entry point
+//!   [`epipolar::align_epipolar`].
+//! * [`seq`]: the sequences every cost reads (points per frame, confidences as weights).
+//! * [`small`]: small fixed-size linear algebra the kernels share.
+//! * [`stats`]: order statistics (median, upper median, quantile) with one policy for `NaN` and
+//!   empty input.
+//! * [`par`]: explicit parallelism ([`par::Par`]); [`progress`]: reports and cancellation.
+//! * [`error`]: the typed [`CoreError`].
 //!
 //! ```
 //! use viewsync_core::{cost::Euclidean, dtw::{dtw, DtwOptions}, seq::Sequence};

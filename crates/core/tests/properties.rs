@@ -1,6 +1,6 @@
 //! Property tests: every fast path against its plain reference, and the domain invariants.
 #![allow(clippy::needless_range_loop)]
-use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix3x4};
 use proptest::prelude::*;
 use viewsync_core::cost::{ByRows, CostMatrix, Euclidean, LocalCost, PathCost, Stateless};
 use viewsync_core::dtw::{
@@ -14,27 +14,19 @@ use viewsync_core::rank::{
 };
 use viewsync_core::seq::Sequence;
 
+/// A camera at `dist` from the origin (azimuth `yaw`, elevation `elev`) looking at it: the
+/// core's one camera fixture.
 fn camera(yaw: f64, elev: f64, dist: f64, f: f64) -> Matrix3x4<f64> {
-    let center = Vector3::new(
+    let center = [
         dist * yaw.cos() * elev.cos(),
         dist * yaw.sin() * elev.cos(),
         dist * elev.sin(),
-    );
-    let fwd = (-center).normalize();
-    let right = fwd.cross(&Vector3::z()).normalize();
-    let down = fwd.cross(&right);
-    let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
-    let t = -r * center;
-    let k = Matrix3::new(f, 0.0, 320.0, 0.0, f, 240.0, 0.0, 0.0, 1.0);
-    let mut rt = Matrix3x4::zeros();
-    rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
-    rt.set_column(3, &t);
-    k * rt
+    ];
+    viewsync_core::geometry::look_at(center, [0.0; 3], f, [320.0, 240.0], 0.0)
 }
 
 fn project(p: &Matrix3x4<f64>, x: [f64; 3]) -> [f64; 2] {
-    let v = p * Vector4::new(x[0], x[1], x[2], 1.0);
-    [v[0] / v[2], v[1] / v[2]]
+    viewsync_core::geometry::project(p, x)
 }
 
 fn curve(t: f64) -> [f64; 3] {

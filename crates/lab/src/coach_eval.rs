@@ -36,7 +36,7 @@ pub struct EvalCase {
 /// differently for `DEV_FRAMES` frames; and the same trainee unaltered.
 pub fn evaluate(motion: &Motion, seeds: u64, noise: f64, point: &str, par: Par) -> Result<Vec<EvalCase>, AppError> {
     if seeds == 0 {
-        return Err(AppError::options("seeds", "at least one seed is needed"));
+        return Err(AppError::options("seeds", "must be at least 1"));
     }
     const DEV_FRAMES: usize = 20;
     let mut out = Vec::new();

@@ -257,7 +257,7 @@ pub fn case_options(
 /// Runs every case and method (cases in parallel on `par`'s threads, each alignment on one).
 pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<CaseResult>, AppError> {
     if cfg.seeds == 0 {
-        return Err(AppError::options("seeds", "at least one seed is needed"));
+        return Err(AppError::options("seeds", "must be at least 1"));
     }
     if cfg.methods.is_empty() || cfg.suites.is_empty() || cfg.noises.is_empty() {
         return Err(AppError::options(

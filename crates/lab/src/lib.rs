@@ -5,7 +5,7 @@
 //!
 //! * [`score`]: accuracy of a path or mapping against ground truth (`viewsync score`), Kendall's τ;
 //! * [`eval`]: methods × noise × seeds tables on the generated suites (`viewsync eval`);
-//! * [`bench`]: kernels timed beside their naive references (`viewsync bench`);
+//! * [`mod@bench`]: kernels timed beside their naive references (`viewsync bench`);
 //! * [`video_eval`]: the video pipeline end to end (render, track, align, score);
 //! * [`sync_eval`], [`coach_eval`], [`recognize_eval`]: the `--evaluate` modes of `sync`,
 //!   `coach` and `recognize`;

@@ -99,6 +99,15 @@ pub fn synthetic(
     queries: usize,
     noise: f64,
 ) -> Result<(Vec<Entry>, Vec<Entry>), AppError> {
+    if views == 0 {
+        return Err(AppError::options("views", "must be at least 1"));
+    }
+    if queries == 0 {
+        return Err(AppError::options("queries", "must be at least 1"));
+    }
+    if clips.is_empty() {
+        return Err(AppError::options("clips", "no motion clip to make a library from"));
+    }
     let mut lib = Vec::new();
     let mut qs = Vec::new();
     for (c, (name, motion)) in clips.iter().enumerate() {

@@ -18,7 +18,7 @@ pub fn evaluate(
     aligner: &Aligner,
 ) -> Result<Vec<(Vec<f64>, f64)>, AppError> {
     if seeds == 0 {
-        return Err(AppError::options("seeds", "at least one seed is needed"));
+        return Err(AppError::options("seeds", "must be at least 1"));
     }
     if views < 3 {
         return Err(AppError::options(

@@ -97,6 +97,7 @@ pub struct Report {
 }
 
 /// Everything needed to draw the report.
+#[derive(Debug, Clone)]
 pub struct Analysis {
     /// The report.
     pub report: Report,

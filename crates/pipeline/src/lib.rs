@@ -9,7 +9,7 @@
 //! * [`options`]: [`AlignOptions`] and [`Method`] (each method with its own parameters), and
 //!   the label grammar (`"rank+eq6+pyr3seed"`) every front end shares;
 //! * [`prepare`]: points paired by name, a moving camera stabilised, views normalised;
-//! * [`align`]: [`Aligner`] (builder, threads, progress) and [`align`], the result
+//! * [`mod@align`]: [`Aligner`] (builder, threads, progress) and [`fn@align`], the result
 //!   [`AlignOutput`] with its path, sub-frame mapping, geometry and one-line summary;
 //! * [`sync`]: N recordings onto one timeline, with the consistency of every triple;
 //! * [`coach`]: where a trainee pauses, changes tempo or moves differently from a master;

@@ -28,6 +28,7 @@ pub struct Triple {
 }
 
 /// The result of a sync.
+#[derive(Debug, Clone)]
 pub struct SyncResult {
     /// Sequence names, in input order.
     pub names: Vec<String>,

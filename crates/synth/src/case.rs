@@ -9,7 +9,7 @@
 //! pixels (or σ in Hartley-normalised units, the paper's setting) is added to tracks and anchors.
 //! The ground truth is `g(i) = h⁻¹(i)`, the B-time of each A frame.
 use crate::SynthError as AppError;
-use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+use nalgebra::{Matrix3x4, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -168,24 +168,9 @@ impl Camera {
     fn look_at(dir: Vector3<f64>, target: Vector3<f64>, dist: f64, f: f64, roll: f64) -> Self {
         let center = target + dir * dist;
         let fwd = (target - center).normalize();
-        let up = if fwd.cross(&Vector3::z()).norm() < 1e-6 {
-            Vector3::x()
-        } else {
-            Vector3::z()
-        };
-        let right0 = fwd.cross(&up).normalize();
-        let down0 = fwd.cross(&right0);
-        let (s, c) = roll.sin_cos();
-        let right = right0 * c + down0 * s;
-        let down = -right0 * s + down0 * c;
-        let r = Matrix3::from_rows(&[right.transpose(), down.transpose(), fwd.transpose()]);
-        let t = -r * center;
-        let k = Matrix3::new(f, 0.0, IMAGE_SIZE.0 / 2.0, 0.0, f, IMAGE_SIZE.1 / 2.0, 0.0, 0.0, 1.0);
-        let mut rt = Matrix3x4::zeros();
-        rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
-        rt.set_column(3, &t);
+        let pp = [IMAGE_SIZE.0 / 2.0, IMAGE_SIZE.1 / 2.0];
         Self {
-            p: k * rt,
+            p: viewsync_core::geometry::look_at(center.into(), target.into(), f, pp, roll),
             center,
             fwd,
             focal: f,
@@ -194,8 +179,7 @@ impl Camera {
 
     /// Image position of a 3-D point.
     pub fn project(&self, x: [f64; 3]) -> [f64; 2] {
-        let v = self.p * Vector4::new(x[0], x[1], x[2], 1.0);
-        [v[0] / v[2], v[1] / v[2]]
+        viewsync_core::geometry::project(&self.p, x)
     }
 
     /// Direction (world frame, not normalised) of the ray through pixel `(u, v)`.

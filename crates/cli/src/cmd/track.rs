@@ -120,6 +120,9 @@ pub fn run(args: TrackArgs) -> Result<ExitCode> {
 fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
     use viewsync_lab::video_eval::run_case;
     use viewsync_synth::{Source, SynthOptions};
+    if args.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
     let dir = tempfile::tempdir().context("temporary folder")?;
     println!("| clip | seed | frames A/B | tracker median px | p95 px | lost % | ≤1 frame % | decode+track fps |");
     println!("|---|---|---|---|---|---|---|---|");

@@ -1,0 +1,268 @@
+//! The pipeline as a library, on generated cases: domain invariants, and failures matched by
+//! their error kind (never by message text).
+use std::collections::HashMap;
+use viewsync_core::CoreError;
+use viewsync_pipeline::coach::coach;
+use viewsync_pipeline::recognize::{rank, Entry};
+use viewsync_pipeline::sync::sync;
+use viewsync_pipeline::{align, AlignOptions, Aligner, Cancel, Error, Method, Par, Silent};
+use viewsync_synth::{synthesize, Source, SynthCase, SynthOptions, CURVE_FRAMES};
+use viewsync_types::{Motion, Track};
+
+fn motion() -> Motion {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/motions/dance_a.csv");
+    viewsync_io_free_motion(dir)
+}
+
+/// Reads a motion CSV `frame,point,X,Y,Z` without the io crate (the pipeline's tests must not
+/// need it).
+fn viewsync_io_free_motion(path: &str) -> Motion {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut points: Vec<String> = Vec::new();
+    let mut rows: Vec<(usize, usize, [f64; 3])> = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let p = match points.iter().position(|q| q == f[1]) {
+            Some(k) => k,
+            None => {
+                points.push(f[1].to_string());
+                points.len() - 1
+            }
+        };
+        rows.push((
+            f[0].parse().unwrap(),
+            p,
+            [f[2].parse().unwrap(), f[3].parse().unwrap(), f[4].parse().unwrap()],
+        ));
+    }
+    let n = rows.iter().map(|r| r.0).max().unwrap() + 1;
+    let mut xyz = vec![[0.0; 3]; n * points.len()];
+    for (f, p, v) in rows {
+        xyz[f * points.len() + p] = v;
+    }
+    Motion {
+        n_frames: n,
+        points,
+        xyz,
+    }
+}
+
+fn case(points: &[&str], seed: u64, noise: f64) -> SynthCase {
+    let source = Source::Motion {
+        motion: motion(),
+        points: points.iter().map(|s| s.to_string()).collect(),
+    };
+    synthesize(&SynthOptions::new(source, seed, noise)).unwrap()
+}
+
+fn curve(seed: u64, noise: f64) -> SynthCase {
+    synthesize(&SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, seed, noise)).unwrap()
+}
+
+fn within_1(out: &viewsync_pipeline::AlignOutput, c: &SynthCase) -> f64 {
+    let ok = c
+        .truth
+        .frame_a
+        .iter()
+        .zip(&c.truth.frame_b)
+        .filter(|(fa, tb)| {
+            let k = out.mapping.frame_a.iter().position(|x| x == *fa);
+            k.is_some_and(|k| (out.mapping.frame_b[k] - **tb).abs() <= 1.0)
+        })
+        .count();
+    100.0 * ok as f64 / c.truth.frame_a.len() as f64
+}
+
+#[test]
+fn self_alignment_is_the_diagonal() {
+    // The same view twice: the Euclidean cost is zero exactly on the diagonal, which ties
+    // prefer. (Geometric methods have no unique F for one view and are tested on two.)
+    let c = curve(3, 0.0);
+    for label in ["euclidean", "euclidean+band5", "euclidean+pyr3"] {
+        let out = align(&c.a, &c.a, None, &label.parse().unwrap()).unwrap();
+        assert!(out.alignment.path.iter().all(|&(i, j)| i == j), "{label}");
+        assert_eq!(out.alignment.path.len(), c.a.len(), "{label}");
+    }
+}
+
+#[test]
+fn the_default_method_finds_a_known_warp_and_paths_are_monotone_and_spanning() {
+    let c = case(
+        &["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"],
+        2,
+        1.0,
+    );
+    let out = Aligner::new(AlignOptions::default())
+        .align(&c.a, &c.b, Some(&c.anchors))
+        .unwrap();
+    let p = &out.alignment.path;
+    assert_eq!(p[0], (0, 0));
+    assert_eq!(*p.last().unwrap(), (c.a.len() - 1, c.b.len() - 1));
+    assert!(p.windows(2).all(|w| {
+        let (di, dj) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+        di <= 1 && dj <= 1 && di + dj >= 1
+    }));
+    assert!(within_1(&out, &c) > 90.0, "{}", within_1(&out, &c));
+    assert!(out.geometry.as_ref().unwrap().confidence > 0.0);
+}
+
+#[test]
+fn threads_do_not_change_the_result() {
+    let c = curve(5, 1.0);
+    let seq = Aligner::new(AlignOptions::default())
+        .align(&c.a, &c.b, Some(&c.anchors))
+        .unwrap();
+    let par = Aligner::new(AlignOptions::default())
+        .with_par(Par::rayon(2))
+        .align(&c.a, &c.b, Some(&c.anchors))
+        .unwrap();
+    assert_eq!(seq.rows, par.rows);
+    assert_eq!(seq.mapping, par.mapping);
+}
+
+#[test]
+fn failures_are_typed() {
+    let c = curve(1, 0.5);
+    // No anchors, one point: rank needs anchors, epipolar needs five points.
+    let e = align(&c.a, &c.b, None, &"rank".parse().unwrap()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::NeedsAnchors {
+                method: "rank",
+                min_points: Some(9),
+                shared: 1
+            }
+        ),
+        "{e:?}"
+    );
+    let e = align(&c.a, &c.b, None, &"fmatrix".parse().unwrap()).unwrap_err();
+    assert!(matches!(e, Error::NeedsAnchors { min_points: None, .. }), "{e:?}");
+    let e = align(&c.a, &c.b, None, &AlignOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, Error::Core(CoreError::TooFewPoints { needed: 5, shared: 1 })),
+        "{e:?}"
+    );
+    // No shared point name.
+    let other = Track::new(c.b.frames.clone(), vec!["hand".into()], c.b.coords.clone(), None).unwrap();
+    let e = align(&c.a, &other, Some(&c.anchors), &AlignOptions::default()).unwrap_err();
+    assert!(matches!(e, Error::NoSharedPoints { .. }), "{e:?}");
+    // Options the types cannot rule out.
+    let e = align(&c.a, &c.b, Some(&c.anchors), &"rank+eq6+affine".parse().unwrap()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Options {
+                option: "accumulate",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    // Stabilising on a point the track does not have.
+    let o = AlignOptions {
+        stabilize: Some("pole".into()),
+        ..AlignOptions::default()
+    };
+    let e = align(&c.a, &c.b, Some(&c.anchors), &o).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Point {
+                option: "stabilize",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    // Degenerate anchors.
+    let mut an = c.anchors.clone();
+    an.a[1] = an.a[0];
+    an.b[1] = an.b[0];
+    let e = align(&c.a, &c.b, Some(&an), &AlignOptions::default()).unwrap_err();
+    assert!(matches!(e, Error::Core(CoreError::DegenerateAnchors(_))), "{e:?}");
+    // No library message names a command-line flag.
+    for e in [e, Error::options("band", "x")] {
+        assert!(!e.to_string().contains("--"), "{e}");
+    }
+}
+
+#[test]
+fn a_cancelled_job_stops() {
+    let c = curve(1, 0.5);
+    let cancel = Cancel::default();
+    cancel.cancel();
+    let e = Aligner::new(AlignOptions::default())
+        .align_with(&c.a, &c.b, Some(&c.anchors), &cancel)
+        .unwrap_err();
+    assert!(e.is_cancelled());
+    let tracks = vec![("a".to_string(), c.a.clone()), ("b".to_string(), c.b.clone())];
+    let e = sync(
+        &tracks,
+        0,
+        &HashMap::new(),
+        &Aligner::new(AlignOptions::default()),
+        &cancel,
+    )
+    .unwrap_err();
+    assert!(e.is_cancelled(), "{e:?}");
+}
+
+#[test]
+fn sync_refuses_what_it_cannot_do_and_is_consistent() {
+    let aligner = Aligner::new(AlignOptions::default());
+    let views: Vec<SynthCase> = (0..3).map(|s| case(&[], 40 + s, 1.0)).collect();
+    let one = vec![("a".to_string(), views[0].a.clone())];
+    assert!(matches!(
+        sync(&one, 0, &HashMap::new(), &aligner, &Silent),
+        Err(Error::TooFew(_))
+    ));
+    let tracks: Vec<(String, Track)> = views
+        .iter()
+        .enumerate()
+        .map(|(k, v)| (format!("v{k}"), v.b.clone()))
+        .collect();
+    assert!(matches!(
+        sync(&tracks, 7, &HashMap::new(), &aligner, &Silent),
+        Err(Error::Options {
+            option: "reference",
+            ..
+        })
+    ));
+    let r = sync(&tracks, 0, &HashMap::new(), &aligner, &Silent).unwrap();
+    assert_eq!(r.pairs.len(), 3);
+    assert_eq!(r.consistency.len(), 1);
+    assert!(r.median_consistency() < 1.0, "{}", r.median_consistency());
+}
+
+#[test]
+fn recognition_reports_what_it_skipped() {
+    let q = case(&[], 9, 1.0);
+    let good = Entry {
+        label: "dance".into(),
+        name: "dance_view".into(),
+        track: case(&[], 10, 1.0).b,
+    };
+    let bad = Entry {
+        label: "other".into(),
+        name: "no_shared_points".into(),
+        track: Track::new(vec![0, 1, 2], vec!["tail".into()], vec![[0.0, 0.0]; 3], None).unwrap(),
+    };
+    let r = rank(&q.a, &[good, bad], &Aligner::new(AlignOptions::default()), &Silent).unwrap();
+    assert_eq!(r.ranked.len(), 1);
+    assert_eq!(r.skipped.len(), 1);
+    assert_eq!(r.skipped[0].entry, 1);
+    assert!(matches!(r.skipped[0].error, Error::NoSharedPoints { .. }));
+}
+
+#[test]
+fn coaching_needs_the_default_method() {
+    let c = case(&[], 11, 1.0);
+    let rank = Aligner::new(AlignOptions::with_method(Method::from_name("euclidean").unwrap()));
+    assert!(matches!(
+        coach(&c.a, &c.b, None, &rank, 30.0),
+        Err(Error::Unsupported(_))
+    ));
+    let e = coach(&c.a, &c.b, None, &Aligner::new(AlignOptions::default()), 0.0).unwrap_err();
+    assert!(matches!(e, Error::Options { option: "fps", .. }));
+}
