@@ -6,7 +6,7 @@ use std::path::Path;
 use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
 use viewsync_io::track::{FilledGap, LoadedTrack, TrackOptions, DEFAULT_MAX_GAP};
 use viewsync_pipeline::options::DEFAULT_PYRAMID_RADIUS;
-use viewsync_pipeline::{AlignOptions, Aligner, CameraModel, Method, Par, Pyramid, Search, Warp};
+use viewsync_pipeline::{AlignOptions, Aligner, CameraModel, Method, Par, Pyramid, Search, TimeModel, Warp};
 use viewsync_types::Anchors;
 
 /// How track inputs are read.
@@ -108,6 +108,14 @@ pub struct Tuning {
     /// Temporal prior of epipolar: penalty K·c² per non-diagonal step, c the noise scale.
     #[arg(long, value_name = "K")]
     pub prior: Option<f64>,
+    /// Time model of epipolar: `affine` (cameras filming one event: offset and rate, partial
+    /// overlap found on its own), `warp` (a free warp: different performances), `auto` (the
+    /// default: chosen by the evidence, said in the summary).
+    #[arg(long, value_name = "auto|affine|warp")]
+    pub time: Option<String>,
+    /// The shortest overlap accepted (affine time), as a fraction of the shorter track.
+    #[arg(long, value_name = "FRACTION")]
+    pub min_overlap: Option<f64>,
     /// Epipolar on noisy tracks: `smooth` finds the warp under a prior on changes of
     /// tempo (the default, measured better), `dtw` keeps the DTW path.
     #[arg(long, value_name = "smooth|dtw")]
@@ -188,6 +196,16 @@ impl Tuning {
                 if self.band.is_some() {
                     e.band = self.band;
                 }
+                match self.time.as_deref() {
+                    None => {}
+                    Some("auto") => e.time = TimeModel::Auto,
+                    Some("affine") => e.time = TimeModel::Affine,
+                    Some("warp") => e.time = TimeModel::Warp,
+                    Some(t) => bail!("unknown --time '{t}': use auto, affine or warp"),
+                }
+                if let Some(f) = self.min_overlap {
+                    e.min_overlap = f;
+                }
             }
             Method::Linear(l) => {
                 if self.accumulate {
@@ -232,8 +250,10 @@ impl Tuning {
                 }
             }
         }
-        if !matches!(o.method, Method::Epipolar(_)) && (self.prior.is_some() || self.warp.is_some()) {
-            refuse("--prior and --warp", "method epipolar")?;
+        if !matches!(o.method, Method::Epipolar(_))
+            && (self.prior.is_some() || self.warp.is_some() || self.time.is_some() || self.min_overlap.is_some())
+        {
+            refuse("--prior, --warp, --time and --min-overlap", "method epipolar")?;
         }
         if o.method.pyramid().is_none() && (self.pyramid_seed || self.pyramid_radius.is_some()) {
             bail!("--pyramid-seed and --pyramid-radius need --pyramid N (N >= 2)");

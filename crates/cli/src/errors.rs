@@ -15,6 +15,7 @@ fn flag(option: &str) -> &'static str {
         "band" => "--band",
         "pyramid" => "--pyramid",
         "prior" => "--prior",
+        "min_overlap" => "--min-overlap",
         "subsequence" => "--subsequence",
         "stabilize" => "--stabilize",
         "reference" => "--reference",

@@ -57,6 +57,14 @@ pub enum CoreError {
         /// Points per frame the sequences share.
         shared: usize,
     },
+    /// No timing makes the two sequences overlap by the minimum asked for.
+    #[error(
+        "the tracks do not overlap: no timing gives an overlap of at least {min_frames} frames with enough points"
+    )]
+    NoOverlap {
+        /// The minimum overlap, frames.
+        min_frames: usize,
+    },
     /// The caller asked the work to stop.
     #[error("cancelled")]
     Cancelled,

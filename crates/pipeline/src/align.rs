@@ -5,12 +5,15 @@
 //! (optionally inside a band, or coarse-to-fine over the temporal pyramid) finds the path. The
 //! default method (`epipolar`) lives whole in `viewsync_core::epipolar`; this module only
 //! hands it the paired sequences and turns its indices back into the tracks' frame numbers.
-use crate::options::{Dtw, Search, Warp};
+use crate::options::{Dtw, Search, TimeModel, Warp};
 use crate::prepare::{prepare, preprocess, Prepared};
 use crate::{AlignOptions, Error, Method};
 use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
 use viewsync_core::dtw::{dtw_path_dependent, dtw_with, Alignment, DtwOptions, Ends, Window};
-use viewsync_core::epipolar::{align_epipolar, EpipolarParams};
+use viewsync_core::epipolar::{
+    align_epipolar, epipolar_inputs, fit_affine_time, repair_swaps, repair_swaps_continuity, AffineFit, AffineParams,
+    EpipolarParams,
+};
 use viewsync_core::geometry::{CameraModel, Matrix9};
 use viewsync_core::linear::{best_linear, linear_path, LinearWarp};
 use viewsync_core::par::Par;
@@ -42,6 +45,60 @@ pub struct AlignOutput {
     pub geometry: Option<Geometry>,
     /// With `subsequence`: where the excerpt lies in the longer sequence.
     pub excerpt: Option<Excerpt>,
+    /// `frame_b = offset + rate · frame_a` in the tracks' frame numbers: the affine fit, or for a
+    /// warp the least-squares line through the mapping.
+    pub line: Option<(f64, f64)>,
+    /// First and last frame of A, and of B, on the path: the overlap.
+    pub overlap: ((i64, i64), (i64, i64)),
+}
+
+impl AlignOutput {
+    /// The time model used (`affine` or `warp`; the path-search methods are warps).
+    pub fn time_model(&self) -> TimeModel {
+        self.geometry
+            .as_ref()
+            .and_then(|g| g.time.as_ref())
+            .map_or(TimeModel::Warp, |t| t.model)
+    }
+
+    /// The confidence in 0..1 (0 for methods that do not estimate one).
+    pub fn confidence(&self) -> f64 {
+        self.geometry.as_ref().map_or(0.0, |g| g.confidence)
+    }
+
+    /// Warnings (empty when the result looks trustworthy).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = self.geometry.as_ref().map_or(Vec::new(), |g| g.warnings.clone());
+        if self.geometry.is_some() && self.confidence() < LOW_CONFIDENCE && w.is_empty() {
+            w.push(format!(
+                "low confidence {:.2}: the residuals are large against the image (noisy or inconsistent points)",
+                self.confidence()
+            ));
+        }
+        w
+    }
+}
+
+/// Below this confidence a result gets a warning even when no specific cause was found.
+pub const LOW_CONFIDENCE: f64 = 0.5;
+
+/// The least-squares line `frame_b = offset + rate · frame_a` through a mapping.
+fn mapping_line(m: &Mapping) -> Option<(f64, f64)> {
+    let k = m.frame_a.len();
+    if k < 2 {
+        return None;
+    }
+    let xs: Vec<f64> = m.frame_a.iter().map(|&v| v as f64).collect();
+    let (mx, my) = (
+        xs.iter().sum::<f64>() / k as f64,
+        m.frame_b.iter().sum::<f64>() / k as f64,
+    );
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    let sxy: f64 = xs.iter().zip(&m.frame_b).map(|(x, y)| (x - mx) * (y - my)).sum();
+    (sxx > 0.0).then(|| {
+        let rate = sxy / sxx;
+        (my - rate * mx, rate)
+    })
 }
 
 /// Where an excerpt lies.
@@ -129,6 +186,12 @@ pub struct Geometry {
     /// anchors under F: how well one epipolar geometry explains the whole alignment, comparable
     /// between alignments (recognition ranks by it).
     pub objective: f64,
+    /// The time model used, when one was chosen (several points, no excerpt).
+    pub time: Option<TimeFit>,
+    /// Frames of B whose left/right labels were swapped back.
+    pub repaired: usize,
+    /// Why the result may be untrustworthy (overlap short, timing ambiguous, …).
+    pub warnings: Vec<String>,
 }
 
 impl AlignOutput {
@@ -154,6 +217,18 @@ impl AlignOutput {
             s.push_str(&format!(
                 " excerpt={which} starts_at_{other}_frame={:.2} ends_at_{other}_frame={:.2}",
                 e.start, e.end
+            ));
+        }
+        if let Some(t) = self.geometry.as_ref().and_then(|g| g.time.as_ref()) {
+            let (o, r) = self.line.unwrap_or((f64::NAN, f64::NAN));
+            s.push_str(&format!(
+                " time={} offset={o:.3} rate={r:.5} overlap_a={}..{} overlap_b={}..{} frames_repaired={}",
+                t.model.name(),
+                self.overlap.0 .0,
+                self.overlap.0 .1,
+                self.overlap.1 .0,
+                self.overlap.1 .1,
+                self.geometry.as_ref().map_or(0, |g| g.repaired)
             ));
         }
         if let Some(g) = &self.geometry {
@@ -395,6 +470,16 @@ impl Aligner {
             },
             None => Mapping::from_rows(&rows),
         };
+        let overlap = (
+            (
+                rows.first().map_or(0, |r| r.frame_a),
+                rows.last().map_or(0, |r| r.frame_a),
+            ),
+            (
+                rows.first().map_or(0, |r| r.frame_b),
+                rows.last().map_or(0, |r| r.frame_b),
+            ),
+        );
         Ok(AlignOutput {
             options: opts.clone(),
             alignment,
@@ -408,6 +493,8 @@ impl Aligner {
                 None
             },
             linear,
+            line: mapping_line(&mapping),
+            overlap,
             mapping,
             geometry,
         })
@@ -425,6 +512,11 @@ fn frame_at(frames: &[i64], t: f64) -> f64 {
 }
 
 /// The default method on a prepared problem: `(alignment, geometry, sub-frame times of B)`.
+///
+/// With several points (or the affine model asked for) B's time is first fitted as an affine
+/// function of A's with open ends; `auto` then runs the free warp on the overlap and keeps it
+/// only when it explains the data clearly better ([`AUTO_WARP_MARGIN`]). Left/right label swaps
+/// of B are repaired against A under the chosen timing, and the chosen model refitted.
 fn run_epipolar(
     prep: &Prepared,
     e: &crate::options::Epipolar,
@@ -449,7 +541,238 @@ fn run_epipolar(
         smooth_warp: e.warp == Warp::Smooth,
         par,
     };
-    let (_, r) = align_epipolar(&prep.a_px, &prep.b_px, &anchors, &params)?;
+    let timed = !opts.subsequence
+        && e.time != TimeModel::Warp
+        && e.band.is_none()
+        && (e.time == TimeModel::Affine || prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
+    if !timed {
+        let (_, r) = align_epipolar(&prep.a_px, &prep.b_px, &anchors, &params)?;
+        return Ok(warp_output(r, None, 0, Vec::new(), n));
+    }
+    let groups = swap_groups(&prep.points);
+    let aparams = AffineParams {
+        min_overlap: e.min_overlap,
+        model: opts.camera,
+        rates: Vec::new(),
+        par,
+    };
+    // Swaps within each track first (continuity), so the search sees the right labels.
+    let jump = |s: &Sequence| 3.0 * viewsync_core::epipolar::track_noise(s).max(SWAP_MIN_JUMP_PX);
+    let (a_px, fixed_a) = repair_swaps_continuity(&prep.a_px, &groups, jump(&prep.a_px));
+    let (mut b_px, fixed_b) = repair_swaps_continuity(&prep.b_px, &groups, jump(&prep.b_px));
+    let continuity = fixed_a.len() + fixed_b.len();
+    let mut repaired = Vec::new();
+    // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
+    for round in 0..2 {
+        let inputs = epipolar_inputs(&a_px, &b_px);
+        let fit = fit_affine_time(&inputs.a, &inputs.b, &aparams)?;
+        // auto: the free warp over both whole tracks (full overlap, today's default) and, when
+        // the affine overlap is partial, over that overlap. A partial overlap is accepted only
+        // when the full-overlap warp explains the data clearly worse than the affine fit; then
+        // affine against the warp on the overlap, by the same margin.
+        let (warp, use_warp) = if e.time == TimeModel::Auto {
+            let (_, rf) = align_epipolar(&a_px, &b_px, &anchors, &params)?;
+            let tf = rf.times.clone();
+            let clearly = |worse: f64, better: f64| worse > (1.0 + AUTO_WARP_MARGIN) * better;
+            let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px;
+            if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
+                let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
+                let w = partial || clearly(fit.scale_px, rf.scale_px);
+                (Some((rf, tf)), w)
+            } else {
+                let crop = warp_on_overlap(&a_px, &b_px, &anchors, &params, &fit)?;
+                let w = clearly(fit.scale_px, crop.0.scale_px);
+                (Some(crop), w)
+            }
+        } else {
+            (None, false)
+        };
+        let reason = match &warp {
+            None => "affine asked for".to_string(),
+            Some((r, _)) => format!(
+                "residual scale {:.2} px affine vs {:.2} px free warp ({})",
+                fit.scale_px,
+                r.scale_px,
+                if use_warp {
+                    "the warp explains the data clearly better"
+                } else {
+                    "a free warp does not explain the data better"
+                }
+            ),
+        };
+        // B's frame j → A's time, under the chosen model, for the repair.
+        let times_warp = warp.as_ref().map(|(r, t)| (r.f, t.clone(), r.scale_px));
+        let (f, a_time_of_b, scale): (nalgebra::Matrix3<f64>, TimeOfB, f64) = match (&times_warp, use_warp) {
+            (Some((f, times, sc)), true) => {
+                let t = times.clone();
+                (*f, Box::new(move |j| invert_times(&t, j as f64)), *sc)
+            }
+            _ => {
+                let tm = fit.time;
+                (
+                    fit.f,
+                    Box::new(move |j| Some((j as f64 - tm.offset) / tm.rate)),
+                    fit.scale_px,
+                )
+            }
+        };
+        if round == 0 && !groups.is_empty() {
+            let (fixed, changed) = repair_swaps(&inputs.a, &b_px, &f, &*a_time_of_b, &groups, scale);
+            if !changed.is_empty() {
+                b_px = fixed;
+                repaired = changed;
+                continue;
+            }
+        }
+        let mut warnings = Vec::new();
+        let short = (fit.overlap.1 - fit.overlap.0 + 1) as f64 / n.min(m) as f64;
+        if short < SHORT_OVERLAP {
+            warnings.push(format!("overlap short: {:.0} % of the shorter track", 100.0 * short));
+        }
+        if use_warp {
+            let (r, _) = warp.expect("warp chosen");
+            let time = TimeFit {
+                model: TimeModel::Warp,
+                offset: f64::NAN,
+                rate: f64::NAN,
+                offset_se: f64::NAN,
+                reason,
+            };
+            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings, n));
+        }
+        return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
+    }
+    unreachable!("the second round always returns")
+}
+
+/// B's frame → A's (fractional) time, `None` outside the overlap.
+type TimeOfB = Box<dyn Fn(usize) -> Option<f64>>;
+
+/// B's fractional frame `j` mapped back to A through a per-A-frame time table (monotone, `NaN`
+/// outside the overlap).
+fn invert_times(times: &[f64], j: f64) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = times
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.is_finite())
+        .map(|(i, &t)| (t, i as f64))
+        .collect();
+    if pts.len() < 2 || j < pts[0].0 || j > pts[pts.len() - 1].0 {
+        return None;
+    }
+    let k = pts.partition_point(|p| p.0 <= j).clamp(1, pts.len() - 1);
+    let ((t0, i0), (t1, i1)) = (pts[k - 1], pts[k]);
+    Some(if t1 > t0 {
+        i0 + (j - t0) / (t1 - t0) * (i1 - i0)
+    } else {
+        i0
+    })
+}
+
+/// `auto` keeps the free warp only when the affine fit's residual scale exceeds the warp's by
+/// this fraction: a warp always fits noise a little better, a real change of tempo far better.
+pub const AUTO_WARP_MARGIN: f64 = 0.25;
+/// The continuity repair looks only at frames whose points jump by more than 3 noise scales
+/// and at least this many pixels on average.
+const SWAP_MIN_JUMP_PX: f64 = 1.0;
+/// A partial overlap is accepted when the warp over both whole tracks has a residual scale
+/// this fraction above the affine fit on the overlap (frames forced to match outside the
+/// overlap raise it; a free warp over a full overlap is never above the affine fit).
+pub const AUTO_PARTIAL_MARGIN: f64 = 0.05;
+/// An overlap shorter than this fraction of the shorter track gets a warning.
+const SHORT_OVERLAP: f64 = 0.5;
+/// The confidence falls to 0 when another timing (≥ 3 frames away) fits within this fraction
+/// of the best.
+const AMBIGUITY_MARGIN: f64 = 0.3;
+
+/// The free warp on the affine fit's overlap (both tracks cropped to it): the refinement and its
+/// per-A-frame times (indices of the whole tracks, `NaN` outside).
+fn warp_on_overlap(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    params: &EpipolarParams,
+    fit: &AffineFit,
+) -> Result<(viewsync_core::epipolar::Refined, Vec<f64>), Error> {
+    let (n, m) = (a.len(), b.len());
+    let (a0, a1, b0, b1) = span(fit, n, m);
+    let (ca, cb) = (crop(a, a0, a1), crop(b, b0, b1.max(b0 + 1).min(m - 1)));
+    let (_, r) = align_epipolar(&ca, &cb, anchors, params)?;
+    let mut times = vec![f64::NAN; n];
+    for (k, t) in r.times.iter().enumerate() {
+        times[a0 + k] = t + b0 as f64;
+    }
+    let mut r = r;
+    r.alignment.path = r.alignment.path.iter().map(|&(i, j)| (i + a0, j + b0)).collect();
+    r.times = times.clone();
+    Ok((r, times))
+}
+
+/// Within this many frames (or this fraction of the length) of both ends, an overlap is full:
+/// the ends are frames the timing cannot place better than this.
+const NEAR_FULL_FRAMES: f64 = 3.0;
+/// See [`NEAR_FULL_FRAMES`].
+const NEAR_FULL_FRACTION: f64 = 0.03;
+
+/// The frames `(a0, a1, b0, b1)` the affine fit overlaps, widened to the whole tracks when it
+/// is within [`NEAR_FULL_FRAMES`] of their ends.
+fn span(fit: &AffineFit, n: usize, m: usize) -> (usize, usize, usize, usize) {
+    let (a0, a1) = fit.overlap;
+    let b0 = fit.time.at(a0 as f64).floor().clamp(0.0, (m - 1) as f64) as usize;
+    let b1 = fit.time.at(a1 as f64).ceil().clamp(0.0, (m - 1) as f64) as usize;
+    let near = |k: usize, len: usize| (k as f64) <= NEAR_FULL_FRAMES.max(NEAR_FULL_FRACTION * len as f64);
+    if near(a0, n) && near(n - 1 - a1, n) && near(b0, m) && near(m - 1 - b1, m) {
+        (0, n - 1, 0, m - 1)
+    } else {
+        (a0, a1, b0, b1)
+    }
+}
+
+/// Frames `lo..=hi` of a sequence.
+fn crop(s: &Sequence, lo: usize, hi: usize) -> Sequence {
+    let np = s.n_points();
+    let coords: Vec<[f64; 2]> = (lo..=hi).flat_map(|f| s.frame(f).to_vec()).collect();
+    let weights: Vec<f64> = s.weights()[lo * np..(hi + 1) * np].to_vec();
+    Sequence::new(np, coords, Some(weights)).expect("a crop of a valid sequence")
+}
+
+/// The left/right pairs of point names, grouped by body part (face, arms, legs, the rest):
+/// pose estimators swap whole sides or single limbs.
+pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
+    const PARTS: [(&str, &[&str]); 3] = [
+        ("face", &["eye", "ear", "mouth", "eye_inner", "eye_outer"]),
+        (
+            "arms",
+            &["shoulder", "elbow", "wrist", "pinky", "index", "thumb", "hand"],
+        ),
+        ("legs", &["hip", "knee", "ankle", "heel", "foot_index", "foot", "toe"]),
+    ];
+    let mut groups: Vec<Vec<(usize, usize)>> = vec![Vec::new(); PARTS.len() + 1];
+    for (l, name) in points.iter().enumerate() {
+        let Some(rest) = name.strip_prefix("left_") else {
+            continue;
+        };
+        let Some(r) = points.iter().position(|q| q.strip_prefix("right_") == Some(rest)) else {
+            continue;
+        };
+        let g = PARTS
+            .iter()
+            .position(|(_, parts)| parts.contains(&rest))
+            .unwrap_or(PARTS.len());
+        groups[g].push((l, r));
+    }
+    groups.retain(|g| !g.is_empty());
+    groups
+}
+
+/// The warp's result as the pipeline reports it.
+fn warp_output(
+    r: viewsync_core::epipolar::Refined,
+    time: Option<TimeFit>,
+    repaired: usize,
+    warnings: Vec<String>,
+    _n: usize,
+) -> (Alignment, Geometry, Vec<f64>) {
     let confidence = r.inlier_ratio * (-(r.scale_px / CONFIDENCE_SCALE_PX).powi(2)).exp();
     let g = Geometry {
         f: r.f,
@@ -459,8 +782,105 @@ fn run_epipolar(
         iterations: r.iterations,
         confidence,
         objective: r.objective,
+        time,
+        repaired,
+        warnings,
     };
-    Ok((r.alignment, g, r.times))
+    (r.alignment, g, r.times)
+}
+
+/// The affine fit's result: the path through its times, the costs under its F.
+fn affine_output(
+    a: &Sequence,
+    b: &Sequence,
+    fit: &AffineFit,
+    reason: String,
+    repaired: usize,
+    mut warnings: Vec<String>,
+) -> Result<(Alignment, Geometry, Vec<f64>), Error> {
+    use viewsync_core::cost::SegmentEpipolar;
+    let (n, m) = (a.len(), b.len());
+    let (a0, a1, ..) = span(fit, n, m);
+    let top = (m - 1) as f64;
+    let mut times = vec![f64::NAN; n];
+    for i in a0..=a1 {
+        times[i] = fit.time.at(i as f64).clamp(0.0, top);
+    }
+    let inner: Vec<f64> = times[a0..=a1].to_vec();
+    let b0 = inner[0].floor() as usize;
+    let rel: Vec<f64> = inner.iter().map(|t| t - b0 as f64).collect();
+    let b1 = inner[inner.len() - 1].ceil().min(top) as usize;
+    let path: Vec<(usize, usize)> = viewsync_core::epipolar::path_from_times(&rel, b1 - b0 + 1)
+        .into_iter()
+        .map(|(i, j)| (i + a0, j + b0))
+        .collect();
+    let tau = AFFINE_COST_TAU_SCALES * fit.scale_px;
+    let cost = SegmentEpipolar::new(a, b, &fit.f, tau)?;
+    let costs: Vec<f64> = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
+    let total = costs.iter().sum();
+    let se = fit.offset_se.hypot(fit.rate_se * (a1 - a0) as f64 / 2.0);
+    let p_within_1 = erf(1.0 / (std::f64::consts::SQRT_2 * se.max(1e-9)));
+    let unambiguous = ((fit.ambiguity_ratio - 1.0) / AMBIGUITY_MARGIN).clamp(0.0, 1.0);
+    if unambiguous < 0.5 {
+        warnings.push(format!(
+            "timing ambiguous: another offset fits within {:.0} % as well (too little or too repetitive motion)",
+            100.0 * (fit.ambiguity_ratio - 1.0)
+        ));
+    }
+    if fit.inlier_ratio < 0.8 {
+        warnings.push(format!(
+            "geometry poor: only {:.0} % of the point pairs fit it",
+            100.0 * fit.inlier_ratio
+        ));
+    }
+    let confidence = p_within_1 * unambiguous * fit.inlier_ratio;
+    let g = Geometry {
+        f: fit.f,
+        inlier_ratio: fit.inlier_ratio,
+        scale_px: fit.scale_px,
+        cell_scale_px: fit.scale_px,
+        iterations: 1,
+        confidence,
+        objective: fit.objective,
+        time: Some(TimeFit {
+            model: TimeModel::Affine,
+            offset: fit.time.offset,
+            rate: fit.time.rate,
+            offset_se: fit.offset_se,
+            reason,
+        }),
+        repaired,
+        warnings,
+    };
+    Ok((Alignment { path, costs, total }, g, times))
+}
+
+/// Truncation of the reported path costs under the affine fit, in noise scales.
+const AFFINE_COST_TAU_SCALES: f64 = 3.0;
+
+/// The error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7).
+fn erf(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let y = 1.0
+        - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t + 0.254_829_592)
+            * t
+            * (-x * x).exp();
+    y.copysign(x)
+}
+
+/// How B's time was modelled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeFit {
+    /// `Affine` or `Warp` (what was used).
+    pub model: TimeModel,
+    /// Affine: B's index at A's index 0 (`NaN` for a warp).
+    pub offset: f64,
+    /// Affine: B frames per A frame.
+    pub rate: f64,
+    /// Affine: standard error of the offset, frames.
+    pub offset_se: f64,
+    /// Why this model.
+    pub reason: String,
 }
 
 /// The residual scale (px) at which the confidence falls to 1/e of the inlier ratio.
@@ -642,4 +1062,72 @@ pub fn cost_matrix(
             CostMatrix::from_cost(&SegmentEpipolar::new(&inputs.a, &inputs.b, &g.f, tau)?)
         }
     })
+}
+
+/// The alignment report (`FORMATS.md`, "Alignment report"): what a script needs without
+/// parsing the summary. Every field is present; `None` is written as `null`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AlignReport {
+    /// The method's label.
+    pub method: String,
+    /// `"affine"` or `"warp"`: what was used.
+    pub time_model: &'static str,
+    /// Why that time model (auto's evidence), when one was chosen.
+    pub time_model_reason: Option<String>,
+    /// `frame_b = offset_frames + rate · frame_a` (the affine fit, or the least-squares line
+    /// through a warp's mapping).
+    pub offset_frames: Option<f64>,
+    /// See `offset_frames`.
+    pub rate: Option<f64>,
+    /// Standard error of the affine offset, frames.
+    pub offset_se_frames: Option<f64>,
+    /// First and last frame of A inside the overlap.
+    pub overlap_a: [i64; 2],
+    /// First and last frame of B inside the overlap.
+    pub overlap_b: [i64; 2],
+    /// Confidence in 0..1.
+    pub confidence: Option<f64>,
+    /// F with `x_bᵀ F x_a = 0`, pixels, row-major.
+    pub fundamental_matrix: Option<[[f64; 3]; 3]>,
+    /// Fraction of point pairs within 3 noise scales of their epipolar lines.
+    pub inlier_ratio: Option<f64>,
+    /// The residual noise scale, px.
+    pub noise_px: Option<f64>,
+    /// Frames where left/right label swaps were undone.
+    pub frames_repaired: usize,
+    /// Why the result may be untrustworthy.
+    pub warnings: Vec<String>,
+}
+
+impl AlignOutput {
+    /// The report.
+    pub fn report(&self) -> AlignReport {
+        let g = self.geometry.as_ref();
+        let t = g.and_then(|g| g.time.as_ref());
+        let finite = |v: f64| v.is_finite().then_some(v);
+        AlignReport {
+            method: self.options.label(),
+            time_model: self.time_model().name(),
+            time_model_reason: t.map(|t| t.reason.clone()),
+            offset_frames: self.line.map(|l| l.0).and_then(finite),
+            rate: self.line.map(|l| l.1).and_then(finite),
+            offset_se_frames: t.map(|t| t.offset_se).and_then(finite),
+            overlap_a: [self.overlap.0 .0, self.overlap.0 .1],
+            overlap_b: [self.overlap.1 .0, self.overlap.1 .1],
+            confidence: g.map(|g| g.confidence),
+            fundamental_matrix: g.map(|g| {
+                // Ours is ãᵀ F b̃ = 0; the report's is x_bᵀ F x_a = 0: the transpose.
+                let f = g.f.transpose();
+                [
+                    [f[(0, 0)], f[(0, 1)], f[(0, 2)]],
+                    [f[(1, 0)], f[(1, 1)], f[(1, 2)]],
+                    [f[(2, 0)], f[(2, 1)], f[(2, 2)]],
+                ]
+            }),
+            inlier_ratio: g.map(|g| g.inlier_ratio),
+            noise_px: g.map(|g| g.scale_px),
+            frames_repaired: g.map_or(0, |g| g.repaired),
+            warnings: self.warnings(),
+        }
+    }
 }

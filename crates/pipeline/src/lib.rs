@@ -38,9 +38,11 @@ pub mod prepare;
 pub mod recognize;
 pub mod sync;
 
-pub use align::{align, check_anchors, cost_matrix, AlignOutput, Aligner, AlignerBuilder, Excerpt, Geometry};
+pub use align::{
+    align, check_anchors, cost_matrix, AlignOutput, AlignReport, Aligner, AlignerBuilder, Excerpt, Geometry,
+};
 pub use error::Error;
-pub use options::{AlignOptions, Dtw, Epipolar, LabelError, Linear, Method, Pyramid, Rank, Search, Warp};
+pub use options::{AlignOptions, Dtw, Epipolar, LabelError, Linear, Method, Pyramid, Rank, Search, TimeModel, Warp};
 pub use viewsync_core::geometry::CameraModel;
 pub use viewsync_core::par::Par;
 pub use viewsync_core::progress::{Cancel, FnProgress, Progress, Silent};

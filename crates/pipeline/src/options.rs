@@ -113,6 +113,30 @@ pub enum Warp {
     Dtw,
 }
 
+/// How B's time depends on A's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeModel {
+    /// Chosen by the evidence: `affine` unless a free warp explains the data clearly better.
+    #[default]
+    Auto,
+    /// `t_b = offset + rate · t_a`: cameras filming one event (a constant offset, and a rate for
+    /// other frame rates or clock drift), with open ends (partial overlap).
+    Affine,
+    /// A free monotone warp (different performances: the paper's case).
+    Warp,
+}
+
+impl TimeModel {
+    /// The name in labels and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeModel::Auto => "auto",
+            TimeModel::Affine => "affine",
+            TimeModel::Warp => "warp",
+        }
+    }
+}
+
 /// The default method: DTW on a robust sub-frame epipolar cost with the geometry re-estimated
 /// from the path, a temporal prior, a smooth warp and sub-frame timing; works without anchors
 /// when frames have several points.
@@ -124,6 +148,10 @@ pub struct Epipolar {
     pub warp: Warp,
     /// A Sakoe–Chiba band (frames of B) around the straight diagonal.
     pub band: Option<f64>,
+    /// The time model.
+    pub time: TimeModel,
+    /// The shortest overlap accepted, as a fraction of the shorter track (affine time).
+    pub min_overlap: f64,
 }
 
 impl Default for Epipolar {
@@ -132,6 +160,8 @@ impl Default for Epipolar {
             prior: DEFAULT_PENALTY,
             warp: Warp::Smooth,
             band: None,
+            time: TimeModel::Auto,
+            min_overlap: viewsync_core::epipolar::DEFAULT_MIN_OVERLAP,
         }
     }
 }
@@ -277,6 +307,18 @@ impl AlignOptions {
             }
         }
         if let Method::Epipolar(e) = m {
+            if !(e.min_overlap > 0.0 && e.min_overlap <= 1.0) {
+                return Err(Error::options(
+                    "min_overlap",
+                    format!("must be in (0, 1], got {}", e.min_overlap),
+                ));
+            }
+            if e.time == TimeModel::Affine && self.subsequence {
+                return Err(Error::options(
+                    "subsequence",
+                    "an excerpt is a warp's special case: with the affine time model the overlap is found on its own",
+                ));
+            }
             if !(e.prior.is_finite() && e.prior >= 0.0) {
                 return Err(Error::options(
                     "prior",
@@ -348,6 +390,12 @@ impl fmt::Display for AlignOptions {
             if e.warp == Warp::Dtw {
                 f.write_str("+dtw")?;
             }
+            if e.time != TimeModel::Auto {
+                write!(f, "+time:{}", e.time.name())?;
+            }
+            if e.min_overlap != viewsync_core::epipolar::DEFAULT_MIN_OVERLAP {
+                write!(f, "+overlap{}", e.min_overlap)?;
+            }
         }
         Ok(())
     }
@@ -392,6 +440,12 @@ impl FromStr for AlignOptions {
                     *normalize = false
                 }
                 ("dtw", Method::Epipolar(e)) => e.warp = Warp::Dtw,
+                ("time:auto", Method::Epipolar(e)) => e.time = TimeModel::Auto,
+                ("time:affine", Method::Epipolar(e)) => e.time = TimeModel::Affine,
+                ("time:warp", Method::Epipolar(e)) => e.time = TimeModel::Warp,
+                (_, Method::Epipolar(e)) if p.starts_with("overlap") => {
+                    e.min_overlap = num("overlap").ok_or_else(bad)?
+                }
                 ("subseq", _) => o.subsequence = true,
                 ("affine", _) => o.camera = CameraModel::Affine,
                 _ if p.starts_with("stabilize:") => o.stabilize = Some(p["stabilize:".len()..].to_string()),
@@ -455,6 +509,8 @@ mod tests {
             "fmatrix+subseq+affine",
             "linear+raw",
             "epipolar+stabilize:pole",
+            "epipolar+time:affine",
+            "epipolar+time:warp+overlap0.5",
         ] {
             let o: AlignOptions = l.parse().unwrap_or_else(|e| panic!("{l}: {e}"));
             assert_eq!(o.to_string(), l);

@@ -5,7 +5,7 @@
 //! timeline through its pair with the reference (the sub-frame mapping, inverted when the
 //! reference is the pair's second track), and every triple `a, b, c` is checked for consistency:
 //! `a → b → c` composed against `a → c`, in frames of `c`.
-use crate::{AlignOutput, Aligner, Error};
+use crate::{AlignOutput, Aligner, Error, TimeModel};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use viewsync_core::progress::Progress;
@@ -40,6 +40,115 @@ pub struct SyncResult {
     pub to_reference: Vec<(usize, i64, f64)>,
     /// Every triple `a < b < c`.
     pub consistency: Vec<Triple>,
+    /// The joint offsets and rates, when every pair was related affinely.
+    pub offsets: Option<Offsets>,
+}
+
+/// One sequence on the reference's timeline: `reference_frame = offset + rate · frame`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeqOffset {
+    /// Offset, reference frames.
+    pub offset: f64,
+    /// Reference frames per frame of the sequence.
+    pub rate: f64,
+    /// Mean confidence of the pairs that involve the sequence (1 for the reference).
+    pub confidence: f64,
+}
+
+/// The joint solution over the graph of pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Offsets {
+    /// Per sequence, in input order.
+    pub sequences: Vec<SeqOffset>,
+    /// Per pair `(a, b)`: |O_a − O_b − R_b·o_ab|, frames of the reference: how far the pair's own
+    /// estimate is from the joint solution.
+    pub pair_residuals: Vec<(usize, usize, f64)>,
+}
+
+/// Pairs whose residual exceeds this (reference frames) are down-weighted (Huber).
+const OFFSET_HUBER_FRAMES: f64 = 0.5;
+/// Iterations of the reweighted solution.
+const OFFSET_IRLS: usize = 10;
+
+/// Solves `reference_frame = O_s + R_s · frame_s` for every sequence from the pairs'
+/// `frame_b = o + r · frame_a`: `ln R_a − ln R_b = ln r` and `O_a − O_b = R_b · o` by
+/// weighted least squares (pair confidence × Huber weight), the reference fixed at (0, 1).
+fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, AlignOutput)]) -> Offsets {
+    let lines: Vec<(usize, usize, f64, f64, f64)> = pairs
+        .iter()
+        .filter_map(|(a, b, out)| out.line.map(|(o, r)| (*a, *b, o, r, out.confidence().max(0.05))))
+        .collect();
+    // Solves x_a − x_b = y over the graph (x_ref = 0) with weights, by normal equations.
+    let solve = |ys: &[f64], ws: &[f64]| -> Vec<f64> {
+        let idx: Vec<usize> = (0..n).filter(|&s| s != reference).collect();
+        let k = idx.len();
+        let pos = |s: usize| idx.iter().position(|&q| q == s);
+        let mut h = nalgebra::DMatrix::<f64>::zeros(k, k);
+        let mut g = nalgebra::DVector::<f64>::zeros(k);
+        for ((&(a, b, ..), y), w) in lines.iter().zip(ys).zip(ws) {
+            for (s, sign) in [(a, 1.0), (b, -1.0)] {
+                if let Some(i) = pos(s) {
+                    g[i] += w * sign * y;
+                    for (t, sign2) in [(a, 1.0), (b, -1.0)] {
+                        if let Some(j) = pos(t) {
+                            h[(i, j)] += w * sign * sign2;
+                        }
+                    }
+                }
+            }
+        }
+        for i in 0..k {
+            h[(i, i)] += 1e-9;
+        }
+        let x = h.lu().solve(&g).unwrap_or_else(|| nalgebra::DVector::zeros(k));
+        let mut out = vec![0.0; n];
+        for (i, &s) in idx.iter().enumerate() {
+            out[s] = x[i];
+        }
+        out
+    };
+    let base_w: Vec<f64> = lines.iter().map(|l| l.4).collect();
+    let mut w = base_w.clone();
+    let (mut log_r, mut off) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..OFFSET_IRLS {
+        let yr: Vec<f64> = lines.iter().map(|l| l.3.max(1e-9).ln()).collect();
+        log_r = solve(&yr, &w);
+        let yo: Vec<f64> = lines.iter().map(|l| log_r[l.1].exp() * l.2).collect();
+        off = solve(&yo, &w);
+        for (k, l) in lines.iter().enumerate() {
+            let e = (off[l.0] - off[l.1] - log_r[l.1].exp() * l.2).abs();
+            w[k] = base_w[k]
+                * if e > OFFSET_HUBER_FRAMES {
+                    OFFSET_HUBER_FRAMES / e
+                } else {
+                    1.0
+                };
+        }
+    }
+    // reference_frame = O_s + R_s·f_s with the pair relation f_b = o + r f_a: O_a = O_b + R_b o.
+    // The unknowns above are (O, ln R) with O_a − O_b = R_b o: consistent with x_a − x_b = y.
+    let sequences = (0..n)
+        .map(|s| {
+            let conf: Vec<f64> = lines.iter().filter(|l| l.0 == s || l.1 == s).map(|l| l.4).collect();
+            SeqOffset {
+                offset: off[s],
+                rate: log_r[s].exp(),
+                confidence: if s == reference {
+                    1.0
+                } else {
+                    conf.iter().sum::<f64>() / conf.len().max(1) as f64
+                },
+            }
+        })
+        .collect();
+    let pair_residuals = lines
+        .iter()
+        .map(|l| (l.0, l.1, (off[l.0] - off[l.1] - log_r[l.1].exp() * l.2).abs()))
+        .collect();
+    Offsets {
+        sequences,
+        pair_residuals,
+    }
 }
 
 impl SyncResult {
@@ -142,17 +251,37 @@ pub fn sync(
         .install(|| jobs.par_iter().map(run).collect::<Result<_, Error>>())?;
     let index: HashMap<(usize, usize), usize> = pairs.iter().enumerate().map(|(k, p)| ((p.0, p.1), k)).collect();
     // x → y for every ordered pair: times of y at every frame of x.
+    // Every frame of x: an affine pair's line (extended over the whole track), or the mapping
+    // interpolated (clamped at the overlap's ends).
     let map = |x: usize, y: usize| -> Vec<f64> {
-        if x < y {
-            pairs[index[&(x, y)]].2.mapping.frame_b.clone()
-        } else {
-            invert(&pairs[index[&(y, x)]].2.mapping, &tracks[x].1.frames)
+        let fx: Vec<f64> = tracks[x].1.frames.iter().map(|&f| f as f64).collect();
+        let (lo, hi) = (x.min(y), x.max(y));
+        let out = &pairs[index[&(lo, hi)]].2;
+        match (out.time_model(), out.line) {
+            (TimeModel::Affine, Some((o, r))) if x < y => fx.iter().map(|f| o + r * f).collect(),
+            (TimeModel::Affine, Some((o, r))) => fx.iter().map(|f| (f - o) / r).collect(),
+            _ if x < y => {
+                let ma: Vec<f64> = out.mapping.frame_a.iter().map(|&v| v as f64).collect();
+                fx.iter().map(|&f| interp(&ma, &out.mapping.frame_b, f)).collect()
+            }
+            _ => invert(&out.mapping, &tracks[x].1.frames),
         }
     };
+    // Cameras that film one event: every pair affine → one joint solution of offsets and
+    // rates, robust to a bad pair; each sequence is then mapped through it.
+    let all_affine = pairs
+        .iter()
+        .all(|p| p.2.time_model() == TimeModel::Affine && p.2.line.is_some());
+    let offsets = all_affine.then(|| solve_offsets(n, reference, &pairs));
     let mut to_reference = Vec::new();
     for (s, (_, t)) in tracks.iter().enumerate() {
         let times: Vec<f64> = if s == reference {
             t.frames.iter().map(|&f| f as f64).collect()
+        } else if let Some(o) = &offsets {
+            t.frames
+                .iter()
+                .map(|&f| o.sequences[s].offset + o.sequences[s].rate * f as f64)
+                .collect()
         } else {
             map(s, reference)
         };
@@ -188,6 +317,7 @@ pub fn sync(
         pairs,
         to_reference,
         consistency,
+        offsets,
     })
 }
 

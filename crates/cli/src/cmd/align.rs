@@ -32,6 +32,10 @@ pub struct AlignArgs {
     /// Also draw the cost matrix with the path (.png or .svg).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Also write the alignment report (JSON: time model, offset and rate, overlap, confidence,
+    /// F, inlier ratio, noise, frames repaired, warnings).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Ground truth to draw on the plot.
     #[arg(long)]
     pub truth: Option<PathBuf>,
@@ -63,7 +67,13 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     if let Some(p) = &args.plot {
         draw_alignment_plot(p, &la.track, &lb.track, anchors.as_ref(), &out, truth.as_ref())?;
     }
+    if let Some(r) = &args.report {
+        viewsync_io::atomic::write_bytes(r, serde_json::to_string_pretty(&out.report())?.as_bytes())?;
+    }
     println!("{}", out.summary());
+    for w in out.warnings() {
+        println!("warning: {w}");
+    }
     Ok(ExitCode::SUCCESS)
 }
 

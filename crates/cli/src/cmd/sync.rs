@@ -147,6 +147,25 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         })
         .collect();
     write_consistency(&output.join("consistency.csv"), &triples)?;
+    if let Some(o) = &r.offsets {
+        let mut text = String::from("name,offset_frames,rate,confidence\n");
+        let mut order: Vec<usize> = vec![r.reference];
+        order.extend((0..r.names.len()).filter(|&s| s != r.reference));
+        for s in order {
+            let q = o.sequences[s];
+            text.push_str(&format!(
+                "{},{:.4},{:.6},{:.3}\n",
+                r.names[s], q.offset, q.rate, q.confidence
+            ));
+        }
+        viewsync_io::atomic::write_bytes(&output.join("offsets.csv"), text.as_bytes())?;
+        for (a, b, e) in &o.pair_residuals {
+            println!(
+                "pair {} vs {}: residual against the joint solution {e:.3} frames",
+                r.names[*a], r.names[*b]
+            );
+        }
+    }
     if !args.videos.is_empty() {
         render_videos(&args.videos, &tracks, reference, &r, &output)?;
     }

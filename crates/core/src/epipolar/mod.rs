@@ -64,7 +64,11 @@ pub const GLITCH_SCALES: f64 = 6.0;
 /// Allowance (px) for the running median's lag at sharp turns of the motion.
 pub const GLITCH_MARGIN_PX: f64 = 3.0;
 
+mod affine;
+pub use affine::*;
 mod align;
+pub use repair::*;
+mod repair;
 pub use align::*;
 mod clean;
 pub use clean::*;

@@ -1,0 +1,509 @@
+//! Cameras that film one event: B's time is an affine function of A's, `t_b = offset + rate·i`,
+//! estimated jointly with the epipolar geometry from every point of every overlapping frame,
+//! with open ends on both sequences (one may start first and the other end last).
+//!
+//! ```text
+//! J(o, r) = min_F  (1/N) Σ_{i, p : 0 ≤ o + r·i ≤ m−1}  min(d_S(a_i^p, b^p(o + r·i); F)², τ²)
+//! ```
+//!
+//! `b^p(t)` is Catmull–Rom interpolated, so `o` and `r` are continuous. The search is coarse to
+//! fine: every integer offset at a set of candidate rates (the nominal one, 1, and the ratios of
+//! common frame rates), F fitted robustly at each; then Nelder–Mead on `(o, r)` from the best,
+//! with F refitted at every step. Two unknowns against thousands of residuals: the offset comes
+//! out to a small fraction of a frame. Its standard error comes from the curvature of `J`.
+#[allow(unused_imports)]
+use super::*;
+
+/// An affine time map from A's frame indices to B's (fractional) frame indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AffineTime {
+    /// B's time at A's frame 0.
+    pub offset: f64,
+    /// B frames per A frame.
+    pub rate: f64,
+}
+
+impl AffineTime {
+    /// B's time of A's frame `i`.
+    pub fn at(&self, i: f64) -> f64 {
+        self.offset + self.rate * i
+    }
+
+    /// A's frames `(first, last)` whose time lies inside B's `0..=m−1`, if any.
+    pub fn overlap(&self, n: usize, m: usize) -> Option<(usize, usize)> {
+        let top = (m.max(1) - 1) as f64 + 1e-9;
+        let inside = |i: usize| {
+            let t = self.at(i as f64);
+            (-1e-9..=top).contains(&t)
+        };
+        let first = (0..n).find(|&i| inside(i))?;
+        let last = (0..n).rev().find(|&i| inside(i))?;
+        Some((first, last))
+    }
+}
+
+/// Frame rates whose ratios are candidate rates of the coarse search.
+pub const COMMON_FPS: [f64; 9] = [23.976, 24.0, 25.0, 29.97, 30.0, 48.0, 50.0, 59.94, 60.0];
+/// Candidate rates are kept within this factor of 1 (beyond, one clip is not the same event).
+pub const MAX_RATE: f64 = 2.5;
+/// The default minimum overlap, as a fraction of the shorter sequence: a corner match of a few
+/// frames must not win.
+pub const DEFAULT_MIN_OVERLAP: f64 = 1.0 / 3.0;
+/// The coarse search keeps at most this many point pairs per candidate (frames are strided).
+const COARSE_MAX_PAIRS: usize = 1500;
+/// Truncation of the objective, in robust noise scales.
+const AFFINE_TAU_SCALES: f64 = 3.0;
+/// The coarse search's scale: this fraction of the points' spread in the image, at least.
+const COARSE_SCALE_OF_SPREAD: f64 = 0.01;
+/// Nelder–Mead evaluations of the fine search.
+const FINE_EVALUATIONS: usize = 80;
+/// Frames (of A) per independent observation when turning the objective's curvature into a
+/// standard error: pose errors are correlated over neighbouring frames and across the points
+/// of one frame.
+const CORRELATED_FRAMES: f64 = 3.0;
+
+/// Settings of the affine fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AffineParams {
+    /// The overlap must cover at least this fraction of the shorter sequence.
+    pub min_overlap: f64,
+    /// The camera model.
+    pub model: CameraModel,
+    /// Candidate rates for the coarse search (empty: the nominal rate from the lengths, 1, and
+    /// the ratios of [`COMMON_FPS`]).
+    pub rates: Vec<f64>,
+    /// Threads.
+    pub par: Par,
+}
+
+impl Default for AffineParams {
+    fn default() -> Self {
+        Self {
+            min_overlap: DEFAULT_MIN_OVERLAP,
+            model: CameraModel::Perspective,
+            rates: Vec::new(),
+            par: Par::Seq,
+        }
+    }
+}
+
+/// The affine fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AffineFit {
+    /// The time map.
+    pub time: AffineTime,
+    /// The fundamental matrix (pixels, `ãᵀ F b̃ = 0`).
+    pub f: Matrix3<f64>,
+    /// A's first and last frame index inside the overlap.
+    pub overlap: (usize, usize),
+    /// Robust residual scale, px (1.4826 · median Sampson distance).
+    pub scale_px: f64,
+    /// Fraction of the pairs within 3 scales of their epipolar lines.
+    pub inlier_ratio: f64,
+    /// Point pairs used.
+    pub pairs: usize,
+    /// The objective at the optimum (mean truncated squared Sampson distance, px²).
+    pub objective: f64,
+    /// Standard error of the offset, frames of B (from the objective's curvature).
+    pub offset_se: f64,
+    /// Standard error of the rate.
+    pub rate_se: f64,
+    /// The best objective among offsets at least 3 frames from the optimum, over the optimum's
+    /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous).
+    pub ambiguity_ratio: f64,
+}
+
+/// The candidate rates of the coarse search.
+fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
+    if !given.is_empty() {
+        return given.to_vec();
+    }
+    let mut r = vec![1.0];
+    if n > 1 && m > 1 {
+        r.push((m - 1) as f64 / (n - 1) as f64);
+    }
+    for a in COMMON_FPS {
+        for b in COMMON_FPS {
+            r.push(b / a);
+        }
+    }
+    // Rates within 1 % of 1 (29.97 against 30) are 1 here: the free rate of the fine search
+    // finds such drifts when the data ask for it.
+    r.retain(|x| x.is_finite() && *x >= 1.0 / MAX_RATE && *x <= MAX_RATE && (*x == 1.0 || (x - 1.0).abs() > 0.01));
+    r.sort_by(f64::total_cmp);
+    r.dedup();
+    // Rates closer than 0.2 % are one candidate.
+    r.dedup_by(|x, y| (*x / *y - 1.0).abs() < 0.002 && *x != 1.0);
+    r
+}
+
+/// Point pairs of the time map (A's frames strided by `stride`).
+fn affine_pairs(a: &Sequence, b: &Sequence, time: AffineTime, stride: usize) -> (Vec<Pair>, Vec<f64>, usize) {
+    let (n, m) = (a.len(), b.len());
+    let mut pairs = Vec::new();
+    let mut w = Vec::new();
+    let Some((first, last)) = time.overlap(n, m) else {
+        return (pairs, w, 0);
+    };
+    let top = (m - 1) as f64;
+    for i in (first..=last).step_by(stride.max(1)) {
+        let t = time.at(i as f64).clamp(0.0, top);
+        let before = pairs.len();
+        for p in 0..a.n_points() {
+            let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
+            if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                pairs.push((pa, pb));
+                // Unweighted: the estimator's confidences measured worse as weights on the
+                // real footage (docs/eval.md).
+                w.push(1.0);
+            }
+        }
+        if pairs.len() == before {
+            // A frame without a single pair does not overlap: marked for the caller.
+            w.push(f64::NAN);
+            pairs.push(([f64::NAN; 2], [f64::NAN; 2]));
+        }
+    }
+    // Frames with data, strided back to frames.
+    let empty = w.iter().filter(|v| v.is_nan()).count();
+    let keep: Vec<bool> = w.iter().map(|v| !v.is_nan()).collect();
+    let pairs: Vec<Pair> = pairs
+        .into_iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| p)
+        .collect();
+    let w: Vec<f64> = w.into_iter().filter(|v| !v.is_nan()).collect();
+    let frames = ((last - first) / stride.max(1) + 1).saturating_sub(empty) * stride.max(1);
+    (pairs, w, frames)
+}
+
+/// Mean truncated squared distance and the fitted F of one candidate (`None` when fewer than
+/// `min_frames` frames of A have a pair).
+// The arguments are the problem (sequences, timing) and the fit's settings; a struct for them
+// would be built at every call of the search.
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    a: &Sequence,
+    b: &Sequence,
+    time: AffineTime,
+    stride: usize,
+    scale: f64,
+    init: Option<Matrix3<f64>>,
+    model: CameraModel,
+    min_frames: f64,
+) -> Option<(f64, Matrix3<f64>, Vec<f64>)> {
+    let (pairs, prior, frames) = affine_pairs(a, b, time, stride);
+    let wsum: f64 = prior.iter().sum();
+    if pairs.len() < 2 * model.min_points() || wsum <= 0.0 || (frames as f64) < min_frames {
+        return None;
+    }
+    let (f, d) = fit_fundamental_robust(&pairs, &prior, init, scale, model);
+    let tau2 = (AFFINE_TAU_SCALES * scale).powi(2);
+    let j = d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum;
+    j.is_finite().then_some((j, f, d))
+}
+
+/// The spread of a sequence's points (RMS distance from their centroid), px.
+fn spread(s: &Sequence) -> f64 {
+    let pts: Vec<[f64; 2]> = (0..s.len())
+        .flat_map(|f| s.frame(f).to_vec())
+        .filter(|p| p[0].is_finite())
+        .collect();
+    if pts.is_empty() {
+        return 1.0;
+    }
+    let k = pts.len() as f64;
+    let c = [
+        pts.iter().map(|p| p[0]).sum::<f64>() / k,
+        pts.iter().map(|p| p[1]).sum::<f64>() / k,
+    ];
+    (pts.iter()
+        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2))
+        .sum::<f64>()
+        / k)
+        .sqrt()
+}
+
+/// A free rate must beat the candidate rate by this many times the BIC's `ln N` per parameter.
+const RATE_BIC_FACTOR: f64 = 2.0;
+
+/// Golden-section minimum of `f` on `[lo, hi]`: the point and its value.
+fn golden(mut f: impl FnMut(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) -> (f64, f64) {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..iters {
+        if f1 < f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    if f1 < f2 {
+        (x1, f1)
+    } else {
+        (x2, f2)
+    }
+}
+
+/// Nelder–Mead on two variables: the best point and its value.
+fn nelder_mead(mut f: impl FnMut([f64; 2]) -> f64, start: [f64; 2], step: [f64; 2], evals: usize) -> ([f64; 2], f64) {
+    let mut s = [start, [start[0] + step[0], start[1]], [start[0], start[1] + step[1]]];
+    let mut v = [f(s[0]), f(s[1]), f(s[2])];
+    let mut used = 3;
+    while used < evals {
+        let mut idx = [0, 1, 2];
+        idx.sort_by(|&x, &y| v[x].total_cmp(&v[y]));
+        let (b, g, w) = (idx[0], idx[1], idx[2]);
+        let c = [(s[b][0] + s[g][0]) / 2.0, (s[b][1] + s[g][1]) / 2.0];
+        let at = |k: f64| [c[0] + k * (s[w][0] - c[0]), c[1] + k * (s[w][1] - c[1])];
+        let r = at(-1.0);
+        let fr = f(r);
+        used += 1;
+        if fr < v[b] {
+            let e = at(-2.0);
+            let fe = f(e);
+            used += 1;
+            if fe < fr {
+                s[w] = e;
+                v[w] = fe;
+            } else {
+                s[w] = r;
+                v[w] = fr;
+            }
+        } else if fr < v[g] {
+            s[w] = r;
+            v[w] = fr;
+        } else {
+            let k = at(0.5);
+            let fk = f(k);
+            used += 1;
+            if fk < v[w] {
+                s[w] = k;
+                v[w] = fk;
+            } else {
+                for q in [g, w] {
+                    s[q] = [(s[q][0] + s[b][0]) / 2.0, (s[q][1] + s[b][1]) / 2.0];
+                    v[q] = f(s[q]);
+                    used += 1;
+                }
+            }
+        }
+    }
+    let k = (0..3).min_by(|&x, &y| v[x].total_cmp(&v[y])).unwrap_or(0);
+    (s[k], v[k])
+}
+
+/// Fits the affine time map and the geometry. `a`, `b` in pixels, points paired by index.
+pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Result<AffineFit, CoreError> {
+    let (n, m) = (a.len(), b.len());
+    if n < 2 || m < 2 {
+        return Err(CoreError::EmptySequence(if n < 2 { "A" } else { "B" }));
+    }
+    let model = params.model;
+    let noise = (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt();
+    let coarse_scale = (COARSE_SCALE_OF_SPREAD * spread(a).min(spread(b)))
+        .max(2.0 * noise)
+        .max(MIN_SCALE_PX);
+    let stride = (n * a.n_points()).div_ceil(COARSE_MAX_PAIRS).max(1);
+    let shorter = n.min(m) as f64;
+    let min_frames = (params.min_overlap * shorter).ceil().max(2.0);
+    // Coarse: every integer offset at every candidate rate with enough overlap.
+    let mut cands: Vec<AffineTime> = Vec::new();
+    for r in candidate_rates(n, m, &params.rates) {
+        let lo = -(r * (n - 1) as f64).floor() as i64;
+        for o in lo..=(m as i64 - 1) {
+            let t = AffineTime {
+                offset: o as f64,
+                rate: r,
+            };
+            if let Some((f0, f1)) = t.overlap(n, m) {
+                let len_a = (f1 - f0 + 1) as f64;
+                if len_a >= min_frames && len_a * r >= min_frames.min(shorter) - 1.0 {
+                    cands.push(t);
+                }
+            }
+        }
+    }
+    let scored: Vec<Option<(f64, Matrix3<f64>)>> = params.par.install(|| {
+        use rayon::prelude::*;
+        cands
+            .par_iter()
+            .map(|&t| evaluate(a, b, t, stride, coarse_scale, None, model, min_frames).map(|(j, f, _)| (j, f)))
+            .collect()
+    });
+    let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
+    for (t, s) in cands.iter().zip(&scored) {
+        if let Some((j, f)) = s {
+            if best.as_ref().is_none_or(|b| *j < b.0) {
+                best = Some((*j, *t, *f));
+            }
+        }
+    }
+    let Some((_, mut t0, mut f0)) = best else {
+        return Err(CoreError::NoOverlap {
+            min_frames: min_frames as usize,
+        });
+    };
+    // Rate 1 (the same frame rate) unless another rate fits clearly better: a BIC for the
+    // choice among the candidates, each compared at its best sub-frame offset.
+    let same: Option<(f64, AffineTime, Matrix3<f64>)> = cands
+        .iter()
+        .zip(&scored)
+        .filter(|(t, _)| t.rate == 1.0)
+        .filter_map(|(t, s)| s.map(|(j, f)| (j, *t, f)))
+        .min_by(|x, y| x.0.total_cmp(&y.0));
+    if let (Some((_, t1, f1)), true) = (same, t0.rate != 1.0) {
+        let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
+            let mut fc = f;
+            let (o, j) = golden(
+                |o| {
+                    let tt = AffineTime {
+                        offset: o,
+                        rate: t.rate,
+                    };
+                    match evaluate(a, b, tt, stride, coarse_scale, Some(fc), model, min_frames) {
+                        Some((j, f, _)) if tt.overlap(n, m).is_some_and(|(x, y)| (y - x + 1) as f64 >= min_frames) => {
+                            fc = f;
+                            j
+                        }
+                        _ => f64::INFINITY,
+                    }
+                },
+                t.offset - 1.0,
+                t.offset + 1.0,
+                20,
+            );
+            (
+                j,
+                AffineTime {
+                    offset: o,
+                    rate: t.rate,
+                },
+                fc,
+            )
+        };
+        let (j1, r1, g1) = refine_offset(t1, f1);
+        let (jb, rb, gb) = refine_offset(t0, f0);
+        let len = rb.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
+        let n_eff = (len / CORRELATED_FRAMES).max(2.0);
+        if !(jb < j1 && n_eff * (j1 / jb).ln() > RATE_BIC_FACTOR * n_eff.ln()) {
+            t0 = r1;
+            f0 = g1;
+        } else {
+            t0 = rb;
+            f0 = gb;
+        }
+    }
+    if std::env::var_os("VIEWSYNC_DEBUG_AFFINE").is_some() {
+        for (t, s) in cands.iter().zip(&scored) {
+            if let Some((j, _)) = s {
+                eprintln!("affine-coarse rate={:.4} offset={} J={j:.3}", t.rate, t.offset);
+            }
+        }
+    }
+    // The noise scale at the coarse optimum, then the fine search at that scale.
+    let (_, _, d0) = evaluate(a, b, t0, 1, coarse_scale, Some(f0), model, min_frames)
+        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
+    let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
+    let mut f_cur = f0;
+    let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| -> f64 {
+        let t = AffineTime {
+            offset: x[0],
+            rate: x[1],
+        };
+        match t.overlap(n, m) {
+            Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= min_frames => {
+                match evaluate(a, b, t, 1, scale, Some(*f_init), model, min_frames) {
+                    Some((j, f, _)) => {
+                        *f_init = f;
+                        j
+                    }
+                    None => f64::INFINITY,
+                }
+            }
+            _ => f64::INFINITY,
+        }
+    };
+    let rate_step = (0.01 * t0.rate).max(1e-3);
+    let mut f_fixed = f_cur;
+    let (o_fixed, j_fixed) = golden(
+        |o| objective([o, t0.rate], &mut f_fixed),
+        t0.offset - 1.5,
+        t0.offset + 1.5,
+        30,
+    );
+    let (x, j_free) = nelder_mead(
+        |x| objective(x, &mut f_cur),
+        [o_fixed, t0.rate],
+        [0.5, rate_step],
+        FINE_EVALUATIONS,
+    );
+    // The candidate rate (frame rates are what they say) unless a free rate (clock drift, an
+    // odd frame rate) fits clearly better: a BIC for one more parameter.
+    let overlap0 = t0.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
+    let n_eff0 = (overlap0 / CORRELATED_FRAMES).max(2.0);
+    let free_wins = j_free < j_fixed && n_eff0 * (j_fixed / j_free).ln() > RATE_BIC_FACTOR * n_eff0.ln();
+    let time = if free_wins {
+        AffineTime {
+            offset: x[0],
+            rate: x[1],
+        }
+    } else {
+        f_cur = f_fixed;
+        AffineTime {
+            offset: o_fixed,
+            rate: t0.rate,
+        }
+    };
+    let (j, f, d) = evaluate(a, b, time, 1, scale, Some(f_cur), model, min_frames)
+        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
+    let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
+    // Curvature of J along the offset and the rate (central differences, F refitted).
+    let mut ff = f;
+    let mut jat = |o: f64, r: f64| objective([o, r], &mut ff);
+    let h = 0.25;
+    let d2o = ((jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h)).max(1e-12);
+    let hr = 0.25 / ((overlap.1 - overlap.0).max(1) as f64);
+    let d2r = ((jat(time.offset, time.rate + hr) + jat(time.offset, time.rate - hr) - 2.0 * j) / (hr * hr)).max(1e-12);
+    // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
+    let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
+    let sigma2 = j.max(1e-12);
+    let offset_se = (2.0 * sigma2 / (n_eff * d2o)).sqrt();
+    let rate_se = (2.0 * sigma2 / (n_eff * d2r)).sqrt();
+    // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum.
+    let far = cands
+        .iter()
+        .zip(&scored)
+        .filter(|(t, _)| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0)
+        .filter_map(|(_, s)| s.map(|s| s.0))
+        .fold(f64::INFINITY, f64::min);
+    let j_coarse_best = scored.iter().flatten().map(|s| s.0).fold(f64::INFINITY, f64::min);
+    let ambiguity_ratio = if far.is_finite() {
+        (far / j_coarse_best.max(1e-300)).max(1.0)
+    } else {
+        f64::INFINITY
+    };
+    let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
+    Ok(AffineFit {
+        time,
+        f,
+        overlap,
+        scale_px: (1.4826 * crate::stats::upper_median(&d).unwrap_or(scale)).max(MIN_SCALE_PX),
+        inlier_ratio: inliers as f64 / d.len().max(1) as f64,
+        pairs: d.len(),
+        objective: j,
+        offset_se,
+        rate_se,
+        ambiguity_ratio,
+    })
+}

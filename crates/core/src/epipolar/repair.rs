@@ -1,0 +1,161 @@
+//! Pose-estimator label swaps (left ↔ right, for whole sides or single limbs) repaired between
+//! two views by the epipolar geometry: a swapped frame fits the other view better swapped back.
+#[allow(unused_imports)]
+use super::*;
+
+/// A swap is applied only when it removes at least this fraction of the frame's residual.
+pub const SWAP_GAIN: f64 = 0.5;
+/// ... and the frame's residual (truncated squared distances summed over the swappable
+/// points) is at least this many squared noise scales per point: frames that already fit are
+/// left alone.
+pub const SWAP_MIN_SCALES2: f64 = 4.0;
+
+/// Repairs label swaps in B's frames against A: for each frame `j` of B with an A time
+/// `a_time(j)` (fractional, `None` outside the overlap), every combination of the `groups`
+/// (each a list of `(left, right)` point indices swapped together) is tried, and the one with
+/// the lowest truncated epipolar residual under `f` is kept when it beats the labels as given by
+/// [`SWAP_GAIN`]. Returns the repaired B and the frames changed.
+pub fn repair_swaps(
+    a: &Sequence,
+    b: &Sequence,
+    f: &Matrix3<f64>,
+    a_time: &dyn Fn(usize) -> Option<f64>,
+    groups: &[Vec<(usize, usize)>],
+    scale_px: f64,
+) -> (Sequence, Vec<usize>) {
+    let np = b.n_points();
+    let mut coords: Vec<[f64; 2]> = (0..b.len()).flat_map(|j| b.frame(j).to_vec()).collect();
+    let mut changed = Vec::new();
+    if groups.is_empty() || groups.len() > 8 {
+        return (b.clone(), changed);
+    }
+    let tau2 = (AFFINE_TAU_SCALES_REPAIR * scale_px).powi(2);
+    let involved: Vec<usize> = groups.iter().flatten().flat_map(|&(l, r)| [l, r]).collect();
+    for j in 0..b.len() {
+        let Some(t) = a_time(j) else { continue };
+        if !(t >= 0.0 && t <= (a.len() - 1) as f64) {
+            continue;
+        }
+        let pa: Vec<[f64; 2]> = (0..np).map(|p| a.interpolate(p, t)).collect();
+        let frame = &coords[j * np..(j + 1) * np];
+        let cost = |perm: &[usize]| -> f64 {
+            involved
+                .iter()
+                .map(|&p| {
+                    let (x, y) = (pa[p], frame[perm[p]]);
+                    if x[0].is_finite() && y[0].is_finite() {
+                        sampson(f, x, y).powi(2).min(tau2)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        };
+        let identity: Vec<usize> = (0..np).collect();
+        let base = cost(&identity);
+        if base < SWAP_MIN_SCALES2 * scale_px * scale_px * involved.len() as f64 {
+            continue;
+        }
+        let mut best = (base, identity.clone());
+        for mask in 1u32..(1 << groups.len()) {
+            let mut perm = identity.clone();
+            for (g, pairs) in groups.iter().enumerate() {
+                if mask & (1 << g) != 0 {
+                    for &(l, r) in pairs {
+                        perm.swap(l, r);
+                    }
+                }
+            }
+            let c = cost(&perm);
+            if c < best.0 {
+                best = (c, perm);
+            }
+        }
+        if best.0 < (1.0 - SWAP_GAIN) * base {
+            let swapped: Vec<[f64; 2]> = best.1.iter().map(|&q| frame[q]).collect();
+            coords[j * np..(j + 1) * np].copy_from_slice(&swapped);
+            changed.push(j);
+        }
+    }
+    let weights = b.weights().to_vec();
+    let mut w = weights.clone();
+    for &j in &changed {
+        let perm_w: Vec<f64> = (0..np).map(|p| weights[j * np + p]).collect();
+        w[j * np..(j + 1) * np].copy_from_slice(&perm_w);
+    }
+    (Sequence::new(np, coords, Some(w)).unwrap_or_else(|| b.clone()), changed)
+}
+
+/// Truncation (noise scales) of the repair's residuals: a swapped limb is far off, a correct one
+/// within a few scales.
+const AFFINE_TAU_SCALES_REPAIR: f64 = 6.0;
+
+/// Repairs label swaps within one track by temporal continuity: frame by frame, every
+/// combination of the `groups` is tried against the previous (repaired) positions of the
+/// points, and the labels that move least are kept when they beat the labels as given by
+/// [`SWAP_GAIN`] and the given labels jump by more than `min_jump_px` on average. Returns the
+/// repaired track and the frames changed.
+pub fn repair_swaps_continuity(
+    s: &Sequence,
+    groups: &[Vec<(usize, usize)>],
+    min_jump_px: f64,
+) -> (Sequence, Vec<usize>) {
+    let np = s.n_points();
+    let mut coords: Vec<[f64; 2]> = (0..s.len()).flat_map(|j| s.frame(j).to_vec()).collect();
+    let mut changed = Vec::new();
+    if groups.is_empty() || groups.len() > 8 || s.len() < 2 {
+        return (s.clone(), changed);
+    }
+    let involved: Vec<usize> = groups.iter().flatten().flat_map(|&(l, r)| [l, r]).collect();
+    let mut last: Vec<[f64; 2]> = coords[..np].to_vec();
+    for j in 1..s.len() {
+        let frame = coords[j * np..(j + 1) * np].to_vec();
+        let cost = |perm: &[usize]| -> (f64, usize) {
+            let mut c = 0.0;
+            let mut k = 0;
+            for &p in &involved {
+                let (x, y) = (last[p], frame[perm[p]]);
+                if x[0].is_finite() && y[0].is_finite() {
+                    c += (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2);
+                    k += 1;
+                }
+            }
+            (c, k)
+        };
+        let identity: Vec<usize> = (0..np).collect();
+        let (base, k) = cost(&identity);
+        let mut best = (base, identity.clone());
+        if k > 0 && base > (min_jump_px * min_jump_px) * k as f64 {
+            for mask in 1u32..(1 << groups.len()) {
+                let mut perm = identity.clone();
+                for (g, pairs) in groups.iter().enumerate() {
+                    if mask & (1 << g) != 0 {
+                        for &(l, r) in pairs {
+                            perm.swap(l, r);
+                        }
+                    }
+                }
+                let (c, kk) = cost(&perm);
+                if kk == k && c < best.0 {
+                    best = (c, perm);
+                }
+            }
+        }
+        let fixed: Vec<[f64; 2]> = if best.0 < (1.0 - SWAP_GAIN) * base {
+            changed.push(j);
+            best.1.iter().map(|&q| frame[q]).collect()
+        } else {
+            frame
+        };
+        coords[j * np..(j + 1) * np].copy_from_slice(&fixed);
+        for p in 0..np {
+            if fixed[p][0].is_finite() {
+                last[p] = fixed[p];
+            }
+        }
+    }
+    (
+        Sequence::new(np, coords, Some(s.weights().to_vec())).unwrap_or_else(|| s.clone()),
+        changed,
+    )
+}

@@ -1,0 +1,120 @@
+//! The time model on the real footage of `shared/data/real/pose2sim_demo` (four synchronous
+//! cameras, raw MediaPipe keypoints): partial overlap, label swaps, no overlap.
+use std::path::PathBuf;
+use viewsync_core::CoreError;
+use viewsync_pipeline::{AlignOptions, Aligner, Epipolar, Error, Method, TimeModel};
+use viewsync_types::Track;
+
+fn demo(cam: &str) -> Option<Track> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../../shared/data/real/pose2sim_demo/keypoints/{cam}.csv"));
+    let text = std::fs::read_to_string(p).ok()?;
+    let mut frames: Vec<i64> = Vec::new();
+    let mut points: Vec<String> = Vec::new();
+    let mut rows = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let fr: i64 = f[0].parse().ok()?;
+        if frames.last() != Some(&fr) {
+            frames.push(fr);
+        }
+        if !points.iter().any(|p| p == f[1]) {
+            points.push(f[1].to_string());
+        }
+        let v = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+        rows.push((fr, f[1].to_string(), [v(f[2]), v(f[3])]));
+    }
+    let np = points.len();
+    let mut coords = vec![[f64::NAN; 2]; frames.len() * np];
+    for (fr, p, xy) in rows {
+        let i = frames.iter().position(|&x| x == fr)?;
+        coords[i * np + points.iter().position(|q| *q == p)?] = xy;
+    }
+    Track::new(frames, points, coords, None).ok()
+}
+
+/// Frames `lo..hi` of a track, renumbered from 0.
+fn cut(t: &Track, lo: usize, hi: usize) -> Track {
+    let np = t.points.len();
+    Track::new(
+        (0..(hi - lo) as i64).collect(),
+        t.points.clone(),
+        t.coords[lo * np..hi * np].to_vec(),
+        None,
+    )
+    .unwrap()
+}
+
+#[test]
+fn partial_overlap_is_found_and_timed() {
+    let (Some(a), Some(b)) = (demo("cam01"), demo("cam04")) else {
+        eprintln!("shared/data/real not found: skipped");
+        return;
+    };
+    let k = 10;
+    let (ca, cb) = (cut(&a, 0, 100 - k), cut(&b, k, 100));
+    let out = Aligner::new(AlignOptions::default()).align(&ca, &cb, None).unwrap();
+    assert_eq!(out.time_model(), TimeModel::Affine);
+    let (o, r) = out.line.unwrap();
+    assert!(
+        (o + k as f64).abs() < 1.0 && (r - 1.0).abs() < 0.01,
+        "offset {o} rate {r}"
+    );
+    // The path and the mapping cover only the overlap.
+    assert!(out.overlap.0 .0 >= 8 && out.overlap.1 .0 <= 2, "{:?}", out.overlap);
+    assert!(out.mapping.frame_a.len() < ca.len());
+}
+
+#[test]
+fn swapped_labels_are_repaired() {
+    let (Some(a), Some(b)) = (demo("cam01"), demo("cam04")) else {
+        return;
+    };
+    // Swap left and right in B for 20 frames, as pose estimators do.
+    let mut sw = b.clone();
+    let np = sw.points.len();
+    let pairs: Vec<(usize, usize)> = sw
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(l, n)| {
+            n.strip_prefix("left_")
+                .and_then(|r| sw.point_index(&format!("right_{r}")).map(|q| (l, q)))
+        })
+        .collect();
+    for f in 40..60 {
+        for &(l, r) in &pairs {
+            sw.coords.swap(f * np + l, f * np + r);
+        }
+    }
+    let out = Aligner::new(AlignOptions::default()).align(&a, &sw, None).unwrap();
+    let g = out.geometry.as_ref().unwrap();
+    assert!(g.repaired >= 15, "repaired {}", g.repaired);
+    let (o, _) = out.line.unwrap();
+    assert!(o.abs() < 1.0, "offset {o}");
+}
+
+#[test]
+fn no_overlap_is_an_error() {
+    let Some(a) = demo("cam01") else {
+        return;
+    };
+    // B sees the points only where A has no frames left to match: nothing overlaps.
+    let mut b = a.clone();
+    let np = b.points.len();
+    for f in 0..b.len() {
+        for p in 0..np {
+            if f >= 5 {
+                b.coords[f * np + p] = [f64::NAN; 2];
+            }
+        }
+    }
+    let e = Epipolar {
+        time: TimeModel::Affine,
+        ..Epipolar::default()
+    };
+    let err = Aligner::new(AlignOptions::with_method(Method::Epipolar(e)))
+        .align(&a, &b, None)
+        .unwrap_err();
+    assert!(matches!(err, Error::Core(CoreError::NoOverlap { .. })), "{err:?}");
+}
