@@ -1022,3 +1022,88 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         .unwrap();
     assert!(secular["note"].as_str().unwrap().contains("same path"), "{secular}");
 }
+
+/// The bundled real footage's tracks (copied from the shared data, with their licence).
+fn real(cam: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../data/real/pose2sim_demo/keypoints/{cam}.csv"))
+}
+
+#[test]
+fn real_cameras_are_timed_affinely_with_a_report_and_joint_offsets() {
+    let d = tmp();
+    let (p, rep) = (d.path().join("p.csv"), d.path().join("r.json"));
+    let out = run_ok(&[
+        "align",
+        s(&real("cam01")),
+        s(&real("cam04")),
+        "-o",
+        s(&p),
+        "--report",
+        s(&rep),
+    ]);
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("time=affine"), "{summary}");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    for key in [
+        "method",
+        "time_model",
+        "offset_frames",
+        "rate",
+        "overlap_a",
+        "overlap_b",
+        "confidence",
+        "fundamental_matrix",
+        "inlier_ratio",
+        "noise_px",
+        "frames_repaired",
+        "warnings",
+    ] {
+        assert!(r.get(key).is_some(), "report lacks {key}: {r}");
+    }
+    assert_eq!(r["time_model"], "affine");
+    assert!(r["offset_frames"].as_f64().unwrap().abs() < 1.0, "{r}");
+    // --time warp keeps the free warp; a flag of another method is refused.
+    let out = run_ok(&[
+        "align",
+        s(&real("cam01")),
+        s(&real("cam04")),
+        "-o",
+        s(&p),
+        "--time",
+        "warp",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("time=warp"));
+    expect_bad(
+        &[
+            "align",
+            s(&real("cam01")),
+            s(&real("cam04")),
+            "-o",
+            s(&d.path().join("q.csv")),
+            "--method",
+            "rank",
+            "--time",
+            "affine",
+        ],
+        &d.path().join("q.csv"),
+        &["--time", "method epipolar"],
+    );
+    // sync: offsets and rates solved over the pairs.
+    let o = d.path().join("OUT");
+    run_ok(&[
+        "sync",
+        s(&real("cam01")),
+        s(&real("cam02")),
+        s(&real("cam04")),
+        "-o",
+        s(&o),
+    ]);
+    let text = std::fs::read_to_string(o.join("offsets.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "name,offset_frames,rate,confidence");
+    assert!(rows[1].starts_with("cam01,0.0000,1.000000,"), "{text}");
+    for r in &rows[1..] {
+        let f: Vec<f64> = r.split(',').skip(1).map(|v| v.parse().unwrap()).collect();
+        assert!(f[0].abs() < 1.0 && (f[1] - 1.0).abs() < 0.005, "{text}");
+    }
+}

@@ -7,6 +7,7 @@
 //! * [`eval`]: methods × noise × seeds tables on the generated suites (`viewsync eval`);
 //! * [`mod@bench`]: kernels timed beside their naive references (`viewsync bench`);
 //! * [`video_eval`]: the video pipeline end to end (render, track, align, score);
+//! * [`real_eval`]: the real-footage suite (four synchronous cameras, cuts, 50 fps);
 //! * [`sync_eval`], [`coach_eval`], [`recognize_eval`]: the `--evaluate` modes of `sync`,
 //!   `coach` and `recognize`;
 //! * [`error`]: the typed [`LabError`].
@@ -35,6 +36,7 @@ pub mod bench;
 pub mod coach_eval;
 pub mod error;
 pub mod eval;
+pub mod real_eval;
 pub mod recognize_eval;
 pub mod score;
 pub mod sync_eval;

@@ -547,7 +547,14 @@ fn run_epipolar(
         && (e.time == TimeModel::Affine || prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
     if !timed {
         let (_, r) = align_epipolar(&prep.a_px, &prep.b_px, &anchors, &params)?;
-        return Ok(warp_output(r, None, 0, Vec::new(), n));
+        let asked = (e.time == TimeModel::Warp).then(|| TimeFit {
+            model: TimeModel::Warp,
+            offset: f64::NAN,
+            rate: f64::NAN,
+            offset_se: f64::NAN,
+            reason: "warp asked for".into(),
+        });
+        return Ok(warp_output(r, asked, 0, Vec::new(), n));
     }
     let groups = swap_groups(&prep.points);
     let aparams = AffineParams {

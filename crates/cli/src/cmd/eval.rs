@@ -17,6 +17,9 @@ pub struct EvalArgs {
         default_value = "curve,mocap-joint,joints5,joints18-noanchors,excerpt,glitches"
     )]
     suite: Vec<String>,
+    /// Folder of the real-footage suite's camera tracks (`--suite real`).
+    #[arg(long, default_value = "data/real/pose2sim_demo/keypoints")]
+    pub real: PathBuf,
     /// Noise levels (px, or normalised units with --paper).
     #[arg(long, value_delimiter = ',')]
     noise: Option<Vec<f64>>,
@@ -41,14 +44,36 @@ pub struct EvalArgs {
     exact_anchors: bool,
 }
 
-pub fn run(args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
+pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
+    if args.suite.iter().any(|s| s == "real") {
+        let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} real cases {elapsed}"));
+        let t0 = std::time::Instant::now();
+        let cases = viewsync_lab::real_eval::run(&args.real, crate::args::par(threads), &|k, n| bar.set(k, n))?;
+        bar.finish();
+        println!("{}", viewsync_lab::real_eval::table(&cases));
+        eprintln!(
+            "viewsync: eval: {} real cases in {:.1} s",
+            cases.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        if let Some(j) = &args.json {
+            viewsync_io::atomic::write_bytes(
+                &j.with_extension("real.json"),
+                serde_json::to_string_pretty(&cases)?.as_bytes(),
+            )?;
+        }
+        args.suite.retain(|s| s != "real");
+        if args.suite.is_empty() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
     let suites: Vec<Suite> = args
         .suite
         .iter()
         .map(|s| {
             Suite::parse(s).with_context(|| {
                 format!(
-                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt or glitches"
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches or real"
                 )
             })
         })

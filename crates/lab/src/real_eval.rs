@@ -1,0 +1,246 @@
+//! The real-footage suite (`viewsync eval --suite real`): the Pose2Sim demo's four synchronous
+//! cameras (raw MediaPipe keypoints, true offset 0 within ±1 frame), every pair as it is, cut to
+//! known offsets (drop B's first k frames and A's last k, or the other way round: truth
+//! `frame_b = frame_a ∓ k` on an overlap of n − 2k frames), and one camera resampled to 50 fps
+//! (keep 5 frames of 6: rate 5/6). Errors are measured against that truth; the truth itself is
+//! known to about ±1 frame (the dataset's README).
+use crate::LabError;
+use serde::Serialize;
+use std::path::Path;
+use viewsync_pipeline::{AlignOptions, Aligner, Par};
+use viewsync_types::Track;
+
+/// The cut offsets of the suite (frames).
+pub const CUTS: [usize; 4] = [5, 10, 20, 30];
+
+/// One case and how the default method did.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealCase {
+    /// `camA-camB` and the variant (`as-is`, `cut+10`, `cut-10`, `50fps`).
+    pub case: String,
+    /// The true offset and rate (`frame_b = offset + rate · frame_a`).
+    pub truth: (f64, f64),
+    /// The estimate (the report's offset and rate), when the alignment ran.
+    pub estimate: Option<(f64, f64)>,
+    /// |offset error| at the middle of the true overlap, frames.
+    pub offset_error: f64,
+    /// |rate error| / rate.
+    pub rate_error: f64,
+    /// % of the true overlap's frames of A mapped within 1 frame of the truth.
+    pub within_1: f64,
+    /// The result's confidence.
+    pub confidence: f64,
+    /// The time model used.
+    pub time_model: String,
+    /// The error, when the alignment failed.
+    pub error: Option<String>,
+}
+
+/// Frames `keep` of a track (by index), renumbered from 0.
+fn pick(t: &Track, keep: &[usize]) -> Result<Track, LabError> {
+    let np = t.points.len();
+    let coords = keep
+        .iter()
+        .flat_map(|&f| t.coords[f * np..(f + 1) * np].to_vec())
+        .collect();
+    let conf = t
+        .confidence
+        .as_ref()
+        .map(|c| keep.iter().flat_map(|&f| c[f * np..(f + 1) * np].to_vec()).collect());
+    Ok(Track::new(
+        (0..keep.len() as i64).collect(),
+        t.points.clone(),
+        coords,
+        conf,
+    )?)
+}
+
+/// Runs the suite on the tracks `cam01.csv` … in `dir`.
+pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<RealCase>, LabError> {
+    let mut cams = Vec::new();
+    for (name, p) in viewsync_io::library::csv_files(dir)? {
+        cams.push((name, viewsync_io::track::load_track(&p, &Default::default())?.track));
+    }
+    if cams.len() < 2 {
+        return Err(LabError::options(
+            "real",
+            format!("{}: needs at least two camera tracks", dir.display()),
+        ));
+    }
+    // (name, A, B, truth offset, truth rate, truth time of B for A's index, A indices in truth overlap)
+    type Job = (String, Track, Track, f64, f64, Vec<(usize, f64)>);
+    let mut jobs: Vec<Job> = Vec::new();
+    for x in 0..cams.len() {
+        for y in x + 1..cams.len() {
+            let (a, b) = (&cams[x].1, &cams[y].1);
+            let n = a.len().min(b.len());
+            let pair = format!("{}-{}", cams[x].0, cams[y].0);
+            let all: Vec<usize> = (0..n).collect();
+            let (a0, b0) = (pick(a, &all)?, pick(b, &all)?);
+            jobs.push((
+                format!("{pair} as-is"),
+                a0.clone(),
+                b0.clone(),
+                0.0,
+                1.0,
+                (0..n).map(|i| (i, i as f64)).collect(),
+            ));
+            for &k in &CUTS {
+                if 3 * k >= n {
+                    continue;
+                }
+                let head: Vec<usize> = (0..n - k).collect();
+                let tail: Vec<usize> = (k..n).collect();
+                // B loses its first k frames: frame_b = frame_a − k on A's frames k..n−k.
+                jobs.push((
+                    format!("{pair} cut+{k}"),
+                    pick(a, &head)?,
+                    pick(b, &tail)?,
+                    -(k as f64),
+                    1.0,
+                    (k..n - k).map(|i| (i, (i - k) as f64)).collect(),
+                ));
+                jobs.push((
+                    format!("{pair} cut-{k}"),
+                    pick(a, &tail)?,
+                    pick(b, &head)?,
+                    k as f64,
+                    1.0,
+                    (0..n - 2 * k).map(|i| (i, (i + k) as f64)).collect(),
+                ));
+            }
+            // B at 50 fps: keep 5 frames of every 6; B's index j shows frame j + ⌊j/5⌋.
+            let kept: Vec<usize> = (0..n).filter(|f| f % 6 != 5).collect();
+            let truth: Vec<(usize, f64)> = (0..n)
+                .filter_map(|i| {
+                    let j = kept.partition_point(|&f| f < i);
+                    if j >= kept.len() {
+                        return None;
+                    }
+                    if kept[j] == i || j == 0 {
+                        Some((i, j as f64))
+                    } else {
+                        let (f0, f1) = (kept[j - 1] as f64, kept[j] as f64);
+                        Some((i, (j - 1) as f64 + (i as f64 - f0) / (f1 - f0)))
+                    }
+                })
+                .collect();
+            jobs.push((format!("{pair} 50fps"), a0, pick(b, &kept)?, 0.0, 5.0 / 6.0, truth));
+        }
+    }
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = jobs.len();
+    let aligner = Aligner::new(AlignOptions::default());
+    let cases: Vec<RealCase> = par.install(|| {
+        use rayon::prelude::*;
+        jobs.par_iter()
+            .map(|(case, a, b, o, r, truth)| {
+                let res = aligner.align(a, b, None);
+                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                let mut c = RealCase {
+                    case: case.clone(),
+                    truth: (*o, *r),
+                    estimate: None,
+                    offset_error: f64::NAN,
+                    rate_error: f64::NAN,
+                    within_1: 0.0,
+                    confidence: 0.0,
+                    time_model: String::new(),
+                    error: None,
+                };
+                match res {
+                    Err(e) => c.error = Some(e.to_string()),
+                    Ok(out) => {
+                        let ok = truth
+                            .iter()
+                            .filter(|(i, t)| {
+                                let fa = a.frames[*i];
+                                out.mapping
+                                    .frame_a
+                                    .iter()
+                                    .position(|&x| x == fa)
+                                    .is_some_and(|k| (out.mapping.frame_b[k] - t).abs() <= 1.0)
+                            })
+                            .count();
+                        c.within_1 = 100.0 * ok as f64 / truth.len().max(1) as f64;
+                        c.confidence = out.confidence();
+                        c.time_model = out.time_model().name().to_string();
+                        if let Some((eo, er)) = out.line {
+                            let mid = truth.get(truth.len() / 2).map_or(0.0, |t| t.0 as f64);
+                            c.estimate = Some((eo, er));
+                            let truth_mid = truth.get(truth.len() / 2).map_or(0.0, |t| t.1);
+                            c.offset_error = (eo + er * mid - truth_mid).abs();
+                            c.rate_error = (er - r).abs() / r;
+                        }
+                    }
+                }
+                c
+            })
+            .collect()
+    });
+    Ok(cases)
+}
+
+/// The suite's table: one row per case, then the summary lines and the reliability table.
+pub fn table(cases: &[RealCase]) -> String {
+    use viewsync_core::stats::median;
+    let mut s = String::from("| case | truth offset, rate | estimate | offset error | rate error % | ≤1 frame % | confidence | time |\n|---|---|---|---|---|---|---|---|\n");
+    for c in cases {
+        let est = c.estimate.map_or("–".to_string(), |(o, r)| format!("{o:.2}, {r:.4}"));
+        s.push_str(&format!(
+            "| {} | {:.0}, {:.4} | {est} | {:.2} | {:.2} | {:.1} | {:.2} | {} |\n",
+            c.case,
+            c.truth.0,
+            c.truth.1,
+            c.offset_error,
+            100.0 * c.rate_error,
+            c.within_1,
+            c.confidence,
+            if let Some(e) = &c.error {
+                format!("error: {e}")
+            } else {
+                c.time_model.clone()
+            }
+        ));
+    }
+    let group = |pred: &dyn Fn(&RealCase) -> bool| -> Vec<&RealCase> { cases.iter().filter(|c| pred(c)).collect() };
+    let summary = |name: &str, g: &[&RealCase]| -> String {
+        let w: Vec<f64> = g.iter().map(|c| c.within_1).collect();
+        let ok = g.iter().filter(|c| c.offset_error <= 1.0).count();
+        format!(
+            "{name}: {} runs, offset within 1 frame in {ok} ({:.0} %), frames within 1 frame median {:.1} %\n",
+            g.len(),
+            100.0 * ok as f64 / g.len().max(1) as f64,
+            median(&w).unwrap_or(f64::NAN)
+        )
+    };
+    s.push('\n');
+    s.push_str(&summary("as-is", &group(&|c| c.case.ends_with("as-is"))));
+    s.push_str(&summary("cut", &group(&|c| c.case.contains(" cut"))));
+    let fps = group(&|c| c.case.ends_with("50fps"));
+    s.push_str(&summary("50 fps", &fps));
+    let rate_ok = fps.iter().filter(|c| c.rate_error <= 0.01).count();
+    s.push_str(&format!("50 fps: rate within 1 % in {rate_ok} of {}\n", fps.len()));
+    s.push_str(&format!(
+        "\n{}",
+        reliability(cases.iter().map(|c| (c.confidence, c.within_1)))
+    ));
+    s
+}
+
+/// The reliability table: cases binned by confidence, the mean % within 1 frame per bin.
+pub fn reliability(cases: impl Iterator<Item = (f64, f64)>) -> String {
+    const BINS: [(f64, f64); 5] = [(0.0, 0.2), (0.2, 0.4), (0.4, 0.6), (0.6, 0.8), (0.8, 1.01)];
+    let all: Vec<(f64, f64)> = cases.collect();
+    let mut s = String::from("| confidence | cases | ≤1 frame, mean % |\n|---|---|---|\n");
+    for (lo, hi) in BINS {
+        let v: Vec<f64> = all.iter().filter(|c| c.0 >= lo && c.0 < hi).map(|c| c.1).collect();
+        let mean = if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        s.push_str(&format!("| {lo:.1}–{:.1} | {} | {mean:.1} |\n", hi.min(1.0), v.len()));
+    }
+    s
+}
