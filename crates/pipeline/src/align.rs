@@ -564,7 +564,7 @@ fn run_epipolar(
         par,
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
-    let jump = |s: &Sequence| 3.0 * viewsync_core::epipolar::track_noise(s).max(SWAP_MIN_JUMP_PX);
+    let jump = |s: &Sequence| SWAP_JUMP_SCALES * viewsync_core::epipolar::track_noise(s).max(SWAP_MIN_JUMP_PX);
     let (a_px, fixed_a) = repair_swaps_continuity(&prep.a_px, &groups, jump(&prep.a_px));
     let (mut b_px, fixed_b) = repair_swaps_continuity(&prep.b_px, &groups, jump(&prep.b_px));
     let continuity = fixed_a.len() + fixed_b.len();
@@ -584,11 +584,11 @@ fn run_epipolar(
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px;
             if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
                 let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
-                let w = partial || clearly(fit.scale_px, rf.scale_px);
+                let w = partial || clearly(fit.scale_px, rf.scale_px) || departs(&fit, &tf, rf.scale_px);
                 (Some((rf, tf)), w)
             } else {
                 let crop = warp_on_overlap(&a_px, &b_px, &anchors, &params, &fit)?;
-                let w = clearly(fit.scale_px, crop.0.scale_px);
+                let w = clearly(fit.scale_px, crop.0.scale_px) || departs(&fit, &crop.1, crop.0.scale_px);
                 (Some(crop), w)
             }
         } else {
@@ -623,7 +623,7 @@ fn run_epipolar(
                 )
             }
         };
-        if round == 0 && !groups.is_empty() {
+        if round == 0 && !groups.is_empty() && !use_warp {
             let (fixed, changed) = repair_swaps(&inputs.a, &b_px, &f, &*a_time_of_b, &groups, scale);
             if !changed.is_empty() {
                 b_px = fixed;
@@ -650,6 +650,23 @@ fn run_epipolar(
         return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
     }
     unreachable!("the second round always returns")
+}
+
+/// A warp that fits at least as well as the affine line and strays from it by more than this
+/// (median over A's frames, frames of B) is a real change of tempo, not noise: real cameras'
+/// warps wander a frame or two around the line, different performances many frames.
+pub const AUTO_WARP_FRAMES: f64 = 3.0;
+
+/// True when a warp with residual scale `warp_scale` and times `warp_times` is a different
+/// tempo rather than the affine fit plus noise (see [`AUTO_WARP_FRAMES`]).
+fn departs(fit: &AffineFit, warp_times: &[f64], warp_scale: f64) -> bool {
+    let dev: Vec<f64> = warp_times
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.is_finite())
+        .map(|(i, t)| (t - fit.time.at(i as f64)).abs())
+        .collect();
+    warp_scale <= fit.scale_px && viewsync_core::stats::median(&dev).is_some_and(|d| d > AUTO_WARP_FRAMES)
 }
 
 /// B's frame → A's (fractional) time, `None` outside the overlap.
@@ -679,8 +696,11 @@ fn invert_times(times: &[f64], j: f64) -> Option<f64> {
 /// `auto` keeps the free warp only when the affine fit's residual scale exceeds the warp's by
 /// this fraction: a warp always fits noise a little better, a real change of tempo far better.
 pub const AUTO_WARP_MARGIN: f64 = 0.25;
-/// The continuity repair looks only at frames whose points jump by more than 3 noise scales
-/// and at least this many pixels on average.
+/// The continuity repair looks only at frames whose points jump by more than this many noise
+/// scales on average: a label swap moves points by a limb's width, noise and single glitches
+/// by much less.
+const SWAP_JUMP_SCALES: f64 = 8.0;
+/// ... and by at least this many pixels.
 const SWAP_MIN_JUMP_PX: f64 = 1.0;
 /// A partial overlap is accepted when the warp over both whole tracks has a residual scale
 /// this fraction above the affine fit on the overlap (frames forced to match outside the
@@ -814,9 +834,15 @@ fn affine_output(
         times[i] = fit.time.at(i as f64).clamp(0.0, top);
     }
     let inner: Vec<f64> = times[a0..=a1].to_vec();
-    let b0 = inner[0].floor() as usize;
+    // A full overlap spans both tracks: the path starts at (0, 0) and ends at (n−1, m−1).
+    let full = span(fit, n, m) == (0, n - 1, 0, m - 1);
+    let b0 = if full { 0 } else { inner[0].floor() as usize };
     let rel: Vec<f64> = inner.iter().map(|t| t - b0 as f64).collect();
-    let b1 = inner[inner.len() - 1].ceil().min(top) as usize;
+    let b1 = if full {
+        m - 1
+    } else {
+        inner[inner.len() - 1].ceil().min(top) as usize
+    };
     let path: Vec<(usize, usize)> = viewsync_core::epipolar::path_from_times(&rel, b1 - b0 + 1)
         .into_iter()
         .map(|(i, j)| (i + a0, j + b0))
