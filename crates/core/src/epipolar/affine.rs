@@ -404,13 +404,6 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             f0 = gb;
         }
     }
-    if std::env::var_os("VIEWSYNC_DEBUG_AFFINE").is_some() {
-        for (t, s) in cands.iter().zip(&scored) {
-            if let Some((j, _)) = s {
-                eprintln!("affine-coarse rate={:.4} offset={} J={j:.3}", t.rate, t.offset);
-            }
-        }
-    }
     // The noise scale at the coarse optimum, then the fine search at that scale.
     let (_, _, d0) = evaluate(a, b, t0, 1, coarse_scale, Some(f0), model, min_frames)
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
