@@ -554,7 +554,7 @@ fn run_epipolar(
             offset_se: f64::NAN,
             reason: "warp asked for".into(),
         });
-        return Ok(warp_output(r, asked, 0, Vec::new(), n));
+        return Ok(warp_output(r, asked, 0, Vec::new()));
     }
     let groups = swap_groups(&prep.points);
     let aparams = AffineParams {
@@ -645,7 +645,7 @@ fn run_epipolar(
                 offset_se: f64::NAN,
                 reason,
             };
-            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings, n));
+            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings));
         }
         return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
     }
@@ -798,7 +798,6 @@ fn warp_output(
     time: Option<TimeFit>,
     repaired: usize,
     warnings: Vec<String>,
-    _n: usize,
 ) -> (Alignment, Geometry, Vec<f64>) {
     let confidence = r.inlier_ratio * (-(r.scale_px / CONFIDENCE_SCALE_PX).powi(2)).exp();
     let g = Geometry {

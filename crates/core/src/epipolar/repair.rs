@@ -77,13 +77,11 @@ pub fn repair_swaps(
             changed.push(j);
         }
     }
-    let weights = b.weights().to_vec();
-    let mut w = weights.clone();
-    for &j in &changed {
-        let perm_w: Vec<f64> = (0..np).map(|p| weights[j * np + p]).collect();
-        w[j * np..(j + 1) * np].copy_from_slice(&perm_w);
-    }
-    (Sequence::new(np, coords, Some(w)).unwrap_or_else(|| b.clone()), changed)
+    // Confidences stay with their frame (a swapped pair has both sides' confidences anyway).
+    (
+        Sequence::new(np, coords, Some(b.weights().to_vec())).unwrap_or_else(|| b.clone()),
+        changed,
+    )
 }
 
 /// Truncation (noise scales) of the repair's residuals: a swapped limb is far off, a correct one
