@@ -225,6 +225,17 @@ fn spread(s: &Sequence) -> f64 {
         .sqrt()
 }
 
+/// The free rate stays within this fraction of the candidate frame rate's: clocks drift by
+/// parts per million and nominal rates (29.97 against 30) by 0.1 %; more is a wrong candidate,
+/// and a short clip's free rate otherwise fits the pose noise (50 fps cases: 1–4 % off).
+pub const MAX_DRIFT: f64 = 0.005;
+
+/// Another candidate frame rate must beat rate 1 by this many times the BIC's `ln N`.
+const CANDIDATE_BIC_FACTOR: f64 = 1.0;
+
+/// Rates other than 1 refined on every frame before the choice of the rate.
+const RATE_FINALISTS: usize = 3;
+
 /// A free rate must beat the candidate rate by this many times the BIC's `ln N` per parameter.
 const RATE_BIC_FACTOR: f64 = 2.0;
 
@@ -354,15 +365,24 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             min_frames: min_frames as usize,
         });
     };
-    // Rate 1 (the same frame rate) unless another rate fits clearly better: a BIC for the
-    // choice among the candidates, each compared at its best sub-frame offset.
-    let same: Option<(f64, AffineTime, Matrix3<f64>)> = cands
-        .iter()
-        .zip(&scored)
-        .filter(|(t, _)| t.rate == 1.0)
-        .filter_map(|(t, s)| s.map(|(j, f)| (j, *t, f)))
-        .min_by(|x, y| x.0.total_cmp(&y.0));
-    if let (Some((_, t1, f1)), true) = (same, t0.rate != 1.0) {
+    // Rate 1 (the same frame rate) unless another rate fits clearly better: the best few rates
+    // of the coarse search, each at its best sub-frame offset on every frame, and a BIC for
+    // the choice (neighbouring candidates, 24/29.97 against 50/60, differ by a few frames over a
+    // short clip: the strided coarse objective cannot tell them apart).
+    let mut per_rate: Vec<(f64, AffineTime, Matrix3<f64>)> = Vec::new();
+    for (t, s) in cands.iter().zip(&scored) {
+        if let Some((j, f)) = s {
+            match per_rate.iter_mut().find(|x| x.1.rate == t.rate) {
+                Some(x) if *j < x.0 => *x = (*j, *t, *f),
+                Some(_) => {}
+                None => per_rate.push((*j, *t, *f)),
+            }
+        }
+    }
+    per_rate.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let same = per_rate.iter().find(|x| x.1.rate == 1.0).copied();
+    let others: Vec<_> = per_rate.iter().filter(|x| x.1.rate != 1.0).take(RATE_FINALISTS).copied().collect();
+    if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
         let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
             let mut fc = f;
             let (o, j) = golden(
@@ -371,7 +391,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
                         offset: o,
                         rate: t.rate,
                     };
-                    match evaluate(a, b, tt, stride, coarse_scale, Some(fc), model, min_frames) {
+                    match evaluate(a, b, tt, 1, coarse_scale, Some(fc), model, min_frames) {
                         Some((j, f, _)) if tt.overlap(n, m).is_some_and(|(x, y)| (y - x + 1) as f64 >= min_frames) => {
                             fc = f;
                             j
@@ -393,10 +413,14 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             )
         };
         let (j1, r1, g1) = refine_offset(t1, f1);
-        let (jb, rb, gb) = refine_offset(t0, f0);
+        let (jb, rb, gb) = others
+            .iter()
+            .map(|&(_, t, f)| refine_offset(t, f))
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .expect("at least one other rate");
         let len = rb.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
         let n_eff = (len / CORRELATED_FRAMES).max(2.0);
-        if !(jb < j1 && n_eff * (j1 / jb).ln() > RATE_BIC_FACTOR * n_eff.ln()) {
+        if !(jb < j1 && n_eff * (j1 / jb).ln() > CANDIDATE_BIC_FACTOR * n_eff.ln()) {
             t0 = r1;
             f0 = g1;
         } else {
@@ -427,7 +451,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             _ => f64::INFINITY,
         }
     };
-    let rate_step = (0.01 * t0.rate).max(1e-3);
+    let rate_step = MAX_DRIFT * t0.rate / 2.0;
+    let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= MAX_DRIFT;
     let mut f_fixed = f_cur;
     let (o_fixed, j_fixed) = golden(
         |o| objective([o, t0.rate], &mut f_fixed),
@@ -436,7 +461,13 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         30,
     );
     let (x, j_free) = nelder_mead(
-        |x| objective(x, &mut f_cur),
+        |x| {
+            if drift_ok(x[1]) {
+                objective(x, &mut f_cur)
+            } else {
+                f64::INFINITY
+            }
+        },
         [o_fixed, t0.rate],
         [0.5, rate_step],
         FINE_EVALUATIONS,
