@@ -15,17 +15,64 @@ pub struct InputArgs {
     /// Input format: track, openpose, coco, dlc (default: detected from the path).
     #[arg(long)]
     pub format: Option<String>,
-    /// Which person of a multi-person pose file (0 = first listed).
-    #[arg(long, default_value_t = 0)]
-    pub person: usize,
     /// Longest run of missing values per point that is interpolated.
     #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
     pub max_gap: usize,
+    /// How videos given for tracks are turned into keypoints, and whom to follow.
+    #[command(flatten)]
+    pub pose: crate::cmd::pose::PoseFlags,
+    /// Keep the keypoints found in each video given for a track, as DIR/NAME.csv.
+    #[arg(long, value_name = "DIR")]
+    pub keep_tracks: Option<std::path::PathBuf>,
+}
+
+/// Video files that stand in for tracks (by extension; a folder of frames is not one here).
+pub const VIDEO_EXTENSIONS: [&str; 9] = ["mp4", "mov", "avi", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv"];
+
+/// Whether `path` names a video file (by its extension).
+pub fn is_video(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
+}
+
+/// Refuses to write `output` when it is one of `inputs` (the same file, by any path) or exists
+/// and is not a regular file (a device, a FIFO, a folder, a symbolic link).
+pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {
+    let Ok(meta) = std::fs::symlink_metadata(output) else {
+        return Ok(());
+    };
+    let kind = meta.file_type();
+    if kind.is_symlink() {
+        bail!(
+            "{}: is a symbolic link: refusing to write through it (give a regular file's path)",
+            output.display()
+        );
+    }
+    if !kind.is_file() {
+        bail!("{}: is not a regular file: refusing to write over it", output.display());
+    }
+    use std::os::unix::fs::MetadataExt;
+    for i in inputs {
+        if let Ok(m) = std::fs::metadata(i) {
+            if m.dev() == meta.dev() && m.ino() == meta.ino() {
+                bail!(
+                    "{}: is also an input ({}): refusing to overwrite it",
+                    output.display(),
+                    i.display()
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 impl InputArgs {
     /// Reads a track in any supported format, printing a note for every interpolated gap.
     pub fn load(&self, path: &Path) -> Result<LoadedTrack> {
+        if self.format.is_none() && is_video(path) {
+            return self.load_video(path);
+        }
         let format = match &self.format {
             None => None,
             Some(f) => Some(
@@ -33,14 +80,41 @@ impl InputArgs {
                     .with_context(|| format!("unknown --format '{f}': use track, openpose, coco or dlc"))?,
             ),
         };
+        let person = match self.pose.choice()? {
+            viewsync_vision::pose::PersonChoice::Auto => 0,
+            viewsync_vision::pose::PersonChoice::Rank(k) => k,
+        };
         let opts = PoseOptions {
-            person: self.person,
+            person,
             track: TrackOptions { max_gap: self.max_gap },
             ..PoseOptions::default()
         };
         let l = load_any(path, format, &opts)?;
         note_filled(path, &l.filled);
         Ok(l)
+    }
+}
+
+impl InputArgs {
+    /// Keypoints from a video (as `viewsync pose` finds them), gaps filled as when the track
+    /// CSV is read, kept under `--keep-tracks` when asked.
+    fn load_video(&self, path: &Path) -> Result<LoadedTrack> {
+        let out = crate::cmd::pose::run_pose(path, &self.pose)?;
+        if let Some(dir) = &self.keep_tracks {
+            let stem = path
+                .file_stem()
+                .map_or("track".into(), |s| s.to_string_lossy().into_owned());
+            if !dir.is_dir() {
+                bail!("--keep-tracks {}: not a folder", dir.display());
+            }
+            let file = dir.join(format!("{stem}.csv"));
+            refuse_overwrite(&file, &[path])?;
+            viewsync_io::track::write_track(&file, &out.track)?;
+        }
+        let mut track = out.track;
+        let filled = viewsync_io::track::fill_gaps(&mut track, &path.display().to_string(), self.max_gap)?;
+        note_filled(path, &filled);
+        Ok(LoadedTrack { track, filled })
     }
 }
 

@@ -41,6 +41,9 @@ fn flag(option: &str) -> &'static str {
         "queries" => "--queries",
         "motions" => "--motions",
         "methods" => "--methods",
+        "person" => "--person",
+        "every" => "--every",
+        "min_visibility" => "--min-visibility",
         _ => "an option",
     }
 }
@@ -134,6 +137,18 @@ pub fn render(e: &anyhow::Error) -> String {
         }
     }
     parts.join(": ").replace('\n', " ")
+}
+
+/// True when the error is a pose runtime that is not installed.
+pub fn is_pose_runtime_missing(e: &anyhow::Error) -> bool {
+    fn missing(v: &VisionError) -> bool {
+        match v {
+            VisionError::PoseRuntimeMissing(_) => true,
+            VisionError::Video { source, .. } => missing(source),
+            _ => false,
+        }
+    }
+    e.chain().any(|c| c.downcast_ref::<VisionError>().is_some_and(missing))
 }
 
 /// True when the error is a missing program (ffmpeg), whichever library reported it.

@@ -47,7 +47,10 @@ enum Command {
     Coach(cmd::coach::CoachArgs),
     /// Convert pose-estimator output (OpenPose folder, COCO JSON, DeepLabCut CSV) to a track CSV.
     Convert(cmd::convert::ConvertArgs),
-    /// Track points through a video with mean shift (writes a track CSV with confidence).
+    /// Body keypoints from a real video (MediaPipe Pose, offline), one person followed.
+    Pose(cmd::pose::PoseArgs),
+    /// Track points through a video with mean shift (markers, high-contrast points; for people
+    /// use `pose`): writes a track CSV with confidence.
     Track(cmd::track::TrackArgs),
     /// Render synchronized videos side by side (mosaic MP4) and a key-frame strip.
     Render(cmd::render::RenderArgs),
@@ -77,6 +80,7 @@ fn run() -> Result<ExitCode> {
         Command::Recognize(a) => cmd::recognize::run(a, t),
         Command::Coach(a) => cmd::coach::run(a, t),
         Command::Convert(c) => cmd::convert::run(c),
+        Command::Pose(a) => cmd::pose::run(a),
         Command::Track(a) => cmd::track::run(a),
         Command::Render(a) => cmd::render::run(a),
     }

@@ -43,6 +43,15 @@ pub enum VisionError {
     /// The pipeline refused (e.g. stabilising on a point that is not tracked).
     #[error(transparent)]
     Pipeline(#[from] viewsync_pipeline::Error),
+    /// The pose runtime is not installed (or cannot be started).
+    #[error("{0}")]
+    PoseRuntimeMissing(String),
+    /// The pose runtime failed.
+    #[error("{0}")]
+    PoseRuntime(String),
+    /// The caller cancelled the work.
+    #[error("cancelled")]
+    Cancelled,
     /// A value broke a type's invariant.
     #[error(transparent)]
     Types(#[from] viewsync_types::TypesError),

@@ -5,6 +5,8 @@
 //! * [`tracker`]: point trackers behind the [`tracker::Tracker`] trait — kernel mean shift
 //!   ([`tracker::MeanShift`]), several named targets at once ([`tracker::MultiTracker`]),
 //!   whole videos tracked both ways from a start frame ([`tracker::track_video`]);
+//! * [`pose`]: body keypoints from real video (MediaPipe Pose run as a helper program), one
+//!   person chosen and followed through the clip;
 //! * [`render`]: synchronized mosaics and key-frame strips of several videos, the point colours;
 //! * [`error`]: the typed [`VisionError`].
 //!
@@ -25,6 +27,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod error;
+pub mod pose;
 pub mod render;
 pub mod tracker;
 

@@ -29,10 +29,61 @@ pub fn run(b: BenchArgs) -> Result<ExitCode> {
     })?;
     println!("{}", viewsync_lab::bench::table(&rows));
     bench_video(viewsync_core::par::available_cores())?;
+    bench_pose()?;
     if let Some(j) = &b.json {
         viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `viewsync bench`'s pose rows: `viewsync pose` on the demo's cam01 (1080×1920, 100 frames)
+/// and on the same clip turned to 1920×1080, end to end and the tracking alone.
+fn bench_pose() -> Result<()> {
+    let Some(src) = super::demo::real_footage() else {
+        println!("pose: skipped (data/real/pose2sim_demo/ not found)");
+        return Ok(());
+    };
+    let clip = src.join("cam01.mp4");
+    let dir = tempfile::tempdir().context("temporary folder")?;
+    let landscape = dir.path().join("cam01_1920x1080.mp4");
+    let turned = std::process::Command::new("ffmpeg")
+        .args(["-nostdin", "-loglevel", "error", "-y", "-i"])
+        .arg(&clip)
+        .args([
+            "-vf",
+            "transpose=1",
+            "-c:v",
+            "libx264",
+            "-crf",
+            "18",
+            "-pix_fmt",
+            "yuv420p",
+        ])
+        .arg(&landscape)
+        .status();
+    let mut clips = vec![clip];
+    if turned.is_ok_and(|s| s.success()) {
+        clips.push(landscape);
+    }
+    for c in clips {
+        let params = viewsync_vision::pose::PoseParams::default();
+        match viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent) {
+            Ok(o) => {
+                let total = o.discover_seconds + o.track_seconds;
+                println!(
+                    "pose (MediaPipe Pose full, {}×{}, {} frames): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames), {:.1} frames/s following the person",
+                    o.size.0,
+                    o.size.1,
+                    o.frames,
+                    o.frames as f64 / total,
+                    o.discover_seconds,
+                    o.frames as f64 / o.track_seconds
+                );
+            }
+            Err(e) => println!("pose: skipped ({e})"),
+        }
+    }
+    Ok(())
 }
 
 /// `viewsync bench`'s video row: H.264 decoding + mean-shift tracking of 5 markers at 640×480.

@@ -115,8 +115,88 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
         }
         Err(e) => return Err(e),
     }
+    match real(dir) {
+        Ok(Some(text)) => report.push_str(&format!("\n{text}\n")),
+        Ok(None) => println!("demo: skipping the real footage: data/real/pose2sim_demo/ not found"),
+        Err(e) if crate::errors::is_tool_missing(&e) || crate::errors::is_pose_runtime_missing(&e) => {
+            println!("demo: skipping the real footage: {e:#}");
+        }
+        Err(e) => return Err(e),
+    }
     viewsync_io::atomic::write_bytes(&dir.join("summary.md"), report.as_bytes())?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The bundled real footage (the Pose2Sim demo: four synchronous 60 fps cameras), found beside
+/// the sources or under the working directory.
+pub fn real_footage() -> Option<PathBuf> {
+    let rel = Path::new("data/real/pose2sim_demo");
+    [
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel),
+        rel.to_path_buf(),
+    ]
+    .into_iter()
+    .find(|d| d.join("cam01.mp4").is_file())
+    .map(|d| d.canonicalize().unwrap_or(d))
+}
+
+/// Real footage end to end, as a user runs it: the four videos → body keypoints (`pose`) →
+/// `sync` → `real/synced.mp4` and `real/offsets.csv`; the figures against the truth (the
+/// cameras are synchronous: every offset 0).
+fn real(dir: &Path) -> Result<Option<String>> {
+    use clap::{Args, FromArgMatches};
+    let Some(src) = real_footage() else { return Ok(None) };
+    let out = dir.join("real");
+    let videos: Vec<PathBuf> = (1..=4).map(|k| src.join(format!("cam0{k}.mp4"))).collect();
+    println!(
+        "demo: real footage: {} (4 cameras, 60 fps, one performer; truth: offset 0)",
+        src.display()
+    );
+    let mut argv: Vec<String> = vec!["sync".into()];
+    argv.extend(videos.iter().map(|v| v.display().to_string()));
+    argv.extend(["-o".into(), out.display().to_string()]);
+    argv.extend(["--keep-tracks".into(), out.display().to_string()]);
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+    let cmd = super::sync::SyncArgs::augment_args(clap::Command::new("sync"));
+    let args = super::sync::SyncArgs::from_arg_matches(&cmd.get_matches_from(argv))?;
+    super::sync::run(args, None)?;
+    let offsets = std::fs::read_to_string(out.join("offsets.csv"))?;
+    let to_ref = std::fs::read_to_string(out.join("to_reference.csv"))?;
+    let mut within: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    for l in to_ref.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        if let (Some(name), Some(Ok(fr)), Some(Ok(r))) = (
+            f.first(),
+            f.get(1).map(|v| v.parse::<f64>()),
+            f.get(2).map(|v| v.parse::<f64>()),
+        ) {
+            let e = within.entry(name.to_string()).or_default();
+            e.1 += 1;
+            if (r - fr).abs() <= 1.0 {
+                e.0 += 1;
+            }
+        }
+    }
+    let offs: Vec<String> = offsets
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some(format!("{} {:+.2}", f.first()?, f.get(1)?.parse::<f64>().ok()?))
+        })
+        .collect();
+    let pct: Vec<String> = within
+        .iter()
+        .map(|(n, (k, t))| format!("{n} {:.0} %", 100.0 * *k as f64 / (*t).max(1) as f64))
+        .collect();
+    let line = format!(
+        "real footage: offsets (frames; truth 0) {}; frames within 1 frame of the truth {}; {}/synced.mp4",
+        offs.join(", "),
+        pct.join(", "),
+        out.display()
+    );
+    println!("{line}");
+    Ok(Some(line))
 }
 
 /// The same case as videos: render both views (H.264), track the markers with mean shift,

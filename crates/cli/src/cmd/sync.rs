@@ -14,7 +14,8 @@ use viewsync_pipeline::sync::sync;
 /// Arguments of `viewsync sync`.
 #[derive(Args)]
 pub struct SyncArgs {
-    /// Track files (any input format); names are the file stems.
+    /// Track files (any input format) or videos (their body keypoints are found first, as
+    /// `viewsync pose` does, and the synchronized mosaic is rendered); names are the file stems.
     pub tracks: Vec<PathBuf>,
     /// The reference: a track's name or its 1-based position (default: the first).
     #[arg(long)]
@@ -166,8 +167,14 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             );
         }
     }
-    if !args.videos.is_empty() {
-        render_videos(&args.videos, &tracks, reference, &r, &output)?;
+    // Videos given for the tracks are the videos of the mosaic.
+    let videos: Vec<PathBuf> = if args.videos.is_empty() && args.tracks.iter().all(|p| crate::args::is_video(p)) {
+        args.tracks.clone()
+    } else {
+        args.videos.clone()
+    };
+    if !videos.is_empty() {
+        render_videos(&videos, &tracks, reference, &r, &output)?;
     }
     println!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",

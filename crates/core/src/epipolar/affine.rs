@@ -381,7 +381,12 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     }
     per_rate.sort_by(|x, y| x.0.total_cmp(&y.0));
     let same = per_rate.iter().find(|x| x.1.rate == 1.0).copied();
-    let others: Vec<_> = per_rate.iter().filter(|x| x.1.rate != 1.0).take(RATE_FINALISTS).copied().collect();
+    let others: Vec<_> = per_rate
+        .iter()
+        .filter(|x| x.1.rate != 1.0)
+        .take(RATE_FINALISTS)
+        .copied()
+        .collect();
     if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
         let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
             let mut fc = f;

@@ -1,0 +1,187 @@
+//! `viewsync pose` on real footage: the first 10 frames of the Pose2Sim demo's cam02 (a
+//! performer and a bystander; `tests/data/pose/cam02_first10.mp4`, stream-copied from
+//! `data/real/pose2sim_demo/cam02.mp4`, BSD-3-Clause like the rest of the demo), checked against
+//! a stored reference track; videos standing in for tracks; every bad input.
+//!
+//! The pose runtime (MediaPipe Pose in its own Python environment) is installed by
+//! `scripts/test.sh` through `scripts/setup.sh`. The reference is what `viewsync pose` wrote,
+//! equal to the demo's bundled keypoints on these frames; regenerate it with
+//! `VIEWSYNC_BLESS=1 cargo test -p viewsync --test pose` (and compare it with
+//! `data/real/pose2sim_demo/keypoints/cam02.csv` before committing).
+use std::path::{Path, PathBuf};
+mod common;
+use common::{ok, run, s};
+
+fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/pose")
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// `(frame, point) → (x, y)` of the visible values of a track CSV.
+fn visible(p: &Path) -> std::collections::HashMap<(i64, String), (f64, f64)> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let (x, y) = (f[2].parse::<f64>().ok()?, f[3].parse::<f64>().ok()?);
+            Some(((f[0].parse().unwrap(), f[1].to_string()), (x, y)))
+        })
+        .collect()
+}
+
+/// Keypoints within this distance of the reference (px): the runtime is pinned, so the
+/// results are the same to the hundredth of a pixel; a tenth allows another CPU's rounding.
+const TOLERANCE_PX: f64 = 0.5;
+
+#[test]
+fn pose_matches_the_reference_and_follows_the_performer() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.csv");
+    let clip = data().join("cam02_first10.mp4");
+    let r = run(&["pose", s(&clip), "-o", s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let reference = data().join("cam02_first10.csv");
+    if std::env::var_os("VIEWSYNC_BLESS").is_some() {
+        std::fs::copy(&out, &reference).unwrap();
+    }
+    let (got, want) = (visible(&out), visible(&reference));
+    assert_eq!(got.len(), want.len(), "visible keypoints");
+    for (k, (x, y)) in &want {
+        let (gx, gy) = got.get(k).unwrap_or_else(|| panic!("{k:?} missing"));
+        let d = (gx - x).hypot(gy - y);
+        assert!(
+            d <= TOLERANCE_PX,
+            "{k:?}: {d:.2} px from the reference; if intended, regenerate with VIEWSYNC_BLESS=1"
+        );
+    }
+    // 17 COCO names, every frame with the person, the performer (not the bystander behind).
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("frame,point,x,y,confidence\n0,nose,"));
+    assert_eq!(text.lines().count(), 1 + 10 * 17);
+    let nose = got[&(0, "nose".to_string())];
+    assert!((nose.0 - 539.2).abs() < 5.0 && (nose.1 - 504.9).abs() < 5.0, "{nose:?}");
+    // The bundled keypoints of the demo were made with the same graph.
+    let bundled = visible(&repo().join("data/real/pose2sim_demo/keypoints/cam02.csv"));
+    let mut d: Vec<f64> = want
+        .iter()
+        .filter_map(|(k, (x, y))| bundled.get(k).map(|(bx, by)| (bx - x).hypot(by - y)))
+        .collect();
+    d.sort_by(f64::total_cmp);
+    assert!(
+        d[d.len() / 2] <= 3.0,
+        "median {:.2} px from the bundled keypoints",
+        d[d.len() / 2]
+    );
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(stderr.contains("a person on 10 (100.0 %)"), "{stderr}");
+}
+
+#[test]
+fn another_person_can_be_chosen_and_all_landmarks_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = data().join("cam02_first10.mp4");
+    let out = dir.path().join("b.csv");
+    let r = run(&[
+        "pose",
+        s(&clip),
+        "-o",
+        s(&out),
+        "--person",
+        "1",
+        "--all-landmarks",
+        "--every",
+        "3",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let t = visible(&out);
+    let text = std::fs::read_to_string(&out).unwrap();
+    // Frames 0, 3, 6, 9; 33 landmarks each.
+    assert_eq!(text.lines().count(), 1 + 4 * 33);
+    assert!(text.contains("\n9,left_foot_index,"));
+    // Not the performer: the bystander stands to the right, far from the performer's nose.
+    if let Some(n) = t.get(&(0, "nose".to_string())) {
+        assert!((n.0 - 539.2).abs() > 100.0, "{n:?}");
+    }
+    let r = run(&["pose", s(&clip), "-o", s(&out), "--person", "9"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--person 9"));
+}
+
+#[test]
+fn a_video_stands_in_for_a_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = data().join("cam02_first10.mp4");
+    let track = data().join("cam02_first10.csv");
+    let (p1, p2) = (dir.path().join("v.csv"), dir.path().join("t.csv"));
+    let keep = dir.path().join("kept");
+    std::fs::create_dir(&keep).unwrap();
+    ok(&["align", s(&clip), s(&track), "-o", s(&p1), "--keep-tracks", s(&keep)]);
+    ok(&["align", s(&track), s(&track), "-o", s(&p2)]);
+    assert_eq!(
+        std::fs::read_to_string(&p1).unwrap(),
+        std::fs::read_to_string(&p2).unwrap()
+    );
+    assert_eq!(
+        visible(&keep.join("cam02_first10.csv")).len(),
+        visible(&track).len(),
+        "the kept track"
+    );
+}
+
+#[test]
+fn bad_videos_are_refused_and_leave_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("o.csv");
+    // Not a video.
+    std::fs::write(d.join("fake.mp4"), "not a video\n").unwrap();
+    let r = run(&["pose", s(&d.join("fake.mp4")), "-o", s(&out)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("fake.mp4"));
+    assert!(!out.exists());
+    // Nobody in it.
+    let empty = d.join("empty.mp4");
+    let st = std::process::Command::new("ffmpeg")
+        .args([
+            "-nostdin",
+            "-loglevel",
+            "error",
+            "-f",
+            "lavfi",
+            "-i",
+            "testsrc=size=320x240:rate=30",
+        ])
+        .args(["-frames:v", "12", "-pix_fmt", "yuv420p"])
+        .arg(&empty)
+        .status()
+        .expect("ffmpeg is installed");
+    assert!(st.success());
+    let r = run(&["pose", s(&empty), "-o", s(&out)]);
+    assert_eq!(r.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("empty.mp4") && e.contains("nobody found"), "{e}");
+    assert!(!out.exists());
+    // The output may not be the input, nor a special file.
+    let clip = data().join("cam02_first10.mp4");
+    let copy = d.join("c.mp4");
+    std::fs::copy(&clip, &copy).unwrap();
+    let r = run(&["pose", s(&copy), "-o", s(&copy)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&clip).unwrap());
+    let r = run(&["pose", s(&copy), "-o", "/dev/null"]);
+    assert_eq!(r.status.code(), Some(2));
+    // A missing runtime is named.
+    let r = common::bin()
+        .args(["pose", s(&copy), "-o", s(&out)])
+        .env("VIEWSYNC_POSE_PYTHON", "/nonexistent/python")
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("pose runtime"));
+    assert!(!out.exists());
+}

@@ -1,0 +1,593 @@
+//! Body keypoints from real video, offline: MediaPipe Pose (`pose_landmark_full.tflite` and its
+//! person detector `pose_detection.tflite`, shipped inside the `mediapipe` 0.10.21 wheel,
+//! Apache-2.0) run in its own runtime as a helper program, the way ffmpeg is run for video.
+//!
+//! Why a helper and not inference in Rust: the landmark model is only half of MediaPipe Pose;
+//! the graph around it (detection, the region of interest from the previous frame's landmarks,
+//! the letterboxing and the decoding of 195 outputs into 33 landmarks) is what makes its
+//! keypoints good, and the helper runs exactly that graph: on the demo's videos it reproduces the
+//! bundled keypoints (made with the same graph) to the hundredth of a pixel.
+//!
+//! The steps:
+//! 1. **Who is there** ([`people`]): key frames are searched on the whole frame and on
+//!    half-overlapping tiles (people far in the background are too small for the detector on
+//!    the whole frame), each person found painted out before the next search. Detections are
+//!    linked across key frames and ranked by how many key frames each person is present and
+//!    moving on ([`people::people`]); the first is the default.
+//! 2. **Following one person**: when the chosen person is the one the whole-frame tracker finds
+//!    by itself, the whole frame is tracked in video mode (the detector runs only when the
+//!    tracker loses the person); otherwise a square crop follows the chosen person.
+//! 3. **Checking**: a frame whose landmarks are not where the chosen person is (the tracker
+//!    jumped to someone else) is written as missing, as is every landmark whose visibility is
+//!    below [`PoseParams::min_visibility`]: nothing is invented.
+//!
+//! The runtime is a Python environment with `mediapipe` installed (`scripts/setup.sh` makes
+//! one under `~/.local/share/viewsync/pose`); [`runtime`] finds it.
+use crate::VisionError;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use viewsync_pipeline::Progress;
+use viewsync_types::Track;
+
+pub mod people;
+
+pub use people::{Detection, Person};
+
+/// The helper program (run with `python -c`).
+const HELPER: &str = include_str!("helper.py");
+
+/// MediaPipe's 33 landmark names, in its order (the track CSV names with `all_landmarks`).
+pub const MEDIAPIPE_LANDMARKS: [&str; 33] = [
+    "nose",
+    "left_eye_inner",
+    "left_eye",
+    "left_eye_outer",
+    "right_eye_inner",
+    "right_eye",
+    "right_eye_outer",
+    "left_ear",
+    "right_ear",
+    "mouth_left",
+    "mouth_right",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_pinky",
+    "right_pinky",
+    "left_index",
+    "right_index",
+    "left_thumb",
+    "right_thumb",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+    "left_heel",
+    "right_heel",
+    "left_foot_index",
+    "right_foot_index",
+];
+
+/// The 17 COCO keypoints (the default output), as indices into [`MEDIAPIPE_LANDMARKS`]: the
+/// names are the same.
+pub const COCO17: [usize; 17] = [0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28];
+
+/// Below this visibility a landmark is written as missing (as in the demo's bundled keypoints).
+pub const DEFAULT_MIN_VISIBILITY: f64 = 0.5;
+/// Key frames searched for people: one per this many frames, within [`MIN_KEYFRAMES`] and
+/// [`MAX_KEYFRAMES`] (each costs about twenty detector runs).
+const FRAMES_PER_KEYFRAME: usize = 30;
+/// At least this many key frames (the first, the last and one between).
+const MIN_KEYFRAMES: usize = 3;
+/// At most this many key frames.
+const MAX_KEYFRAMES: usize = 12;
+/// The environment variable naming the runtime's Python, overriding the default location.
+pub const RUNTIME_ENV: &str = "VIEWSYNC_POSE_PYTHON";
+
+/// Whom to follow when several people are in view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PersonChoice {
+    /// The person present and moving on most key frames.
+    #[default]
+    Auto,
+    /// The K-th of the ranking (0 = the automatic choice).
+    Rank(usize),
+}
+
+/// Settings of [`estimate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseParams {
+    /// Whom to follow.
+    pub person: PersonChoice,
+    /// Every N-th frame only (1 = all); the track's frame numbers stay the video's.
+    pub every: usize,
+    /// All 33 landmarks instead of the 17 COCO keypoints.
+    pub all_landmarks: bool,
+    /// Below this visibility a landmark is missing.
+    pub min_visibility: f64,
+    /// The runtime's Python (`None`: [`runtime`] finds it).
+    pub python: Option<PathBuf>,
+}
+
+impl Default for PoseParams {
+    fn default() -> Self {
+        Self {
+            person: PersonChoice::Auto,
+            every: 1,
+            all_landmarks: false,
+            min_visibility: DEFAULT_MIN_VISIBILITY,
+            python: None,
+        }
+    }
+}
+
+/// What [`estimate`] found.
+#[derive(Debug, Clone)]
+pub struct PoseOutput {
+    /// The keypoints (pixels; confidence = MediaPipe's visibility).
+    pub track: Track,
+    /// Everyone found on the key frames, ranked.
+    pub people: Vec<PersonSummary>,
+    /// The index into `people` followed.
+    pub chosen: usize,
+    /// Frames processed.
+    pub frames: usize,
+    /// Frames with the person found.
+    pub frames_with_person: usize,
+    /// The video's frame rate (0 when unknown).
+    pub fps: f64,
+    /// The video's size.
+    pub size: (u32, u32),
+    /// Whether the whole frame was tracked (`true`) or a crop following the person.
+    pub whole_frame: bool,
+    /// Seconds spent starting the runtime and finding the people on the key frames.
+    pub discover_seconds: f64,
+    /// Seconds spent following the person through the frames.
+    pub track_seconds: f64,
+}
+
+/// One person of the ranking, for a summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonSummary {
+    /// Key frames present.
+    pub present: usize,
+    /// Key frames present and moving.
+    pub active: usize,
+    /// Key frames searched.
+    pub keyframes: usize,
+    /// The box on the first key frame where the person is present.
+    pub first_box: [f64; 4],
+}
+
+/// The Python of the pose runtime: `$VIEWSYNC_POSE_PYTHON`, else the environment that
+/// `scripts/setup.sh` makes (`$XDG_DATA_HOME/viewsync/pose`, by default
+/// `~/.local/share/viewsync/pose`).
+pub fn runtime() -> Result<PathBuf, VisionError> {
+    if let Some(p) = std::env::var_os(RUNTIME_ENV) {
+        return Ok(PathBuf::from(p));
+    }
+    let base = std::env::var_os("XDG_DATA_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")));
+    let py = base.map(|b| b.join("viewsync/pose/bin/python"));
+    match py {
+        Some(p) if p.exists() => Ok(p),
+        Some(p) => Err(VisionError::PoseRuntimeMissing(format!(
+            "the pose runtime is not installed ({} not found; `bash scripts/setup.sh` installs it, or set {RUNTIME_ENV})",
+            p.display()
+        ))),
+        None => Err(VisionError::PoseRuntimeMissing(format!(
+            "the pose runtime cannot be found without HOME: set {RUNTIME_ENV}"
+        ))),
+    }
+}
+
+/// The key frames searched for people in a video of `n` frames.
+pub fn keyframes(n: usize) -> Vec<usize> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let k = (n / FRAMES_PER_KEYFRAME).clamp(MIN_KEYFRAMES, MAX_KEYFRAMES).min(n);
+    let mut v: Vec<usize> = (0..k).map(|i| if k == 1 { 0 } else { i * (n - 1) / (k - 1) }).collect();
+    v.dedup();
+    v
+}
+
+/// A running helper: its output lines, its standard error kept for the message on failure.
+struct Helper {
+    child: std::process::Child,
+    stdin: Option<std::process::ChildStdin>,
+    lines: std::io::Lines<BufReader<std::process::ChildStdout>>,
+    stderr: std::thread::JoinHandle<String>,
+}
+
+impl Helper {
+    fn start(python: &Path, args: &[&str]) -> Result<Self, VisionError> {
+        let mut child = Command::new(python)
+            .arg("-c")
+            .arg(HELPER)
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| {
+                VisionError::PoseRuntimeMissing(format!(
+                    "cannot run the pose runtime {}: {e} (`bash scripts/setup.sh` installs it, or set {RUNTIME_ENV})",
+                    python.display()
+                ))
+            })?;
+        let stdin = child.stdin.take();
+        let stdout = child.stdout.take().expect("piped");
+        let mut stderr = child.stderr.take().expect("piped");
+        // Drained on a thread: MediaPipe logs a lot, and a full pipe would stall it.
+        let stderr = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = stderr.read_to_string(&mut s);
+            s
+        });
+        Ok(Self {
+            child,
+            stdin,
+            lines: BufReader::new(stdout).lines(),
+            stderr,
+        })
+    }
+
+    /// The next line, `None` at the end.
+    fn next(&mut self) -> Result<Option<String>, VisionError> {
+        match self.lines.next() {
+            None => Ok(None),
+            Some(Ok(l)) => Ok(Some(l)),
+            Some(Err(e)) => Err(VisionError::PoseRuntime(format!(
+                "reading the pose runtime's output: {e}"
+            ))),
+        }
+    }
+
+    /// Sends the next command (the helper reads one line after its first step).
+    fn send(&mut self, line: &str) -> Result<(), VisionError> {
+        use std::io::Write;
+        let mut w = self
+            .stdin
+            .take()
+            .ok_or_else(|| VisionError::PoseRuntime("the pose runtime's input is closed".into()))?;
+        writeln!(w, "{line}").map_err(|e| VisionError::PoseRuntime(format!("writing to the pose runtime: {e}")))?;
+        Ok(())
+    }
+
+    fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// Waits for the end; a failure carries the helper's own message or its last log line.
+    fn finish(mut self, last_error: Option<String>) -> Result<(), VisionError> {
+        drop(self.stdin.take());
+        let status = self
+            .child
+            .wait()
+            .map_err(|e| VisionError::PoseRuntime(format!("pose runtime: {e}")))?;
+        let log = self.stderr.join().unwrap_or_default();
+        if let Some(msg) = last_error {
+            return Err(VisionError::PoseRuntime(msg));
+        }
+        if !status.success() {
+            let tail = log
+                .lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("no message")
+                .to_string();
+            return Err(VisionError::PoseRuntime(format!(
+                "the pose runtime failed ({status}): {tail}"
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn parse_landmarks(v: &[&str]) -> Option<Vec<[f64; 3]>> {
+    if v.len() != 99 {
+        return None;
+    }
+    let nums: Vec<f64> = v.iter().map(|s| s.parse::<f64>().ok()).collect::<Option<_>>()?;
+    Some(nums.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+fn video_error(video: &Path, e: VisionError) -> VisionError {
+    VisionError::Video {
+        file: video.display().to_string(),
+        source: Box::new(e),
+    }
+}
+
+/// Body keypoints of one person through a video. Errors name the video.
+pub fn estimate(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<PoseOutput, VisionError> {
+    estimate_inner(video, params, progress).map_err(|e| match e {
+        e @ (VisionError::Cancelled | VisionError::Io(_)) => e,
+        e => video_error(video, e),
+    })
+}
+
+fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<PoseOutput, VisionError> {
+    if params.every == 0 {
+        return Err(VisionError::options("every", "must be at least 1"));
+    }
+    if !(0.0..=1.0).contains(&params.min_visibility) {
+        return Err(VisionError::options("min_visibility", "must be within 0..1"));
+    }
+    let meta = std::fs::metadata(video).map_err(|e| viewsync_io::IoError::io(video, e))?;
+    if !meta.is_file() {
+        return Err(VisionError::Input("not a regular file".into()));
+    }
+    let python = match &params.python {
+        Some(p) => p.clone(),
+        None => runtime()?,
+    };
+    if python.components().count() > 1 && !python.exists() {
+        return Err(VisionError::PoseRuntimeMissing(format!(
+            "the pose runtime is not installed ({} not found; `bash scripts/setup.sh` installs it, or set {RUNTIME_ENV})",
+            python.display()
+        )));
+    }
+    let path = video
+        .to_str()
+        .ok_or_else(|| VisionError::Input("the path is not UTF-8".into()))?;
+    // 1. Who is there. The frame count from the container (ffprobe) places the key frames.
+    let info = viewsync_io::video::probe(video)?;
+    let (w, hgt, fps) = (info.width, info.height, info.fps);
+    let n_hint = info.frames.unwrap_or(1).max(1);
+    let keys = keyframes(n_hint);
+    let key_list = keys.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(",");
+    let clock = std::time::Instant::now();
+    let mut h = Helper::start(&python, &["discover", path, &key_list])?;
+    let mut dets: Vec<Detection> = Vec::new();
+    let total_work = (keys.len() * 10 + n_hint.div_ceil(params.every)) as u64;
+    let mut last_error = None;
+    let mut seen_keys = 0usize;
+    while let Some(line) = h.next()? {
+        if progress.cancelled() {
+            h.kill();
+            return Err(VisionError::Cancelled);
+        }
+        let v: Vec<&str> = line.split_whitespace().collect();
+        match v.first().copied() {
+            Some("det") if v.len() == 102 => {
+                let (Ok(k), Some(lms)) = (v[1].parse::<usize>(), parse_landmarks(&v[3..])) else {
+                    continue;
+                };
+                if dets.last().is_none_or(|d| d.keyframe != k) {
+                    seen_keys += 1;
+                    progress.set((seen_keys * 10) as u64, total_work);
+                }
+                dets.push(Detection {
+                    keyframe: k,
+                    whole_frame: v[2] == "full",
+                    landmarks: lms,
+                });
+            }
+            Some("error") => last_error = Some(line[6..].to_string()),
+            Some("done") => break,
+            _ => {}
+        }
+    }
+    if let Some(e) = last_error {
+        h.kill();
+        return Err(VisionError::PoseRuntime(e));
+    }
+    let ranked = people::people(&dets);
+    if ranked.is_empty() {
+        h.kill();
+        return Err(VisionError::Target(format!(
+            "nobody found: no person on any of the {} key frames searched",
+            keys.len()
+        )));
+    }
+    let chosen = match params.person {
+        PersonChoice::Auto => 0,
+        PersonChoice::Rank(k) if k < ranked.len() => k,
+        PersonChoice::Rank(k) => {
+            h.kill();
+            return Err(VisionError::options(
+                "person",
+                format!(
+                    "{k}: {} {} found (choose 0..={})",
+                    ranked.len(),
+                    if ranked.len() == 1 { "person" } else { "people" },
+                    ranked.len() - 1
+                ),
+            ));
+        }
+    };
+    let person = &ranked[chosen];
+    // 2. Follow the person: the whole frame when the tracker would find them by itself (the
+    // whole-frame detection on every key frame where there was one).
+    let whole_frame = person.whole_frame
+        && dets
+            .iter()
+            .filter(|d| d.whole_frame)
+            .all(|d| person.detections.iter().any(|&i| dets[i] == *d));
+    let boxes_file;
+    let mut command = format!("track {}", params.every);
+    if whole_frame {
+        command.push_str(" full");
+    } else {
+        boxes_file =
+            tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
+        let mut s = String::new();
+        for (f, b) in person.boxes(&dets) {
+            s.push_str(&format!("{f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+        }
+        // The others, painted out of the crop: the detector takes the most prominent person.
+        for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != chosen) {
+            for (f, b) in other.boxes(&dets) {
+                s.push_str(&format!("mask {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+            }
+        }
+        std::fs::write(boxes_file.path(), s).map_err(|e| viewsync_io::IoError::io(boxes_file.path(), e))?;
+        command.push_str(" crop ");
+        command.push_str(boxes_file.path().to_str().expect("temporary paths are UTF-8"));
+    }
+    let discover_seconds = clock.elapsed().as_secs_f64();
+    h.send(&command)?;
+    let mut frames: Vec<(usize, Option<Vec<[f64; 3]>>)> = Vec::new();
+    let mut last_error = None;
+    while let Some(line) = h.next()? {
+        if progress.cancelled() {
+            h.kill();
+            return Err(VisionError::Cancelled);
+        }
+        let v: Vec<&str> = line.split_whitespace().collect();
+        match v.first().copied() {
+            Some("f") if v.len() >= 3 => {
+                let Ok(k) = v[1].parse::<usize>() else { continue };
+                let lms = parse_landmarks(&v[2..]);
+                frames.push((k, lms));
+                progress.set(
+                    (keys.len() * 10 + frames.len()) as u64,
+                    total_work.max((keys.len() * 10 + frames.len()) as u64),
+                );
+            }
+            Some("error") => last_error = Some(line[6..].to_string()),
+            _ => {}
+        }
+    }
+    h.finish(last_error)?;
+    let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
+    if frames.is_empty() {
+        return Err(VisionError::Input("no frame could be decoded".into()));
+    }
+    // 3. Check and write: landmarks away from the chosen person's path are someone else.
+    let names: Vec<usize> = if params.all_landmarks {
+        (0..33).collect()
+    } else {
+        COCO17.to_vec()
+    };
+    let np = names.len();
+    let mut coords = Vec::with_capacity(frames.len() * np);
+    let mut conf = Vec::with_capacity(frames.len() * np);
+    let mut with_person = 0;
+    for (k, lms) in &frames {
+        let ok = lms.as_ref().filter(|l| {
+            person
+                .box_at(&dets, *k)
+                .is_none_or(|b| people::box_distance(&b, &people::bbox(l)) < people::LINK_HEIGHTS)
+        });
+        match ok {
+            Some(l) => {
+                with_person += 1;
+                for &i in &names {
+                    let [x, y, vis] = l[i];
+                    let keep = vis >= params.min_visibility && x.is_finite() && y.is_finite();
+                    coords.push(if keep { [x, y] } else { [f64::NAN; 2] });
+                    conf.push(vis.clamp(0.0, 1.0));
+                }
+            }
+            None => {
+                coords.extend(std::iter::repeat_n([f64::NAN; 2], np));
+                conf.extend(std::iter::repeat_n(0.0, np));
+            }
+        }
+    }
+    if with_person == 0 {
+        return Err(VisionError::Target("nobody found: no person on any frame".into()));
+    }
+    let track = Track::new(
+        frames.iter().map(|(k, _)| *k as i64).collect(),
+        names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
+        coords,
+        Some(conf),
+    )?;
+    let summaries = ranked
+        .iter()
+        .map(|p| PersonSummary {
+            present: p.present,
+            active: p.active,
+            keyframes: keys.len(),
+            first_box: p.boxes(&dets).first().map_or([f64::NAN; 4], |b| b.1),
+        })
+        .collect();
+    Ok(PoseOutput {
+        track,
+        people: summaries,
+        chosen,
+        frames: frames.len(),
+        frames_with_person: with_person,
+        fps,
+        size: (w, hgt),
+        whole_frame,
+        discover_seconds,
+        track_seconds,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_frames_span_the_clip() {
+        assert_eq!(keyframes(0), Vec::<usize>::new());
+        assert_eq!(keyframes(1), vec![0]);
+        assert_eq!(keyframes(100), vec![0, 49, 99]);
+        let k = keyframes(100_000);
+        assert_eq!(k.len(), MAX_KEYFRAMES);
+        assert_eq!((k[0], *k.last().unwrap()), (0, 99_999));
+    }
+
+    #[test]
+    fn coco_names_are_mediapipe_names() {
+        let names: Vec<&str> = COCO17.iter().map(|&i| MEDIAPIPE_LANDMARKS[i]).collect();
+        assert_eq!(
+            names,
+            [
+                "nose",
+                "left_eye",
+                "right_eye",
+                "left_ear",
+                "right_ear",
+                "left_shoulder",
+                "right_shoulder",
+                "left_elbow",
+                "right_elbow",
+                "left_wrist",
+                "right_wrist",
+                "left_hip",
+                "right_hip",
+                "left_knee",
+                "right_knee",
+                "left_ankle",
+                "right_ankle"
+            ]
+        );
+    }
+
+    #[test]
+    fn helper_lines_parse() {
+        let v: Vec<String> = (0..99).map(|i| i.to_string()).collect();
+        let r: Vec<&str> = v.iter().map(|s| s.as_str()).collect();
+        let l = parse_landmarks(&r).unwrap();
+        assert_eq!(l[1], [3.0, 4.0, 5.0]);
+        assert!(parse_landmarks(&r[1..]).is_none());
+    }
+
+    #[test]
+    fn a_missing_runtime_is_a_clear_error() {
+        let p = PoseParams {
+            python: Some(PathBuf::from("/nonexistent/python")),
+            ..PoseParams::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let v = dir.path().join("v.mp4");
+        std::fs::write(&v, b"x").unwrap();
+        let e = estimate(&v, &p, &viewsync_pipeline::Silent).unwrap_err().to_string();
+        assert!(e.contains("v.mp4") && e.contains("pose runtime"), "{e}");
+    }
+}
