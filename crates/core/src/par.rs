@@ -49,17 +49,33 @@ impl Par {
         }
     }
 
-    /// Runs `f` with this parallelism: on the caller's thread for `Seq`, inside the pool of
-    /// this size for `Rayon` (rayon's parallel iterators in `f` then use that pool).
+    /// Runs `f` with this parallelism: inside a pool of one thread for `Seq`, of this size for
+    /// `Rayon` (rayon's parallel iterators in `f` then use that pool).
     pub fn install<R: Send>(self, f: impl FnOnce() -> R + Send) -> R {
         match self {
-            Par::Seq => f(),
+            // A pool of one, not the caller's thread alone: rayon's parallel iterators in `f`
+            // would otherwise run on the global pool (every core), behind the caller's back.
+            // One per calling thread: callers on several threads (Python threads, a server's
+            // requests) must not queue behind one shared thread.
+            Par::Seq => {
+                SEQ_POOL.with(
+                    |p| match p.get_or_init(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok()) {
+                        Some(p) => p.install(f),
+                        None => f(),
+                    },
+                )
+            }
             Par::Rayon(n) => match pool(n.get()) {
                 Some(p) => p.install(f),
                 None => f(),
             },
         }
     }
+}
+
+thread_local! {
+    /// The calling thread's pool of one thread (see [`Par::install`]).
+    static SEQ_POOL: std::cell::OnceCell<Option<rayon::ThreadPool>> = const { std::cell::OnceCell::new() };
 }
 
 /// The pool of `n` threads, made on first use (`None` if the system refuses threads).

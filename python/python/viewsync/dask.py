@@ -1,0 +1,82 @@
+"""viewsync on a Dask cluster: many sessions synchronised, and recognition against a large
+library, with any ``dask.distributed`` client (a ``LocalCluster`` on one machine, or a scheduler
+and workers started with Dask's own commands on many)::
+
+    from dask.distributed import Client, LocalCluster
+    import viewsync, viewsync.dask
+
+    if __name__ == "__main__":          # worker processes are spawned: the guard is needed
+        client = Client(LocalCluster(n_workers=2, processes=True, threads_per_worker=1))
+        sessions = [[viewsync.read_track(p) for p in paths] for paths in all_session_paths]
+        results = viewsync.dask.sync_sessions(client, sessions)
+
+One task per session (its pairs aligned with one thread: the cluster supplies the parallelism,
+sessions run side by side), gathered into offsets, consistency and mappings by the same code as
+:func:`viewsync.sync`, so the results equal the serial ones.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Sequence
+
+import viewsync
+
+__all__ = ["sync_sessions", "recognize_many"]
+
+
+def _sync_session(tracks, names, reference, method, time):
+    return viewsync.sync(tracks, names=names, reference=reference, method=method, time=time, threads=1)
+
+
+def sync_sessions(
+    client,
+    sessions: Sequence[Sequence[Any]],
+    names: Optional[Sequence[Sequence[str]]] = None,
+    reference: int = 0,
+    method: str = "epipolar",
+    time: str = "auto",
+) -> List[Dict[str, Any]]:
+    """Synchronises every session (a list of tracks, or of video/track paths on a shared
+    filesystem) on the cluster, one task per session: the dicts :func:`viewsync.sync` returns,
+    in the sessions' order. Paths are read where the task runs (a shared filesystem)."""
+    futures = []
+    for k, s in enumerate(sessions):
+        nm = list(names[k]) if names is not None else [viewsync._name(t, j) for j, t in enumerate(s)]
+        futures.append(client.submit(_sync_session, list(s), nm, reference, method, time, pure=False))
+    return client.gather(futures)
+
+
+def _rank_chunk(chunk, query, method):
+    # Every entry's distance (no top cut), with its index in the whole library: chunks are
+    # merged on the client in the serial order (distance, then index).
+    lib = [(label, name, t) for _, label, name, t in chunk]
+    index = {name: i for i, _, name, _ in chunk}
+    return [(label, name, d, index[name]) for label, name, d in viewsync.recognize(lib, query, top=len(lib), method=method, threads=1)]
+
+
+def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: int = 1, method: str = "epipolar", chunk: int = 8) -> List[List[Any]]:
+    """Recognition of every query against the library on the cluster: the library is scattered
+    to the workers once (in chunks of ``chunk`` entries), every query mapped over the chunks,
+    and the ``top`` nearest kept per query — the same answer as :func:`viewsync.recognize`."""
+    items = []
+    for k, item in enumerate(library):
+        if len(item) == 2:
+            label, t = item
+            items.append((k, label, viewsync._name(t, k), viewsync._track(t)))
+        else:
+            label, name, t = item
+            items.append((k, label, name, viewsync._track(t)))
+    if len({it[2] for it in items}) != len(items):
+        raise viewsync.InputError("library entries need distinct names")
+    chunks = [items[i : i + chunk] for i in range(0, len(items), max(1, chunk))]
+    scattered = client.scatter(chunks, broadcast=False)
+    out = []
+    per_query = []
+    for q in queries:
+        qt = viewsync._track(q)
+        per_query.append([client.submit(_rank_chunk, c, qt, method, pure=False) for c in scattered])
+    for futs in per_query:
+        merged = [r for part in client.gather(futs) for r in part]
+        merged.sort(key=lambda r: (r[2], r[3]))
+        out.append([(label, name, d) for label, name, d, _ in merged[: max(0, top)]])
+    return out

@@ -1,0 +1,387 @@
+//! The native half of the `viewsync` Python package: thin functions over `viewsync-pipeline`
+//! that take and give plain values (lists, bytes of little-endian `f64`, JSON text). The
+//! Python half (`python/viewsync/`) turns them into numpy arrays, pandas frames, classes and
+//! exceptions. Every call releases the GIL while it works and can be interrupted with Ctrl-C
+//! (the work is cancelled at its next check).
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use std::collections::HashMap;
+use std::str::FromStr;
+use viewsync_pipeline::{AlignOptions, Aligner, Cancel, Method, Par, TimeModel};
+use viewsync_types::{Anchors, Track};
+
+pyo3::create_exception!(
+    _native,
+    NativeError,
+    PyException,
+    "An error of the library: args are (kind, message)."
+);
+
+/// A track as it crosses the boundary: frames, point names, coordinates `(x, y)` per frame and
+/// point as little-endian f64 bytes, optional confidences likewise.
+type TrackParts<'py> = (Vec<i64>, Vec<String>, Bound<'py, PyBytes>, Option<Bound<'py, PyBytes>>);
+/// Anchors as they cross the boundary: the points in A and in B.
+type AnchorParts = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+/// A track going back to Python (as [`TrackParts`]).
+type TrackOut = (Vec<i64>, Vec<String>, Vec<u8>, Option<Vec<u8>>);
+
+fn f64s(b: &[u8]) -> PyResult<Vec<f64>> {
+    if !b.len().is_multiple_of(8) {
+        return Err(err(
+            "input",
+            "coordinate bytes are not a whole number of float64 values",
+        ));
+    }
+    Ok(b.chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect())
+}
+
+fn bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    v.into_iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn err(kind: &str, message: impl Into<String>) -> PyErr {
+    NativeError::new_err((kind.to_string(), message.into()))
+}
+
+/// The kind of a pipeline error, for the Python exception class.
+fn pipeline_kind(e: &viewsync_pipeline::Error) -> &'static str {
+    use viewsync_core::error::CoreError;
+    use viewsync_pipeline::Error as E;
+    match e {
+        E::Cancelled | E::Core(CoreError::Cancelled) => "cancelled",
+        E::Core(CoreError::NoOverlap { .. }) => "no_overlap",
+        E::Core(CoreError::TooFewAnchors { .. } | CoreError::DegenerateAnchors(_)) => "geometry",
+        E::Core(CoreError::InvalidOption(_) | CoreError::InvalidWindow(_) | CoreError::TooLarge(_)) => "input",
+        E::Core(_) => "geometry",
+        E::Pair { source, .. } => pipeline_kind(source),
+        _ => "input",
+    }
+}
+
+fn pipeline_err(e: viewsync_pipeline::Error) -> PyErr {
+    err(pipeline_kind(&e), e.to_string())
+}
+
+fn vision_err(e: viewsync_vision::VisionError) -> PyErr {
+    use viewsync_vision::VisionError as V;
+    fn kind(e: &V) -> &'static str {
+        match e {
+            V::Video { source, .. } | V::Point { source, .. } => kind(source),
+            V::Cancelled => "cancelled",
+            V::Io(_) | V::Types(_) | V::Options { .. } | V::Input(_) => "input",
+            V::Pipeline(p) => pipeline_kind(p),
+            _ => "pose",
+        }
+    }
+    err(kind(&e), e.to_string())
+}
+
+fn to_track(p: &TrackParts<'_>, max_gap: usize, what: &str) -> PyResult<Track> {
+    let (frames, names, coords, conf) = p;
+    let c = f64s(coords.as_bytes())?;
+    let coords: Vec<[f64; 2]> = c.chunks_exact(2).map(|v| [v[0], v[1]]).collect();
+    let conf = conf.as_ref().map(|b| f64s(b.as_bytes())).transpose()?;
+    let mut t =
+        Track::new(frames.clone(), names.clone(), coords, conf).map_err(|e| err("input", format!("{what}: {e}")))?;
+    viewsync_io::track::fill_gaps(&mut t, what, max_gap).map_err(|e| err("input", e.to_string()))?;
+    Ok(t)
+}
+
+fn from_track(t: &Track) -> TrackOut {
+    (
+        t.frames.clone(),
+        t.points.clone(),
+        bytes(t.coords.iter().flat_map(|c| [c[0], c[1]])),
+        t.confidence.as_ref().map(|c| bytes(c.iter().copied())),
+    )
+}
+
+/// Runs `work` off the GIL on a scoped thread; Ctrl-C (a pending signal) cancels it.
+fn run<T: Send>(py: Python<'_>, work: impl FnOnce(&Cancel) -> T + Send) -> PyResult<T> {
+    let cancel = Cancel::default();
+    std::thread::scope(|s| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let c = &cancel;
+        s.spawn(move || {
+            let _ = tx.send(work(c));
+        });
+        let mut rx = rx;
+        loop {
+            // The receiver travels into the GIL-free closure and back (it is not `Sync`).
+            let (got, back) = py.allow_threads(move || (rx.recv_timeout(std::time::Duration::from_millis(50)), rx));
+            rx = back;
+            match got {
+                Ok(v) => return Ok(v),
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(err("internal", "the work stopped without a result"))
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        cancel.cancel();
+                        // Wait for the work to notice, then raise the signal's exception.
+                        let _ = py.allow_threads(move || rx.recv());
+                        return Err(e);
+                    }
+                }
+            }
+        }
+    })
+}
+
+/// The aligner for a method label (`epipolar`, `rank+eq6`, … as `viewsync eval` writes them),
+/// a time model, a minimum overlap, the excerpt switch and a thread count.
+fn aligner(
+    method: &str,
+    time: Option<&str>,
+    min_overlap: Option<f64>,
+    subsequence: bool,
+    threads: Option<usize>,
+) -> PyResult<Aligner> {
+    let mut o = AlignOptions::from_str(method).map_err(|e| err("input", format!("method '{method}': {e}")))?;
+    match &mut o.method {
+        Method::Epipolar(e) => {
+            if let Some(t) = time {
+                e.time = match t {
+                    "auto" => TimeModel::Auto,
+                    "affine" => TimeModel::Affine,
+                    "warp" => TimeModel::Warp,
+                    _ => return Err(err("input", format!("time '{t}': use auto, affine or warp"))),
+                };
+            }
+            if let Some(f) = min_overlap {
+                e.min_overlap = f;
+            }
+        }
+        _ if time.is_some_and(|t| t != "auto") || min_overlap.is_some() => {
+            return Err(err("input", "time and min_overlap apply to method epipolar"));
+        }
+        _ => {}
+    }
+    o.subsequence = subsequence;
+    Aligner::builder()
+        .options(o)
+        .par(Par::rayon(threads.unwrap_or(0)))
+        .build()
+        .map_err(pipeline_err)
+}
+
+/// A track from its parts: checked, gaps of at most `max_gap` frames filled as when a track
+/// CSV is read.
+#[pyfunction]
+#[pyo3(signature = (parts, max_gap = 10))]
+fn make_track(parts: TrackParts<'_>, max_gap: usize) -> PyResult<TrackOut> {
+    Ok(from_track(&to_track(&parts, max_gap, "track")?))
+}
+
+/// A track read from a file in any format the command line reads.
+#[pyfunction]
+#[pyo3(signature = (path, format = None, person = 0, max_gap = 10))]
+fn read_track(path: std::path::PathBuf, format: Option<&str>, person: usize, max_gap: usize) -> PyResult<TrackOut> {
+    let format = match format {
+        None => None,
+        Some(f) => Some(
+            viewsync_io::pose::PoseFormat::parse(f)
+                .ok_or_else(|| err("input", format!("format '{f}': use track, openpose, coco or dlc")))?,
+        ),
+    };
+    let opts = viewsync_io::pose::PoseOptions {
+        person,
+        track: viewsync_io::track::TrackOptions { max_gap },
+        ..Default::default()
+    };
+    let l = viewsync_io::pose::load_any(&path, format, &opts).map_err(|e| err("input", e.to_string()))?;
+    Ok(from_track(&l.track))
+}
+
+/// Writes a track CSV (long form), atomically.
+#[pyfunction]
+fn write_track(parts: TrackParts<'_>, path: std::path::PathBuf) -> PyResult<()> {
+    let t = to_track(&parts, 0, "track")?;
+    viewsync_io::track::write_track(&path, &t).map_err(|e| err("input", e.to_string()))
+}
+
+fn anchors_of(a: Option<AnchorParts>) -> PyResult<Option<Anchors>> {
+    a.map(|(x, y)| Anchors::new(x, y).map_err(|e| err("input", format!("anchors: {e}"))))
+        .transpose()
+}
+
+/// Anchors read from an anchors CSV: the points in A and in B.
+#[pyfunction]
+fn read_anchors(path: std::path::PathBuf) -> PyResult<AnchorParts> {
+    let a = viewsync_io::anchors::load_anchors(&path).map_err(|e| err("input", e.to_string()))?;
+    Ok((a.a.clone(), a.b.clone()))
+}
+
+/// Aligns B to A. Returns `(path [(i, j)], costs, mapping frames of A, mapping times of B,
+/// report JSON)`.
+#[pyfunction]
+#[pyo3(signature = (a, b, anchors = None, method = "epipolar", time = None, min_overlap = None, subsequence = false, threads = None))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn align(
+    py: Python<'_>,
+    a: TrackParts<'_>,
+    b: TrackParts<'_>,
+    anchors: Option<AnchorParts>,
+    method: &str,
+    time: Option<&str>,
+    min_overlap: Option<f64>,
+    subsequence: bool,
+    threads: Option<usize>,
+) -> PyResult<(Vec<(i64, i64)>, Vec<f64>, Vec<i64>, Vec<f64>, String)> {
+    let (ta, tb) = (to_track(&a, 0, "A")?, to_track(&b, 0, "B")?);
+    let an = anchors_of(anchors)?;
+    if let Some(an) = &an {
+        viewsync_pipeline::check_anchors(an, viewsync_pipeline::CameraModel::Perspective)
+            .map_err(|e| err("geometry", format!("anchors: {e}")))?;
+    }
+    let al = aligner(method, time, min_overlap, subsequence, threads)?;
+    let out = run(py, |c| al.align_with(&ta, &tb, an.as_ref(), c))?.map_err(pipeline_err)?;
+    let report = serde_json::to_string(&out.report()).map_err(|e| err("internal", e.to_string()))?;
+    Ok((
+        out.rows.iter().map(|r| (r.frame_a, r.frame_b)).collect(),
+        out.rows.iter().map(|r| r.cost).collect(),
+        out.mapping.frame_a.clone(),
+        out.mapping.frame_b.clone(),
+        report,
+    ))
+}
+
+/// N tracks onto one timeline. Returns JSON: names, reference, to_reference rows, consistency
+/// triples, offsets (when every pair is affine) and each pair's path.
+#[pyfunction]
+#[pyo3(signature = (tracks, names, reference = 0, method = "epipolar", time = None, threads = None))]
+fn sync(
+    py: Python<'_>,
+    tracks: Vec<TrackParts<'_>>,
+    names: Vec<String>,
+    reference: usize,
+    method: &str,
+    time: Option<&str>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    if names.len() != tracks.len() {
+        return Err(err(
+            "input",
+            format!("{} names for {} tracks", names.len(), tracks.len()),
+        ));
+    }
+    let ts: Vec<(String, Track)> = tracks
+        .iter()
+        .zip(&names)
+        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
+        .collect::<PyResult<_>>()?;
+    let al = aligner(method, time, None, false, threads)?;
+    let r = run(py, |c| {
+        viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
+    })?
+    .map_err(pipeline_err)?;
+    let json = serde_json::json!({
+        "names": r.names,
+        "reference": r.reference,
+        "to_reference": r.to_reference.iter().map(|(s, f, t)| (&r.names[*s], f, t)).collect::<Vec<_>>(),
+        "consistency": r.consistency.iter().map(|t| serde_json::json!({
+            "names": t.names, "frames": t.frames, "median_error": t.median_error,
+            "mean_error": t.mean_error, "max_error": t.max_error,
+        })).collect::<Vec<_>>(),
+        "median_consistency": r.median_consistency(),
+        "offsets": r.offsets.as_ref().map(|o| o.sequences.iter().enumerate().map(|(s, q)| serde_json::json!({
+            "name": r.names[s], "offset_frames": q.offset, "rate": q.rate, "confidence": q.confidence,
+        })).collect::<Vec<_>>()),
+        "pairs": r.pairs.iter().map(|(a, b, out)| serde_json::json!({
+            "a": r.names[*a], "b": r.names[*b],
+            "path": out.rows.iter().map(|x| (x.frame_a, x.frame_b)).collect::<Vec<_>>(),
+            "report": out.report(),
+        })).collect::<Vec<_>>(),
+    });
+    Ok(json.to_string())
+}
+
+/// The library entries nearest to the query: `([(index, distance)], [(index, why skipped)])`.
+#[pyfunction]
+#[pyo3(signature = (library, query, method = "epipolar", threads = None))]
+#[allow(clippy::type_complexity)]
+fn recognize(
+    py: Python<'_>,
+    library: Vec<(String, String, TrackParts<'_>)>,
+    query: TrackParts<'_>,
+    method: &str,
+    threads: Option<usize>,
+) -> PyResult<(Vec<(usize, f64)>, Vec<(usize, String)>)> {
+    let q = to_track(&query, 0, "query")?;
+    let lib: Vec<viewsync_pipeline::recognize::Entry> = library
+        .iter()
+        .map(|(label, name, p)| {
+            to_track(p, 0, name).map(|track| viewsync_pipeline::recognize::Entry {
+                label: label.clone(),
+                name: name.clone(),
+                track,
+            })
+        })
+        .collect::<PyResult<_>>()?;
+    let al = aligner(method, None, None, false, threads)?;
+    let r = run(py, |c| viewsync_pipeline::recognize::rank(&q, &lib, &al, c))?.map_err(pipeline_err)?;
+    Ok((
+        r.ranked,
+        r.skipped.into_iter().map(|s| (s.entry, s.error.to_string())).collect(),
+    ))
+}
+
+/// Coaching: the report (JSON, as `report.json`).
+#[pyfunction]
+#[pyo3(signature = (master, trainee, fps = 30.0, anchors = None, threads = None))]
+fn coach(
+    py: Python<'_>,
+    master: TrackParts<'_>,
+    trainee: TrackParts<'_>,
+    fps: f64,
+    anchors: Option<AnchorParts>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    let (m, t) = (to_track(&master, 0, "master")?, to_track(&trainee, 0, "trainee")?);
+    let an = anchors_of(anchors)?;
+    let al = aligner("epipolar", None, None, false, threads)?;
+    let a = run(py, |_| viewsync_pipeline::coach::coach(&m, &t, an.as_ref(), &al, fps))?.map_err(pipeline_err)?;
+    serde_json::to_string(&a.report).map_err(|e| err("internal", e.to_string()))
+}
+
+/// Body keypoints of one person through a video (`viewsync pose`).
+#[pyfunction]
+#[pyo3(signature = (video, person = None, every = 1, all_landmarks = false, min_visibility = 0.5))]
+fn pose(
+    py: Python<'_>,
+    video: std::path::PathBuf,
+    person: Option<usize>,
+    every: usize,
+    all_landmarks: bool,
+    min_visibility: f64,
+) -> PyResult<TrackOut> {
+    use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
+    let params = PoseParams {
+        person: person.map_or(PersonChoice::Auto, PersonChoice::Rank),
+        every,
+        all_landmarks,
+        min_visibility,
+        python: None,
+    };
+    let out = run(py, |c| estimate(&video, &params, c))?.map_err(vision_err)?;
+    Ok(from_track(&out.track))
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("NativeError", m.py().get_type::<NativeError>())?;
+    m.add_function(wrap_pyfunction!(make_track, m)?)?;
+    m.add_function(wrap_pyfunction!(read_track, m)?)?;
+    m.add_function(wrap_pyfunction!(write_track, m)?)?;
+    m.add_function(wrap_pyfunction!(read_anchors, m)?)?;
+    m.add_function(wrap_pyfunction!(align, m)?)?;
+    m.add_function(wrap_pyfunction!(sync, m)?)?;
+    m.add_function(wrap_pyfunction!(recognize, m)?)?;
+    m.add_function(wrap_pyfunction!(coach, m)?)?;
+    m.add_function(wrap_pyfunction!(pose, m)?)?;
+    Ok(())
+}

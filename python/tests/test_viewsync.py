@@ -1,0 +1,174 @@
+"""The Python package against the command line, and its own contract: numpy and pandas in and
+out, exceptions, pickling, threads and Dask."""
+import csv
+import pickle
+import subprocess
+import threading
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import viewsync
+
+
+def read_path(p):
+    with open(p, newline="") as f:
+        return np.array([[int(r["frame_a"]), int(r["frame_b"])] for r in csv.DictReader(f)])
+
+
+def read_mapping(p):
+    with open(p, newline="") as f:
+        rows = list(csv.DictReader(f))
+    keys = list(rows[0].keys())
+    return np.array([[float(r[keys[0]]), float(r[keys[1]])] for r in rows])
+
+
+def test_numpy_and_files_give_the_cli_path(cli, cams, tmp_path):
+    a_csv, b_csv = cams[0], cams[1]
+    out, mp = tmp_path / "p.csv", tmp_path / "m.csv"
+    subprocess.run([cli, "align", str(a_csv), str(b_csv), "-o", str(out), "--mapping", str(mp)], check=True, capture_output=True)
+    want, want_map = read_path(out), read_mapping(mp)
+    # From the files, and from numpy arrays built from a pandas read of the same files.
+    al = viewsync.align(str(a_csv), str(b_csv))
+    np.testing.assert_array_equal(al.path, want)
+    ta = viewsync.Track.from_pandas(pd.read_csv(a_csv))
+    tb = viewsync.Track.from_pandas(pd.read_csv(b_csv))
+    ta2 = viewsync.Track.from_numpy(ta.xy, ta.names, ta.frames, ta.confidence)
+    al2 = viewsync.align(ta2, tb)
+    np.testing.assert_array_equal(al2.path, want)
+    np.testing.assert_allclose(al2.mapping, al.mapping, atol=1e-9, rtol=0)
+    # The CLI writes the mapping with 4 decimals.
+    np.testing.assert_allclose(al2.mapping, want_map, atol=0.5e-4 + 1e-9, rtol=0)
+    assert al2.time_model in ("affine", "warp")
+    assert al2.fundamental_matrix.shape == (3, 3)
+    assert 0.0 <= al2.confidence <= 1.0
+    assert abs(al2.offset) < 1.5 and abs(al2.rate - 1) < 0.01
+    df = al2.to_pandas()
+    assert list(df.columns) == ["frame_a", "frame_b", "cost"] and len(df) == len(want)
+
+
+def test_self_alignment_is_the_diagonal(cams):
+    t = viewsync.read_track(cams[2])
+    al = viewsync.align(t, t)
+    assert (al.path[:, 0] == al.path[:, 1]).all()
+    assert np.all(np.diff(al.path, axis=0) >= 0)
+
+
+def test_pandas_round_trip_and_writing(cams, tmp_path):
+    t = viewsync.read_track(cams[0])
+    df = t.to_pandas()
+    assert list(df.columns) == ["frame", "point", "x", "y", "confidence"]
+    back = viewsync.Track.from_pandas(df)
+    assert back == t
+    np.testing.assert_array_equal(back.to_numpy(), t.xy)
+    t.write(tmp_path / "t.csv")
+    assert viewsync.read_track(tmp_path / "t.csv") == t
+
+
+def test_pickling(cams):
+    t = viewsync.read_track(cams[0])
+    assert pickle.loads(pickle.dumps(t)) == t
+    al = viewsync.align(t, viewsync.read_track(cams[3]))
+    al2 = pickle.loads(pickle.dumps(al))
+    np.testing.assert_array_equal(al.path, al2.path)
+    assert al2.report == al.report
+
+
+def test_bad_inputs_raise_classes_with_the_cli_messages(cams, tmp_path):
+    t = viewsync.read_track(cams[0])
+    with pytest.raises(viewsync.InputError, match="shape"):
+        viewsync.Track.from_numpy(np.zeros((4, 3)), ["a", "b", "c"])
+    with pytest.raises(ValueError, match="names"):
+        viewsync.Track.from_numpy(np.zeros((4, 3, 2)), ["a", "b"])
+    with pytest.raises(viewsync.InputError, match="method 'nope'"):
+        viewsync.align(t, t, method="nope")
+    with pytest.raises(viewsync.InputError, match="time 'sometimes'"):
+        viewsync.align(t, t, time="sometimes")
+    other = viewsync.Track.from_numpy(t.xy, [f"x{k}" for k in range(len(t.names))])
+    with pytest.raises(viewsync.InputError, match="share no point name"):
+        viewsync.align(t, other)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("frame,point,x,y\n0,a,1,2\n0,a,oops,3\n")
+    with pytest.raises(viewsync.InputError, match="bad.csv"):
+        viewsync.read_track(bad)
+    with pytest.raises(viewsync.GeometryError):
+        same = np.zeros((2, 8, 2))
+        viewsync.align(t, t, anchors=same, method="fmatrix")
+    with pytest.raises(viewsync.InputError, match="min_overlap"):
+        viewsync.align(t, t, min_overlap=1.5)
+    with pytest.raises(viewsync.InputError):
+        viewsync.align(t, 42)
+
+
+def test_two_threads_give_the_serial_results(cams):
+    tracks = [viewsync.read_track(c) for c in cams]
+    pairs = [(0, 1), (2, 3)]
+    serial = [viewsync.align(tracks[a], tracks[b], threads=1).path for a, b in pairs]
+    got = [None, None]
+
+    def work(k):
+        a, b = pairs[k]
+        got[k] = viewsync.align(tracks[a], tracks[b], threads=1).path
+
+    th = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for x in th:
+        x.start()
+    for x in th:
+        x.join()
+    for s, g in zip(serial, got):
+        np.testing.assert_array_equal(s, g)
+
+
+def test_sync_recognize_coach(cams):
+    r = viewsync.sync([str(c) for c in cams])
+    assert r["names"] == ["cam01", "cam02", "cam03", "cam04"]
+    assert r["offsets"] is not None and all(abs(o["offset_frames"]) <= 1.0 for o in r["offsets"])
+    tracks = [viewsync.read_track(c) for c in cams]
+    lib = [("walk", f"cam0{k + 1}", t) for k, t in enumerate(tracks[1:])]
+    top = viewsync.recognize(lib, tracks[0], top=2)
+    assert len(top) == 2 and top[0][2] <= top[1][2]
+    rep = viewsync.coach(tracks[0], tracks[3], fps=60)
+    assert "findings" in rep and rep["fps"] == 60
+
+
+def test_dask_equals_serial(cams):
+    from dask.distributed import Client, LocalCluster
+
+    import viewsync.dask as vd
+
+    tracks = [viewsync.read_track(c) for c in cams]
+    sessions = [tracks[:3], tracks[1:], [str(c) for c in cams[::2]]]
+    names = [["cam01", "cam02", "cam03"], ["cam02", "cam03", "cam04"], ["cam01", "cam03"]]
+    serial = [viewsync.sync(s, names=n, threads=1) for s, n in zip(sessions, names)]
+    lib = [(f"label{k % 2}", f"cam0{k + 1}", t) for k, t in enumerate(tracks)]
+    queries = [tracks[0], tracks[3]]
+    serial_rec = [viewsync.recognize(lib, q, top=3, threads=1) for q in queries]
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        got = vd.sync_sessions(client, sessions, names=names)
+        rec = vd.recognize_many(client, lib, queries, top=3, chunk=2)
+    assert got == serial
+    assert rec == serial_rec
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import viewsync.dask
+
+    r = doctest.testmod(viewsync)
+    assert r.attempted > 0 and r.failed == 0
+    assert doctest.testmod(viewsync.dask).failed == 0
+
+
+def test_the_readme_example_runs(monkeypatch):
+    """The README's first Python example, as written (run from the repository's root)."""
+    import pathlib
+    import re
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text()
+    section = text[text.index("## Python") :]
+    code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
+    monkeypatch.chdir(root)
+    exec(compile(code, "README.md", "exec"), {})
