@@ -278,25 +278,96 @@ fn sync(
         viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
     })?
     .map_err(pipeline_err)?;
-    let json = serde_json::json!({
-        "names": r.names,
-        "reference": r.reference,
-        "to_reference": r.to_reference.iter().map(|(s, f, t)| (&r.names[*s], f, t)).collect::<Vec<_>>(),
-        "consistency": r.consistency.iter().map(|t| serde_json::json!({
-            "names": t.names, "frames": t.frames, "median_error": t.median_error,
-            "mean_error": t.mean_error, "max_error": t.max_error,
-        })).collect::<Vec<_>>(),
-        "median_consistency": r.median_consistency(),
-        "offsets": r.offsets.as_ref().map(|o| o.sequences.iter().enumerate().map(|(s, q)| serde_json::json!({
-            "name": r.names[s], "offset_frames": q.offset, "rate": q.rate, "confidence": q.confidence,
-        })).collect::<Vec<_>>()),
-        "pairs": r.pairs.iter().map(|(a, b, out)| serde_json::json!({
-            "a": r.names[*a], "b": r.names[*b],
-            "path": out.rows.iter().map(|x| (x.frame_a, x.frame_b)).collect::<Vec<_>>(),
-            "report": out.report(),
-        })).collect::<Vec<_>>(),
-    });
+    let t = viewsync_pipeline::sync::Timeline {
+        to_reference: r.to_reference.clone(),
+        consistency: r.consistency.clone(),
+        offsets: r.offsets.clone(),
+    };
+    let mut json = timeline_json(&r.names, r.reference, &t);
+    json["pairs"] = r
+        .pairs
+        .iter()
+        .map(|(a, b, out)| {
+            serde_json::json!({
+                "a": r.names[*a], "b": r.names[*b],
+                "path": out.rows.iter().map(|x| (x.frame_a, x.frame_b)).collect::<Vec<_>>(),
+                "report": out.report(),
+            })
+        })
+        .collect();
     Ok(json.to_string())
+}
+
+/// One pair's timing as it crosses the boundary: `(a, b, time model, line, confidence,
+/// mapping frames of A, mapping times of B)`.
+type PairTimingParts = (usize, usize, String, Option<(f64, f64)>, f64, Vec<i64>, Vec<f64>);
+
+/// The timeline of N tracks from the timings of their pairs aligned elsewhere (one task per
+/// pair on a cluster): JSON as [`sync`] writes it, without the pairs.
+#[pyfunction]
+#[pyo3(signature = (tracks, names, pairs, reference = 0))]
+fn timeline(
+    tracks: Vec<TrackParts<'_>>,
+    names: Vec<String>,
+    pairs: Vec<PairTimingParts>,
+    reference: usize,
+) -> PyResult<String> {
+    if names.len() != tracks.len() {
+        return Err(err(
+            "input",
+            format!("{} names for {} tracks", names.len(), tracks.len()),
+        ));
+    }
+    let ts: Vec<(String, Track)> = tracks
+        .iter()
+        .zip(&names)
+        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
+        .collect::<PyResult<_>>()?;
+    let mut timings = Vec::new();
+    for (a, b, model, line, confidence, fa, fb) in pairs {
+        let time_model = match model.as_str() {
+            "affine" => TimeModel::Affine,
+            "warp" => TimeModel::Warp,
+            m => return Err(err("input", format!("time model '{m}': affine or warp"))),
+        };
+        if fa.len() != fb.len() || a >= b || b >= ts.len() {
+            return Err(err("input", format!("pair ({a}, {b}): a bad timing")));
+        }
+        let mapping = viewsync_types::Mapping {
+            frame_a: fa,
+            frame_b: fb,
+        };
+        timings.push((
+            a,
+            b,
+            viewsync_pipeline::sync::PairTiming {
+                time_model,
+                line,
+                confidence,
+                mapping,
+            },
+        ));
+    }
+    let t = viewsync_pipeline::sync::timeline(&ts, reference, &timings).map_err(pipeline_err)?;
+    Ok(timeline_json(&names, reference, &t).to_string())
+}
+
+fn timeline_json(names: &[String], reference: usize, t: &viewsync_pipeline::sync::Timeline) -> serde_json::Value {
+    serde_json::json!({
+        "names": names,
+        "reference": reference,
+        "to_reference": t.to_reference.iter().map(|(s, f, r)| (&names[*s], f, r)).collect::<Vec<_>>(),
+        "consistency": t.consistency.iter().map(|x| serde_json::json!({
+            "names": x.names, "frames": x.frames, "median_error": x.median_error,
+            "mean_error": x.mean_error, "max_error": x.max_error,
+        })).collect::<Vec<_>>(),
+        "median_consistency": viewsync_core::stats::upper_median(
+            &t.consistency.iter().map(|x| x.median_error).collect::<Vec<_>>()
+        ).unwrap_or(0.0),
+        "offsets": t.offsets.as_ref().map(|o| o.sequences.iter().enumerate().map(|(s, q)| serde_json::json!({
+            "name": names[s], "offset_frames": q.offset, "rate": q.rate, "confidence": q.confidence,
+        })).collect::<Vec<_>>()),
+    })
 }
 
 /// The library entries nearest to the query: `([(index, distance)], [(index, why skipped)])`.
@@ -380,6 +451,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_anchors, m)?)?;
     m.add_function(wrap_pyfunction!(align, m)?)?;
     m.add_function(wrap_pyfunction!(sync, m)?)?;
+    m.add_function(wrap_pyfunction!(timeline, m)?)?;
     m.add_function(wrap_pyfunction!(recognize, m)?)?;
     m.add_function(wrap_pyfunction!(coach, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;

@@ -172,3 +172,17 @@ def test_the_readme_example_runs(monkeypatch):
     code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
     monkeypatch.chdir(root)
     exec(compile(code, "README.md", "exec"), {})
+
+
+def test_pose_from_a_real_clip():
+    """`viewsync.pose` on the first 10 frames of the demo's cam02 equals the CLI's reference."""
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    data = root / "crates" / "cli" / "tests" / "data" / "pose"
+    t = viewsync.pose(data / "cam02_first10.mp4")
+    ref = viewsync.read_track(data / "cam02_first10.csv", max_gap=0)
+    assert t.names == ref.names and len(t) == 10
+    np.testing.assert_allclose(t.xy, ref.xy, atol=0.5, equal_nan=True)
+    with pytest.raises(viewsync.InputError, match="person"):
+        viewsync.pose(data / "cam02_first10.mp4", person=7)

@@ -73,10 +73,10 @@ const OFFSET_IRLS: usize = 10;
 /// Solves `reference_frame = O_s + R_s · frame_s` for every sequence from the pairs'
 /// `frame_b = o + r · frame_a`: `ln R_a − ln R_b = ln r` and `O_a − O_b = R_b · o` by
 /// weighted least squares (pair confidence × Huber weight), the reference fixed at (0, 1).
-fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, AlignOutput)]) -> Offsets {
+fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)]) -> Offsets {
     let lines: Vec<(usize, usize, f64, f64, f64)> = pairs
         .iter()
-        .filter_map(|(a, b, out)| out.line.map(|(o, r)| (*a, *b, o, r, out.confidence().max(0.05))))
+        .filter_map(|(a, b, out)| out.line.map(|(o, r)| (*a, *b, o, r, out.confidence.max(0.05))))
         .collect();
     // Solves x_a − x_b = y over the graph (x_ref = 0) with weights, by normal equations.
     let solve = |ys: &[f64], ws: &[f64]| -> Vec<f64> {
@@ -249,6 +249,83 @@ pub fn sync(
     let pairs: Vec<(usize, usize, AlignOutput)> = aligner
         .par()
         .install(|| jobs.par_iter().map(run).collect::<Result<_, Error>>())?;
+    let timings: Vec<(usize, usize, PairTiming)> = pairs.iter().map(|(a, b, o)| (*a, *b, PairTiming::of(o))).collect();
+    let Timeline {
+        to_reference,
+        consistency,
+        offsets,
+    } = timeline(tracks, reference, &timings)?;
+    Ok(SyncResult {
+        names: tracks.iter().map(|t| t.0.clone()).collect(),
+        reference,
+        pairs,
+        to_reference,
+        consistency,
+        offsets,
+    })
+}
+
+/// What the timeline needs of one pair's alignment (A = the pair's first sequence).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairTiming {
+    /// Affine or warp.
+    pub time_model: TimeModel,
+    /// `frame_b = o + r · frame_a` (the affine fit, or the line through a warp's mapping).
+    pub line: Option<(f64, f64)>,
+    /// The alignment's confidence (weights the joint offsets).
+    pub confidence: f64,
+    /// Frames of A → times of B.
+    pub mapping: Mapping,
+}
+
+impl PairTiming {
+    /// The timing of an alignment.
+    pub fn of(out: &AlignOutput) -> Self {
+        Self {
+            time_model: out.time_model(),
+            line: out.line,
+            confidence: out.confidence(),
+            mapping: out.mapping.clone(),
+        }
+    }
+}
+
+/// Every sequence on the reference's timeline, and the consistency of the triples.
+#[derive(Debug, Clone)]
+pub struct Timeline {
+    /// `(sequence, frame, reference frame)` for every frame of every sequence.
+    pub to_reference: Vec<(usize, i64, f64)>,
+    /// Every triple's consistency.
+    pub consistency: Vec<Triple>,
+    /// The joint offsets and rates, when every pair is affine.
+    pub offsets: Option<Offsets>,
+}
+
+/// The timeline from every pair's timing (`pairs` holds each `(a, b)`, `a < b`, once): what
+/// [`sync`] does after aligning the pairs, for pairs aligned elsewhere (one task per pair on a
+/// cluster).
+pub fn timeline(
+    tracks: &[(String, Track)],
+    reference: usize,
+    pairs: &[(usize, usize, PairTiming)],
+) -> Result<Timeline, Error> {
+    let n = tracks.len();
+    if reference >= n {
+        return Err(Error::options(
+            "reference",
+            format!("{} is out of range (1..={n})", reference + 1),
+        ));
+    }
+    for a in 0..n {
+        for b in a + 1..n {
+            if !pairs.iter().any(|p| (p.0, p.1) == (a, b)) {
+                return Err(Error::TooFew(format!(
+                    "the timing of pair {} vs {} is missing",
+                    tracks[a].0, tracks[b].0
+                )));
+            }
+        }
+    }
     let index: HashMap<(usize, usize), usize> = pairs.iter().enumerate().map(|(k, p)| ((p.0, p.1), k)).collect();
     // x → y for every ordered pair: times of y at every frame of x.
     // Every frame of x: an affine pair's line (extended over the whole track), or the mapping
@@ -257,7 +334,7 @@ pub fn sync(
         let fx: Vec<f64> = tracks[x].1.frames.iter().map(|&f| f as f64).collect();
         let (lo, hi) = (x.min(y), x.max(y));
         let out = &pairs[index[&(lo, hi)]].2;
-        match (out.time_model(), out.line) {
+        match (out.time_model, out.line) {
             (TimeModel::Affine, Some((o, r))) if x < y => fx.iter().map(|f| o + r * f).collect(),
             (TimeModel::Affine, Some((o, r))) => fx.iter().map(|f| (f - o) / r).collect(),
             _ if x < y => {
@@ -271,7 +348,7 @@ pub fn sync(
     // rates, robust to a bad pair; each sequence is then mapped through it.
     let all_affine = pairs
         .iter()
-        .all(|p| p.2.time_model() == TimeModel::Affine && p.2.line.is_some());
+        .all(|p| p.2.time_model == TimeModel::Affine && p.2.line.is_some());
     let offsets = all_affine.then(|| solve_offsets(n, reference, &pairs));
     let mut to_reference = Vec::new();
     for (s, (_, t)) in tracks.iter().enumerate() {
@@ -311,10 +388,7 @@ pub fn sync(
             }
         }
     }
-    Ok(SyncResult {
-        names: tracks.iter().map(|t| t.0.clone()).collect(),
-        reference,
-        pairs,
+    Ok(Timeline {
         to_reference,
         consistency,
         offsets,

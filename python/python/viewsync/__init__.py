@@ -36,6 +36,7 @@ __all__ = [
     "read_track",
     "align",
     "sync",
+    "timeline",
     "recognize",
     "coach",
     "pose",
@@ -348,6 +349,23 @@ def sync(tracks, names: Optional[Sequence[str]] = None, reference: int = 0, meth
     if names is None:
         names = [_name(t, k) for k, t in enumerate(tracks)]
     return json.loads(_call(_native.sync, [t._parts() for t in ts], list(names), reference, method, time, threads))
+
+
+def timeline(tracks, pairs: Sequence[Tuple[int, int]], alignments: Sequence["Alignment"], names: Optional[Sequence[str]] = None, reference: int = 0) -> Dict[str, Any]:
+    """The timeline of N tracks from their pairs' alignments made elsewhere (``alignments[k]``
+    aligns ``tracks[i]`` to ``tracks[j]`` for ``pairs[k] == (i, j)``, ``i < j``, every pair once):
+    what :func:`sync` returns without ``pairs``. :mod:`viewsync.dask` uses it to run one task
+    per pair."""
+    ts = [_track(t) for t in tracks]
+    if names is None:
+        names = [_name(t, k) for k, t in enumerate(tracks)]
+    parts = []
+    for (i, j), al in zip(pairs, alignments):
+        r = al.report
+        line = None if r.get("offset_frames") is None or r.get("rate") is None else (r["offset_frames"], r["rate"])
+        conf = r.get("confidence") or 0.0
+        parts.append((int(i), int(j), r.get("time_model", "warp"), line, float(conf), al.mapping[:, 0].astype(np.int64).tolist(), al.mapping[:, 1].tolist()))
+    return json.loads(_call(_native.timeline, [t._parts() for t in ts], list(names), parts, reference))
 
 
 def _name(t, k: int) -> str:

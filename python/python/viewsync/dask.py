@@ -10,9 +10,9 @@ and workers started with Dask's own commands on many)::
         sessions = [[viewsync.read_track(p) for p in paths] for paths in all_session_paths]
         results = viewsync.dask.sync_sessions(client, sessions)
 
-One task per session (its pairs aligned with one thread: the cluster supplies the parallelism,
-sessions run side by side), gathered into offsets, consistency and mappings by the same code as
-:func:`viewsync.sync`, so the results equal the serial ones.
+One task per pair (each aligned with one thread: the cluster supplies the parallelism), then
+one task per session that gathers its pairs into offsets, consistency and mappings with the same
+code as :func:`viewsync.sync` (``viewsync.timeline``), so the results equal the serial ones.
 """
 
 from __future__ import annotations
@@ -24,8 +24,21 @@ import viewsync
 __all__ = ["sync_sessions", "recognize_many"]
 
 
-def _sync_session(tracks, names, reference, method, time):
-    return viewsync.sync(tracks, names=names, reference=reference, method=method, time=time, threads=1)
+def _read(t):
+    return viewsync._track(t)
+
+
+def _align_pair(a, b, method, time):
+    return viewsync.align(a, b, method=method, time=time, threads=1)
+
+
+def _assemble(tracks, names, reference, ij, *alignments):
+    out = viewsync.timeline(tracks, ij, list(alignments), names=names, reference=reference)
+    out["pairs"] = [
+        {"a": names[i], "b": names[j], "path": al.path.tolist(), "report": al.report}
+        for (i, j), al in zip(ij, alignments)
+    ]
+    return out
 
 
 def sync_sessions(
@@ -37,12 +50,16 @@ def sync_sessions(
     time: str = "auto",
 ) -> List[Dict[str, Any]]:
     """Synchronises every session (a list of tracks, or of video/track paths on a shared
-    filesystem) on the cluster, one task per session: the dicts :func:`viewsync.sync` returns,
-    in the sessions' order. Paths are read where the task runs (a shared filesystem)."""
+    filesystem: read where the task runs) on the cluster: one task per pair of a session's
+    tracks, one task per session gathering its pairs; the dicts :func:`viewsync.sync` returns,
+    in the sessions' order."""
     futures = []
     for k, s in enumerate(sessions):
         nm = list(names[k]) if names is not None else [viewsync._name(t, j) for j, t in enumerate(s)]
-        futures.append(client.submit(_sync_session, list(s), nm, reference, method, time, pure=False))
+        tracks = [client.submit(_read, t, pure=False) if not isinstance(t, viewsync.Track) else t for t in s]
+        ij = [(i, j) for i in range(len(s)) for j in range(i + 1, len(s))]
+        pairs = [client.submit(_align_pair, tracks[i], tracks[j], method, time, pure=False) for i, j in ij]
+        futures.append(client.submit(_assemble, tracks, nm, reference, ij, *pairs, pure=False))
     return client.gather(futures)
 
 
