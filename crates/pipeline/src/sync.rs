@@ -349,7 +349,7 @@ pub fn timeline(
     let all_affine = pairs
         .iter()
         .all(|p| p.2.time_model == TimeModel::Affine && p.2.line.is_some());
-    let offsets = all_affine.then(|| solve_offsets(n, reference, &pairs));
+    let offsets = all_affine.then(|| solve_offsets(n, reference, pairs));
     let mut to_reference = Vec::new();
     for (s, (_, t)) in tracks.iter().enumerate() {
         let times: Vec<f64> = if s == reference {
