@@ -185,3 +185,50 @@ fn bad_videos_are_refused_and_leave_nothing() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("pose runtime"));
     assert!(!out.exists());
 }
+
+/// Frames where the person cannot be seen are missing, never invented; a one-frame video is a
+/// one-frame track.
+#[test]
+fn a_person_out_of_view_is_missing_and_one_frame_is_a_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let clip = data().join("cam02_first10.mp4");
+    // Frames 4..=6 blacked out.
+    let dark = d.join("dark.mp4");
+    let st = std::process::Command::new("ffmpeg")
+        .args(["-nostdin", "-loglevel", "error", "-i"])
+        .arg(&clip)
+        .args([
+            "-vf",
+            "drawbox=enable='between(n,4,6)':x=0:y=0:w=iw:h=ih:color=black:t=fill",
+        ])
+        .args(["-c:v", "libx264", "-crf", "12", "-pix_fmt", "yuv420p"])
+        .arg(&dark)
+        .status()
+        .expect("ffmpeg is installed");
+    assert!(st.success());
+    let out = d.join("dark.csv");
+    let r = run(&["pose", s(&dark), "-o", s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let t = visible(&out);
+    for f in 4..=6 {
+        assert!(!t.contains_key(&(f, "nose".to_string())), "frame {f} was invented");
+    }
+    for f in [0, 1, 2, 8, 9] {
+        assert!(t.contains_key(&(f, "nose".to_string())), "frame {f} lost");
+    }
+    // One frame.
+    let one = d.join("one.mp4");
+    let st = std::process::Command::new("ffmpeg")
+        .args(["-nostdin", "-loglevel", "error", "-i"])
+        .arg(&clip)
+        .args(["-frames:v", "1", "-c", "copy"])
+        .arg(&one)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out1 = d.join("one.csv");
+    let r = run(&["pose", s(&one), "-o", s(&out1)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(std::fs::read_to_string(&out1).unwrap().lines().count(), 1 + 17);
+}
