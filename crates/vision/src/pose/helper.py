@@ -41,6 +41,8 @@ MIN_DET_VISIBILITY = 0.6
 INSIDE_FRACTION = 0.5
 # A person smaller than this fraction of the frame's height is not looked for.
 MIN_HEIGHT_FRACTION = 0.08
+# Key frames searched on tiles: one in this many (the others on the whole frame only).
+TILED_EVERY = 4
 # A tile painted out over more than this fraction is not searched.
 MASKED_FRACTION = 0.5
 # Other people's boxes are painted out grown by this fraction (they move between key frames).
@@ -91,7 +93,10 @@ def discover(path, keys):
     for y in range(0, max(h - cs, 0) + 1, cs // 2):
         for x in range(0, max(w - cs, 0) + 1, cs // 2):
             tiles.append((x, y, cs, cs))
-    for k in keys:
+    for n, k in enumerate(keys):
+        # Tiles (about twenty detector runs) on every TILED_EVERY-th key frame, the whole frame
+        # on the others: the search for small people costs once, not per key frame.
+        searched = tiles if n % TILED_EVERY == 0 else tiles[:1]
         cap.set(cv2.CAP_PROP_POS_FRAMES, k)
         ok, frame = cap.read()
         if not ok:
@@ -101,7 +106,7 @@ def discover(path, keys):
         # painted grey: the detector reports one person per image, the most prominent.
         kept = []
         masked = rgb.copy()
-        for i, (x, y, tw, th) in enumerate(tiles):
+        for i, (x, y, tw, th) in enumerate(searched):
             if i > 0 and (masked[y : y + th, x : x + tw] == 128).all(axis=2).mean() > MASKED_FRACTION:
                 continue  # a tile mostly painted out holds nobody new
             src = rgb if i == 0 else masked

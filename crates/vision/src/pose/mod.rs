@@ -9,9 +9,10 @@
 //! bundled keypoints (made with the same graph) to the hundredth of a pixel.
 //!
 //! The steps:
-//! 1. **Who is there** ([`people`]): key frames are searched on the whole frame and on
-//!    half-overlapping tiles (people far in the background are too small for the detector on
-//!    the whole frame), each person found painted out before the next search. Detections are
+//! 1. **Who is there** ([`people`]): key frames are searched on the whole frame and, one in
+//!    four (the first among them), on half-overlapping tiles (people far in the background are
+//!    too small for the detector on the whole frame), each person found painted out before the
+//!    next search. Detections are
 //!    linked across key frames and ranked by how many key frames each person is present and
 //!    moving on ([`people::people`]); the first is the default.
 //! 2. **Following one person**: when the chosen person is the one the whole-frame tracker finds
@@ -81,7 +82,7 @@ pub const COCO17: [usize; 17] = [0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 
 /// Below this visibility a landmark is written as missing (as in the demo's bundled keypoints).
 pub const DEFAULT_MIN_VISIBILITY: f64 = 0.5;
 /// Key frames searched for people: one per this many frames, within [`MIN_KEYFRAMES`] and
-/// [`MAX_KEYFRAMES`] (each costs about twenty detector runs).
+/// [`MAX_KEYFRAMES`] (one costs a detector run, one with tiles about twenty).
 const FRAMES_PER_KEYFRAME: usize = 30;
 /// At least this many key frames (the first, the last and one between).
 const MIN_KEYFRAMES: usize = 3;
