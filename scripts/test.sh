@@ -13,6 +13,6 @@ PYENV_DIR="$(mktemp -d)/venv"
 python3 -m venv "$PYENV_DIR"
 "$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check maturin pytest numpy pandas "dask[distributed]"
 rm -rf target/wheels
-(cd python && CARGO_TARGET_DIR="$PWD/../target/python" "$PYENV_DIR/bin/maturin" build --release -q -o ../target/wheels)
+(cd python && CARGO_TARGET_DIR="$PWD/../target" "$PYENV_DIR/bin/maturin" build --release -q -o ../target/wheels)
 "$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check target/wheels/viewsync-*.whl
 (cd python && "$PYENV_DIR/bin/python" -m pytest -q tests)
