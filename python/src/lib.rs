@@ -262,17 +262,7 @@ fn sync(
     time: Option<&str>,
     threads: Option<usize>,
 ) -> PyResult<String> {
-    if names.len() != tracks.len() {
-        return Err(err(
-            "input",
-            format!("{} names for {} tracks", names.len(), tracks.len()),
-        ));
-    }
-    let ts: Vec<(String, Track)> = tracks
-        .iter()
-        .zip(&names)
-        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
-        .collect::<PyResult<_>>()?;
+    let ts = named_tracks(&tracks, &names)?;
     let al = aligner(method, time, None, false, threads)?;
     let r = run(py, |c| {
         viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
@@ -302,6 +292,21 @@ fn sync(
 /// mapping frames of A, mapping times of B)`.
 type PairTimingParts = (usize, usize, String, Option<(f64, f64)>, f64, Vec<i64>, Vec<f64>);
 
+/// Tracks with their names (one name per track).
+fn named_tracks(tracks: &[TrackParts<'_>], names: &[String]) -> PyResult<Vec<(String, Track)>> {
+    if names.len() != tracks.len() {
+        return Err(err(
+            "input",
+            format!("{} names for {} tracks", names.len(), tracks.len()),
+        ));
+    }
+    tracks
+        .iter()
+        .zip(names)
+        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
+        .collect()
+}
+
 /// The timeline of N tracks from the timings of their pairs aligned elsewhere (one task per
 /// pair on a cluster): JSON as [`sync`] writes it, without the pairs.
 #[pyfunction]
@@ -312,17 +317,7 @@ fn timeline(
     pairs: Vec<PairTimingParts>,
     reference: usize,
 ) -> PyResult<String> {
-    if names.len() != tracks.len() {
-        return Err(err(
-            "input",
-            format!("{} names for {} tracks", names.len(), tracks.len()),
-        ));
-    }
-    let ts: Vec<(String, Track)> = tracks
-        .iter()
-        .zip(&names)
-        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
-        .collect::<PyResult<_>>()?;
+    let ts = named_tracks(&tracks, &names)?;
     let mut timings = Vec::new();
     for (a, b, model, line, confidence, fa, fb) in pairs {
         let time_model = match model.as_str() {

@@ -546,28 +546,7 @@ mod tests {
     #[test]
     fn coco_names_are_mediapipe_names() {
         let names: Vec<&str> = COCO17.iter().map(|&i| MEDIAPIPE_LANDMARKS[i]).collect();
-        assert_eq!(
-            names,
-            [
-                "nose",
-                "left_eye",
-                "right_eye",
-                "left_ear",
-                "right_ear",
-                "left_shoulder",
-                "right_shoulder",
-                "left_elbow",
-                "right_elbow",
-                "left_wrist",
-                "right_wrist",
-                "left_hip",
-                "right_hip",
-                "left_knee",
-                "right_knee",
-                "left_ankle",
-                "right_ankle"
-            ]
-        );
+        assert_eq!(names, viewsync_io::pose::COCO_17);
     }
 
     #[test]
