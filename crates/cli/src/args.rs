@@ -36,6 +36,17 @@ pub fn is_video(path: &Path) -> bool {
         .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
 }
 
+/// [`refuse_overwrite`] for every output, and two outputs naming one file refused too.
+pub fn refuse_outputs(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
+    for (k, o) in outputs.iter().enumerate() {
+        refuse_overwrite(o, inputs)?;
+        if outputs[..k].iter().any(|p| p == o) {
+            bail!("{}: named for two outputs: give each its own file", o.display());
+        }
+    }
+    Ok(())
+}
+
 /// Refuses to write `output` when it is one of `inputs` (the same file, by any path) or exists
 /// and is not a regular file (a device, a FIFO, a folder, a symbolic link).
 pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {

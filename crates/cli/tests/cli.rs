@@ -1107,3 +1107,39 @@ fn real_cameras_are_timed_affinely_with_a_report_and_joint_offsets() {
         assert!(f[0].abs() < 1.0 && (f[1] - 1.0).abs() < 0.005, "{text}");
     }
 }
+
+/// An output is never an input, a special file, or another output: refused before any work,
+/// exit 2, the input intact and nothing written.
+#[test]
+fn outputs_never_replace_inputs_or_special_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let k = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/real/pose2sim_demo/keypoints");
+    let a = d.join("A.csv");
+    std::fs::copy(k.join("cam01.csv"), &a).unwrap();
+    let b = k.join("cam02.csv");
+    let before = std::fs::read(&a).unwrap();
+    let refused = |args: &[&str], what: &str| {
+        let out = run(args);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{what}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(e.lines().count(), 1, "{what}: one line: {e}");
+    };
+    refused(&["align", s(&a), s(&b), "-o", s(&a)], "-o = A");
+    let f = d.join("F.csv");
+    refused(
+        &["align", s(&a), s(&b), "-o", s(&f), "--mapping", s(&f)],
+        "-o = --mapping",
+    );
+    assert!(!f.exists());
+    refused(&["align", s(&a), s(&b), "-o", "/dev/null"], "-o /dev/null");
+    let link = d.join("link.csv");
+    std::os::unix::fs::symlink(&a, &link).unwrap();
+    refused(&["align", s(&a), s(&b), "-o", s(&link)], "-o a symbolic link");
+    assert_eq!(std::fs::read(&a).unwrap(), before, "the input is intact");
+}

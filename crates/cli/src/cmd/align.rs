@@ -47,6 +47,26 @@ pub struct AlignArgs {
 
 /// `viewsync align`.
 pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
+    // No output may replace an input, a special file, or another output.
+    let inputs: Vec<&std::path::Path> = [
+        Some(args.a.as_path()),
+        Some(args.b.as_path()),
+        args.anchors.as_deref(),
+        args.truth.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let outputs: Vec<&std::path::Path> = [
+        Some(args.output.as_path()),
+        args.mapping.as_deref(),
+        args.plot.as_deref(),
+        args.report.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    crate::args::refuse_outputs(&outputs, &inputs)?;
     let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
     let la = args.input.load(&args.a)?;
     let lb = args.input.load(&args.b)?;
