@@ -202,6 +202,7 @@ pub fn keyframes(n: usize) -> Vec<usize> {
 
 /// A running helper: its output lines, its standard error kept for the message on failure.
 struct Helper {
+    last_error: Option<String>,
     child: std::process::Child,
     stdin: Option<std::process::ChildStdin>,
     lines: std::io::Lines<BufReader<std::process::ChildStdout>>,
@@ -234,6 +235,7 @@ impl Helper {
             s
         });
         Ok(Self {
+            last_error: None,
             child,
             stdin,
             lines: BufReader::new(stdout).lines(),
@@ -241,14 +243,26 @@ impl Helper {
         })
     }
 
-    /// The next line, `None` at the end.
-    fn next(&mut self) -> Result<Option<String>, VisionError> {
-        match self.lines.next() {
-            None => Ok(None),
-            Some(Ok(l)) => Ok(Some(l)),
-            Some(Err(e)) => Err(VisionError::PoseRuntime(format!(
-                "reading the pose runtime's output: {e}"
-            ))),
+    /// The next result line, `None` at the end. The helper's `error` lines are kept for
+    /// [`Helper::finish`]; a cancelled `progress` stops the helper.
+    fn next(&mut self, progress: &dyn Progress) -> Result<Option<String>, VisionError> {
+        loop {
+            if progress.cancelled() {
+                self.kill();
+                return Err(VisionError::Cancelled);
+            }
+            match self.lines.next() {
+                None => return Ok(None),
+                Some(Ok(l)) => match l.strip_prefix("error ") {
+                    Some(msg) => self.last_error = Some(msg.to_string()),
+                    None => return Ok(Some(l)),
+                },
+                Some(Err(e)) => {
+                    return Err(VisionError::PoseRuntime(format!(
+                        "reading the pose runtime's output: {e}"
+                    )))
+                }
+            }
         }
     }
 
@@ -263,13 +277,14 @@ impl Helper {
         Ok(())
     }
 
-    fn kill(mut self) {
+    fn kill(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
 
     /// Waits for the end; a failure carries the helper's own message or its last log line.
-    fn finish(mut self, last_error: Option<String>) -> Result<(), VisionError> {
+    fn finish(mut self) -> Result<(), VisionError> {
+        let last_error = self.last_error.take();
         drop(self.stdin.take());
         let status = self
             .child
@@ -351,13 +366,8 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     let mut h = Helper::start(&python, &["discover", path, &key_list])?;
     let mut dets: Vec<Detection> = Vec::new();
     let total_work = (keys.len() * 10 + n_hint.div_ceil(params.every)) as u64;
-    let mut last_error = None;
     let mut seen_keys = 0usize;
-    while let Some(line) = h.next()? {
-        if progress.cancelled() {
-            h.kill();
-            return Err(VisionError::Cancelled);
-        }
+    while let Some(line) = h.next(progress)? {
         let v: Vec<&str> = line.split_whitespace().collect();
         match v.first().copied() {
             Some("det") if v.len() == 102 => {
@@ -374,12 +384,11 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                     landmarks: lms,
                 });
             }
-            Some("error") => last_error = Some(line[6..].to_string()),
             Some("done") => break,
             _ => {}
         }
     }
-    if let Some(e) = last_error {
+    if let Some(e) = h.last_error.take() {
         h.kill();
         return Err(VisionError::PoseRuntime(e));
     }
@@ -411,10 +420,9 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     // 2. Follow the person: the whole frame when the tracker would find them by itself (the
     // whole-frame detection on every key frame where there was one).
     let whole_frame = person.whole_frame
-        && dets
-            .iter()
-            .filter(|d| d.whole_frame)
-            .all(|d| person.detections.iter().any(|&i| dets[i] == *d));
+        && (0..dets.len())
+            .filter(|&i| dets[i].whole_frame)
+            .all(|i| person.detections.contains(&i));
     let boxes_file;
     let mut command = format!("track {}", params.every);
     if whole_frame {
@@ -439,12 +447,7 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     let discover_seconds = clock.elapsed().as_secs_f64();
     h.send(&command)?;
     let mut frames: Vec<(usize, Option<Vec<[f64; 3]>>)> = Vec::new();
-    let mut last_error = None;
-    while let Some(line) = h.next()? {
-        if progress.cancelled() {
-            h.kill();
-            return Err(VisionError::Cancelled);
-        }
+    while let Some(line) = h.next(progress)? {
         let v: Vec<&str> = line.split_whitespace().collect();
         match v.first().copied() {
             Some("f") if v.len() >= 3 => {
@@ -456,11 +459,10 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                     total_work.max((keys.len() * 10 + frames.len()) as u64),
                 );
             }
-            Some("error") => last_error = Some(line[6..].to_string()),
             _ => {}
         }
     }
-    h.finish(last_error)?;
+    h.finish()?;
     let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
     if frames.is_empty() {
         return Err(VisionError::Input("no frame could be decoded".into()));
