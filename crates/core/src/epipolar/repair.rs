@@ -58,14 +58,7 @@ pub fn repair_swaps(
         }
         let mut best = (base, identity.clone());
         for mask in 1u32..(1 << groups.len()) {
-            let mut perm = identity.clone();
-            for (g, pairs) in groups.iter().enumerate() {
-                if mask & (1 << g) != 0 {
-                    for &(l, r) in pairs {
-                        perm.swap(l, r);
-                    }
-                }
-            }
+            let perm = swapped(&identity, groups, mask);
             let c = cost(&perm);
             if c < best.0 {
                 best = (c, perm);
@@ -125,14 +118,7 @@ pub fn repair_swaps_continuity(
         let mut best = (base, identity.clone());
         if k > 0 && base > (min_jump_px * min_jump_px) * k as f64 {
             for mask in 1u32..(1 << groups.len()) {
-                let mut perm = identity.clone();
-                for (g, pairs) in groups.iter().enumerate() {
-                    if mask & (1 << g) != 0 {
-                        for &(l, r) in pairs {
-                            perm.swap(l, r);
-                        }
-                    }
-                }
+                let perm = swapped(&identity, groups, mask);
                 let (c, kk) = cost(&perm);
                 if kk == k && c < best.0 {
                     best = (c, perm);
@@ -156,4 +142,17 @@ pub fn repair_swaps_continuity(
         Sequence::new(np, coords, Some(s.weights().to_vec())).unwrap_or_else(|| s.clone()),
         changed,
     )
+}
+
+/// `identity` with the left/right pairs of the groups whose bit is set in `mask` swapped.
+fn swapped(identity: &[usize], groups: &[Vec<(usize, usize)>], mask: u32) -> Vec<usize> {
+    let mut perm = identity.to_vec();
+    for (g, pairs) in groups.iter().enumerate() {
+        if mask & (1 << g) != 0 {
+            for &(l, r) in pairs {
+                perm.swap(l, r);
+            }
+        }
+    }
+    perm
 }
