@@ -115,10 +115,11 @@ pub fn score_excerpt(est: &Mapping, truth: &Mapping) -> Score {
         .iter()
         .zip(&truth.frame_b)
         .map(|(fa, tb)| {
-            let k = match est.frame_a.iter().position(|x| x == fa) {
-                Some(k) => k,
-                None if est.frame_a.first().is_some_and(|f| fa < f) => 0,
-                None => est.frame_a.len().saturating_sub(1),
+            // A mapping's frames of A increase: a binary search keeps long excerpts linear-log.
+            let k = match est.frame_a.binary_search(fa) {
+                Ok(k) => k,
+                Err(_) if est.frame_a.first().is_some_and(|f| fa < f) => 0,
+                Err(_) => est.frame_a.len().saturating_sub(1),
             };
             let v = est.frame_b.get(k).copied().unwrap_or(f64::NAN);
             got.push(v);
@@ -128,15 +129,100 @@ pub fn score_excerpt(est: &Mapping, truth: &Mapping) -> Score {
     summarize(&e, &got, &truth.frame_b)
 }
 
-/// Kendall's τ-b (ties accounted for); 1 for identical orderings. O(n²): scores are computed on
-/// one alignment's frames, a few thousand at most.
+/// Kendall's τ-b (ties accounted for); 1 for identical orderings, 1 when every pair is tied.
+/// Pairs with a non-finite value are left out.
+///
+/// Knight's algorithm, O(n log n): sort by `(x, y)`, then count the swaps a stable merge sort
+/// by `y` makes (each swap is one discordant pair); ties in `x`, in `y` and in both come from
+/// runs of equal values. With `n₀ = n(n−1)/2`, `n₁`/`n₂` the pairs tied in x/y, `n₃` in both
+/// and `S` the swaps: `τ_b = (n₀ − n₁ − n₂ + n₃ − 2S) / √((n₀ − n₁)(n₀ − n₂))`.
+/// [`kendall_tau_b_naive`] is the O(n²) definition it is tested against.
 pub fn kendall_tau_b(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len().min(y.len());
+    let mut v: Vec<(f64, f64)> = finite_pairs(x, y);
+    let n = v.len() as u64;
+    let n0 = n * n.saturating_sub(1) / 2;
+    v.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.total_cmp(&q.1)));
+    let tied = |runs: &mut dyn Iterator<Item = bool>| -> u64 {
+        // `runs` yields "same as the previous" for each element after the first.
+        let (mut total, mut run) = (0u64, 1u64);
+        for same in runs {
+            if same {
+                run += 1;
+            } else {
+                total += run * (run - 1) / 2;
+                run = 1;
+            }
+        }
+        total + run * (run - 1) / 2
+    };
+    let n1 = tied(&mut v.windows(2).map(|w| w[0].0 == w[1].0));
+    let n3 = tied(&mut v.windows(2).map(|w| w[0] == w[1]));
+    let mut ys: Vec<f64> = v.iter().map(|p| p.1).collect();
+    let swaps = merge_count(&mut ys);
+    let n2 = tied(&mut ys.windows(2).map(|w| w[0] == w[1]));
+    let den = (((n0 - n1) as f64) * ((n0 - n2) as f64)).sqrt();
+    if den > 0.0 {
+        (n0 as f64 - n1 as f64 - n2 as f64 + n3 as f64 - 2.0 * swaps as f64) / den
+    } else {
+        1.0
+    }
+}
+
+/// The index-paired values where both are finite.
+fn finite_pairs(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    x.iter()
+        .zip(y)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect()
+}
+
+/// Sorts `y` (stable bottom-up merge sort) and returns the number of inversions, i.e. of
+/// pairs `i < j` with `y[i] > y[j]`.
+fn merge_count(y: &mut [f64]) -> u64 {
+    let n = y.len();
+    let mut buf = y.to_vec();
+    let mut swaps = 0u64;
+    let mut width = 1;
+    while width < n {
+        let mut lo = 0;
+        while lo < n {
+            let mid = (lo + width).min(n);
+            let hi = (lo + 2 * width).min(n);
+            let (mut i, mut j, mut k) = (lo, mid, lo);
+            while i < mid && j < hi {
+                if y[j] < y[i] {
+                    // y[j] jumps over every element left in the first run.
+                    swaps += (mid - i) as u64;
+                    buf[k] = y[j];
+                    j += 1;
+                } else {
+                    buf[k] = y[i];
+                    i += 1;
+                }
+                k += 1;
+            }
+            buf[k..k + mid - i].copy_from_slice(&y[i..mid]);
+            let k = k + mid - i;
+            buf[k..hi].copy_from_slice(&y[j..hi]);
+            lo = hi;
+        }
+        y.copy_from_slice(&buf);
+        width *= 2;
+    }
+    swaps
+}
+
+/// Kendall's τ-b by its definition, over every pair: O(n²), the reference of
+/// [`kendall_tau_b`].
+pub fn kendall_tau_b_naive(x: &[f64], y: &[f64]) -> f64 {
+    let v = finite_pairs(x, y);
+    let n = v.len();
     let (mut conc, mut disc, mut tx, mut ty) = (0i64, 0i64, 0i64, 0i64);
     for i in 0..n {
         for j in i + 1..n {
-            let dx = (x[j] - x[i]).partial_cmp(&0.0).unwrap_or(std::cmp::Ordering::Equal) as i64;
-            let dy = (y[j] - y[i]).partial_cmp(&0.0).unwrap_or(std::cmp::Ordering::Equal) as i64;
+            let dx = v[j].0.total_cmp(&v[i].0) as i64;
+            let dy = v[j].1.total_cmp(&v[i].1) as i64;
             match (dx, dy) {
                 (0, 0) => {}
                 (0, _) => tx += 1,
@@ -167,6 +253,32 @@ mod tests {
         assert_eq!(s.within_1, 75.0);
         assert_eq!(s.median_abs_error, 0.7);
         assert_eq!(s.max_error, 3.0);
+    }
+
+    #[test]
+    fn fast_tau_equals_the_definition() {
+        // Small integer values give many ties of every kind; a simple LCG keeps the test
+        // dependency-free and reproducible.
+        let mut state = 12345u64;
+        let mut next = |k: u64| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) % k
+        };
+        for case in 0..300 {
+            let n = (case % 40) as usize;
+            let k = 1 + case % 7;
+            let x: Vec<f64> = (0..n).map(|_| next(k) as f64).collect();
+            let mut y: Vec<f64> = (0..n).map(|_| next(k + 3) as f64 * 0.5).collect();
+            if case % 11 == 0 && n > 2 {
+                y[1] = f64::NAN;
+            }
+            let (fast, slow) = (kendall_tau_b(&x, &y), kendall_tau_b_naive(&x, &y));
+            assert!((fast - slow).abs() < 1e-12, "case {case}: {fast} vs {slow}");
+        }
+        // Long, nearly sorted (a real mapping): still exact.
+        let x: Vec<f64> = (0..3000).map(|i| i as f64).collect();
+        let y: Vec<f64> = x.iter().map(|&v| (v * 1.1 + (v * 0.37).sin() * 3.0).round()).collect();
+        assert!((kendall_tau_b(&x, &y) - kendall_tau_b_naive(&x, &y)).abs() < 1e-12);
     }
 
     #[test]
