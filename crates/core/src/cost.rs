@@ -175,6 +175,18 @@ pub struct SegmentEpipolar {
     wa: Vec<f64>,
     wb: Vec<f64>,
     tau2: f64,
+    /// With one point per frame, B's segment ends by axis, for [`LocalCost::row`]'s loop
+    /// the compiler vectorises (long one-point inputs spend most of their time there).
+    single: Option<Box<SegmentLanes>>,
+}
+
+/// B's segment ends split by axis (see [`SegmentEpipolar`]).
+#[derive(Debug, Clone)]
+struct SegmentLanes {
+    x0: Vec<f64>,
+    y0: Vec<f64>,
+    x1: Vec<f64>,
+    y1: Vec<f64>,
 }
 
 impl SegmentEpipolar {
@@ -207,6 +219,14 @@ impl SegmentEpipolar {
                 segments.push((b.interpolate(p, lo), b.interpolate(p, hi)));
             }
         }
+        let single = (np == 1).then(|| {
+            Box::new(SegmentLanes {
+                x0: segments.iter().map(|s| s.0[0]).collect(),
+                y0: segments.iter().map(|s| s.0[1]).collect(),
+                x1: segments.iter().map(|s| s.1[0]).collect(),
+                y1: segments.iter().map(|s| s.1[1]).collect(),
+            })
+        });
         Ok(Self {
             n: a.len(),
             m,
@@ -216,6 +236,7 @@ impl SegmentEpipolar {
             wa: a.weights().to_vec(),
             wb: b.weights().to_vec(),
             tau2: tau * tau,
+            single,
         })
     }
 }
@@ -249,6 +270,42 @@ impl LocalCost for SegmentEpipolar {
             s / wsum
         } else {
             0.0
+        }
+    }
+
+    /// With one point, [`Self::cost`]'s arithmetic branch-free over a row (bit for bit the same:
+    /// the property test `segment_epipolar_rows_equal_cells` compares them).
+    fn row(&self, i: usize, lo: usize, out: &mut [f64]) {
+        let Some(s) = &self.single else {
+            for (k, v) in out.iter_mut().enumerate() {
+                *v = self.cost(i, lo + k);
+            }
+            return;
+        };
+        let hi = lo + out.len();
+        let l = self.lines[i];
+        let wa = self.wa[i];
+        let tau2 = self.tau2;
+        let lanes = s.x0[lo..hi]
+            .iter()
+            .zip(&s.y0[lo..hi])
+            .zip(s.x1[lo..hi].iter().zip(&s.y1[lo..hi]))
+            .zip(&self.wb[lo..hi]);
+        for (v, (((&x0, &y0), (&x1, &y1)), &wb)) in out.iter_mut().zip(lanes) {
+            let d0 = l[0] * x0 + l[1] * y0 + l[2];
+            let d1 = l[0] * x1 + l[1] * y1 + l[2];
+            let d = if (d0 <= 0.0) != (d1 <= 0.0) {
+                0.0
+            } else {
+                d0.abs().min(d1.abs())
+            };
+            let w = wa * wb;
+            let c = (w * (d * d).min(tau2)) / w;
+            *v = if d0.is_finite() && d1.is_finite() && w > 0.0 {
+                c
+            } else {
+                0.0
+            };
         }
     }
 }

@@ -650,3 +650,42 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    /// The one-point sub-frame epipolar cost's vectorised rows equal its cells bit for bit,
+    /// with missing samples, zero and fractional weights.
+    #[test]
+    fn segment_epipolar_rows_equal_cells(
+        xa in proptest::collection::vec(-500.0f64..500.0, 2..12),
+        xb in proptest::collection::vec(-500.0f64..500.0, 2..15),
+        missing in 0usize..3,
+        f in proptest::collection::vec(-1.0f64..1.0, 9),
+        tau in 0.1f64..20.0,
+        weight in 0.0f64..1.5,
+    ) {
+        use viewsync_core::cost::SegmentEpipolar;
+        let coords = |x: &[f64]| -> Vec<[f64; 2]> { x.iter().enumerate().map(|(k, &v)| [v, 0.7 * v - 3.0 * k as f64]).collect() };
+        let (mut ca, mut cb) = (coords(&xa), coords(&xb));
+        let (na, nb) = (ca.len(), cb.len());
+        for k in 0..missing {
+            ca[k % na] = [f64::NAN; 2];
+            cb[(3 * k + 1) % nb] = [f64::NAN, 1.0];
+        }
+        let wb: Vec<f64> = (0..cb.len()).map(|k| if k % 3 == 0 { weight } else { 1.0 }).collect();
+        let a = Sequence::new(1, ca, None).unwrap();
+        let b = Sequence::new(1, cb, Some(wb)).unwrap();
+        let fm = Matrix3::from_row_slice(&f);
+        let cost = SegmentEpipolar::new(&a, &b, &fm, tau).unwrap();
+        let (n, m) = cost.shape();
+        for i in 0..n {
+            for lo in 0..m {
+                let mut row = vec![f64::NAN; m - lo];
+                cost.row(i, lo, &mut row);
+                for (k, &v) in row.iter().enumerate() {
+                    let c = cost.cost(i, lo + k);
+                    prop_assert!(v.to_bits() == c.to_bits(), "({}, {}): row {} vs cell {}", i, lo + k, v, c);
+                }
+            }
+        }
+    }
+}

@@ -261,7 +261,9 @@ mod tests {
         // dependency-free and reproducible.
         let mut state = 12345u64;
         let mut next = |k: u64| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 33) % k
         };
         for case in 0..300 {

@@ -192,6 +192,9 @@ pub struct Geometry {
     pub repaired: usize,
     /// Why the result may be untrustworthy (overlap short, timing ambiguous, …).
     pub warnings: Vec<String>,
+    /// Levels of halved tracks the first path came from on a long input (0: the whole grid
+    /// was aligned; see [`viewsync_core::epipolar::coarse_to_fine_path`]).
+    pub coarse_levels: usize,
 }
 
 impl AlignOutput {
@@ -241,6 +244,10 @@ impl AlignOutput {
                 g.confidence,
                 f.join(",")
             ));
+            if g.coarse_levels > 0 {
+                // Long inputs: said, since the path then comes from a pyramid.
+                s.push_str(&format!(" coarse_to_fine_levels={}", g.coarse_levels));
+            }
         }
         s
     }
@@ -811,6 +818,7 @@ fn warp_output(
         time,
         repaired,
         warnings,
+        coarse_levels: r.coarse_levels,
     };
     (r.alignment, g, r.times)
 }
@@ -883,6 +891,8 @@ fn affine_output(
         }),
         repaired,
         warnings,
+        // The affine fit searches strided frames; no pyramid.
+        coarse_levels: 0,
     };
     Ok((Alignment { path, costs, total }, g, times))
 }
@@ -1129,6 +1139,8 @@ pub struct AlignReport {
     pub frames_repaired: usize,
     /// Why the result may be untrustworthy.
     pub warnings: Vec<String>,
+    /// Levels of halved tracks the first path came from (0: the whole grid was aligned).
+    pub coarse_to_fine_levels: usize,
 }
 
 impl AlignOutput {
@@ -1160,6 +1172,7 @@ impl AlignOutput {
             noise_px: g.map(|g| g.scale_px),
             frames_repaired: g.map_or(0, |g| g.repaired),
             warnings: self.warnings(),
+            coarse_to_fine_levels: g.map_or(0, |g| g.coarse_levels),
         }
     }
 }

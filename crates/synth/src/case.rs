@@ -45,6 +45,14 @@ pub enum Source {
         /// Number of frames of A.
         frames: usize,
     },
+    /// A recording that goes on: one point moving at the paper's curve's speed per frame along
+    /// a non-repeating sum of sinusoids ([`long_curve_point`]), `frames` samples. Unlike
+    /// [`Source::Curve`], a longer clip is more motion, not the same motion sampled finer: what
+    /// an hour of video of a moving person looks like to the aligner.
+    LongCurve {
+        /// Number of frames of A.
+        frames: usize,
+    },
     /// A motion-capture clip, restricted to `points` (all when empty).
     Motion {
         /// The clip.
@@ -206,6 +214,17 @@ pub fn curve_point(s: f64) -> [f64; 3] {
     ]
 }
 
+/// The point of [`Source::LongCurve`] at frame `t` (metres): two sinusoids per axis with
+/// incommensurate periods of 73–300 frames, so that it never repeats, in a box like the
+/// paper's curve's, at about its mean speed (3.5 cm per frame).
+pub fn long_curve_point(t: f64) -> [f64; 3] {
+    [
+        0.8 * (0.021 * t + 0.3).sin() + 0.3 * (0.0517 * t).sin(),
+        0.6 * (0.0331 * t + 1.1).sin() + 0.25 * (0.0713 * t + 0.4).sin(),
+        1.0 + 0.4 * (0.0859 * t + 0.5).sin() + 0.15 * (0.0291 * t + 2.0).sin(),
+    ]
+}
+
 /// Catmull–Rom interpolation of a sampled 3-D trajectory at fractional frame `t`.
 fn interp(samples: &[[f64; 3]], t: f64) -> [f64; 3] {
     let n = samples.len();
@@ -338,6 +357,17 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             (
                 vec!["point".into()],
                 vec![(0..f).map(|k| curve_point(k as f64 / (f - 1) as f64)).collect()],
+            )
+        }
+        Source::LongCurve { frames } => {
+            if *frames < 10 {
+                return Err(AppError::Source(format!(
+                    "the curve needs at least 10 frames, got {frames}"
+                )));
+            }
+            (
+                vec!["point".into()],
+                vec![(0..*frames).map(|k| long_curve_point(k as f64)).collect()],
             )
         }
         Source::Motion { motion, points } => {

@@ -21,6 +21,7 @@
 
 pub mod case;
 pub mod error;
+pub mod long;
 pub mod scene;
 
 pub use case::*;

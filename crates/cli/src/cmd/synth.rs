@@ -22,7 +22,7 @@ pub struct SynthArgs {
     /// Points of the motion to keep, comma-separated (default: all).
     #[arg(long, value_delimiter = ',')]
     points: Vec<String>,
-    /// Frames of A for the curve.
+    /// Frames of A for the curve, or for a --long recording.
     #[arg(long, default_value_t = CURVE_FRAMES)]
     frames: usize,
     /// Random seed.
@@ -60,6 +60,11 @@ pub struct SynthArgs {
     /// With --video: PNG frame folders A_frames/ and B_frames/ instead of MP4 (no ffmpeg).
     #[arg(long, requires = "video")]
     video_frames: bool,
+    /// A long recording of --frames frames: more frames are more motion. Without --motion, a
+    /// curve that goes on at the paper's speed per frame (instead of the paper's curve sampled
+    /// more finely); with --motion (a clip, or a folder of clips), the clips played in turn.
+    #[arg(long)]
+    long: bool,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -67,6 +72,31 @@ pub struct SynthArgs {
 
 pub fn run(args: SynthArgs) -> Result<ExitCode> {
     let source = match &args.motion {
+        Some(p) if args.long => {
+            // Clips played in turn: a folder's (in name order) or one clip repeated.
+            let files: Vec<PathBuf> = if p.is_dir() {
+                let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                    .with_context(|| format!("{}: cannot list the folder", p.display()))?
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|f| f.extension().is_some_and(|x| x == "csv"))
+                    .collect();
+                v.sort();
+                v
+            } else {
+                vec![p.clone()]
+            };
+            let clips = files
+                .iter()
+                .map(|f| viewsync_io::motion::load_motion(f))
+                .collect::<Result<Vec<_>, _>>()?;
+            let motion = viewsync_synth::long::chain(&clips, args.frames).ok_or_else(|| {
+                anyhow::anyhow!("{}: no motion clips with the same points to play in turn", p.display())
+            })?;
+            Source::Motion {
+                motion,
+                points: args.points.clone(),
+            }
+        }
         Some(p) => {
             let motion = viewsync_io::motion::load_motion(p)?;
             let mut points = args.points.clone();
@@ -75,6 +105,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
             }
             Source::Motion { motion, points }
         }
+        None if args.long => Source::LongCurve { frames: args.frames },
         None => Source::Curve { frames: args.frames },
     };
     let noise_units = parse_units(&args.noise_units)?;

@@ -76,6 +76,8 @@ mod search;
 pub use search::*;
 mod refine;
 pub use refine::*;
+mod long;
+pub use long::*;
 mod warp_refine;
 pub use warp_refine::*;
 mod subframe;

@@ -70,6 +70,9 @@ pub struct Refined {
     pub objective: f64,
     /// The sub-frame mapping: for each frame of A, its time in B.
     pub times: Vec<f64>,
+    /// Levels of halved sequences above the full grid that the first path came from (0: the
+    /// full grid was aligned; more on long inputs, see [`coarse_to_fine_path`]).
+    pub coarse_levels: usize,
 }
 
 /// Per frame of A, the mean frame of B over the path's cells (fractional where A waits); `NaN`
@@ -131,12 +134,18 @@ pub fn refine(
     objective_tau: f64,
 ) -> Result<Refined, CoreError> {
     let (n, m) = (a.len(), b.len());
-    let window = match &opts.window {
-        Some(w) => w.clone(),
-        None => Window::full(n, m)?,
+    // Long inputs: the first path from the pyramid, every pass inside a window around it.
+    let long = opts.window.is_none() && n.saturating_mul(m) > LONG_CELLS;
+    let (mut window, coarse_levels) = match &opts.window {
+        Some(w) => (w.clone(), 0),
+        None if long => {
+            let (p, levels) = coarse_to_fine_path(a, b, &init, opts.penalty, opts.ends, opts.par)?;
+            (Window::around_path(&p, (n, m), n, m, LONG_BAND)?, levels)
+        }
+        None => (Window::full(n, m)?, 0),
     };
     let mut f = init;
-    let dtw_opts = |penalty: f64| DtwOptions {
+    let dtw_opts = |window: &Window, penalty: f64| DtwOptions {
         window: window.clone(),
         weights: StepWeights {
             penalty,
@@ -149,7 +158,7 @@ pub fn refine(
     // A first pass without the prior measures `cell`.
     let first = dtw(
         &SegmentEpipolar::new(a, b, &f, TAU_SCALES * INITIAL_SCALE_PX)?,
-        &dtw_opts(0.0),
+        &dtw_opts(&window, 0.0),
         opts.par,
     )?;
     let mut cell = (1.4826 * median(first.costs.iter().map(|c| c.sqrt()).collect())).max(MIN_SCALE_PX);
@@ -158,17 +167,32 @@ pub fn refine(
         .unwrap_or_else(|| (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt());
     let mut scale = noise.max(MIN_NOISE_PX);
     if opts.search && !anchors.is_empty() {
+        // Long inputs: the search on chunks of the rows (its hundreds of alignments).
+        let (sa, sb, sw) = if long {
+            search_excerpt(a, b, &window)?
+        } else {
+            (a.clone(), b.clone(), window.clone())
+        };
         f = search_geometry(
-            a,
-            b,
+            &sa,
+            &sb,
             anchors,
             f,
-            &dtw_opts(opts.penalty * cell * cell),
+            &dtw_opts(&sw, opts.penalty * cell * cell),
             TAU_SCALES * cell,
             SEARCH_SIGMA_SCALES * noise.max(ANCHOR_NOISE_FLOOR_PX),
             opts.model,
             opts.par,
         )?;
+    }
+    if long {
+        // The searched F moves the path by a few frames: the window follows it.
+        let moved = dtw(
+            &SegmentEpipolar::new(a, b, &f, TAU_SCALES * cell)?,
+            &dtw_opts(&window, opts.penalty * cell * cell),
+            opts.par,
+        )?;
+        window = Window::around_path(&moved.path, (n, m), n, m, LONG_BAND)?;
     }
     // Alternation needs several points per frame: with one, each path fits the current F and the
     // refit only confirms it (while the half-frame timing errors of the path bias it).
@@ -184,7 +208,7 @@ pub fn refine(
     for it in 0..opts.max_iterations.max(1) {
         iterations += 1;
         let cost = SegmentEpipolar::new(a, b, &f, TAU_SCALES * cell)?;
-        let al = dtw(&cost, &dtw_opts(opts.penalty * cell * cell), opts.par)?;
+        let al = dtw(&cost, &dtw_opts(&window, opts.penalty * cell * cell), opts.par)?;
         if !alternate {
             last = Some(al);
             break;
@@ -231,8 +255,17 @@ pub fn refine(
         let sigma = if alternate { scale.max(cell) } else { noise };
         // With one point the warp's energy is what measures F against the trajectory (the
         // alternation stalls there); with several the alternation has done it.
-        let search = (!alternate).then(|| opts.anchor_noise_px.unwrap_or(noise));
-        match warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model, search) {
+        // Not on long inputs: its hundreds of warps over every frame (the chunks of
+        // [`search_excerpt`] have already moved F there).
+        let search = (!alternate && !long).then(|| opts.anchor_noise_px.unwrap_or(noise));
+        // Long inputs: the coarser grid (the warp's time is linear in its subdivisions).
+        let long_prior = WarpPrior {
+            subdivisions: prior.subdivisions.min(LONG_WARP_SUBDIVISIONS),
+            ..*prior
+        };
+        let prior = if long { &long_prior } else { prior };
+        let band = if long { LONG_WARP_BAND_FRAMES } else { WARP_BAND_FRAMES };
+        match warp_refine(a, b, anchors, f, &al.path, sigma, prior, opts.model, search, band) {
             Ok(w) => {
                 f = w.f;
                 al = Alignment {
@@ -276,5 +309,6 @@ pub fn refine(
         iterations,
         objective,
         times,
+        coarse_levels,
     })
 }
