@@ -258,6 +258,74 @@ pub fn run(
     Ok(rows)
 }
 
+/// The default method's rows: the seed (its B is 1.11× as long as A, as an hour of video
+/// against 66 minutes), the noise (px) and the anchors of the one-point cases.
+pub const DEFAULT_BENCH_SEED: u64 = 12;
+/// See [`DEFAULT_BENCH_SEED`].
+pub const DEFAULT_BENCH_NOISE_PX: f64 = 0.5;
+/// The 18-joint rows' noise (px); no anchors.
+pub const JOINTS_BENCH_NOISE_PX: f64 = 1.0;
+
+/// `viewsync align` with its defaults, end to end from the tracks (all cores), on generated
+/// long recordings: one point with 8 anchors at each of `point_sizes` frames (a curve that goes
+/// on, [`Source::LongCurve`]), and 18 joints without anchors at each of `joint_sizes` frames
+/// (the clips of `motions` played in turn, [`viewsync_synth::long::chain`]). Accuracy is the
+/// mapping's % of frames within one frame of the truth.
+pub fn run_default(
+    point_sizes: &[usize],
+    joint_sizes: &[usize],
+    motions: &[viewsync_types::Motion],
+    progress: &dyn Fn(&BenchRow),
+) -> Result<Vec<BenchRow>, AppError> {
+    use viewsync_pipeline::{AlignOptions, Aligner};
+    let aligner = Aligner::new(AlignOptions::default()).with_par(viewsync_core::par::Par::rayon(0));
+    let mut rows = Vec::new();
+    let mut one = |kernel: &str, c: viewsync_synth::SynthCase, anchors: bool| -> Result<(), AppError> {
+        let t0 = Instant::now();
+        let out = aligner.align(&c.a, &c.b, anchors.then_some(&c.anchors))?;
+        let secs = t0.elapsed().as_secs_f64();
+        let score = crate::score::score_mapping(&out.mapping, &c.truth)?;
+        let levels = out.geometry.as_ref().map_or(0, |g| g.coarse_levels);
+        let r = BenchRow {
+            kernel: kernel.to_string(),
+            frames_a: c.a.frames.len(),
+            frames_b: c.b.frames.len(),
+            cells: (c.a.frames.len() * c.b.frames.len()) as u64,
+            seconds: secs,
+            cells_per_second: (c.a.frames.len() * c.b.frames.len()) as f64 / secs.max(1e-9),
+            peak_rss_mib: peak_rss_mib(),
+            within_1: score.within_1,
+            note: if levels > 0 {
+                format!(
+                    "coarse to fine, {levels} levels; time model {}",
+                    out.time_model().name()
+                )
+            } else {
+                format!("whole grid; time model {}", out.time_model().name())
+            },
+        };
+        progress(&r);
+        rows.push(r);
+        Ok(())
+    };
+    for &n in joint_sizes {
+        let motion = viewsync_synth::long::chain(motions, n)
+            .ok_or_else(|| AppError::Input("the motion clips do not share their points".into()))?;
+        let src = Source::Motion {
+            motion,
+            points: Vec::new(),
+        };
+        let c = synthesize(&SynthOptions::new(src, DEFAULT_BENCH_SEED, JOINTS_BENCH_NOISE_PX))?;
+        one("align default, 18 joints, no anchors, 1 px", c, false)?;
+    }
+    for &n in point_sizes {
+        let src = Source::LongCurve { frames: n };
+        let c = synthesize(&SynthOptions::new(src, DEFAULT_BENCH_SEED, DEFAULT_BENCH_NOISE_PX))?;
+        one("align default, 1 point, 8 anchors, 0.5 px", c, true)?;
+    }
+    Ok(rows)
+}
+
 /// The table as Markdown.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from("| kernel | frames A × B | cells | wall (s) | cells/s | peak RSS (MiB) | ≤1 frame % | note |\n|---|---|---|---|---|---|---|---|\n");

@@ -14,6 +14,15 @@ pub struct BenchArgs {
     /// Frames of A for the pyramid run (0 = skip).
     #[arg(long, default_value_t = 100_000)]
     pub pyramid: usize,
+    /// Frames of A for `align`'s default method on one point with anchors (empty = skip).
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000")]
+    pub default_sizes: Vec<usize>,
+    /// Frames of A for `align`'s default method on 18 joints without anchors (empty = skip).
+    #[arg(long, value_delimiter = ',', default_value = "1000,3000")]
+    pub joints_sizes: Vec<usize>,
+    /// Folder with the motion clips the 18-joint rows play in turn (as shared/data/motions).
+    #[arg(long, default_value = "data/motions")]
+    pub motions: PathBuf,
     /// Also write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -28,6 +37,26 @@ pub fn run(b: BenchArgs) -> Result<ExitCode> {
         )
     })?;
     println!("{}", viewsync_lab::bench::table(&rows));
+    let motions = if b.joints_sizes.iter().any(|&n| n > 0) {
+        viewsync_lab::eval::load_clips(&b.motions)?
+            .into_iter()
+            .map(|(_, m)| m)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let sizes = |v: &[usize]| v.iter().copied().filter(|&n| n > 0).collect::<Vec<_>>();
+    let default_rows =
+        viewsync_lab::bench::run_default(&sizes(&b.default_sizes), &sizes(&b.joints_sizes), &motions, &|r| {
+            eprintln!(
+                "viewsync: bench: {} {}x{}: {:.3} s",
+                r.kernel, r.frames_a, r.frames_b, r.seconds
+            )
+        })?;
+    if !default_rows.is_empty() {
+        println!("\n{}", viewsync_lab::bench::table(&default_rows));
+    }
+    let rows: Vec<_> = rows.into_iter().chain(default_rows).collect();
     bench_video(viewsync_core::par::available_cores())?;
     bench_pose()?;
     if let Some(j) = &b.json {

@@ -20,9 +20,10 @@
 #[allow(unused_imports)]
 use super::*;
 
-/// Grids above this many cells are aligned coarse to fine (about 1,400 × 1,400 frames):
-/// below it the full grid is a few seconds and the eval suites stay on it.
-pub const LONG_CELLS: usize = 2_000_000;
+/// Grids above this many cells are aligned coarse to fine (500 × 500 frames): the eval
+/// suites' cases (up to about 230 × 340) stay on the whole grid; at 1,000 frames the whole
+/// grid's geometry search already takes 10–20 s and the window loses nothing (docs/eval.md).
+pub const LONG_CELLS: usize = 250_000;
 /// The top of the pyramid has at most this many cells: one full-grid DTW there is well under a
 /// second.
 pub const LONG_TOP_CELLS: usize = 500_000;

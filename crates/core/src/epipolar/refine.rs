@@ -247,7 +247,10 @@ pub fn refine(
     let warp = opts
         .warp
         .as_ref()
-        .filter(|_| opts.ends == Ends::Fixed && noise >= WARP_MIN_NOISE_PX);
+        // Against the tracker noise as measured (the anchors' σ), not the tempered σ a
+        // smoothed single point is aligned with: the threshold is the measured one, and 0.6 ×
+        // 0.5 px sat on it, so σ = 0.5 px tracks warped or not by the luck of the measurement.
+        .filter(|_| opts.ends == Ends::Fixed && opts.anchor_noise_px.unwrap_or(noise) >= WARP_MIN_NOISE_PX);
     if let Some(prior) = warp {
         // The warp's noise scale: with one point the tracks as given, so the measured noise;
         // with several the caller smoothed them, and the alternation's residual scales measure
