@@ -75,7 +75,7 @@ fn run() -> Result<ExitCode> {
         Command::Score(s) => cmd::score::run(s),
         Command::Eval(e) => cmd::eval::run(e, t),
         Command::Demo(d) => cmd::demo::run(&d.output, d.seed, args::par(t)),
-        Command::Bench(b) => cmd::bench::run(b),
+        Command::Bench(b) => cmd::bench::run(b, t),
         Command::Sync(a) => cmd::sync::run(a, t),
         Command::Recognize(a) => cmd::recognize::run(a, t),
         Command::Coach(a) => cmd::coach::run(a, t),

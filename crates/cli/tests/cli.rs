@@ -996,6 +996,10 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "60",
         "--pyramid",
         "2000",
+        "--default-sizes",
+        "1000",
+        "--joints-sizes",
+        "0",
         "--json",
         s(&json),
     ]);
@@ -1021,6 +1025,17 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         .find(|r| r["kernel"] == "rank eq. 5, secular kernel")
         .unwrap();
     assert!(secular["note"].as_str().unwrap().contains("same path"), "{secular}");
+    // The default method's row: a long one-point recording, coarse to fine, still accurate.
+    let default = rows
+        .iter()
+        .find(|r| r["kernel"] == "align default, 1 point, 8 anchors, 0.5 px")
+        .unwrap();
+    assert_eq!(default["frames_a"], 1000, "{default}");
+    assert!(
+        default["note"].as_str().unwrap().contains("coarse to fine"),
+        "{default}"
+    );
+    assert!(default["within_1"].as_f64().unwrap() >= 85.0, "{default}");
 }
 
 /// The bundled real footage's tracks (copied from the shared data, with their licence).

@@ -266,7 +266,7 @@ pub const DEFAULT_BENCH_NOISE_PX: f64 = 0.5;
 /// The 18-joint rows' noise (px); no anchors.
 pub const JOINTS_BENCH_NOISE_PX: f64 = 1.0;
 
-/// `viewsync align` with its defaults, end to end from the tracks (all cores), on generated
+/// `viewsync align` with its defaults, end to end from the tracks (on `par`), on generated
 /// long recordings: one point with 8 anchors at each of `point_sizes` frames (a curve that goes
 /// on, [`Source::LongCurve`]), and 18 joints without anchors at each of `joint_sizes` frames
 /// (the clips of `motions` played in turn, [`viewsync_synth::long::chain`]). Accuracy is the
@@ -275,10 +275,11 @@ pub fn run_default(
     point_sizes: &[usize],
     joint_sizes: &[usize],
     motions: &[viewsync_types::Motion],
+    par: viewsync_core::par::Par,
     progress: &dyn Fn(&BenchRow),
 ) -> Result<Vec<BenchRow>, AppError> {
     use viewsync_pipeline::{AlignOptions, Aligner};
-    let aligner = Aligner::new(AlignOptions::default()).with_par(viewsync_core::par::Par::rayon(0));
+    let aligner = Aligner::new(AlignOptions::default()).with_par(par);
     let mut rows = Vec::new();
     let mut one = |kernel: &str, c: viewsync_synth::SynthCase, anchors: bool| -> Result<(), AppError> {
         let t0 = Instant::now();

@@ -266,3 +266,24 @@ fn coaching_needs_the_default_method() {
     let e = coach(&c.a, &c.b, None, &Aligner::new(AlignOptions::default()), 0.0).unwrap_err();
     assert!(matches!(e, Error::Options { option: "fps", .. }));
 }
+
+#[test]
+fn long_inputs_go_coarse_to_fine_with_a_spanning_monotone_path() {
+    // 1,000 × 1,110 frames: above the whole-grid limit, so the pyramid, the windows and the
+    // chunk-free search (fewer rows than the chunks') run; the result must stay accurate.
+    let c = synthesize(&SynthOptions::new(Source::LongCurve { frames: 1000 }, 12, 0.5)).unwrap();
+    let out = align(&c.a, &c.b, Some(&c.anchors), &AlignOptions::default()).unwrap();
+    let g = out.geometry.as_ref().unwrap();
+    assert!(g.coarse_levels >= 1, "levels {}", g.coarse_levels);
+    assert!(out.summary().contains("coarse_to_fine_levels="), "{}", out.summary());
+    assert_eq!(out.report().coarse_to_fine_levels, g.coarse_levels);
+    let p = &out.alignment.path;
+    assert_eq!(p[0], (0, 0));
+    assert_eq!(*p.last().unwrap(), (c.a.frames.len() - 1, c.b.frames.len() - 1));
+    for w in p.windows(2) {
+        let (di, dj) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+        assert!(di <= 1 && dj <= 1 && di + dj >= 1, "step {:?} → {:?}", w[0], w[1]);
+    }
+    let acc = within_1(&out, &c);
+    assert!(acc >= 85.0, "{acc} % within 1 frame");
+}

@@ -29,7 +29,7 @@ pub struct BenchArgs {
 }
 
 /// `viewsync bench`.
-pub fn run(b: BenchArgs) -> Result<ExitCode> {
+pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
     let rows = viewsync_lab::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
         eprintln!(
             "viewsync: bench: {} {}x{}: {:.3} s",
@@ -46,13 +46,18 @@ pub fn run(b: BenchArgs) -> Result<ExitCode> {
         Vec::new()
     };
     let sizes = |v: &[usize]| v.iter().copied().filter(|&n| n > 0).collect::<Vec<_>>();
-    let default_rows =
-        viewsync_lab::bench::run_default(&sizes(&b.default_sizes), &sizes(&b.joints_sizes), &motions, &|r| {
+    let default_rows = viewsync_lab::bench::run_default(
+        &sizes(&b.default_sizes),
+        &sizes(&b.joints_sizes),
+        &motions,
+        crate::args::par(threads),
+        &|r| {
             eprintln!(
                 "viewsync: bench: {} {}x{}: {:.3} s",
                 r.kernel, r.frames_a, r.frames_b, r.seconds
             )
-        })?;
+        },
+    )?;
     if !default_rows.is_empty() {
         println!("\n{}", viewsync_lab::bench::table(&default_rows));
     }

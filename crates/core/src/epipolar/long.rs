@@ -250,4 +250,26 @@ mod tests {
         assert_eq!(h.frame(1)[0], [6.0, 6.0]);
         assert_eq!(h.frame(2)[0], [8.0, 1.0]);
     }
+
+    #[test]
+    fn search_chunks_keep_the_window_and_join_at_corners() {
+        let (n, m) = (5000, 5600);
+        let a = Sequence::single_point(&(0..n).map(|i| [i as f64, 0.0]).collect::<Vec<_>>());
+        let b = Sequence::single_point(&(0..m).map(|j| [j as f64, 1.0]).collect::<Vec<_>>());
+        let w = Window::sakoe_chiba(n, m, 10.0).unwrap();
+        let (a2, b2, w2) = search_excerpt(&a, &b, &w).unwrap();
+        assert_eq!(a2.len(), LONG_SEARCH_ROWS);
+        assert_eq!((w2.n(), w2.m()), (a2.len(), b2.len()));
+        // Each chunk's rows are A's rows, and each row's columns are the window's, shifted.
+        let len = LONG_SEARCH_ROWS / LONG_SEARCH_CHUNKS;
+        let i0 = n - len; // the last chunk ends at A's last row
+        let (lo, hi) = w.range(i0 + 5);
+        let (lo2, hi2) = w2.range(7 * len + 5);
+        assert_eq!(a2.frame(7 * len + 5)[0], a.frame(i0 + 5)[0]);
+        assert_eq!(hi2 - lo2, hi - lo);
+        assert_eq!(b2.frame(lo2)[0], b.frame(lo)[0]);
+        // Short inputs are returned as they are.
+        let (s, _, sw) = search_excerpt(&a2, &b2, &w2).unwrap();
+        assert_eq!((s.len(), sw), (a2.len(), w2));
+    }
 }
