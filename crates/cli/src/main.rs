@@ -6,6 +6,28 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// `println!` that returns an error instead of panicking when standard output cannot be
+/// written (a full disk, `/dev/full`, a closed pipe): the one standard-output policy of every
+/// command. A closed pipe (`viewsync … | head -1`) then ends the command quietly ([`main`]).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($t)*).map_err(crate::StdoutError)?;
+    }};
+}
+
+/// A failed write to standard output.
+#[derive(Debug)]
+pub(crate) struct StdoutError(pub std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to standard output: {}", self.0)
+    }
+}
+
+impl std::error::Error for StdoutError {}
+
 mod args;
 mod cmd;
 mod errors;
@@ -59,6 +81,13 @@ enum Command {
 fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
+        // The reader went away (`| head`): nothing left to tell it, and no error of ours.
+        Err(e)
+            if e.downcast_ref::<StdoutError>()
+                .is_some_and(|s| s.0.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("viewsync: error: {}", errors::render(&e));
             ExitCode::from(2)

@@ -3,7 +3,7 @@
 //! Golden files live in `tests/golden/`; regenerate them with
 //! `VIEWSYNC_BLESS=1 cargo test -p viewsync --test cli` and review the diff.
 mod common;
-use common::{run, run_ok, s};
+use common::{bin, run, run_ok, s};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -1157,4 +1157,32 @@ fn outputs_never_replace_inputs_or_special_files() {
     std::os::unix::fs::symlink(&a, &link).unwrap();
     refused(&["align", s(&a), s(&b), "-o", s(&link)], "-o a symbolic link");
     assert_eq!(std::fs::read(&a).unwrap(), before, "the input is intact");
+}
+
+#[test]
+fn standard_output_failures_are_errors_not_panics() {
+    // Issue 19, item 2: a full device is a one-line error (exit 2), a reader that went away
+    // (`| head -1`) ends the command quietly (exit 0); neither panics (exit 101).
+    let dir = tmp();
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = bin()
+        .args(["synth", "--frames", "20", "-o", s(&dir.path().join("a"))])
+        .stdout(full)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot write to standard output"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let mut child = bin()
+        .args(["synth", "--frames", "20", "-o", s(&dir.path().join("b"))])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
 }

@@ -90,9 +90,9 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     if let Some(r) = &args.report {
         viewsync_io::atomic::write_bytes(r, serde_json::to_string_pretty(&out.report())?.as_bytes())?;
     }
-    println!("{}", out.summary());
+    outln!("{}", out.summary());
     for w in out.warnings() {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -36,7 +36,7 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
             r.kernel, r.frames_a, r.frames_b, r.seconds
         )
     })?;
-    println!("{}", viewsync_lab::bench::table(&rows));
+    outln!("{}", viewsync_lab::bench::table(&rows));
     let motions = if b.joints_sizes.iter().any(|&n| n > 0) {
         viewsync_lab::eval::load_clips(&b.motions)?
             .into_iter()
@@ -59,7 +59,7 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
         },
     )?;
     if !default_rows.is_empty() {
-        println!("\n{}", viewsync_lab::bench::table(&default_rows));
+        outln!("\n{}", viewsync_lab::bench::table(&default_rows));
     }
     let rows: Vec<_> = rows.into_iter().chain(default_rows).collect();
     bench_video(viewsync_core::par::available_cores())?;
@@ -74,7 +74,7 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
 /// and on the same clip turned to 1920×1080, end to end and the tracking alone.
 fn bench_pose() -> Result<()> {
     let Some(src) = super::demo::real_footage() else {
-        println!("pose: skipped (data/real/pose2sim_demo/ not found)");
+        outln!("pose: skipped (data/real/pose2sim_demo/ not found)");
         return Ok(());
     };
     let clip = src.join("cam01.mp4");
@@ -104,7 +104,7 @@ fn bench_pose() -> Result<()> {
         match viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent) {
             Ok(o) => {
                 let total = o.discover_seconds + o.track_seconds;
-                println!(
+                outln!(
                     "pose (MediaPipe Pose full, {}×{}, {} frames): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames), {:.1} frames/s following the person",
                     o.size.0,
                     o.size.1,
@@ -114,7 +114,7 @@ fn bench_pose() -> Result<()> {
                     o.frames as f64 / o.track_seconds
                 );
             }
-            Err(e) => println!("pose: skipped ({e})"),
+            Err(e) => outln!("pose: skipped ({e})"),
         }
     }
     Ok(())
@@ -135,7 +135,7 @@ fn bench_video(threads: usize) -> Result<()> {
     match viewsync_lab::video_eval::bench_tracking(&case, dir.path(), 3) {
         Ok(views) => {
             for (k, (frames, fps)) in views.iter().enumerate() {
-                println!(
+                outln!(
                     "video: decode (ffmpeg, H.264 640×480) + mean-shift tracking of 5 markers, view {}: {frames} frames, {fps:.0} frames/s (best of 3, {} threads)",
                     ["A", "B"][k],
                     threads
@@ -146,7 +146,7 @@ fn bench_video(threads: usize) -> Result<()> {
         Err(e) => {
             let e = anyhow::Error::from(e);
             if crate::errors::is_tool_missing(&e) {
-                println!("video: skipped ({})", crate::errors::render(&e));
+                outln!("video: skipped ({})", crate::errors::render(&e));
                 Ok(())
             } else {
                 Err(e)

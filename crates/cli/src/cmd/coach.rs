@@ -49,13 +49,11 @@ pub fn run(args: CoachArgs, threads: Option<usize>) -> Result<ExitCode> {
         let motion = viewsync_io::motion::load_motion(m)?;
         let cases = coach_eval::evaluate(&motion, args.seeds, args.noise, &args.point, aligner.par())?;
         let s = coach_eval::summarize(&cases);
-        println!(
-            "| seed | pause (true) | pauses found | deviation (true) | deviations found | IoU | false deviations |"
-        );
-        println!("|---|---|---|---|---|---|---|");
+        outln!("| seed | pause (true) | pauses found | deviation (true) | deviations found | IoU | false deviations |");
+        outln!("|---|---|---|---|---|---|---|");
         for c in &cases {
             let seg = |v: &[(i64, i64)]| v.iter().map(|(a, b)| format!("{a}–{b}")).collect::<Vec<_>>().join(", ");
-            println!(
+            outln!(
                 "| {} | {}–{} | {} | {}–{} | {} | {:.2} (peak {:.2}) | {} |",
                 c.seed,
                 c.pause.0 .0,
@@ -74,7 +72,7 @@ pub fn run(args: CoachArgs, threads: Option<usize>) -> Result<ExitCode> {
                 c.false_deviations
             );
         }
-        println!(
+        outln!(
             "coach evaluation ({}, {} seeds, {} px, altered point {}): pause found within ±3 frames {:.0}%; deviation IoU >= 0.5 {:.0}% (median IoU {:.2}); altered point ranked first {:.0}%; unaltered trainees with a deviation reported {:.0}%",
             m.display(),
             cases.len(),
@@ -109,8 +107,8 @@ pub fn run(args: CoachArgs, threads: Option<usize>) -> Result<ExitCode> {
     )?;
     viewsync_io::atomic::write_bytes(&out.join("report.html"), html.as_bytes())?;
     for f in &a.report.findings {
-        println!("{f}");
+        outln!("{f}");
     }
-    println!("wrote {}/report.json and report.html", out.display());
+    outln!("wrote {}/report.json and report.html", out.display());
     Ok(ExitCode::SUCCESS)
 }

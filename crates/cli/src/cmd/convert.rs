@@ -20,7 +20,7 @@ pub struct ConvertArgs {
 pub fn run(c: ConvertArgs) -> Result<ExitCode> {
     let l = c.input_args.load(&c.input)?;
     write_track(&c.output, &l.track)?;
-    println!(
+    outln!(
         "wrote {}: frames={} points={} ({})",
         c.output.display(),
         l.track.len(),

@@ -53,7 +53,7 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
     write_track(&dir.join("B.csv"), &case.b)?;
     write_anchors(&dir.join("anchors.csv"), &case.anchors)?;
     write_ground_truth(&dir.join("gt.csv"), &case.truth)?;
-    println!(
+    outln!(
         "demo: dance_a ({}) seen from two cameras {:.0}° apart, A {} frames, B {} frames (time-warped, with a pause), {NOISE_PX} px noise, {} anchors",
         JOINTS.join(", "),
         case.view_angle_deg,
@@ -103,23 +103,23 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
             score.mean_abs_error
         ));
     }
-    println!("{report}");
-    println!(
+    outln!("{report}");
+    outln!(
         "wrote {}: A.csv B.csv anchors.csv gt.csv, path_*.csv, mapping_*.csv, cost_*.png, errors_*.png, score_*.json",
         dir.display()
     );
     match video(dir, &case) {
         Ok(line) => report.push_str(&format!("\n{line}\n")),
         Err(e) if crate::errors::is_tool_missing(&e) => {
-            println!("demo: skipping the video part: {e:#}");
+            outln!("demo: skipping the video part: {e:#}");
         }
         Err(e) => return Err(e),
     }
     match real(dir) {
         Ok(Some(text)) => report.push_str(&format!("\n{text}\n")),
-        Ok(None) => println!("demo: skipping the real footage: data/real/pose2sim_demo/ not found"),
+        Ok(None) => outln!("demo: skipping the real footage: data/real/pose2sim_demo/ not found"),
         Err(e) if crate::errors::is_tool_missing(&e) || crate::errors::is_pose_runtime_missing(&e) => {
-            println!("demo: skipping the real footage: {e:#}");
+            outln!("demo: skipping the real footage: {e:#}");
         }
         Err(e) => return Err(e),
     }
@@ -148,7 +148,7 @@ fn real(dir: &Path) -> Result<Option<String>> {
     let Some(src) = real_footage() else { return Ok(None) };
     let out = dir.join("real");
     let videos: Vec<PathBuf> = (1..=4).map(|k| src.join(format!("cam0{k}.mp4"))).collect();
-    println!(
+    outln!(
         "demo: real footage: {} (4 cameras, 60 fps, one performer; truth: offset 0)",
         src.display()
     );
@@ -195,7 +195,7 @@ fn real(dir: &Path) -> Result<Option<String>> {
         pct.join(", "),
         out.display()
     );
-    println!("{line}");
+    outln!("{line}");
     Ok(Some(line))
 }
 
@@ -233,8 +233,8 @@ fn video(dir: &Path, case: &viewsync_synth::SynthCase) -> Result<String> {
         "video: A.mp4 and B.mp4 (H.264), markers tracked with mean shift: median error {median:.2} px; tracked points aligned: {:.1} % of frames within 1 frame; synced.mp4 ({} frames, {}×{}) and strip.png",
         score.within_1, summary.frames, summary.size.0, summary.size.1
     );
-    println!("{line}");
-    println!(
+    outln!("{line}");
+    outln!(
         "wrote {}: A.mp4 B.mp4 tracked_A.csv tracked_B.csv path_tracked.csv synced.mp4 strip.png summary.md",
         dir.display()
     );

@@ -50,7 +50,7 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
         let t0 = std::time::Instant::now();
         let cases = viewsync_lab::real_eval::run(&args.real, crate::args::par(threads), &|k, n| bar.set(k, n))?;
         bar.finish();
-        println!("{}", viewsync_lab::real_eval::table(&cases));
+        outln!("{}", viewsync_lab::real_eval::table(&cases));
         eprintln!(
             "viewsync: eval: {} real cases in {:.1} s",
             cases.len(),
@@ -111,10 +111,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
     let results = eval::run(&cfg, crate::args::par(threads), &progress)?;
     bar.finish();
     let rows = eval::summarize(&cfg, &results);
-    println!("{}", eval::table(&rows, cfg.noise_units));
+    outln!("{}", eval::table(&rows, cfg.noise_units));
     if args.paper {
-        println!("Error histograms over all seeds (frames of A per integer error, the paper's Fig. 2):\n");
-        println!("{}", eval::error_histograms(&cfg, &results));
+        outln!("Error histograms over all seeds (frames of A per integer error, the paper's Fig. 2):\n");
+        outln!("{}", eval::error_histograms(&cfg, &results));
     }
     for r in results.iter().filter(|r| r.score.is_err()).take(5) {
         eprintln!(

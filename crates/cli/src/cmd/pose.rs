@@ -119,6 +119,6 @@ pub fn run(args: PoseArgs) -> Result<ExitCode> {
     crate::args::refuse_overwrite(&args.output, &[&args.video])?;
     let out = run_pose(&args.video, &args.pose)?;
     viewsync_io::track::write_track(&args.output, &out.track)?;
-    println!("{}", args.output.display());
+    outln!("{}", args.output.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -63,7 +63,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         bar.finish();
         if let Some(p) = &args.plot {
             plot::confusion(p, title, &c.labels, &c.counts)?;
-            println!("wrote {}", p.display());
+            outln!("wrote {}", p.display());
         }
         Ok(())
     };
@@ -79,7 +79,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         let t0 = std::time::Instant::now();
         let c = evaluate(&queries, &lib, &aligner, &quiet);
         finish(&c, &format!("recognition ({label}): top-1 {:.1} %", c.accuracy()))?;
-        println!(
+        outln!(
             "recognition ({label}): {} clips x {} library viewpoints, {} queries from new viewpoints, {} px: top-1 accuracy {:.1}% ({:.0} s)",
             clips.len(),
             args.views,
@@ -88,7 +88,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
             c.accuracy(),
             t0.elapsed().as_secs_f64()
         );
-        println!("{}", c.table());
+        outln!("{}", c.table());
         return Ok(ExitCode::SUCCESS);
     }
     let dir = args
@@ -110,12 +110,12 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
     if args.evaluate {
         let c = evaluate(&library, &library, &aligner, &quiet);
         finish(&c, &format!("leave-one-out ({label}): top-1 {:.1} %", c.accuracy()))?;
-        println!(
+        outln!(
             "leave-one-out over {} sequences ({label}): top-1 accuracy {:.1}%",
             library.len(),
             c.accuracy()
         );
-        println!("{}", c.table());
+        outln!("{}", c.table());
         return Ok(ExitCode::SUCCESS);
     }
     let q = args
@@ -141,10 +141,10 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
             .iter()
             .map(|(l, d)| serde_json::json!({"label": l, "distance": d}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         for (k, (l, d)) in top.iter().enumerate() {
-            println!("{} {l} {d:.6e}", k + 1);
+            outln!("{} {l} {d:.6e}", k + 1);
         }
     }
     Ok(ExitCode::SUCCESS)

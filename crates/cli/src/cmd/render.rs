@@ -63,7 +63,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let summary = render(&opts, &|done, total| progress.set(done as usize, total as usize))?;
     progress.finish();
     if let Some(o) = &args.output {
-        println!(
+        outln!(
             "wrote {}: {} frames of {}×{} (reference frames {}–{})",
             o.display(),
             summary.frames,
@@ -74,7 +74,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         );
     }
     if let Some(s) = &args.strip {
-        println!(
+        outln!(
             "wrote {}: key frames {}",
             s.display(),
             summary

@@ -35,6 +35,6 @@ pub fn run(args: ScoreArgs) -> Result<ExitCode> {
         let e = errors(&est, &truth)?;
         plot::histogram(h, &format!("alignment error histogram ({} frames)", e.len()), &e)?;
     }
-    println!("{}", serde_json::to_string_pretty(&score)?);
+    outln!("{}", serde_json::to_string_pretty(&score)?);
     Ok(ExitCode::SUCCESS)
 }

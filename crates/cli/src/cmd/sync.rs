@@ -55,7 +55,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         let motion = viewsync_io::motion::load_motion(m)?;
         let res = sync_eval::evaluate(&motion, args.seeds, args.noise, 6, &aligner)?;
         let s = sync_eval::summarize(&res);
-        println!(
+        outln!(
             "sync evaluation ({}, 6 views, {} seeds, {} px, {}): sequences mapped to the reference with >= 95% of frames within 1 frame: {}/{}; median {:.1}%, worst {:.1}%; median consistency error {:.3} frames (worst seed {:.3})",
             m.display(),
             args.seeds,
@@ -161,9 +161,10 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         }
         viewsync_io::atomic::write_bytes(&output.join("offsets.csv"), text.as_bytes())?;
         for (a, b, e) in &o.pair_residuals {
-            println!(
+            outln!(
                 "pair {} vs {}: residual against the joint solution {e:.3} frames",
-                r.names[*a], r.names[*b]
+                r.names[*a],
+                r.names[*b]
             );
         }
     }
@@ -176,7 +177,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     if !videos.is_empty() {
         render_videos(&videos, &tracks, reference, &r, &output)?;
     }
-    println!(
+    outln!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
         r.names.len(),
         r.names[r.reference],
@@ -223,7 +224,7 @@ fn render_videos(
         },
         &|_, _| {},
     )?;
-    println!(
+    outln!(
         "wrote {}: {} frames of {}×{}, and strip.png",
         output.join("synced.mp4").display(),
         summary.frames,

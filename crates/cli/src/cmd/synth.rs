@@ -137,7 +137,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
     write_track(&args.output.join("B.csv"), &case.b)?;
     write_anchors(&args.output.join("anchors.csv"), &case.anchors)?;
     write_ground_truth(&args.output.join("gt.csv"), &case.truth)?;
-    println!(
+    outln!(
         "wrote {}/{{A,B,anchors,gt}}.csv: frames_a={} frames_b={} points={} view_angle={:.1}deg noise_px={:.3},{:.3}",
         args.output.display(),
         case.a.len(),
@@ -149,7 +149,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
     );
     if args.video {
         let written = write_synth_videos(&case, &args.output, args.video_frames)?;
-        println!(
+        outln!(
             "wrote {} ({} and {} frames, {} fps)",
             written
                 .iter()
@@ -166,7 +166,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
                 .iter()
                 .map(|(p, c)| format!("--point {p}={:.2},{:.2}", c[0], c[1]))
                 .collect();
-            println!("track {name} with: --start {start} {}", pts.join(" "));
+            outln!("track {name} with: --start {start} {}", pts.join(" "));
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -97,7 +97,7 @@ pub fn run(args: TrackArgs) -> Result<ExitCode> {
         .filter(|(_, &l)| l > 0)
         .map(|((p, _), l)| format!("{p} lost in {l} frames"))
         .collect();
-    println!(
+    outln!(
         "wrote {}: frames 0–{} ({n}{}), points {}; {:.0} frames/s{}",
         output.display(),
         n - 1,
@@ -125,8 +125,8 @@ fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
         bail!("--seeds must be at least 1");
     }
     let dir = tempfile::tempdir().context("temporary folder")?;
-    println!("| clip | seed | frames A/B | tracker median px | p95 px | lost % | ≤1 frame % | decode+track fps |");
-    println!("|---|---|---|---|---|---|---|---|");
+    outln!("| clip | seed | frames A/B | tracker median px | p95 px | lost % | ≤1 frame % | decode+track fps |");
+    outln!("|---|---|---|---|---|---|---|---|");
     let (mut med, mut within, mut fps, mut all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for clip in &args.evaluate {
         let motion = viewsync_io::motion::load_motion(clip)?;
@@ -148,7 +148,7 @@ fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
                 args.anchor_noise,
             );
             let r = run_case(&opts, dir.path(), &viewsync_pipeline::AlignOptions::default())?;
-            println!(
+            outln!(
                 "| {} | {seed} | {}/{} | {:.2} | {:.2} | {:.1} | {:.1} | {:.0} |",
                 clip.file_stem().unwrap_or_default().to_string_lossy(),
                 r.frames.0,
@@ -166,7 +166,7 @@ fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
         }
     }
     let median = |v: &mut Vec<f64>| viewsync_core::stats::upper_median(v).unwrap_or(f64::NAN);
-    println!(
+    outln!(
         "\nmedian over {} cases: tracker error {:.2} px, aligned within 1 frame {:.1} %, decode+track {:.0} frames/s (640×480, {} points, H.264)",
         all.len(),
         median(&mut med),
