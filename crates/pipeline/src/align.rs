@@ -548,20 +548,40 @@ fn run_epipolar(
         smooth_warp: e.warp == Warp::Smooth,
         par,
     };
+    // auto on long recordings: the affine search tries every offset at every candidate rate
+    // (minutes beyond this length), so the warp over the full overlap stands, said in a warning.
+    let too_long = e.time == TimeModel::Auto && n + m > AUTO_AFFINE_MAX_FRAMES;
     let timed = !opts.subsequence
         && e.time != TimeModel::Warp
         && e.band.is_none()
+        && !too_long
         && (e.time == TimeModel::Affine || prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
     if !timed {
         let (_, r) = align_epipolar(&prep.a_px, &prep.b_px, &anchors, &params)?;
-        let asked = (e.time == TimeModel::Warp).then(|| TimeFit {
+        let reason = if too_long && prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE {
+            Some(format!(
+                "{} frames in all, more than the affine search's {AUTO_AFFINE_MAX_FRAMES}: the free warp over the full overlap",
+                n + m
+            ))
+        } else {
+            (e.time == TimeModel::Warp).then(|| "warp asked for".to_string())
+        };
+        let warnings = if too_long && reason.is_some() {
+            vec![format!(
+                "long input: no affine time model or partial overlap was searched ({} frames); the time model affine searches them, slowly",
+                n + m
+            )]
+        } else {
+            Vec::new()
+        };
+        let asked = reason.map(|reason| TimeFit {
             model: TimeModel::Warp,
             offset: f64::NAN,
             rate: f64::NAN,
             offset_se: f64::NAN,
-            reason: "warp asked for".into(),
+            reason,
         });
-        return Ok(warp_output(r, asked, 0, Vec::new()));
+        return Ok(warp_output(r, asked, 0, warnings));
     }
     let groups = swap_groups(&prep.points);
     let aparams = AffineParams {
@@ -658,6 +678,11 @@ fn run_epipolar(
     }
     unreachable!("the second round always returns")
 }
+
+/// `auto` searches the affine time model only when A and B have at most this many frames
+/// together (about 3 minutes of each at 30 fps): its search tries every offset at every
+/// candidate rate, 470 s at 30,000 + 22,000 frames (docs/eval.md).
+pub const AUTO_AFFINE_MAX_FRAMES: usize = 12_000;
 
 /// A warp that fits at least as well as the affine line and strays from it by more than this
 /// (median over A's frames, frames of B) is a real change of tempo, not noise: real cameras'

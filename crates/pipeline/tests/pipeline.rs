@@ -287,3 +287,24 @@ fn long_inputs_go_coarse_to_fine_with_a_spanning_monotone_path() {
     let acc = within_1(&out, &c);
     assert!(acc >= 85.0, "{acc} % within 1 frame");
 }
+
+#[test]
+fn a_long_anchor_free_recording_starts_from_its_head() {
+    // 18 joints, no anchors, 1,100 frames of clips played in turn: long enough for the pyramid,
+    // so the starting geometry comes from the first frames aligned, not from guessed warps.
+    let clips: Vec<Motion> = ["jump", "kick", "punch", "dance_a", "walk"]
+        .iter()
+        .map(|c| viewsync_io_free_motion(&format!("{}/../../data/motions/{c}.csv", env!("CARGO_MANIFEST_DIR"))))
+        .collect();
+    let motion = viewsync_synth::long::chain(&clips, 1100).unwrap();
+    let src = Source::Motion {
+        motion,
+        points: Vec::new(),
+    };
+    let c = synthesize(&SynthOptions::new(src, 2, 1.0)).unwrap();
+    let opts: AlignOptions = "epipolar+time:warp".parse().unwrap();
+    let out = align(&c.a, &c.b, None, &opts).unwrap();
+    assert!(out.geometry.as_ref().unwrap().coarse_levels >= 1, "{}", out.summary());
+    let acc = within_1(&out, &c);
+    assert!(acc >= 90.0, "{acc} % within 1 frame");
+}

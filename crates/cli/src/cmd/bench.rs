@@ -18,7 +18,7 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000")]
     pub default_sizes: Vec<usize>,
     /// Frames of A for `align`'s default method on 18 joints without anchors (empty = skip).
-    #[arg(long, value_delimiter = ',', default_value = "1000,3000")]
+    #[arg(long, value_delimiter = ',', default_value = "1000,30000")]
     pub joints_sizes: Vec<usize>,
     /// Folder with the motion clips the 18-joint rows play in turn (as shared/data/motions).
     #[arg(long, default_value = "data/motions")]

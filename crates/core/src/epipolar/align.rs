@@ -140,6 +140,42 @@ pub(super) fn guessed_starts(a: &Sequence, b: &Sequence, excerpt: bool, model: C
         .collect()
 }
 
+/// Frames of A whose alignment gives a long anchor-free input its starting geometry
+/// ([`head_geometry`]): 18 points over 300 frames pin F, and its grid stays whole.
+pub const HEAD_FRAMES: usize = 300;
+
+/// The starting F of a long input without anchors: the first [`HEAD_FRAMES`] frames of A
+/// aligned, on the whole grid from the guessed uniform warps, with B's frames up to twice as
+/// far as the mean rate puts them (open end). Guessed warps over a whole long recording
+/// are minutes off in places, and a pyramid under their F aligns whole movements wrongly;
+/// both tracks start together (fixed ends), so their heads do match.
+fn head_geometry(a: &Sequence, b: &Sequence, ropts: &RefineOptions) -> Result<Matrix3<f64>, CoreError> {
+    let (n, m) = (a.len(), b.len());
+    let rate = (m - 1) as f64 / (n - 1).max(1) as f64;
+    let la = HEAD_FRAMES.min(n);
+    let lb = ((2.0 * rate * la as f64).ceil() as usize).clamp(la.min(m), m);
+    let head = |s: &Sequence, k: usize| {
+        let p = s.n_points();
+        Sequence::new(p, s.coords()[..k * p].to_vec(), Some(s.weights()[..k * p].to_vec())).expect("whole frames")
+    };
+    let (ha, hb) = (head(a, la), head(b, lb));
+    let opts = RefineOptions {
+        ends: Ends::AExcerpt,
+        window: None,
+        warp: None,
+        ..ropts.clone()
+    };
+    let mut best: Option<Refined> = None;
+    for f0 in guessed_starts(&ha, &hb, true, ropts.model) {
+        let r = refine(&ha, &hb, &[], f0, &opts, OBJECTIVE_TAU_PX)?;
+        if best.as_ref().is_none_or(|b| r.objective < b.objective) {
+            best = Some(r);
+        }
+    }
+    best.map(|r| r.f)
+        .ok_or(CoreError::InvalidOption("no starting geometry".into()))
+}
+
 /// Aligns B to A with the default method: `a_px`, `b_px` and `anchors` in pixels, points paired
 /// index by index. Returns the cleaned inputs and the best refinement (lowest objective) over
 /// the starting geometries: the anchors' F, or guessed warps' Fs without anchors.
@@ -175,7 +211,12 @@ pub fn align_epipolar(
                 shared: a.n_points(),
             });
         }
-        guessed_starts(a, b, params.ends != Ends::Fixed, params.model)
+        let long = ropts.window.is_none() && n.saturating_mul(m) > LONG_CELLS;
+        if long && params.ends == Ends::Fixed {
+            vec![head_geometry(a, b, &ropts)?]
+        } else {
+            guessed_starts(a, b, params.ends != Ends::Fixed, params.model)
+        }
     };
     let mut best: Option<Refined> = None;
     for f0 in starts {

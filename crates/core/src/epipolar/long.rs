@@ -74,8 +74,66 @@ pub fn halve(s: &Sequence) -> Sequence {
     Sequence::new(p, coords, Some(weights)).expect("whole frames of the same points")
 }
 
+/// Alternations of path and geometry at most on a long input: F has converged by then
+/// (measured in docs/eval.md), and each one is a DTW and a sub-frame mapping over every frame.
+pub const LONG_MAX_ITERATIONS: usize = 4;
+
+/// The pyramid follows at most this many points (the most moving ones): its whole-grid top
+/// costs in proportion to the points, and a handful of moving points time a motion as well as
+/// eighteen (the refinement then uses them all).
+pub const PYRAMID_MAX_POINTS: usize = 6;
+
+/// The sequence restricted to the points `keep` (in that order), weights kept.
+fn select_points(s: &Sequence, keep: &[usize]) -> Sequence {
+    let mut coords = Vec::with_capacity(s.len() * keep.len());
+    let mut weights = Vec::with_capacity(s.len() * keep.len());
+    for f in 0..s.len() {
+        let (x, w) = (s.frame(f), s.frame_weights(f));
+        for &p in keep {
+            coords.push(x[p]);
+            weights.push(w[p]);
+        }
+    }
+    Sequence::new(keep.len(), coords, Some(weights)).expect("whole frames")
+}
+
+/// The [`PYRAMID_MAX_POINTS`] points that move most in A (RMS distance from their mean
+/// position), all of them when there are no more.
+fn moving_points(a: &Sequence) -> Vec<usize> {
+    let p = a.n_points();
+    if p <= PYRAMID_MAX_POINTS {
+        return (0..p).collect();
+    }
+    let mut spread: Vec<(f64, usize)> = (0..p)
+        .map(|q| {
+            let (xs, ys) = a.point_track(q);
+            let ok: Vec<(f64, f64)> = xs
+                .iter()
+                .zip(&ys)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(&x, &y)| (x, y))
+                .collect();
+            if ok.is_empty() {
+                return (0.0, q);
+            }
+            let k = ok.len() as f64;
+            let (mx, my) = (
+                ok.iter().map(|v| v.0).sum::<f64>() / k,
+                ok.iter().map(|v| v.1).sum::<f64>() / k,
+            );
+            let v = ok.iter().map(|v| (v.0 - mx).powi(2) + (v.1 - my).powi(2)).sum::<f64>() / k;
+            (v, q)
+        })
+        .collect();
+    spread.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+    let mut keep: Vec<usize> = spread[..PYRAMID_MAX_POINTS].iter().map(|v| v.1).collect();
+    keep.sort_unstable();
+    keep
+}
+
 /// The path DTW finds under `f` from the top of the pyramid down to the full grid, and the
-/// number of levels above the full grid. `penalty` is the temporal prior κ.
+/// number of levels above the full grid. `penalty` is the temporal prior κ. With many points
+/// per frame the pyramid follows the most moving [`PYRAMID_MAX_POINTS`].
 pub fn coarse_to_fine_path(
     a: &Sequence,
     b: &Sequence,
@@ -84,7 +142,12 @@ pub fn coarse_to_fine_path(
     ends: Ends,
     par: Par,
 ) -> Result<(Vec<(usize, usize)>, usize), CoreError> {
-    let mut levels = vec![(a.clone(), b.clone())];
+    let keep = moving_points(a);
+    let mut levels = if keep.len() == a.n_points() {
+        vec![(a.clone(), b.clone())]
+    } else {
+        vec![(select_points(a, &keep), select_points(b, &keep))]
+    };
     // The level above the top, when halving stopped for lost motion: the top's scale is
     // measured there (a quarter of the cells; the scale is the noise's and F's, not timing's).
     let mut above: Option<(Sequence, Sequence)> = None;

@@ -205,7 +205,14 @@ pub fn refine(
     let mut best: Option<(f64, Alignment, Matrix3<f64>, f64, f64)> = None;
     let t2_objective = objective_tau * objective_tau;
     let mut iterations = 0;
-    for it in 0..opts.max_iterations.max(1) {
+    // Long inputs: a few alternations (their paths never stop changing somewhere, and each
+    // is a DTW and a sub-frame mapping over every frame).
+    let max_iterations = if long {
+        opts.max_iterations.min(LONG_MAX_ITERATIONS)
+    } else {
+        opts.max_iterations
+    };
+    for it in 0..max_iterations.max(1) {
         iterations += 1;
         let cost = SegmentEpipolar::new(a, b, &f, TAU_SCALES * cell)?;
         let al = dtw(&cost, &dtw_opts(&window, opts.penalty * cell * cell), opts.par)?;
