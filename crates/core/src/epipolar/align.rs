@@ -140,8 +140,9 @@ pub(super) fn guessed_starts(a: &Sequence, b: &Sequence, excerpt: bool, model: C
         .collect()
 }
 
-/// Frames of A whose alignment gives a long anchor-free input its starting geometry
-/// ([`head_geometry`]): 18 points over 300 frames pin F, and its grid stays whole.
+/// Frames of A whose alignment gives a long anchor-free input its starting geometry (with
+/// fixed ends, the first frames of both tracks show the same motion): 18 points over 300
+/// frames pin F, and its grid stays whole.
 pub const HEAD_FRAMES: usize = 300;
 
 /// The starting F of a long input without anchors: the first [`HEAD_FRAMES`] frames of A
