@@ -869,6 +869,49 @@ fn recognize_by_view_invariant_matching() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v[0]["label"], "kick", "{v}");
     assert_eq!(v[1]["label"], "dance_a", "{v}");
+    // One label, coarse to fine: the exhaustive search's answer.
+    let qb = q.join("B.csv");
+    let one = |extra: &[&str]| {
+        let mut a = vec![
+            "recognize",
+            "--library",
+            s(&lib),
+            "--query",
+            s(&qb),
+            "--top",
+            "1",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        serde_json::from_slice::<serde_json::Value>(&run_ok(&a).stdout).unwrap()
+    };
+    let (fast, full) = (one(&[]), one(&["--exhaustive"]));
+    assert_eq!(fast, full);
+    assert_eq!(fast[0]["label"], "kick");
+    // A batch of queries, labelled by folder: one result each, and the accuracy.
+    let qdir = d.path().join("queries");
+    std::fs::create_dir_all(qdir.join("kick")).unwrap();
+    std::fs::copy(q.join("B.csv"), qdir.join("kick").join("q1.csv")).unwrap();
+    std::fs::copy(q.join("B.csv"), qdir.join("unlabelled.csv")).unwrap();
+    let out = run_ok(&["recognize", "--library", s(&lib), "--queries", s(&qdir), "--top", "1"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("top-1 accuracy 100.0% (1 of 1 queries with a label)"),
+        "{text}"
+    );
+    let out = run_ok(&["recognize", "--library", s(&lib), "--queries", s(&qdir), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v.as_array().map(|a| a.len()), Some(2), "{v}");
+    assert_eq!(v[0]["label"], "kick");
+    assert_eq!(v[0]["top"][0]["label"], "kick");
+    assert!(v[1]["label"].is_null());
+    // A leave-one-out needs two sequences.
+    let single = d.path().join("single");
+    std::fs::create_dir_all(single.join("kick")).unwrap();
+    std::fs::copy(q.join("B.csv"), single.join("kick").join("only.csv")).unwrap();
+    let out = run(&["recognize", "--library", s(&single), "--evaluate"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("at least two sequences"));
     let conf = d.path().join("confusion.png");
     let out = run_ok(&["recognize", "--library", s(&lib), "--evaluate", "--plot", s(&conf)]);
     assert!(
@@ -1000,6 +1043,7 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "1000",
         "--joints-sizes",
         "0",
+        "--no-apps",
         "--json",
         s(&json),
     ]);

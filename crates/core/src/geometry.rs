@@ -433,6 +433,21 @@ pub fn sampson(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
     }
 }
 
+/// [`sampson`] with A's side given: `ah = ã` and `fta = Fᵀã` (as `f.transpose() * ah`), for
+/// many points of B against one of A. The same value bit for bit.
+#[inline]
+pub fn sampson_with(f: &Matrix3<f64>, ah: &Vector3<f64>, fta: &Vector3<f64>, b: [f64; 2]) -> f64 {
+    let bh = Vector3::new(b[0], b[1], 1.0);
+    let fb = f * bh;
+    let e = ah.dot(&fb);
+    let den = fb[0] * fb[0] + fb[1] * fb[1] + fta[0] * fta[0] + fta[1] * fta[1];
+    if den > 0.0 {
+        e.abs() / den.sqrt()
+    } else {
+        e.abs()
+    }
+}
+
 /// Applies a homography to an image point.
 pub fn apply_homography(h: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
     let v = h * Vector3::new(p[0], p[1], 1.0);

@@ -147,6 +147,46 @@ impl Sequence {
         out
     }
 
+    /// Every frame interval's Catmull–Rom coefficients, for many [`Self::interpolate`] calls
+    /// at once ([`CatmullRom::eval`] gives the same values bit for bit).
+    pub fn catmull_rom(&self) -> CatmullRom {
+        let (n, np) = (self.n_frames, self.n_points);
+        let pieces = n.saturating_sub(1);
+        let mut coef = Vec::with_capacity(pieces * np);
+        for k in 0..pieces {
+            let at = |q: isize, p: usize| self.coords[(q.clamp(0, n as isize - 1) as usize) * np + p];
+            for p in 0..np {
+                let (p0, p1, p2, p3) = (
+                    at(k as isize - 1, p),
+                    at(k as isize, p),
+                    at(k as isize + 1, p),
+                    at(k as isize + 2, p),
+                );
+                let mut c = [Piece::Linear([0.0; 2]); 2];
+                for d in 0..2 {
+                    // The same expressions as `interpolate`, evaluated once.
+                    c[d] = if !(p0[d].is_finite() && p3[d].is_finite()) {
+                        Piece::Linear([p1[d], p2[d] - p1[d]])
+                    } else {
+                        Piece::Cubic([
+                            2.0 * p1[d],
+                            -p0[d] + p2[d],
+                            2.0 * p0[d] - 5.0 * p1[d] + 4.0 * p2[d] - p3[d],
+                            -p0[d] + 3.0 * p1[d] - 3.0 * p2[d] + p3[d],
+                        ])
+                    };
+                }
+                coef.push(c);
+            }
+        }
+        CatmullRom {
+            n,
+            points: np,
+            coef,
+            single: if n == 1 { self.coords.clone() } else { Vec::new() },
+        }
+    }
+
     /// Calls `f(a_p, b_p, w)` for every point `p` present (finite) in frame `i` of `a` and frame
     /// `j` of `b`, with the product of the two weights: what every cost reads.
     #[inline]
@@ -159,5 +199,61 @@ impl Sequence {
                 f(p, q, wa[k] * wb[k]);
             }
         }
+    }
+}
+
+/// One coordinate of one frame interval of a Catmull–Rom spline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Piece {
+    /// `p1 + Δ·u` (an outer neighbour missing): `[p1, p2 − p1]`.
+    Linear([f64; 2]),
+    /// `½ (c0 + c1 u + c2 u² + c3 u³)`.
+    Cubic([f64; 4]),
+}
+
+/// A sequence's Catmull–Rom pieces ([`Sequence::catmull_rom`]): the interpolation's
+/// coefficients computed once per frame interval instead of once per call.
+#[derive(Debug, Clone)]
+pub struct CatmullRom {
+    n: usize,
+    points: usize,
+    coef: Vec<[Piece; 2]>,
+    single: Vec<[f64; 2]>,
+}
+
+impl CatmullRom {
+    /// Where frame time `t` falls: the interval and the fraction `u` within it (as
+    /// [`Sequence::interpolate`] clamps and rounds).
+    #[inline]
+    pub fn locate(&self, t: f64) -> (usize, f64) {
+        let t = t.clamp(0.0, (self.n.max(2) - 1) as f64);
+        let k = (t.floor() as usize).min(self.n.max(2) - 2);
+        (k, t - k as f64)
+    }
+
+    /// Point `p` at the place [`Self::locate`] found: [`Sequence::interpolate`]'s value.
+    #[inline]
+    pub fn eval_at(&self, p: usize, (k, u): (usize, f64)) -> [f64; 2] {
+        match self.n {
+            0 => [f64::NAN; 2],
+            1 => self.single[p],
+            _ => {
+                let c = &self.coef[k * self.points + p];
+                let mut out = [0.0; 2];
+                for d in 0..2 {
+                    out[d] = match c[d] {
+                        Piece::Linear([p1, dp]) => p1 + dp * u,
+                        Piece::Cubic([c0, c1, c2, c3]) => 0.5 * (c0 + c1 * u + c2 * u * u + c3 * u * u * u),
+                    };
+                }
+                out
+            }
+        }
+    }
+
+    /// Point `p` at fractional frame `t`: [`Sequence::interpolate`]'s value, bit for bit.
+    #[inline]
+    pub fn eval(&self, p: usize, t: f64) -> [f64; 2] {
+        self.eval_at(p, self.locate(t))
     }
 }

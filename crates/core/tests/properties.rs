@@ -689,3 +689,61 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    /// The sub-frame estimates' fast path (B's spline and A's side precomputed) equals the plain
+    /// definition bit for bit, with missing points, weights and guesses at the ends.
+    #[test]
+    fn subframe_estimates_equal_the_reference(
+        xa in proptest::collection::vec(-300.0f64..300.0, 6..40),
+        xb in proptest::collection::vec(-300.0f64..300.0, 6..50),
+        points in 1usize..4,
+        missing in 0usize..4,
+        f in proptest::collection::vec(-1.0f64..1.0, 9),
+        tau in 0.1f64..20.0,
+        shift in -3.0f64..3.0,
+    ) {
+        use viewsync_core::epipolar::{subframe_estimates, subframe_estimates_reference};
+        let make = |x: &[f64], miss: usize| {
+            let n = x.len() / points;
+            let x = &x[..n * points];
+            let mut c: Vec<[f64; 2]> = (0..n * points).map(|k| [x[k], 0.6 * x[(k * 7) % x.len()] - k as f64]).collect();
+            let len = c.len();
+            for k in 0..miss {
+                c[(5 * k + 2) % len] = [f64::NAN, 0.0];
+            }
+            let w: Vec<f64> = (0..c.len()).map(|k| if k % 4 == 1 { 0.5 } else { 1.0 }).collect();
+            Sequence::new(points, c, Some(w)).unwrap()
+        };
+        prop_assume!(xa.len() / points >= 2 && xb.len() / points >= 2);
+        let (a, b) = (make(&xa, missing), make(&xb, missing));
+        let fm = Matrix3::from_row_slice(&f);
+        let (n, m) = (a.len(), b.len());
+        let times: Vec<f64> = (0..n).map(|i| i as f64 * (m - 1) as f64 / (n - 1) as f64 + shift).collect();
+        let fast = subframe_estimates(&a, &b, &fm, &times, tau, 0);
+        let slow = subframe_estimates_reference(&a, &b, &fm, &times, tau, 0);
+        for (k, (x, y)) in fast.iter().zip(&slow).enumerate() {
+            prop_assert!(x.0.to_bits() == y.0.to_bits() && x.1.to_bits() == y.1.to_bits(), "frame {}: {:?} vs {:?}", k, x, y);
+        }
+    }
+
+    /// A sequence's precomputed Catmull–Rom pieces interpolate as `interpolate` does, bit for bit.
+    #[test]
+    fn catmull_rom_pieces_equal_interpolate(
+        x in proptest::collection::vec(-300.0f64..300.0, 1..30),
+        missing in 0usize..4,
+        ts in proptest::collection::vec(-2.0f64..35.0, 1..20),
+    ) {
+        let mut c: Vec<[f64; 2]> = x.iter().enumerate().map(|(k, &v)| [v, v * 0.3 + k as f64]).collect();
+        for k in 0..missing {
+            let n = c.len();
+            c[(3 * k + 1) % n][k % 2] = f64::NAN;
+        }
+        let s = Sequence::new(1, c, None).unwrap();
+        let spline = s.catmull_rom();
+        for &t in &ts {
+            let (p, q) = (spline.eval(0, t), s.interpolate(0, t));
+            prop_assert!(p[0].to_bits() == q[0].to_bits() && p[1].to_bits() == q[1].to_bits(), "t {}: {:?} vs {:?}", t, p, q);
+        }
+    }
+}

@@ -45,3 +45,22 @@ pub fn csv_files(dir: &Path) -> Result<Vec<(String, PathBuf)>, IoError> {
         })
         .collect())
 }
+
+/// The queries of a folder, in name order: `(None, file)` for each track file in it (`*.csv`,
+/// `*.json`), and `(Some(label), file)` for each in a subfolder `DIR/<label>/` (queries whose
+/// action is known, as a library is laid out).
+pub fn query_files(dir: &Path) -> Result<Vec<(Option<String>, PathBuf)>, IoError> {
+    let track = |f: &Path| f.extension().is_some_and(|x| x == "csv" || x == "json");
+    let mut out = Vec::new();
+    for f in entries(dir)? {
+        if f.is_dir() {
+            let label = f.file_name().map(|s| s.to_string_lossy().to_string());
+            for g in entries(&f)?.into_iter().filter(|g| g.is_file() && track(g)) {
+                out.push((label.clone(), g));
+            }
+        } else if track(&f) {
+            out.push((None, f));
+        }
+    }
+    Ok(out)
+}

@@ -331,18 +331,173 @@ pub fn run_default(
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from("| kernel | frames A × B | cells | wall (s) | cells/s | peak RSS (MiB) | ≤1 frame % | note |\n|---|---|---|---|---|---|---|---|\n");
     for r in rows {
+        // Rows without cells or a truth (the applications) show a dash there.
+        let or_dash = |v: f64, text: String| {
+            if v.is_finite() && v > 0.0 {
+                text
+            } else {
+                "–".to_string()
+            }
+        };
         s.push_str(&format!(
-            "| {} | {} × {} | {:.3e} | {:.3} | {:.3e} | {:.0} | {:.1} | {} |\n",
+            "| {} | {} × {} | {} | {:.3} | {} | {:.0} | {} | {} |\n",
             r.kernel,
             r.frames_a,
             r.frames_b,
-            r.cells as f64,
+            or_dash(r.cells as f64, format!("{:.3e}", r.cells as f64)),
             r.seconds,
-            r.cells_per_second,
+            or_dash(r.cells_per_second, format!("{:.3e}", r.cells_per_second)),
             r.peak_rss_mib,
-            r.within_1,
+            if r.within_1.is_finite() {
+                format!("{:.1}", r.within_1)
+            } else {
+                "–".to_string()
+            },
             r.note
         ));
     }
     s
+}
+
+/// Queries timed per library size in [`run_apps`] (one new viewpoint each of as many clips).
+pub const RECOGNITION_BENCH_QUERIES: usize = 3;
+/// Noise (px) of the recognition, sync and coach rows (as their `--evaluate` modes).
+pub const APPS_BENCH_NOISE_PX: f64 = 2.0;
+
+/// The applications as users run them, on `par`: `recognize` (one query against each of
+/// `library_sizes` entries, the clips of `motions` seen from as many viewpoints as that takes;
+/// coarse to fine beside the exhaustive search, whose top labels must be the same), `sync` of
+/// `sync_views` views of the first clip (18 joints, no anchors), and `coach` on it with a pause.
+pub fn run_apps(
+    library_sizes: &[usize],
+    sync_views: usize,
+    motions: &[(String, viewsync_types::Motion)],
+    par: viewsync_core::par::Par,
+    progress: &dyn Fn(&BenchRow),
+) -> Result<Vec<BenchRow>, AppError> {
+    use viewsync_core::progress::Silent;
+    use viewsync_pipeline::recognize::{rank_with, recognition_options, top_labels, Library, RankParams};
+    use viewsync_pipeline::{AlignOptions, Aligner};
+    let mut rows = Vec::new();
+    let mut push = |r: BenchRow| {
+        progress(&r);
+        rows.push(r);
+    };
+    let row = |kernel: String, frames: (usize, usize), seconds: f64, note: String| BenchRow {
+        kernel,
+        frames_a: frames.0,
+        frames_b: frames.1,
+        cells: 0,
+        seconds,
+        cells_per_second: f64::NAN,
+        peak_rss_mib: peak_rss_mib(),
+        within_1: f64::NAN,
+        note,
+    };
+    if motions.is_empty() {
+        return Ok(rows);
+    }
+    let aligner = Aligner::new(recognition_options()).with_par(par);
+    for &size in library_sizes {
+        let views = size.div_ceil(motions.len()).max(1);
+        let (lib, queries) = crate::recognize_eval::synthetic(motions, views, 1, APPS_BENCH_NOISE_PX)?;
+        let picked: Vec<_> = (0..RECOGNITION_BENCH_QUERIES.min(queries.len()))
+            .map(|k| &queries[k * queries.len() / RECOGNITION_BENCH_QUERIES.min(queries.len())])
+            .collect();
+        let t0 = Instant::now();
+        let library = Library::new(lib);
+        let prepare = t0.elapsed().as_secs_f64();
+        let nq = picked.len().max(1) as f64;
+        // The exhaustive reference first: its top labels are what the pruned ranking must give.
+        let mut full_s = 0.0;
+        let mut reference = Vec::new();
+        for q in &picked {
+            let t = Instant::now();
+            let params = RankParams {
+                prune: false,
+                ..RankParams::default()
+            };
+            let full = rank_with(&q.track, &library, &aligner, &params, &Silent)?;
+            full_s += t.elapsed().as_secs_f64();
+            reference.push(full.ranked);
+        }
+        for top in [1, 3] {
+            let (mut fast_s, mut same, mut right, mut aligned) = (0.0, 0, 0, 0);
+            for (q, full) in picked.iter().zip(&reference) {
+                let t = Instant::now();
+                let params = RankParams {
+                    top,
+                    ..RankParams::default()
+                };
+                let fast = rank_with(&q.track, &library, &aligner, &params, &Silent)?;
+                fast_s += t.elapsed().as_secs_f64();
+                let tf = top_labels(&fast.ranked, library.entries(), top);
+                same += usize::from(tf == top_labels(full, library.entries(), top));
+                right += usize::from(tf.first().is_some_and(|(l, _)| l == &q.label));
+                aligned += fast.ranked.len() + fast.skipped.len();
+            }
+            push(row(
+                format!("recognize --top {top}, 1 query, {} entries, coarse to fine", library.len()),
+                (library.len(), 1),
+                fast_s / nq,
+                format!(
+                    "mean of {} queries; {:.0} of {} entries aligned in full per query; top-{top} labels and distances as exhaustive {same}/{}; top-1 right {right}/{}; library prepared once in {prepare:.2} s",
+                    picked.len(),
+                    aligned as f64 / nq,
+                    library.len(),
+                    picked.len(),
+                    picked.len()
+                ),
+            ));
+        }
+        push(row(
+            format!("recognize, 1 query, {} entries, exhaustive", library.len()),
+            (library.len(), 1),
+            full_s / nq,
+            format!(
+                "mean of {} queries; every entry aligned in full (the reference)",
+                picked.len()
+            ),
+        ));
+    }
+    let (name, motion) = &motions[0];
+    let source = || Source::Motion {
+        motion: motion.clone(),
+        points: Vec::new(),
+    };
+    let default = Aligner::new(AlignOptions::default()).with_par(par);
+    if sync_views >= 2 {
+        let mut tracks = Vec::new();
+        for v in 0..sync_views {
+            let case = synthesize(&SynthOptions::new(source(), 1000 + v as u64, APPS_BENCH_NOISE_PX))?;
+            tracks.push((format!("view{v}"), if v == 0 { case.a } else { case.b }));
+        }
+        let t = Instant::now();
+        let r = viewsync_pipeline::sync::sync(&tracks, 0, &std::collections::HashMap::new(), &default, &Silent)?;
+        let secs = t.elapsed().as_secs_f64();
+        let frames: usize = tracks.iter().map(|(_, t)| t.len()).sum();
+        push(row(
+            format!("sync, {sync_views} views of {name}, 18 joints, no anchors"),
+            (frames, sync_views),
+            secs,
+            format!(
+                "{} pairs; median triple consistency {:.2} frames",
+                r.pairs.len(),
+                r.median_consistency()
+            ),
+        ));
+    }
+    let case = synthesize(&SynthOptions {
+        pause: true,
+        ..SynthOptions::new(source(), 500, APPS_BENCH_NOISE_PX)
+    })?;
+    let t = Instant::now();
+    let a = viewsync_pipeline::coach::coach(&case.a, &case.b, None, &default, 30.0)?;
+    push(row(
+        format!("coach, {name}, 18 joints, no anchors, a pause"),
+        (case.a.len(), case.b.len()),
+        t.elapsed().as_secs_f64(),
+        format!("{} pauses found", a.report.pauses.len()),
+    ));
+    Ok(rows)
 }

@@ -3,7 +3,8 @@
 //! as the product's ranking reports it skipped.)
 use crate::LabError as AppError;
 use rayon::prelude::*;
-use viewsync_pipeline::recognize::{distance, Entry};
+use viewsync_core::progress::Silent;
+use viewsync_pipeline::recognize::{rank_with, Entry, Library, RankParams};
 use viewsync_pipeline::Aligner;
 use viewsync_synth::{synthesize, Source, SynthOptions};
 use viewsync_types::Motion;
@@ -45,50 +46,76 @@ impl Confusion {
     }
 }
 
-/// Classifies each query by its nearest library label and tallies the confusion matrix.
+/// What an evaluation cost: library entries aligned in full, of all the query × entry pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Work {
+    /// Pairs aligned in full.
+    pub full: usize,
+    /// Pairs compared (aligned in full, or pruned by the coarse level).
+    pub pairs: usize,
+}
+
+/// Classifies each query by its nearest library label and tallies the confusion matrix. A query
+/// that is itself in the library (same name and label) is left out of it (leave-one-out).
+/// `prune` ranks coarse to fine ([`rank_with`]); off, every entry is aligned in full.
 pub fn evaluate(
     queries: &[Entry],
-    library: &[Entry],
+    library: &Library,
     aligner: &Aligner,
+    prune: bool,
     progress: &(dyn Fn(usize, usize) + Sync),
-) -> Confusion {
-    let mut labels: Vec<String> = library.iter().chain(queries).map(|e| e.label.clone()).collect();
+) -> Result<(Confusion, Work), AppError> {
+    let mut labels: Vec<String> = library
+        .entries()
+        .iter()
+        .chain(queries)
+        .map(|e| e.label.clone())
+        .collect();
     labels.sort();
     labels.dedup();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let preds: Vec<(usize, Option<usize>)> = aligner.par().install(|| {
+    let preds: Vec<(usize, Option<usize>, Work)> = aligner.par().install(|| {
         queries
             .par_iter()
             .map(|q| {
-                let ranked: Vec<(usize, f64)> = library
+                let exclude = library
+                    .entries()
                     .iter()
-                    .enumerate()
-                    .filter(|(_, e)| !(e.name == q.name && e.label == q.label))
-                    .filter_map(|(k, e)| distance(&q.track, &e.track, aligner).ok().map(|v| (k, v)))
-                    .min_by(|x, y| x.1.total_cmp(&y.1))
-                    .into_iter()
-                    .collect();
+                    .position(|e| e.name == q.name && e.label == q.label);
+                let params = RankParams {
+                    top: 1,
+                    prune,
+                    exclude,
+                    ..RankParams::default()
+                };
+                let r = rank_with(&q.track, library, aligner, &params, &Silent)?;
                 progress(
                     done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
                     queries.len(),
                 );
                 let t = labels.iter().position(|l| l == &q.label).expect("label listed");
-                (
-                    t,
-                    ranked
-                        .first()
-                        .and_then(|&(k, _)| labels.iter().position(|l| l == &library[k].label)),
-                )
+                let p = r
+                    .ranked
+                    .first()
+                    .and_then(|&(k, _)| labels.iter().position(|l| l == &library.entries()[k].label));
+                let work = Work {
+                    full: r.ranked.len() + r.skipped.len(),
+                    pairs: r.ranked.len() + r.skipped.len() + r.pruned.len(),
+                };
+                Ok((t, p, work))
             })
-            .collect()
-    });
+            .collect::<Result<_, AppError>>()
+    })?;
     let mut counts = vec![vec![0; labels.len()]; labels.len()];
-    for (t, p) in preds {
+    let mut work = Work::default();
+    for (t, p, w) in preds {
         if let Some(p) = p {
             counts[t][p] += 1;
         }
+        work.full += w.full;
+        work.pairs += w.pairs;
     }
-    Confusion { labels, counts }
+    Ok((Confusion { labels, counts }, work))
 }
 
 /// A synthetic library and held-out queries: every clip seen from `views` random viewpoints

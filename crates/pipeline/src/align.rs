@@ -546,6 +546,8 @@ fn run_epipolar(
         },
         model: opts.camera,
         smooth_warp: e.warp == Warp::Smooth,
+        max_iterations: e.iterations,
+        starts: e.starts,
         par,
     };
     // auto on long recordings: the affine search tries every offset at every candidate rate

@@ -152,6 +152,12 @@ pub struct Epipolar {
     pub time: TimeModel,
     /// The shortest overlap accepted, as a fraction of the shorter track (affine time).
     pub min_overlap: f64,
+    /// Alternations of path and geometry at most (the `+iterN` label; the core's
+    /// [`viewsync_core::epipolar::MAX_ITERATIONS`] by default).
+    pub iterations: usize,
+    /// Starting warps tried without anchors (the `+startsN` label; the first N of the core's
+    /// [`viewsync_core::epipolar::START_SLOPES`], all by default).
+    pub starts: usize,
 }
 
 impl Default for Epipolar {
@@ -162,6 +168,8 @@ impl Default for Epipolar {
             band: None,
             time: TimeModel::Auto,
             min_overlap: viewsync_core::epipolar::DEFAULT_MIN_OVERLAP,
+            iterations: viewsync_core::epipolar::MAX_ITERATIONS,
+            starts: viewsync_core::epipolar::START_SLOPES.len(),
         }
     }
 }
@@ -293,6 +301,11 @@ impl AlignOptions {
     /// Refuses the combinations the types cannot rule out.
     pub fn validate(&self) -> Result<(), Error> {
         let m = &self.method;
+        if let Method::Epipolar(e) = m {
+            if e.iterations == 0 {
+                return Err(Error::options("iterations", "must be at least 1"));
+            }
+        }
         if let Some(p) = m.pyramid() {
             if p.levels < 2 {
                 return Err(Error::options("pyramid", "needs at least 2 levels"));
@@ -396,6 +409,12 @@ impl fmt::Display for AlignOptions {
             if e.min_overlap != viewsync_core::epipolar::DEFAULT_MIN_OVERLAP {
                 write!(f, "+overlap{}", e.min_overlap)?;
             }
+            if e.iterations != viewsync_core::epipolar::MAX_ITERATIONS {
+                write!(f, "+iter{}", e.iterations)?;
+            }
+            if e.starts != viewsync_core::epipolar::START_SLOPES.len() {
+                write!(f, "+starts{}", e.starts)?;
+            }
         }
         Ok(())
     }
@@ -443,6 +462,16 @@ impl FromStr for AlignOptions {
                 ("time:auto", Method::Epipolar(e)) => e.time = TimeModel::Auto,
                 ("time:affine", Method::Epipolar(e)) => e.time = TimeModel::Affine,
                 ("time:warp", Method::Epipolar(e)) => e.time = TimeModel::Warp,
+                (_, Method::Epipolar(e)) if p.starts_with("starts") => {
+                    e.starts = p["starts".len()..]
+                        .parse()
+                        .ok()
+                        .filter(|k| (1..=viewsync_core::epipolar::START_SLOPES.len()).contains(k))
+                        .ok_or_else(bad)?
+                }
+                (_, Method::Epipolar(e)) if p.starts_with("iter") => {
+                    e.iterations = p["iter".len()..].parse().ok().filter(|&k| k >= 1).ok_or_else(bad)?
+                }
                 (_, Method::Epipolar(e)) if p.starts_with("overlap") => {
                     e.min_overlap = num("overlap").ok_or_else(bad)?
                 }
@@ -511,6 +540,8 @@ mod tests {
             "epipolar+stabilize:pole",
             "epipolar+time:affine",
             "epipolar+time:warp+overlap0.5",
+            "epipolar+dtw+time:warp+iter4",
+            "epipolar+dtw+time:warp+iter3+starts1",
         ] {
             let o: AlignOptions = l.parse().unwrap_or_else(|e| panic!("{l}: {e}"));
             assert_eq!(o.to_string(), l);

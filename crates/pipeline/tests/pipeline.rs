@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use viewsync_core::CoreError;
 use viewsync_pipeline::coach::coach;
-use viewsync_pipeline::recognize::{rank, Entry};
+use viewsync_pipeline::recognize::{rank, rank_with, recognition_options, top_labels, Entry, Library, RankParams};
 use viewsync_pipeline::sync::sync;
 use viewsync_pipeline::{align, AlignOptions, Aligner, Cancel, Error, Method, Par, Silent};
 use viewsync_synth::{synthesize, Source, SynthCase, SynthOptions, CURVE_FRAMES};
@@ -253,6 +253,70 @@ fn recognition_reports_what_it_skipped() {
     assert_eq!(r.skipped.len(), 1);
     assert_eq!(r.skipped[0].entry, 1);
     assert!(matches!(r.skipped[0].error, Error::NoSharedPoints { .. }));
+}
+
+fn clip(name: &str) -> Motion {
+    viewsync_io_free_motion(&format!("{}/../../data/motions/{name}.csv", env!("CARGO_MANIFEST_DIR")))
+}
+
+/// Pruning by the coarse level keeps the exhaustive search's top labels and distances, and
+/// aligns fewer entries in full.
+#[test]
+fn pruned_recognition_keeps_the_exhaustive_top_labels() {
+    let view = |motion: &Motion, seed: u64| {
+        let source = Source::Motion {
+            motion: motion.clone(),
+            points: Vec::new(),
+        };
+        synthesize(&SynthOptions::new(source, seed, 1.0)).unwrap().b
+    };
+    let mut entries = Vec::new();
+    let mut queries = Vec::new();
+    for (c, name) in ["dance_a", "jump", "punch"].iter().enumerate() {
+        let m = clip(name);
+        for v in 0..3 {
+            entries.push(Entry {
+                label: name.to_string(),
+                name: format!("{name}{v}"),
+                track: view(&m, 500 + 10 * c as u64 + v),
+            });
+        }
+        queries.push((name.to_string(), view(&m, 600 + c as u64)));
+    }
+    let library = Library::new(entries.clone());
+    let aligner = Aligner::new(recognition_options());
+    let mut pruned_total = 0;
+    for (label, q) in &queries {
+        let all = rank(q, &entries, &aligner, &Silent).unwrap();
+        for top in [1, 2] {
+            let params = RankParams {
+                top,
+                ..RankParams::default()
+            };
+            let fast = rank_with(q, &library, &aligner, &params, &Silent).unwrap();
+            assert_eq!(
+                fast.ranked.len() + fast.pruned.len() + fast.skipped.len(),
+                entries.len()
+            );
+            let (t_all, t_fast) = (
+                top_labels(&all.ranked, &entries, top),
+                top_labels(&fast.ranked, &entries, top),
+            );
+            assert_eq!(t_all, t_fast, "query {label}, top {top}");
+            assert_eq!(&t_fast[0].0, label);
+            pruned_total += fast.pruned.len();
+        }
+    }
+    assert!(pruned_total > 0, "nothing pruned");
+    // Leaving an entry out removes it from the ranking.
+    let params = RankParams {
+        top: 1,
+        exclude: Some(0),
+        ..RankParams::default()
+    };
+    let r = rank_with(&entries[0].track, &library, &aligner, &params, &Silent).unwrap();
+    assert!(r.ranked.iter().chain(&r.pruned).all(|&(k, _)| k != 0));
+    assert_eq!(entries[r.ranked[0].0].label, "dance_a");
 }
 
 #[test]

@@ -38,6 +38,7 @@ __all__ = [
     "sync",
     "timeline",
     "recognize",
+    "RECOGNITION_METHOD",
     "coach",
     "pose",
     "ViewsyncError",
@@ -376,10 +377,16 @@ def _name(t, k: int) -> str:
     return f"seq{k + 1}"
 
 
-def recognize(library: Sequence[Tuple[str, Any]], query, top: int = 1, method: str = "epipolar", threads: Optional[int] = None) -> List[Tuple[str, str, float]]:
+#: Recognition's default method, as ``viewsync recognize`` runs it: the default method with a
+#: free warp over whole sequences, DTW's path, three alternations from the uniform warp.
+RECOGNITION_METHOD = "epipolar+dtw+time:warp+iter3+starts1"
+
+
+def recognize(library: Sequence[Tuple[str, Any]], query, top: int = 1, method: str = RECOGNITION_METHOD, threads: Optional[int] = None) -> List[Tuple[str, str, float]]:
     """The ``top`` library entries nearest to ``query`` by view-invariant matching:
     ``[(label, name, distance)]``, nearest first. ``library`` holds ``(label, track)`` or
-    ``(label, name, track)`` items. Entries that cannot be aligned are skipped with a warning."""
+    ``(label, name, track)`` items. Entries that cannot be aligned are skipped with a warning.
+    ``method`` defaults to :data:`RECOGNITION_METHOD` (``viewsync recognize``'s)."""
     import warnings
 
     entries = []

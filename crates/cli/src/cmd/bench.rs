@@ -20,6 +20,15 @@ pub struct BenchArgs {
     /// Frames of A for `align`'s default method on 18 joints without anchors (empty = skip).
     #[arg(long, value_delimiter = ',', default_value = "1000,30000")]
     pub joints_sizes: Vec<usize>,
+    /// Library sizes of the recognition rows (one query against each; empty = skip).
+    #[arg(long, value_delimiter = ',', default_value = "72,720")]
+    pub recognize_sizes: Vec<usize>,
+    /// Views of the `sync` row (0 = skip).
+    #[arg(long, default_value_t = 6)]
+    pub sync_views: usize,
+    /// Skip the applications' rows (recognize, sync, coach).
+    #[arg(long)]
+    pub no_apps: bool,
     /// Folder with the motion clips the 18-joint rows play in turn (as shared/data/motions).
     #[arg(long, default_value = "data/motions")]
     pub motions: PathBuf,
@@ -37,7 +46,8 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
         )
     })?;
     outln!("{}", viewsync_lab::bench::table(&rows));
-    let motions = if b.joints_sizes.iter().any(|&n| n > 0) {
+    let apps = !b.no_apps;
+    let motions: Vec<_> = if b.joints_sizes.iter().any(|&n| n > 0) {
         viewsync_lab::eval::load_clips(&b.motions)?
             .into_iter()
             .map(|(_, m)| m)
@@ -45,6 +55,14 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
     } else {
         Vec::new()
     };
+    // The applications' rows: every clip of the folder (12 actions in data/motions), as
+    // `recognize --synthetic` reads them.
+    let mut clips = Vec::new();
+    if apps {
+        for (name, p) in viewsync_io::library::csv_files(&b.motions)? {
+            clips.push((name, viewsync_io::motion::load_motion(&p)?));
+        }
+    }
     let sizes = |v: &[usize]| v.iter().copied().filter(|&n| n > 0).collect::<Vec<_>>();
     let default_rows = viewsync_lab::bench::run_default(
         &sizes(&b.default_sizes),
@@ -61,7 +79,21 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
     if !default_rows.is_empty() {
         outln!("\n{}", viewsync_lab::bench::table(&default_rows));
     }
-    let rows: Vec<_> = rows.into_iter().chain(default_rows).collect();
+    let app_rows = if apps {
+        viewsync_lab::bench::run_apps(
+            &sizes(&b.recognize_sizes),
+            b.sync_views,
+            &clips,
+            crate::args::par(threads),
+            &|r| eprintln!("viewsync: bench: {}: {:.3} s", r.kernel, r.seconds),
+        )?
+    } else {
+        Vec::new()
+    };
+    if !app_rows.is_empty() {
+        outln!("\n{}", viewsync_lab::bench::table(&app_rows));
+    }
+    let rows: Vec<_> = rows.into_iter().chain(default_rows).chain(app_rows).collect();
     bench_video(viewsync_core::par::available_cores())?;
     bench_pose()?;
     if let Some(j) = &b.json {

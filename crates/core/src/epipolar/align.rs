@@ -90,6 +90,11 @@ pub struct EpipolarParams {
     pub model: CameraModel,
     /// The smooth warp (a prior on changes of tempo) in place of the DTW path on noisy tracks.
     pub smooth_warp: bool,
+    /// Alternations of path and geometry at most, from each start.
+    pub max_iterations: usize,
+    /// Without anchors and with fixed ends, how many of [`START_SLOPES`] to start from (the
+    /// first ones; at least 1).
+    pub starts: usize,
     /// Threads (the result does not depend on them).
     pub par: Par,
 }
@@ -102,6 +107,8 @@ impl Default for EpipolarParams {
             ends: Ends::Fixed,
             model: CameraModel::Perspective,
             smooth_warp: true,
+            max_iterations: MAX_ITERATIONS,
+            starts: START_SLOPES.len(),
             par: Par::Seq,
         }
     }
@@ -201,6 +208,7 @@ pub fn align_epipolar(
         model: params.model,
         warp: params.smooth_warp.then(WarpPrior::default),
         par: params.par,
+        max_iterations: params.max_iterations,
         ..RefineOptions::default()
     };
     let starts: Vec<Matrix3<f64>> = if !anchors.is_empty() {
@@ -216,7 +224,11 @@ pub fn align_epipolar(
         if long && params.ends == Ends::Fixed {
             vec![head_geometry(a, b, &ropts)?]
         } else {
-            guessed_starts(a, b, params.ends != Ends::Fixed, params.model)
+            let mut starts = guessed_starts(a, b, params.ends != Ends::Fixed, params.model);
+            if params.ends == Ends::Fixed {
+                starts.truncate(params.starts.max(1));
+            }
+            starts
         }
     };
     let mut best: Option<Refined> = None;

@@ -97,11 +97,16 @@ fn select_points(s: &Sequence, keep: &[usize]) -> Sequence {
     Sequence::new(keep.len(), coords, Some(weights)).expect("whole frames")
 }
 
-/// The [`PYRAMID_MAX_POINTS`] points that move most in A (RMS distance from their mean
-/// position), all of them when there are no more.
+/// The [`PYRAMID_MAX_POINTS`] points that move most in A.
 fn moving_points(a: &Sequence) -> Vec<usize> {
+    most_moving_points(a, PYRAMID_MAX_POINTS)
+}
+
+/// The `k` points that move most in `a` (RMS distance from their mean position), in index
+/// order; all of them when there are no more.
+pub fn most_moving_points(a: &Sequence, k: usize) -> Vec<usize> {
     let p = a.n_points();
-    if p <= PYRAMID_MAX_POINTS {
+    if p <= k {
         return (0..p).collect();
     }
     let mut spread: Vec<(f64, usize)> = (0..p)
@@ -126,7 +131,7 @@ fn moving_points(a: &Sequence) -> Vec<usize> {
         })
         .collect();
     spread.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
-    let mut keep: Vec<usize> = spread[..PYRAMID_MAX_POINTS].iter().map(|v| v.1).collect();
+    let mut keep: Vec<usize> = spread[..k].iter().map(|v| v.1).collect();
     keep.sort_unstable();
     keep
 }

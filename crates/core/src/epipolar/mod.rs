@@ -26,12 +26,12 @@
 //! (below [`WARP_MIN_NOISE_PX`]) and excerpts keep the DTW path.
 use crate::cost::{LocalCost, SegmentEpipolar};
 use crate::dtw::{dtw_with, Alignment, DtwOptions, Ends, StepWeights, Window};
-use crate::geometry::{epipolar_line, fit_fundamental_robust, sampson, CameraModel, Pair};
+use crate::geometry::{epipolar_line, fit_fundamental_robust, sampson, sampson_with, CameraModel, Pair};
 use crate::par::Par;
 use crate::seq::Sequence;
 use crate::warp::{smooth_warp, warp_states, WarpPrior};
 use crate::CoreError;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 
 /// DTW with the caller's parallelism (the result does not depend on it).
 fn dtw(cost: &impl LocalCost, opts: &DtwOptions, par: Par) -> Result<Alignment, CoreError> {

@@ -13,7 +13,10 @@ pub(super) const SUBFRAME_RADIUS: f64 = 1.5;
 /// sharply frame `i` pins its time (0 for a point that does not move).
 ///
 /// `times[k]` is the guess for frame `first + k` of A.
-pub fn subframe_estimates(
+///
+/// The plain definition: [`subframe_estimates`] gives the same values bit for bit, faster
+/// (the property test `subframe_estimates_equal_the_reference` compares them).
+pub fn subframe_estimates_reference(
     a: &Sequence,
     b: &Sequence,
     f: &Matrix3<f64>,
@@ -68,6 +71,96 @@ pub fn subframe_estimates(
             );
             // A neighbour without a usable pair (B's point missing there) says nothing about
             // the curvature or the vertex: the estimate then stands alone with no weight.
+            let curv = if e0.is_finite() && e2.is_finite() {
+                ((e0 - 2.0 * e1 + e2) / 0.25).max(0.0)
+            } else {
+                0.0
+            };
+            if k > 0 && k + 1 < samples.len() && samples[k - 1].is_finite() && samples[k + 1].is_finite() {
+                let (s0, s1, s2) = (samples[k - 1], samples[k], samples[k + 1]);
+                let den = s0 - 2.0 * s1 + s2;
+                if den > 0.0 {
+                    return ((tk + 0.5 * h * (s0 - s2) / den).clamp(lo, hi), curv);
+                }
+            }
+            (tk, curv)
+        })
+        .collect()
+}
+
+/// [`subframe_estimates_reference`], bit for bit, with what does not change between the
+/// samples computed once: B's Catmull–Rom coefficients per frame interval, and per point of
+/// frame `i` of A its homogeneous vector and `Fᵀã` (the energy's inner loop is otherwise
+/// two thirds of an 18-joint alignment: interpolating and re-multiplying them).
+pub fn subframe_estimates(
+    a: &Sequence,
+    b: &Sequence,
+    f: &Matrix3<f64>,
+    times: &[f64],
+    tau: f64,
+    first: usize,
+) -> Vec<(f64, f64)> {
+    let m = b.len();
+    let top = (m.max(1) - 1) as f64;
+    let t2 = tau * tau;
+    let spline = b.catmull_rom();
+    let np = a.n_points();
+    let ft = f.transpose();
+    let mut pre: Vec<Option<(Vector3<f64>, Vector3<f64>)>> = vec![None; np];
+    let set_frame = |i: usize, pre: &mut Vec<Option<(Vector3<f64>, Vector3<f64>)>>| {
+        for (p, slot) in pre.iter_mut().enumerate() {
+            let pa = a.frame(i)[p];
+            *slot = (pa[0].is_finite() && pa[1].is_finite()).then(|| {
+                let ah = Vector3::new(pa[0], pa[1], 1.0);
+                (ah, ft * ah)
+            });
+        }
+    };
+    let energy = |i: usize, t: f64, pre: &[Option<(Vector3<f64>, Vector3<f64>)>]| -> f64 {
+        let at = spline.locate(t);
+        let mut s = 0.0;
+        let mut w = 0.0;
+        for (p, slot) in pre.iter().enumerate() {
+            let Some((ah, fta)) = slot else { continue };
+            let pb = spline.eval_at(p, at);
+            if pb[0].is_finite() && pb[1].is_finite() {
+                let d = sampson_with(f, ah, fta, pb);
+                let wp = a.frame_weights(i)[p];
+                s += wp * (d * d).min(t2);
+                w += wp;
+            }
+        }
+        if w > 0.0 {
+            s / w
+        } else {
+            f64::INFINITY
+        }
+    };
+    let mut samples = Vec::new();
+    times
+        .iter()
+        .enumerate()
+        .map(|(k, &t0)| {
+            let i = first + k;
+            set_frame(i, &mut pre);
+            let lo = (t0 - SUBFRAME_RADIUS).max(0.0);
+            let hi = (t0 + SUBFRAME_RADIUS).min(top);
+            let steps = (((hi - lo) / SUBFRAME_STEP).ceil() as usize).max(2);
+            let h = (hi - lo) / steps as f64;
+            samples.clear();
+            samples.extend((0..=steps).map(|k| energy(i, lo + h * k as f64, &pre)));
+            let k = (0..samples.len())
+                .min_by(|&x, &y| samples[x].total_cmp(&samples[y]))
+                .unwrap_or(0);
+            if !samples[k].is_finite() || h <= 0.0 {
+                return (t0, 0.0);
+            }
+            let tk = lo + h * k as f64;
+            let (e0, e1, e2) = (
+                energy(i, (tk - 0.5).max(0.0), &pre),
+                samples[k],
+                energy(i, (tk + 0.5).min(top), &pre),
+            );
             let curv = if e0.is_finite() && e2.is_finite() {
                 ((e0 - 2.0 * e1 + e2) / 0.25).max(0.0)
             } else {
