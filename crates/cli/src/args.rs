@@ -47,6 +47,35 @@ pub fn refuse_outputs(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
+/// The output-path policy for a command that writes into a folder: `dir` must be a folder
+/// (or not exist yet), not a symbolic link, and none of the `files` the command writes there
+/// (relative to `dir`) may replace an input or a special file.
+pub fn refuse_output_dir(dir: &Path, files: &[std::path::PathBuf], inputs: &[&Path]) -> Result<()> {
+    if let Ok(meta) = std::fs::symlink_metadata(dir) {
+        if meta.file_type().is_symlink() {
+            bail!(
+                "{}: is a symbolic link: refusing to write through it (give a folder's path)",
+                dir.display()
+            );
+        }
+        if !meta.is_dir() {
+            bail!(
+                "{}: exists and is not a folder: refusing to write over it",
+                dir.display()
+            );
+        }
+    }
+    for i in inputs {
+        if let (Ok(a), Ok(b)) = (std::fs::canonicalize(i), std::fs::canonicalize(dir)) {
+            if a == b {
+                bail!("{}: is also an input: write the outputs elsewhere", dir.display());
+            }
+        }
+    }
+    let paths: Vec<std::path::PathBuf> = files.iter().map(|f| dir.join(f)).collect();
+    refuse_outputs(&paths.iter().map(|p| p.as_path()).collect::<Vec<_>>(), inputs)
+}
+
 /// Refuses to write `output` when it is one of `inputs` (the same file, by any path) or exists
 /// and is not a regular file (a device, a FIFO, a folder, a symbolic link).
 pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {

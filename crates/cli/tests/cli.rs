@@ -1201,6 +1201,55 @@ fn outputs_never_replace_inputs_or_special_files() {
     std::os::unix::fs::symlink(&a, &link).unwrap();
     refused(&["align", s(&a), s(&b), "-o", s(&link)], "-o a symbolic link");
     assert_eq!(std::fs::read(&a).unwrap(), before, "the input is intact");
+    // The same policy for every command (issue 19, item 1).
+    refused(&["convert", s(&a), "-o", s(&a)], "convert -o = input");
+    let out_dir = d.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let inside = out_dir.join("to_reference.csv");
+    std::fs::copy(&a, &inside).unwrap();
+    refused(
+        &["sync", s(&inside), s(&b), "-o", s(&out_dir)],
+        "sync -o over its input",
+    );
+    assert_eq!(std::fs::read(&inside).unwrap(), before);
+    assert!(!out_dir.join("pairs").exists(), "nothing written");
+    refused(
+        &[
+            "sync",
+            s(&a),
+            s(&b),
+            "-o",
+            s(&d.join("o2")),
+            "--anchors-dir",
+            s(&d.join("no_such_dir")),
+        ],
+        "sync --anchors-dir missing",
+    );
+    refused(&["sync", s(&a), s(&b), "-o", s(&a)], "sync -o a file");
+    let report = out_dir.join("report.json");
+    std::fs::copy(&a, &report).unwrap();
+    refused(
+        &["coach", "--master", s(&report), "--trainee", s(&b), "-o", s(&out_dir)],
+        "coach -o over its input",
+    );
+    assert_eq!(std::fs::read(&report).unwrap(), before);
+    let video = d.join("R.mp4");
+    std::fs::write(&video, b"not really a video").unwrap();
+    let path = d.join("P.csv");
+    std::fs::write(&path, "frame_a,frame_b,cost\n0,0,0\n").unwrap();
+    refused(
+        &[
+            "render",
+            "--reference",
+            s(&video),
+            "--video",
+            &format!("{}:{}", s(&video), s(&path)),
+            "-o",
+            s(&video),
+        ],
+        "render -o = the reference",
+    );
+    assert_eq!(std::fs::read(&video).unwrap(), b"not really a video");
 }
 
 #[test]

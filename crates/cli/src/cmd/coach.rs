@@ -91,6 +91,12 @@ pub fn run(args: CoachArgs, threads: Option<usize>) -> Result<ExitCode> {
         args.trainee.as_ref().context("--trainee")?,
         args.output.as_ref().context("-o OUT_DIR")?,
     );
+    let inputs: Vec<&std::path::Path> = [Some(mp.as_path()), Some(tp.as_path()), args.anchors.as_deref()]
+        .into_iter()
+        .flatten()
+        .collect();
+    let files: Vec<PathBuf> = ["report.json", "report.html"].iter().map(PathBuf::from).collect();
+    crate::args::refuse_output_dir(out, &files, &inputs)?;
     let master = args.input.load(mp)?.track;
     let trainee = args.input.load(tp)?.track;
     let anchors = args

@@ -52,6 +52,27 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             track: track.map(|t| overlay_track(Path::new(t))).transpose()?,
         });
     }
+    // No output may replace an input, a special file or the other output. The mosaic may be a
+    // folder of frames: then only that it is no input and no symbolic link.
+    let mut inputs: Vec<&Path> = vec![args.reference.as_path()];
+    inputs.extend(args.reference_track.as_deref());
+    for v in &videos {
+        inputs.push(v.video.as_path());
+        inputs.push(v.path.as_path());
+    }
+    let track_files: Vec<PathBuf> = args
+        .videos
+        .iter()
+        .filter_map(|v| v.split(':').nth(2).map(PathBuf::from))
+        .collect();
+    inputs.extend(track_files.iter().map(|p| p.as_path()));
+    let mut files: Vec<&Path> = args.strip.as_deref().into_iter().collect();
+    match &args.output {
+        Some(o) if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("mp4")) => files.push(o),
+        Some(o) => crate::args::refuse_output_dir(o, &[], &inputs)?,
+        None => {}
+    }
+    crate::args::refuse_outputs(&files, &inputs)?;
     let opts = RenderOptions {
         reference: args.reference.clone(),
         reference_track: args.reference_track.as_deref().map(overlay_track).transpose()?,

@@ -106,6 +106,48 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             },
         },
     };
+    // Every file this run writes, checked before the work: none may replace an input.
+    let videos: Vec<PathBuf> = if args.videos.is_empty() && args.tracks.iter().all(|p| crate::args::is_video(p)) {
+        args.tracks.clone()
+    } else {
+        args.videos.clone()
+    };
+    let mut files: Vec<PathBuf> = ["to_reference.csv", "consistency.csv", "offsets.csv"]
+        .iter()
+        .map(PathBuf::from)
+        .collect();
+    for a in 0..tracks.len() {
+        for b in a + 1..tracks.len() {
+            files.push(PathBuf::from("pairs").join(format!("{}__{}.csv", tracks[a].0, tracks[b].0)));
+        }
+        if !videos.is_empty() {
+            files.push(PathBuf::from("from_reference").join(format!("{}.csv", tracks[a].0)));
+        }
+    }
+    if !videos.is_empty() {
+        files.extend(["synced.mp4", "strip.png"].iter().map(PathBuf::from));
+    }
+    if let Some(dir) = &args.anchors_dir {
+        if !dir.is_dir() {
+            bail!("{}: no such folder (--anchors-dir)", dir.display());
+        }
+    }
+    let anchor_files: Vec<PathBuf> = match &args.anchors_dir {
+        Some(dir) => (0..tracks.len())
+            .flat_map(|a| (a + 1..tracks.len()).map(move |b| (a, b)))
+            .map(|(a, b)| dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0)))
+            .filter(|p| p.exists())
+            .collect(),
+        None => Vec::new(),
+    };
+    let inputs: Vec<&std::path::Path> = args
+        .tracks
+        .iter()
+        .chain(&args.videos)
+        .chain(&anchor_files)
+        .map(|p| p.as_path())
+        .collect();
+    crate::args::refuse_output_dir(&output, &files, &inputs)?;
     let mut anchors = HashMap::new();
     if let Some(dir) = &args.anchors_dir {
         for a in 0..tracks.len() {
@@ -169,11 +211,6 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         }
     }
     // Videos given for the tracks are the videos of the mosaic.
-    let videos: Vec<PathBuf> = if args.videos.is_empty() && args.tracks.iter().all(|p| crate::args::is_video(p)) {
-        args.tracks.clone()
-    } else {
-        args.videos.clone()
-    };
     if !videos.is_empty() {
         render_videos(&videos, &tracks, reference, &r, &output)?;
     }
