@@ -1279,3 +1279,31 @@ fn standard_output_failures_are_errors_not_panics() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn a_track_is_read_from_standard_input_as_dash() {
+    // Issue 19, item 9: `-` (and /dev/stdin from a pipe) is standard input, not an empty file.
+    use std::io::Write;
+    let dir = tmp();
+    let text = "frame,point,x,y\n0,a,1,2\n1,a,2,3\n2,a,4,4\n";
+    for input in ["-", "/dev/stdin"] {
+        let out_path = dir.path().join(format!("out{}.csv", input.len()));
+        let mut child = bin()
+            .args(["convert", input, "-o", s(&out_path)])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{input}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let back = std::fs::read_to_string(&out_path).unwrap();
+        assert_eq!(back.lines().count(), 4, "{back}");
+    }
+}

@@ -115,10 +115,16 @@ impl PoseFormat {
         if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
             return Self::Coco;
         }
-        let head = std::fs::read(path)
-            .ok()
-            .map(|b| b.into_iter().take(64).collect::<Vec<u8>>())
-            .unwrap_or_default();
+        // Standard input (`-`), a pipe or a device: a track, and nothing read here (what is
+        // read from a pipe is gone for the reader).
+        if path == Path::new(crate::track::STDIN_PATH) || !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+            return Self::Track;
+        }
+        let mut head = Vec::with_capacity(64);
+        if let Ok(f) = std::fs::File::open(path) {
+            use std::io::Read;
+            let _ = f.take(64).read_to_end(&mut head);
+        }
         let head = String::from_utf8_lossy(&head)
             .trim_start_matches('\u{feff}')
             .to_ascii_lowercase();

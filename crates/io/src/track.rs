@@ -68,6 +68,27 @@ fn parse_value(file: &str, line: u64, col: &str, s: &str) -> Result<f64, IoError
     }
 }
 
+/// The path that names standard input for [`load_track`].
+pub const STDIN_PATH: &str = "-";
+
+/// The longest header echoed in an error: a header of megabytes is cut here.
+pub const MAX_ECHOED_HEADER: usize = 120;
+
+/// The longest point name echoed in an error.
+pub const MAX_ECHOED_NAME: usize = 60;
+
+/// `text` cut to `max` characters, with an ellipsis and the full length when cut.
+/// Line breaks are shown escaped, so that the message stays on one line.
+pub fn cut_for_message(text: &str, max: usize) -> String {
+    let one_line = |t: &str| t.replace('\n', "\\n").replace('\r', "\\r");
+    if text.chars().count() <= max {
+        one_line(text)
+    } else {
+        let head: String = text.chars().take(max).collect();
+        format!("{}… ({} characters)", one_line(&head), text.chars().count())
+    }
+}
+
 /// Reads a track from CSV text; `file` names it in errors.
 pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result<LoadedTrack, IoError> {
     let mut rdr = csv::ReaderBuilder::new()
@@ -87,13 +108,32 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             .iter()
             .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name))
     };
+    // A column named twice would be read from its first place silently.
+    for name in ["frame", "point", "x", "y", "confidence"] {
+        let at: Vec<usize> = headers
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name))
+            .map(|(k, _)| k + 1)
+            .collect();
+        if at.len() > 1 {
+            return Err(IoError::at(
+                file,
+                Some(1),
+                format!(
+                    "column `{name}` appears {} times (columns {at:?}): name each once",
+                    at.len()
+                ),
+            ));
+        }
+    }
     let (Some(ci_frame), Some(ci_x), Some(ci_y)) = (find("frame"), find("x"), find("y")) else {
         return Err(IoError::at(
             file,
             Some(1),
             format!(
                 "header must be `frame,point,x,y` (or `frame,x,y` for one point), found `{}`",
-                headers.iter().collect::<Vec<_>>().join(",")
+                cut_for_message(&headers.iter().collect::<Vec<_>>().join(","), MAX_ECHOED_HEADER)
             ),
         ));
     };
@@ -163,8 +203,10 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
                     file,
                     Some(line),
                     format!(
-                        "frame {frame} of point '{point}' does not come after frame {} (line {}): frames must increase",
-                        last.frame, last.line
+                        "frame {frame} of point '{}' does not come after frame {} (line {}): frames must increase",
+                        cut_for_message(&point, MAX_ECHOED_NAME),
+                        last.frame,
+                        last.line
                     ),
                 ));
             }
@@ -182,13 +224,17 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             let extra = other.iter().find(|f| !frames.contains(f));
             let detail = match (missing, extra) {
                 (Some(f), _) => format!("has no row for frame {f}"),
-                (_, Some(f)) => format!("has a row for frame {f} that point '{}' lacks", order[0]),
+                (_, Some(f)) => format!(
+                    "has a row for frame {f} that point '{}' lacks",
+                    cut_for_message(&order[0], MAX_ECHOED_NAME)
+                ),
                 _ => "lists its frames differently".into(),
             };
             return Err(IoError::file(
                 file,
                 format!(
-                    "point '{p}' {detail}: every point needs the same frames (write empty x,y for a missing value)"
+                    "point '{}' {detail}: every point needs the same frames (write empty x,y for a missing value)",
+                    cut_for_message(p, MAX_ECHOED_NAME)
                 ),
             ));
         }
@@ -228,7 +274,10 @@ pub fn fill_gaps(track: &mut Track, file: &str, max_gap: usize) -> Result<Vec<Fi
         if (0..nf).all(|f| !track.coords[f * np + p][0].is_finite()) {
             return Err(IoError::file(
                 file,
-                format!("point '{}' has no value at any frame", track.points[p]),
+                format!(
+                    "point '{}' has no value at any frame",
+                    cut_for_message(&track.points[p], MAX_ECHOED_NAME)
+                ),
             ));
         }
     }
@@ -293,7 +342,13 @@ fn interpolate_gaps(
                 continue;
             }
             if len == nf {
-                return Err(IoError::file(file, format!("point '{name}' has no value at any frame")));
+                return Err(IoError::file(
+                    file,
+                    format!(
+                        "point '{}' has no value at any frame",
+                        cut_for_message(name, MAX_ECHOED_NAME)
+                    ),
+                ));
             }
             if len > max_gap {
                 return Err(IoError::limit(
@@ -334,6 +389,9 @@ fn interpolate_gaps(
 
 /// Reads a track file.
 pub fn load_track(path: &Path, opts: &TrackOptions) -> Result<LoadedTrack, IoError> {
+    if path == Path::new(STDIN_PATH) {
+        return parse_track(std::io::stdin().lock(), "standard input", opts);
+    }
     let f = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
     parse_track(std::io::BufReader::new(f), &path.display().to_string(), opts)
 }
@@ -341,6 +399,16 @@ pub fn load_track(path: &Path, opts: &TrackOptions) -> Result<LoadedTrack, IoErr
 /// Writes a track in long form (with `confidence` when the track has it), atomically.
 pub fn write_track(path: &Path, track: &Track) -> Result<(), IoError> {
     write_atomic(path, |w| write_track_to(w, track))
+}
+
+/// `text` as one CSV field: as it is, or quoted (inner quotes doubled) when it needs to be.
+pub fn csv_field(text: &str) -> String {
+    let needs = text.contains([',', '"', '\n', '\r']) || text.trim() != text;
+    if needs {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
 }
 
 /// Writes a track in long form to a writer.
@@ -351,8 +419,11 @@ pub fn write_track_to(w: &mut dyn Write, track: &Track) -> std::io::Result<()> {
     } else {
         writeln!(w, "frame,point,x,y")?;
     }
+    // Names as CSV fields: quoted where a comma, a quote, a line break or edge spaces (which
+    // the reader trims) would otherwise change them.
+    let names: Vec<String> = track.points.iter().map(|n| csv_field(n)).collect();
     for (fi, frame) in track.frames.iter().enumerate() {
-        for (pi, name) in track.points.iter().enumerate() {
+        for (pi, name) in names.iter().enumerate() {
             let [x, y] = track.coords[fi * np + pi];
             let fmt = |v: f64| {
                 if v.is_finite() {
@@ -376,6 +447,46 @@ mod tests {
 
     fn parse(s: &str) -> Result<LoadedTrack, IoError> {
         parse_track(s.as_bytes(), "t.csv", &TrackOptions::default())
+    }
+
+    #[test]
+    fn names_that_need_quotes_round_trip() {
+        let names = ["a,b", "say \"hi\"", "two\nlines", "plain"];
+        let t = Track::new(
+            vec![0, 1],
+            names.iter().map(|n| n.to_string()).collect(),
+            vec![[1.0, 2.0]; 8],
+            None,
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        write_track_to(&mut out, &t).unwrap();
+        let back = parse_track(out.as_slice(), "t.csv", &TrackOptions::default())
+            .unwrap()
+            .track;
+        assert_eq!(back.points, t.points);
+        assert_eq!(back.coords, t.coords);
+    }
+
+    #[test]
+    fn a_column_named_twice_is_refused() {
+        let e = parse("frame,point,x,x,y\n0,p,1,2,3\n").unwrap_err().to_string();
+        assert!(e.contains("column `x` appears 2 times"), "{e}");
+    }
+
+    #[test]
+    fn echoed_headers_and_names_are_cut_to_one_short_line() {
+        let long = format!("frame,{}\n0,1\n", "q".repeat(100_000));
+        let e = parse(&long).unwrap_err().to_string();
+        assert!(
+            e.len() < 400 && e.contains("100006 characters"),
+            "{}",
+            &e[..e.len().min(400)]
+        );
+        let name = format!("{}\nx", "n".repeat(10_000));
+        let text = format!("frame,point,x,y\n1,\"{name}\",1,2\n0,\"{name}\",1,2\n");
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.len() < 400 && e.lines().count() == 1, "{}", &e[..e.len().min(400)]);
     }
 
     #[test]
