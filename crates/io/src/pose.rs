@@ -338,6 +338,15 @@ pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError
             .get("image_id")
             .and_then(|x| x.as_i64())
             .ok_or_else(|| IoError::file(&file, format!("annotation {} has no integer image_id", k + 1)))?;
+        if id < 0 {
+            return Err(IoError::file(
+                &file,
+                format!(
+                    "annotation {}: image_id {id} is negative (frames are numbered from 0)",
+                    k + 1
+                ),
+            ));
+        }
         let kp = numbers(
             &file,
             a.get("keypoints").unwrap_or(&Value::Null),
@@ -455,7 +464,27 @@ pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, I
                 format!("columns {}–{} must be x, y, likelihood", k + 1, k + 3),
             ));
         }
-        names.push(parts.get(k).unwrap_or("").to_string());
+        let name = parts.get(k).unwrap_or("").to_string();
+        if name.is_empty() {
+            return Err(IoError::at(
+                &file,
+                Some(2),
+                format!("column {} has no body-part name", k + 1),
+            ));
+        }
+        if let Some(first) = names.iter().position(|n| n == &name) {
+            return Err(IoError::at(
+                &file,
+                Some(2),
+                format!(
+                    "body part '{}' is named twice (columns {} and {}): name each once",
+                    crate::track::cut_for_message(&name, crate::track::MAX_ECHOED_NAME),
+                    3 * first + 2,
+                    k + 1
+                ),
+            ));
+        }
+        names.push(name);
     }
     let np = names.len();
     let mut frames = Vec::new();
@@ -471,6 +500,14 @@ pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, I
             ));
         }
         let idx = rec.get(0).unwrap_or("");
+        // A number must be a frame number as it is: `-4` or `5.4` is no frame 4.
+        if idx.parse::<f64>().is_ok() && !idx.parse::<i64>().is_ok_and(|v| v >= 0) {
+            return Err(IoError::at(
+                &file,
+                Some(line),
+                format!("index '{idx}' is not a frame number (a non-negative integer)"),
+            ));
+        }
         // The index is a frame number, or an image path ending in one (labelled-data exports).
         let digits: String = idx
             .trim_end_matches(|c: char| !c.is_ascii_digit())
@@ -637,6 +674,13 @@ mod tests {
         let p = write(d.path(), "bad.json", r#"[{"image_id":1,"keypoints":[1,2,3]}]"#);
         let e = load_coco(&p, &PoseOptions::default()).unwrap_err().to_string();
         assert!(e.contains("bad.json") && e.contains("expected 51"), "{e}");
+        let p = write(
+            d.path(),
+            "neg.json",
+            &results.replace("\"image_id\":7", "\"image_id\":-7"),
+        );
+        let e = load_coco(&p, &PoseOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("image_id -7 is negative"), "{e}");
         let p = write(d.path(), "bad2.json", r#"{"foo":1}"#);
         assert!(load_coco(&p, &PoseOptions::default())
             .unwrap_err()
@@ -666,6 +710,15 @@ coords,x,y,likelihood,x,y,likelihood\n\
         let p = write(d.path(), "bad.csv", &bad);
         let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
         assert!(e.starts_with(&format!("{}:3:", p.display())), "{e}");
+        let twice = text.replace("tailbase,tailbase,tailbase", "snout,snout,snout");
+        let p = write(d.path(), "twice.csv", &twice);
+        let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("body part 'snout' is named twice"), "{e}");
+        for idx in ["-4", "5.4"] {
+            let p = write(d.path(), "idx.csv", &text.replace("\n1,11.5", &format!("\n{idx},11.5")));
+            let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
+            assert!(e.contains(&format!("index '{idx}' is not a frame number")), "{e}");
+        }
         let bad = text.replace("1,11.5,21.0,0.97", "1,11.5,oops,0.97");
         let p = write(d.path(), "bad2.csv", &bad);
         let e = load_deeplabcut(&p, &PoseOptions::default()).unwrap_err().to_string();
