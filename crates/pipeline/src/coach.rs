@@ -136,6 +136,10 @@ fn median(mut v: Vec<f64>) -> f64 {
     upper_median(&v).unwrap_or(0.0)
 }
 
+/// The fewest frames of either performance a comparison accepts: a pause, a tempo change or a
+/// deviation needs a few frames on both sides to be seen (a 2-frame master "paused for 3.3 s").
+pub const MIN_COACH_FRAMES: usize = 10;
+
 /// Compares the trainee with the master (`fps` for durations in the findings).
 pub fn coach(
     master: &Track,
@@ -146,6 +150,14 @@ pub fn coach(
 ) -> Result<Analysis, Error> {
     if !(fps.is_finite() && fps > 0.0) {
         return Err(Error::options("fps", format!("must be a positive number, got {fps}")));
+    }
+    for (who, t) in [("master", master), ("trainee", trainee)] {
+        if t.len() < MIN_COACH_FRAMES {
+            return Err(Error::TooFew(format!(
+                "the {who} has {} frame(s): a comparison needs at least {MIN_COACH_FRAMES} of each (fewer show no pause, tempo or movement)",
+                t.len()
+            )));
+        }
     }
     let out = aligner.align(master, trainee, anchors)?;
     let g = out

@@ -329,6 +329,19 @@ fn coaching_needs_the_default_method() {
     ));
     let e = coach(&c.a, &c.b, None, &Aligner::new(AlignOptions::default()), 0.0).unwrap_err();
     assert!(matches!(e, Error::Options { option: "fps", .. }));
+    // A 2-frame master is refused, not "paused for 3.3 s" (issue 19, item 7).
+    let two = Track::new(
+        c.a.frames[..2].to_vec(),
+        c.a.points.clone(),
+        c.a.coords[..2 * c.a.points.len()].to_vec(),
+        None,
+    )
+    .unwrap();
+    let e = coach(&two, &c.b, None, &Aligner::new(AlignOptions::default()), 30.0).unwrap_err();
+    assert!(
+        matches!(&e, Error::TooFew(m) if m.contains("master has 2 frame")),
+        "{e}"
+    );
 }
 
 #[test]
