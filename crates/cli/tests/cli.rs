@@ -370,15 +370,17 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
         &hist,
         &["badpath.csv:3:", "invalid path"],
     );
+    // A partial path (an excerpt's, a partial overlap's) is scored over the truth, what it
+    // lacks counted (issue 19, item 5).
     let shortpath = write("shortpath.csv", "frame_a,frame_b,cost\n0,0,0\n1,1,0\n");
+    let out = run_ok(&["score", s(&shortpath), s(&gt)]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["frames_missing"].as_u64().is_some_and(|k| k > 0), "{v}");
+    let nowhere = write("nowhere.csv", "frame_a,frame_b,cost\n100000,0,0\n100001,1,0\n");
     expect_bad(
-        &["score", s(&shortpath), s(&gt), "--histogram", s(&hist)],
+        &["score", s(&nowhere), s(&gt), "--histogram", s(&hist)],
         &hist,
-        &[
-            "shortpath.csv",
-            "invalid path",
-            "must start at the first frames and end at the last",
-        ],
+        &["nowhere.csv", "no frame in common"],
     );
     let backwards = write("backwards.csv", "frame_a,frame_b,cost\n0,0,0\n1,1,0\n1,0,0\n");
     expect_bad(

@@ -25,60 +25,82 @@ pub struct Score {
     pub max_error: f64,
     /// Kendall's τ-b between the estimated and the true mapping.
     pub kendall_tau: f64,
+    /// Frames of the ground truth the alignment does not cover (a partial overlap, an
+    /// excerpt's ends, a gap in a track's frames): scored with the nearest covered frame's
+    /// estimate, and counted here.
+    pub frames_missing: usize,
+    /// Frames of A the alignment maps that the ground truth does not list (left out).
+    pub frames_extra: usize,
 }
 
-/// Absolute errors per frame of A.
+/// Absolute errors per frame of A the alignment and the truth share (all of them, as a rule;
+/// see [`score_mapping`] for partial ones).
 pub fn errors(est: &Mapping, truth: &Mapping) -> Result<Vec<f64>, AppError> {
-    if est.frame_a != truth.frame_a {
-        let missing = truth.frame_a.iter().find(|f| !est.frame_a.contains(f));
-        let extra = est.frame_a.iter().find(|f| !truth.frame_a.contains(f));
-        return Err(AppError::Input(match (missing, extra) {
-            (Some(f), _) => format!("the alignment has no entry for frame {f} of A, which the ground truth has"),
-            (_, Some(f)) => format!("the alignment has frame {f} of A, which the ground truth lacks"),
-            _ => "the alignment's frames of A differ from the ground truth's".into(),
-        }));
+    if est.frame_a == truth.frame_a {
+        return Ok(est
+            .frame_b
+            .iter()
+            .zip(&truth.frame_b)
+            .map(|(e, t)| (e - t).abs())
+            .collect());
     }
-    Ok(est
-        .frame_b
+    let e: Vec<f64> = truth
+        .frame_a
         .iter()
         .zip(&truth.frame_b)
-        .map(|(e, t)| (e - t).abs())
-        .collect())
+        .filter_map(|(fa, t)| est.frame_a.binary_search(fa).ok().map(|k| (est.frame_b[k] - t).abs()))
+        .collect();
+    if e.is_empty() {
+        return Err(AppError::Input(
+            "the alignment and the ground truth share no frame of A".into(),
+        ));
+    }
+    Ok(e)
 }
 
-/// Checks that a path spans the ground truth's frames of A from end to end.
-pub fn check_path_ends(rows: &[PathRow], truth: &Mapping) -> Result<(), AppError> {
-    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
-        return Err(AppError::Input("the alignment is empty".into()));
-    };
-    let (ta, tb) = (truth.frame_a[0], *truth.frame_a.last().unwrap_or(&0));
-    if first.frame_a != ta || last.frame_a != tb {
-        return Err(AppError::Input(format!(
-            "invalid path: it runs over frames {}..={} of A, the ground truth over {ta}..={tb} (a path must start at the first frames and end at the last)",
-            first.frame_a, last.frame_a
-        )));
-    }
-    let b0 = truth.frame_b[0].round() as i64;
-    if first.frame_b != b0 {
-        return Err(AppError::Input(format!(
-            "invalid path: it starts at frame {} of B, the ground truth at {b0}",
-            first.frame_b
-        )));
-    }
-    Ok(())
-}
-
-/// Scores a path.
+/// Scores a path: its per-frame mapping ([`Mapping::from_rows`]) against the truth
+/// ([`score_mapping`]).
 pub fn score_path(rows: &[PathRow], truth: &Mapping) -> Result<Score, AppError> {
-    check_path_ends(rows, truth)?;
-    let est = Mapping::from_rows(rows);
-    score_mapping(&est, truth)
+    if rows.is_empty() {
+        return Err(AppError::Input("the alignment is empty".into()));
+    }
+    score_mapping(&Mapping::from_rows(rows), truth)
 }
 
-/// Scores a per-frame mapping.
+/// Scores a per-frame mapping over the ground truth's frames of A. Where the two list the same
+/// frames every one is scored; otherwise (a partial overlap, an excerpt's ends found a frame
+/// off, a gap in a track's frames) a truth frame the mapping lacks is scored with the nearest
+/// frame it has ([`Score::frames_missing`]) and the mapping's other frames are left out
+/// ([`Score::frames_extra`]). Refused when they share no frame.
 pub fn score_mapping(est: &Mapping, truth: &Mapping) -> Result<Score, AppError> {
-    let e = errors(est, truth)?;
-    Ok(summarize(&e, &est.frame_b, &truth.frame_b))
+    if est.frame_a == truth.frame_a {
+        let e = errors(est, truth)?;
+        return Ok(summarize(&e, &est.frame_b, &truth.frame_b));
+    }
+    let shared = truth
+        .frame_a
+        .iter()
+        .filter(|f| est.frame_a.binary_search(f).is_ok())
+        .count();
+    if shared == 0 {
+        let span = |m: &Mapping| match (m.frame_a.first(), m.frame_a.last()) {
+            (Some(a), Some(b)) => format!("{a}..={b}"),
+            _ => "none".into(),
+        };
+        return Err(AppError::Input(format!(
+            "the alignment maps frames {} of A, the ground truth {}: no frame in common",
+            span(est),
+            span(truth)
+        )));
+    }
+    let mut s = score_excerpt(est, truth);
+    s.frames_missing = truth.frame_a.len() - shared;
+    s.frames_extra = est
+        .frame_a
+        .iter()
+        .filter(|f| truth.frame_a.binary_search(f).is_err())
+        .count();
+    Ok(s)
 }
 
 /// Summary statistics of per-frame errors.
@@ -103,6 +125,8 @@ pub fn summarize(e: &[f64], est: &[f64], truth: &[f64]) -> Score {
         within_2: pct(2.0),
         max_error: sorted.last().copied().unwrap_or(0.0),
         kendall_tau: kendall_tau_b(est, truth),
+        frames_missing: 0,
+        frames_extra: 0,
     }
 }
 
@@ -284,7 +308,7 @@ mod tests {
     }
 
     #[test]
-    fn paths_must_span() {
+    fn partial_paths_are_scored_over_the_truth_with_what_they_lack_counted() {
         let truth = Mapping {
             frame_a: vec![0, 1, 2],
             frame_b: vec![0.0, 1.0, 2.0],
@@ -296,11 +320,16 @@ mod tests {
         };
         let ok = score_path(&[row(0, 0), row(1, 1), row(2, 2)], &truth).unwrap();
         assert_eq!(ok.within_0_5, 100.0);
-        let e = score_path(&[row(0, 0), row(1, 1)], &truth).unwrap_err().to_string();
-        assert!(e.contains("invalid path"), "{e}");
-        let e = score_path(&[row(0, 1), row(1, 1), row(2, 2)], &truth)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("starts at frame 1 of B"), "{e}");
+        assert_eq!((ok.frames_missing, ok.frames_extra), (0, 0));
+        // An excerpt's end found a frame short: frame 2 scored with frame 1's estimate.
+        let short = score_path(&[row(0, 0), row(1, 1)], &truth).unwrap();
+        assert_eq!((short.frames, short.frames_missing, short.frames_extra), (3, 1, 0));
+        assert!((short.within_0_5 - 200.0 / 3.0).abs() < 1e-9);
+        // One frame too many at the start (a frame the truth does not list) is left out.
+        let long = score_path(&[row(0, 0), row(1, 1), row(2, 2), row(3, 3)], &truth).unwrap();
+        assert_eq!((long.frames_missing, long.frames_extra), (0, 1));
+        assert_eq!(long.within_0_5, 100.0);
+        let e = score_path(&[row(7, 0), row(8, 1)], &truth).unwrap_err().to_string();
+        assert!(e.contains("no frame in common"), "{e}");
     }
 }
