@@ -2,7 +2,7 @@
 //! sizes, with the naive reference kernel run in the same invocation so speed-ups are ratios
 //! measured side by side. Single-threaded: the DTW recursion is sequential, and the cost kernels
 //! are not yet evaluated in parallel.
-use crate::score::score_path;
+use crate::score::score_spanning_path;
 use crate::LabError as AppError;
 use serde::Serialize;
 use std::time::Instant;
@@ -79,7 +79,7 @@ fn within_1(al: &Alignment, truth: &viewsync_types::Mapping) -> f64 {
             cost: 0.0,
         })
         .collect();
-    score_path(&rows, truth).map_or(f64::NAN, |s| s.within_1)
+    score_spanning_path(&rows, truth).map_or(f64::NAN, |s| s.within_1)
 }
 
 fn measure(

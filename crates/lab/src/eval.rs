@@ -2,7 +2,7 @@
 //!
 //! Each cell of the table is the median over seeds of the per-case scores, so one lucky or
 //! unlucky camera pair does not move it.
-use crate::score::{score_path, Score};
+use crate::score::{score_spanning_path, Score};
 use crate::LabError as AppError;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -321,7 +321,7 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                                     let ends = al.excerpt.map(|e| [(s0, s1), (e.start, e.end)]);
                                     return Ok((s.clone(), s, Vec::new(), Some(located), ends));
                                 }
-                                let s = score_path(&al.rows, &case.truth)?;
+                                let s = score_spanning_path(&al.rows, &case.truth)?;
                                 let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                                 let e = crate::score::errors(&al.mapping, &case.truth)?;
                                 Ok((s, ms, e, None, None))

@@ -58,6 +58,36 @@ pub fn errors(est: &Mapping, truth: &Mapping) -> Result<Vec<f64>, AppError> {
     Ok(e)
 }
 
+/// Checks that a path spans the ground truth's frames of A from end to end (what a
+/// full-overlap case of the evaluations must do: a partial answer to it is a failure).
+pub fn check_path_ends(rows: &[PathRow], truth: &Mapping) -> Result<(), AppError> {
+    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+        return Err(AppError::Input("the alignment is empty".into()));
+    };
+    let (ta, tb) = (truth.frame_a[0], *truth.frame_a.last().unwrap_or(&0));
+    if first.frame_a != ta || last.frame_a != tb {
+        return Err(AppError::Input(format!(
+            "invalid path: it runs over frames {}..={} of A, the ground truth over {ta}..={tb} (a path must start at the first frames and end at the last)",
+            first.frame_a, last.frame_a
+        )));
+    }
+    let b0 = truth.frame_b[0].round() as i64;
+    if first.frame_b != b0 {
+        return Err(AppError::Input(format!(
+            "invalid path: it starts at frame {} of B, the ground truth at {b0}",
+            first.frame_b
+        )));
+    }
+    Ok(())
+}
+
+/// Scores a path that must span the truth ([`check_path_ends`]): the evaluations' full-overlap
+/// cases, where a partial path is a wrong answer, not a partial one.
+pub fn score_spanning_path(rows: &[PathRow], truth: &Mapping) -> Result<Score, AppError> {
+    check_path_ends(rows, truth)?;
+    score_path(rows, truth)
+}
+
 /// Scores a path: its per-frame mapping ([`Mapping::from_rows`]) against the truth
 /// ([`score_mapping`]).
 pub fn score_path(rows: &[PathRow], truth: &Mapping) -> Result<Score, AppError> {
@@ -331,5 +361,14 @@ mod tests {
         assert_eq!(long.within_0_5, 100.0);
         let e = score_path(&[row(7, 0), row(8, 1)], &truth).unwrap_err().to_string();
         assert!(e.contains("no frame in common"), "{e}");
+        // The evaluations' full-overlap cases still need a spanning path.
+        let e = score_spanning_path(&[row(0, 0), row(1, 1)], &truth)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("invalid path"), "{e}");
+        let e = score_spanning_path(&[row(0, 1), row(1, 1), row(2, 2)], &truth)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("starts at frame 1 of B"), "{e}");
     }
 }

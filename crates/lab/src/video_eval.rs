@@ -2,7 +2,7 @@
 //! synthesize a two-view case, render both views as H.264 videos, decode and track every marker
 //! with mean shift, align the tracks, and score the tracker against the true projected
 //! positions and the alignment against the true time warp.
-use crate::score::score_path;
+use crate::score::score_spanning_path;
 use crate::LabError as AppError;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -136,7 +136,7 @@ pub fn run_case(opts: &SynthOptions, dir: &Path, align_opts: &AlignOptions) -> R
     let tc = track_case(&case, dir)?;
     let [ta, tb] = &tc.tracked;
     let out = align(&ta.track, &tb.track, Some(&case.anchors), align_opts)?;
-    let score = score_path(&out.rows, &case.truth)?;
+    let score = score_spanning_path(&out.rows, &case.truth)?;
     let total = (case.scene.clean[0].len() + case.scene.clean[1].len()) as f64;
     let mut errs = tc.errors;
     Ok(VideoCaseResult {

@@ -7,7 +7,7 @@ use viewsync_io::anchors::write_anchors;
 use viewsync_io::motion::parse_motion;
 use viewsync_io::path::{write_alignment, write_ground_truth, write_mapping};
 use viewsync_io::track::write_track;
-use viewsync_lab::score::{errors, score_path};
+use viewsync_lab::score::{errors, score_spanning_path};
 use viewsync_pipeline::{AlignOptions, Aligner, Method, Par};
 use viewsync_report::plot;
 use viewsync_synth::{synthesize, NoiseUnits, Source, SynthOptions, DEFAULT_ANCHORS};
@@ -74,7 +74,7 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
         let out = Aligner::new(opts.clone())
             .with_par(par)
             .align(&case.a, &case.b, Some(&case.anchors))?;
-        let score = score_path(&out.rows, &case.truth)?;
+        let score = score_spanning_path(&out.rows, &case.truth)?;
         write_alignment(&dir.join(format!("path_{name}.csv")), &out.rows)?;
         write_mapping(&dir.join(format!("mapping_{name}.csv")), &out.mapping)?;
         super::align::draw_alignment_plot(
@@ -212,7 +212,7 @@ fn video(dir: &Path, case: &viewsync_synth::SynthCase) -> Result<String> {
     let out = Aligner::new(AlignOptions::default()).align(&ta.track, &tb.track, Some(&case.anchors))?;
     let path = dir.join("path_tracked.csv");
     write_alignment(&path, &out.rows)?;
-    let score = score_path(&out.rows, &case.truth)?;
+    let score = score_spanning_path(&out.rows, &case.truth)?;
     let median = quantile(&mut tc.errors.clone(), 0.5);
     let written = &tc.videos;
     let summary = render(
