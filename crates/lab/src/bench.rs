@@ -436,8 +436,13 @@ pub fn run_apps(
                 right += usize::from(tf.first().is_some_and(|(l, _)| l == &q.label));
                 aligned += fast.ranked.len() + fast.skipped.len();
             }
+            let how = if top == 1 {
+                "coarse to fine"
+            } else {
+                "every entry in full (more than one label)"
+            };
             push(row(
-                format!("recognize --top {top}, 1 query, {} entries, coarse to fine", library.len()),
+                format!("recognize --top {top}, 1 query, {} entries, {how}", library.len()),
                 (library.len(), 1),
                 fast_s / nq,
                 format!(
@@ -451,7 +456,7 @@ pub fn run_apps(
             ));
         }
         push(row(
-            format!("recognize, 1 query, {} entries, exhaustive", library.len()),
+            format!("recognize --exhaustive, 1 query, {} entries", library.len()),
             (library.len(), 1),
             full_s / nq,
             format!(
