@@ -385,3 +385,60 @@ fn a_long_anchor_free_recording_starts_from_its_head() {
     let acc = within_1(&out, &c);
     assert!(acc >= 90.0, "{acc} % within 1 frame");
 }
+
+/// How far B→A, inverted, is from A→B: the mean and largest difference (frames of B) over
+/// A's frames of the sub-frame mappings.
+fn asymmetry(ab: &viewsync_types::Mapping, ba: &viewsync_types::Mapping) -> (f64, f64) {
+    // B→A maps frames of B to times of A; inverted by linear interpolation (it increases).
+    let inv = |i: f64| -> f64 {
+        let (xs, ys) = (&ba.frame_b, &ba.frame_a);
+        let k = xs.partition_point(|&x| x < i);
+        if k == 0 {
+            return ys[0] as f64;
+        }
+        if k >= xs.len() {
+            return *ys.last().unwrap() as f64;
+        }
+        let (x0, x1, y0, y1) = (xs[k - 1], xs[k], ys[k - 1] as f64, ys[k] as f64);
+        if x1 == x0 {
+            y0
+        } else {
+            y0 + (y1 - y0) * (i - x0) / (x1 - x0)
+        }
+    };
+    let d: Vec<f64> = ab
+        .frame_a
+        .iter()
+        .zip(&ab.frame_b)
+        .map(|(&i, &t)| (t - inv(i as f64)).abs())
+        .collect();
+    (
+        d.iter().sum::<f64>() / d.len() as f64,
+        d.iter().cloned().fold(0.0, f64::max),
+    )
+}
+
+/// A↔B symmetry (issue 19, item 10): the default method is not symmetric by construction (it
+/// times each frame of A in B: A's points are sampled, B's interpolated, and the sub-frame
+/// mapping is per frame of A), so B→A inverted differs from A→B by a fraction of a frame. The
+/// bound is measured (docs/eval.md, "A↔B symmetry") and held here.
+#[test]
+fn the_default_method_is_symmetric_within_its_documented_bound() {
+    let c = curve(3, 1.0);
+    let swapped = viewsync_types::Anchors::new(c.anchors.b.clone(), c.anchors.a.clone()).unwrap();
+    let ab = align(&c.a, &c.b, Some(&c.anchors), &AlignOptions::default()).unwrap();
+    let ba = align(&c.b, &c.a, Some(&swapped), &AlignOptions::default()).unwrap();
+    let (mean, max) = asymmetry(&ab.mapping, &ba.mapping);
+    assert!(
+        mean <= 0.5 && max <= 1.5,
+        "one point: mean {mean:.3}, max {max:.3} frames"
+    );
+    let j = case(&[], 2, 1.0);
+    let ab = align(&j.a, &j.b, None, &AlignOptions::default()).unwrap();
+    let ba = align(&j.b, &j.a, None, &AlignOptions::default()).unwrap();
+    let (mean, max) = asymmetry(&ab.mapping, &ba.mapping);
+    assert!(
+        mean <= 0.15 && max <= 1.0,
+        "18 joints: mean {mean:.3}, max {max:.3} frames"
+    );
+}
