@@ -107,6 +107,10 @@ pub fn moment_matrix(pairs: &[([f64; 2], [f64; 2])]) -> Matrix9 {
     m
 }
 
+/// How far (in median spreads of the anchors about their median) one anchor may lie: beyond,
+/// it is a typo or an overflow, not a point of the scene.
+pub const ANCHOR_OUT_OF_SCALE: f64 = 1e6;
+
 /// Checks that anchors can define epipolar geometry: at least 8, no repeated point, not all on
 /// one line in either view, and an observation matrix of rank ≥ 8 (which also rejects, e.g.,
 /// a planar scene seen by two cameras).
@@ -129,6 +133,28 @@ pub fn validate_anchors(a: &[[f64; 2]], b: &[[f64; 2]]) -> Result<(), CoreError>
             return Err(CoreError::DegenerateAnchors(format!(
                 "non-finite coordinate {p:?} in view {view}"
             )));
+        }
+        // One point far out of scale with the others (a typo, 1e308) would dominate the
+        // normalisation and make the others look like one point: named for what it is.
+        let median_of = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let center = [
+            median_of(pts.iter().map(|p| p[0]).collect()),
+            median_of(pts.iter().map(|p| p[1]).collect()),
+        ];
+        let off = |p: &[f64; 2]| (p[0] - center[0]).abs().max((p[1] - center[1]).abs());
+        let spread = median_of(pts.iter().map(off).collect());
+        if spread > 0.0 {
+            if let Some(k) = pts.iter().position(|p| off(p) > ANCHOR_OUT_OF_SCALE * spread) {
+                return Err(CoreError::DegenerateAnchors(format!(
+                    "anchor {} ({:e}, {:e}) in view {view} is out of scale with the others (their median spread is {spread:.3e})",
+                    k + 1,
+                    pts[k][0],
+                    pts[k][1]
+                )));
+            }
         }
         let norm = Normalizer::hartley(pts.iter());
         let q: Vec<[f64; 2]> = pts.iter().map(|&p| norm.apply(p)).collect();
@@ -623,6 +649,11 @@ mod tests {
         let (a, b): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
         let err = validate_anchors(&a, &b).unwrap_err();
         assert!(err.to_string().contains("same point"), "{err}");
+        // One anchor of 1e308 is named as out of scale, not as two others being one point.
+        let mut far = a.clone();
+        far[0] = [1e308, far[0][1]];
+        let err = validate_anchors(&far, &b).unwrap_err().to_string();
+        assert!(err.contains("anchor 1") && err.contains("out of scale"), "{err}");
         assert!(matches!(
             validate_anchors(&a[..7], &b[..7]),
             Err(CoreError::TooFewAnchors { .. })

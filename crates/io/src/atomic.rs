@@ -16,7 +16,7 @@ where
     let mut tmp = temp_builder(false)
         .suffix(".tmp")
         .tempfile_in(dir)
-        .map_err(|e| IoError::io(path, e))?;
+        .map_err(|e| IoError::io(path, without_temp_path(e)))?;
     {
         let mut w = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut w).map_err(|e| IoError::io(path, e))?;
@@ -24,6 +24,16 @@ where
     }
     tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
     Ok(())
+}
+
+/// The OS error alone: tempfile adds the temporary file's path to its errors, which names a
+/// file the user never asked for (the target's path is in the message already).
+pub fn without_temp_path(e: std::io::Error) -> std::io::Error {
+    let text = e.to_string();
+    match text.find(" at path ") {
+        Some(k) => std::io::Error::new(e.kind(), text[..k].to_string()),
+        None => e,
+    }
 }
 
 /// Writes bytes atomically.
@@ -45,4 +55,18 @@ pub fn temp_builder(folder: bool) -> tempfile::Builder<'static, 'static> {
     #[cfg(not(unix))]
     let _ = folder;
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_folder_is_named_without_the_temporary_file() {
+        let e = write_bytes(Path::new("/no/such/folder/out.csv"), b"x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("/no/such/folder/out.csv: "), "{e}");
+        assert!(!e.contains(".viewsync-") && !e.contains("at path"), "{e}");
+    }
 }

@@ -475,14 +475,14 @@ impl VideoWriter {
             }
             let tmp = crate::atomic::temp_builder(true)
                 .tempdir_in(&dir)
-                .map_err(|e| IoError::io(path, e))?;
+                .map_err(|e| IoError::io(path, crate::atomic::without_temp_path(e)))?;
             Sink::Folder { tmp }
         } else {
             let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("mp4").to_string();
             let tmp = crate::atomic::temp_builder(false)
                 .suffix(&format!(".{ext}"))
                 .tempfile_in(&dir)
-                .map_err(|e| IoError::io(path, e))?;
+                .map_err(|e| IoError::io(path, crate::atomic::without_temp_path(e)))?;
             let mut cmd = Command::new("ffmpeg");
             cmd.args([
                 "-nostdin",

@@ -78,7 +78,7 @@ fn render(
             let tmp = viewsync_io::atomic::temp_builder(false)
                 .suffix(".png")
                 .tempfile_in(dir)
-                .map_err(|e| plot_err(path, e))?;
+                .map_err(|e| plot_err(path, viewsync_io::atomic::without_temp_path(e)))?;
             {
                 let root = BitMapBackend::new(tmp.path(), PLOT_SIZE).into_drawing_area();
                 draw(root.clone()).map_err(|e| plot_err(path, e))?;
