@@ -393,6 +393,18 @@ pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError
     }
     images.sort();
     images.dedup();
+    // A person index no image has that many people for is the user's mistake, not an
+    // estimator that found no keypoint.
+    let most = by_image.values().map(|people| people.len()).max().unwrap_or(0);
+    if opts.person >= most {
+        return Err(IoError::file(
+            &file,
+            format!(
+                "person {} appears in no image: at most {most} per image (persons are numbered from 0)",
+                opts.person
+            ),
+        ));
+    }
     let per_frame = images
         .iter()
         .map(|id| {
@@ -681,6 +693,13 @@ mod tests {
         );
         let e = load_coco(&p, &PoseOptions::default()).unwrap_err().to_string();
         assert!(e.contains("image_id -7 is negative"), "{e}");
+        let many = PoseOptions {
+            person: 3,
+            ..PoseOptions::default()
+        };
+        let p = write(d.path(), "res3.json", &results);
+        let e = load_coco(&p, &many).unwrap_err().to_string();
+        assert!(e.contains("person 3 appears in no image: at most 1"), "{e}");
         let p = write(d.path(), "bad2.json", r#"{"foo":1}"#);
         assert!(load_coco(&p, &PoseOptions::default())
             .unwrap_err()
