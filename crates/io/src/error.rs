@@ -19,7 +19,7 @@ pub enum IoError {
     },
     /// Content beyond a reading limit (named by its option: `max_gap`, …): a front end can
     /// say which setting would accept it.
-    #[error("{file}: {message}")]
+    #[error("{file}: {}", one_line(.message))]
     Limit {
         /// The file.
         file: String,
@@ -52,12 +52,29 @@ struct Place<'a>(&'a str, Option<u64>, &'a str);
 
 impl fmt::Display for Place<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // One line whatever the file held: a quoted field may carry line breaks into the
+        // message (found by the fuzz tests), and are shown escaped.
+        let message = one_line(self.2);
         match self.1 {
-            Some(l) => write!(f, "{}:{}: {}", self.0, l, self.2),
-            None => write!(f, "{}: {}", self.0, self.2),
+            Some(l) => write!(f, "{}:{}: {message}", self.0, l),
+            None => write!(f, "{}: {message}", self.0),
         }
     }
 }
+
+/// `text` with its line breaks escaped and cut to [`MAX_MESSAGE_CHARS`] characters.
+fn one_line(text: &str) -> String {
+    let flat = text.replace('\n', "\\n").replace('\r', "\\r");
+    if flat.chars().count() <= MAX_MESSAGE_CHARS {
+        flat
+    } else {
+        let head: String = flat.chars().take(MAX_MESSAGE_CHARS).collect();
+        format!("{head}… (cut)")
+    }
+}
+
+/// The longest format message: whatever a file echoes into it stays readable.
+pub const MAX_MESSAGE_CHARS: usize = 400;
 
 impl IoError {
     /// A format error at a line.
