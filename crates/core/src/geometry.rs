@@ -447,16 +447,7 @@ pub fn epipolar_residual(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
 /// `d = |ãᵀFb̃| / √((Fb̃)₁² + (Fb̃)₂² + (Fᵀã)₁² + (Fᵀã)₂²)`.
 pub fn sampson(f: &Matrix3<f64>, a: [f64; 2], b: [f64; 2]) -> f64 {
     let ah = Vector3::new(a[0], a[1], 1.0);
-    let bh = Vector3::new(b[0], b[1], 1.0);
-    let fb = f * bh;
-    let fta = f.transpose() * ah;
-    let e = ah.dot(&fb);
-    let den = fb[0] * fb[0] + fb[1] * fb[1] + fta[0] * fta[0] + fta[1] * fta[1];
-    if den > 0.0 {
-        e.abs() / den.sqrt()
-    } else {
-        e.abs()
-    }
+    sampson_with(f, &ah, &(f.transpose() * ah), b)
 }
 
 /// [`sampson`] with A's side given: `ah = ã` and `fta = Fᵀã` (as `f.transpose() * ah`), for
