@@ -363,7 +363,7 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
     );
     // score rejects invalid paths.
     let gt = dp.join("gt.csv");
-    let badpath = write("badpath.csv", "frame_a,frame_b,cost\n0,0,0\n2,1,0\n");
+    let badpath = write("badpath.csv", "frame_a,frame_b,cost\n0,0,0\n0,0,0\n");
     let hist = dp.join("h.png");
     expect_bad(
         &["score", s(&badpath), s(&gt), "--histogram", s(&hist)],
@@ -388,6 +388,42 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
         &hist,
         &["backwards.csv:4:", "invalid path"],
     );
+}
+
+/// Issue 19, item 5: a track with a gap in its frame numbers gives a path that steps over the
+/// gap, and `score` reads it (the frames of A the gap removed are counted as missing).
+#[test]
+fn a_path_over_a_gap_in_the_frame_numbers_is_scored() {
+    let d = tmp();
+    synth(d.path(), &["--noise", "1", "--seed", "3"]);
+    let a = std::fs::read_to_string(d.path().join("A.csv")).unwrap();
+    let kept: String = a
+        .lines()
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|f| f.parse::<i64>().ok())
+                .is_none_or(|f| !(40..50).contains(&f))
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let gapped = d.path().join("A_gap.csv");
+    std::fs::write(&gapped, kept).unwrap();
+    let path = d.path().join("p.csv");
+    run_ok(&[
+        "align",
+        s(&gapped),
+        s(&d.path().join("B.csv")),
+        "--anchors",
+        s(&d.path().join("anchors.csv")),
+        "-o",
+        s(&path),
+    ]);
+    let rows = std::fs::read_to_string(&path).unwrap();
+    assert!(rows.lines().any(|l| l.starts_with("50,")) && !rows.lines().any(|l| l.starts_with("45,")));
+    let v = score(&path, &d.path().join("gt.csv"));
+    assert_eq!(v["frames_missing"].as_u64(), Some(10), "{v}");
+    assert!(v["within_1"].as_f64().is_some_and(|p| p > 50.0), "{v}");
 }
 
 #[test]

@@ -29,6 +29,8 @@
 //! * [`small`]: small fixed-size linear algebra the kernels share.
 //! * [`stats`]: order statistics (median, upper median, quantile) with one policy for `NaN` and
 //!   empty input.
+//! * [`units`]: each view's units taken out (working pixels), so the default method's pixel
+//!   scales hold for coordinates in any units.
 //! * [`par`]: explicit parallelism ([`par::Par`]); [`progress`]: reports and cancellation.
 //! * [`error`]: the typed [`CoreError`].
 //!
@@ -60,6 +62,7 @@ pub mod seq;
 mod simd;
 pub mod small;
 pub mod stats;
+pub mod units;
 pub mod warp;
 
 pub use error::CoreError;

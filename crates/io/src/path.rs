@@ -92,8 +92,11 @@ fn read_table(
     Ok(out)
 }
 
-/// Reads an alignment (the `cost` column may be absent). Checks the path's steps: each is
-/// (1,0), (0,1) or (1,1) in frame numbers.
+/// Reads an alignment (the `cost` column may be absent). Checks the path's steps: each goes
+/// from one pair of the tracks' frames to the next, `(1,0)`, `(0,1)` or `(1,1)` in the tracks'
+/// frame order. The reader does not see the tracks, so in frame numbers a step may advance a
+/// side by more than 1 (a track with gaps in its frame numbers, or every Nth frame kept); it
+/// never stays on one pair or goes back.
 pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, IoError> {
     let rows = read_table(reader, file, &["frame_a", "frame_b", "cost"], 2, true)?;
     let mut out: Vec<PathRow> = Vec::with_capacity(rows.len());
@@ -104,14 +107,22 @@ pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, Io
             cost: v[2],
         };
         if let Some(p) = out.last() {
-            let step = (r.frame_a - p.frame_a, r.frame_b - p.frame_b);
-            if !matches!(step, (1, 0) | (0, 1) | (1, 1)) {
+            let (da, db) = (r.frame_a - p.frame_a, r.frame_b - p.frame_b);
+            if da < 0 || db < 0 || (da, db) == (0, 0) {
                 return Err(IoError::at(
                     file,
                     Some(line),
                     format!(
-                        "invalid path: step from ({}, {}) to ({}, {}) is not (1,0), (0,1) or (1,1)",
-                        p.frame_a, p.frame_b, r.frame_a, r.frame_b
+                        "invalid path: step from ({}, {}) to ({}, {}) {}",
+                        p.frame_a,
+                        p.frame_b,
+                        r.frame_a,
+                        r.frame_b,
+                        if (da, db) == (0, 0) {
+                            "repeats a pair"
+                        } else {
+                            "goes back (a path is monotone)"
+                        }
                     ),
                 ));
             }
@@ -198,10 +209,18 @@ mod tests {
         assert_eq!(p.len(), 4);
         let p = parse_alignment("frame_a,frame_b\n0,0\n1,1\n".as_bytes(), "p.csv").unwrap();
         assert_eq!(p[1].frame_b, 1);
-        let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n2,1,0\n".as_bytes(), "p.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("p.csv:3: invalid path"), "{e}");
+        // A track with gaps in its frame numbers (or every Nth frame) steps over them.
+        let p = parse_alignment("frame_a,frame_b,cost\n0,0,0\n2,1,0\n5,1,0\n".as_bytes(), "p.csv").unwrap();
+        assert_eq!(p[2].frame_a, 5);
+        for (bad, what) in [
+            ("0,0,0\n1,0,0\n0,1,0\n", "goes back"),
+            ("0,0,0\n1,1,0\n1,1,0\n", "repeats a pair"),
+        ] {
+            let e = parse_alignment(format!("frame_a,frame_b,cost\n{bad}").as_bytes(), "p.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("p.csv:4: invalid path") && e.contains(what), "{e}");
+        }
         let e = parse_alignment("frame_a,frame_b,cost\n0,0,0\n0,-1,0\n".as_bytes(), "p.csv")
             .unwrap_err()
             .to_string();

@@ -2,9 +2,10 @@
 //! inserted, deleted and replaced. A reader must return a value or a one-line error, never
 //! panic.
 //!
-//! The test suite runs [`DEFAULT_CASES`] cases per reader. A longer run sets the count:
-//! `VIEWSYNC_FUZZ_CASES=200000 cargo test --release -p viewsync-io --test fuzz` (docs/eval.md,
-//! "Fuzzing the readers").
+//! The test suite runs [`DEFAULT_CASES`] cases per reader. A longer run sets the count, or the
+//! time per reader in seconds (one test per reader, so the harness runs them side by side):
+//! `VIEWSYNC_FUZZ_SECONDS=600 cargo test --release -p viewsync-io --test fuzz -- --nocapture`
+//! (docs/eval.md, "Fuzzing the readers").
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use std::path::Path;
@@ -68,21 +69,49 @@ fn inputs(seed: String) -> impl Strategy<Value = Vec<u8>> {
     prop_oneof![proptest::collection::vec(any::<u8>(), 0..600), mutated]
 }
 
-/// Runs `read` on every generated input: `Ok`, or an error of one non-empty line.
+/// With `VIEWSYNC_FUZZ_SECONDS`, how long each reader is fuzzed.
+fn seconds() -> Option<f64> {
+    std::env::var("VIEWSYNC_FUZZ_SECONDS").ok().and_then(|v| v.parse().ok())
+}
+
+/// Cases per batch of a timed run (the clock is read between batches).
+const TIMED_BATCH: u32 = 5_000;
+
+/// Runs `read` on every generated input: `Ok`, or an error of one non-empty line. A timed run
+/// repeats batches (the runner's random stream goes on) until its time is spent, and prints
+/// how many cases it ran.
 fn fuzz(name: &str, seed: String, read: impl Fn(&[u8]) -> Result<(), String>) {
+    let budget = seconds();
     let mut runner = TestRunner::new(Config {
-        cases: cases(),
+        cases: if budget.is_some() { TIMED_BATCH } else { cases() },
         failure_persistence: None,
         ..Config::default()
     });
-    let result = runner.run(&inputs(seed), |bytes| {
-        if let Err(e) = read(&bytes) {
-            prop_assert!(!e.is_empty() && !e.contains('\n'), "{name}: error not one line: {e:?}");
+    let strategy = inputs(seed);
+    let start = std::time::Instant::now();
+    let mut ran: u64 = 0;
+    loop {
+        let result = runner.run(&strategy, |bytes| {
+            if let Err(e) = read(&bytes) {
+                prop_assert!(!e.is_empty() && !e.contains('\n'), "{name}: error not one line: {e:?}");
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("{name}: {e} (after {ran} cases)");
         }
-        Ok(())
-    });
-    if let Err(e) = result {
-        panic!("{name}: {e}");
+        ran += u64::from(runner.config().cases);
+        match budget {
+            Some(b) if start.elapsed().as_secs_f64() < b => continue,
+            Some(_) => {
+                eprintln!(
+                    "fuzz {name}: {ran} cases in {:.0} s, 0 failures",
+                    start.elapsed().as_secs_f64()
+                );
+                return;
+            }
+            None => return,
+        }
     }
 }
 
@@ -93,32 +122,52 @@ fn in_file(dir: &Path, name: &str, bytes: &[u8]) -> std::path::PathBuf {
 }
 
 #[test]
-fn the_csv_readers_never_panic() {
+fn the_long_track_reader_never_panics() {
     fuzz("track (long)", TRACK_LONG.into(), |b| {
         viewsync_io::track::parse_track(b, "t.csv", &TrackOptions::default())
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_short_track_reader_never_panics() {
     fuzz("track (short)", TRACK_SHORT.into(), |b| {
         viewsync_io::track::parse_track(b, "t.csv", &TrackOptions::default())
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_anchors_reader_never_panics() {
     fuzz("anchors", ANCHORS.into(), |b| {
         viewsync_io::anchors::parse_anchors(b, "a.csv")
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_alignment_reader_never_panics() {
     fuzz("alignment", ALIGNMENT.into(), |b| {
         viewsync_io::path::parse_alignment(b, "p.csv")
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_ground_truth_reader_never_panics() {
     fuzz("ground truth", TRUTH.into(), |b| {
         viewsync_io::path::parse_ground_truth(b, "gt.csv")
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_motion_reader_never_panics() {
     fuzz("motion", MOTION.into(), |b| {
         viewsync_io::motion::parse_motion(b, "m.csv")
             .map(|_| ())
@@ -127,25 +176,39 @@ fn the_csv_readers_never_panic() {
 }
 
 #[test]
-fn the_file_readers_never_panic() {
+fn the_mapping_reader_never_panics() {
     let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
     fuzz("mapping", TRUTH.replace("frame_b_true", "frame_b"), |b| {
-        viewsync_io::path::load_mapping(&in_file(d, "m.csv", b))
+        viewsync_io::path::load_mapping(&in_file(dir.path(), "m.csv", b))
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_deeplabcut_reader_never_panics() {
+    let dir = tempfile::tempdir().unwrap();
     fuzz("DeepLabCut", DLC.into(), |b| {
-        load_deeplabcut(&in_file(d, "dlc.csv", b), &PoseOptions::default())
+        load_deeplabcut(&in_file(dir.path(), "dlc.csv", b), &PoseOptions::default())
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn the_coco_reader_never_panics() {
+    let dir = tempfile::tempdir().unwrap();
     fuzz("COCO", coco(), |b| {
-        load_coco(&in_file(d, "c.json", b), &PoseOptions::default())
+        load_coco(&in_file(dir.path(), "c.json", b), &PoseOptions::default())
             .map(|_| ())
             .map_err(|e| e.to_string())
     });
-    let op = d.join("openpose");
+}
+
+#[test]
+fn the_openpose_reader_never_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let op = dir.path().join("openpose");
     std::fs::create_dir_all(&op).unwrap();
     fuzz("OpenPose", openpose(), |b| {
         in_file(&op, "f_000000000000_keypoints.json", b);

@@ -117,6 +117,9 @@ pub struct EvalConfig {
     pub motions_dir: PathBuf,
     /// Give the aligners noise-free anchors (tracks stay noisy): the ceiling with exact geometry.
     pub exact_anchors: bool,
+    /// Every coordinate of both views and of the anchors becomes `scale · x + shift` before
+    /// the aligners see it (`(1, 0)`: as generated): other units, for the invariance to them.
+    pub coordinates: (f64, f64),
 }
 
 /// The score of one method on one case.
@@ -140,6 +143,8 @@ pub struct CaseResult {
     pub located: Option<bool>,
     /// For an excerpt: the true and the estimated A-times of B's ends.
     pub excerpt_ends: Option<[(f64, f64); 2]>,
+    /// The result's confidence, for methods that estimate one (`None` when it failed).
+    pub confidence: Option<f64>,
     /// Per-frame absolute errors.
     #[serde(skip)]
     pub errors: Vec<f64>,
@@ -302,6 +307,9 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                     })?;
                     case.anchors = clean.anchors;
                 }
+                if cfg.coordinates != (1.0, 0.0) {
+                    case = in_other_units(case, cfg.coordinates)?;
+                }
                 let out = methods
                     .iter()
                     .map(|(label, o)| {
@@ -319,17 +327,18 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                                     });
                                     let s = crate::score::score_excerpt(&al.mapping, &case.truth);
                                     let ends = al.excerpt.map(|e| [(s0, s1), (e.start, e.end)]);
-                                    return Ok((s.clone(), s, Vec::new(), Some(located), ends));
+                                    let c = al.geometry.as_ref().map(|g| g.confidence);
+                                    return Ok((s.clone(), s, Vec::new(), Some(located), ends, c));
                                 }
                                 let s = score_spanning_path(&al.rows, &case.truth)?;
                                 let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                                 let e = crate::score::errors(&al.mapping, &case.truth)?;
-                                Ok((s, ms, e, None, None))
+                                Ok((s, ms, e, None, None, al.geometry.as_ref().map(|g| g.confidence)))
                             })
                             .map_err(|e| e.to_string());
-                        let (score, mapping_score, errors, located, excerpt_ends) = match r {
-                            Ok((s, ms, e, l, x)) => (Ok(s), Some(ms), e, l, x),
-                            Err(e) => (Err(e), None, Vec::new(), None, None),
+                        let (score, mapping_score, errors, located, excerpt_ends, confidence) = match r {
+                            Ok((s, ms, e, l, x, c)) => (Ok(s), Some(ms), e, l, x, c),
+                            Err(e) => (Err(e), None, Vec::new(), None, None, None),
                         };
                         CaseResult {
                             suite: suite.name(),
@@ -341,6 +350,7 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                             mapping_score,
                             located,
                             excerpt_ends,
+                            confidence,
                             errors,
                         }
                     })
@@ -404,6 +414,40 @@ pub fn summarize(cfg: &EvalConfig, results: &[CaseResult]) -> Vec<Row> {
         }
     }
     rows
+}
+
+/// A case with every coordinate (both views, the anchors) as `k · x + t`; the truth is timing
+/// and stays.
+fn in_other_units(
+    mut case: viewsync_synth::SynthCase,
+    (k, t): (f64, f64),
+) -> Result<viewsync_synth::SynthCase, AppError> {
+    let f = |p: &[f64; 2]| [k * p[0] + t, k * p[1] + t];
+    for c in case.a.coords.iter_mut().chain(case.b.coords.iter_mut()) {
+        *c = f(c);
+    }
+    case.anchors = viewsync_types::Anchors::new(
+        case.anchors.a.iter().map(f).collect(),
+        case.anchors.b.iter().map(f).collect(),
+    )?;
+    Ok(case)
+}
+
+/// The reliability table of the methods that estimate a confidence: their cases binned by
+/// confidence, the mean % of A's frames within 1 frame (sub-frame mapping) per bin. A failed
+/// case counts as 0 % at confidence 0.
+pub fn reliability_table(results: &[CaseResult]) -> Option<String> {
+    let cases: Vec<(f64, f64)> = results
+        .iter()
+        .filter(|r| r.confidence.is_some() || (r.score.is_err() && r.method.starts_with("epipolar")))
+        .map(|r| {
+            (
+                r.confidence.unwrap_or(0.0),
+                r.mapping_score.as_ref().map_or(0.0, |s| s.within_1),
+            )
+        })
+        .collect();
+    (!cases.is_empty()).then(|| crate::real_eval::reliability(cases.into_iter()))
 }
 
 /// The table as Markdown.

@@ -24,6 +24,7 @@
 //!     methods: vec!["epipolar".into(), "rank".into()],
 //!     motions_dir: "data/motions".into(),
 //!     exact_anchors: false,
+//!     coordinates: (1.0, 0.0),
 //! };
 //! let results = run(&cfg, Par::rayon(0), &|_, _| {}).unwrap();
 //! println!("{}", table(&summarize(&cfg, &results), cfg.noise_units));

@@ -21,6 +21,7 @@ use viewsync_core::progress::{Progress, Silent};
 use viewsync_core::pyramid::{coarse_to_fine, resample_sequence};
 use viewsync_core::rank::{path_moments, AccumulatedRankCost, RankCost};
 use viewsync_core::seq::Sequence;
+use viewsync_core::units::{distance_to_units, f_to_units, ViewUnits};
 use viewsync_types::{Anchors, Mapping, PathRow, Track};
 
 /// The result of an alignment.
@@ -168,13 +169,15 @@ pub fn locate_excerpt(mapping: &Mapping, b_first: f64, b_last: f64, b_in_a: bool
 /// What `epipolar` estimated besides the path.
 #[derive(Debug, Clone)]
 pub struct Geometry {
-    /// The fundamental matrix, pixels, `ãᵀ F b̃ = 0` (a in A, b in B), unit Frobenius norm.
+    /// The fundamental matrix in the tracks' coordinates, `ãᵀ F b̃ = 0` (a in A, b in B), unit
+    /// Frobenius norm.
     pub f: nalgebra::Matrix3<f64>,
     /// Fraction of the path's point pairs within 3 noise scales of their epipolar lines.
     pub inlier_ratio: f64,
-    /// Estimated noise scale, px.
+    /// Estimated noise scale, in the tracks' units (pixels for tracks in pixels; the geometric
+    /// mean of the two views' units).
     pub scale_px: f64,
-    /// Scale of the DTW cost (residuals at integer frames), px.
+    /// Scale of the DTW cost (residuals at integer frames), in the tracks' units.
     pub cell_scale_px: f64,
     /// Alternations until the path stopped changing.
     pub iterations: usize,
@@ -195,6 +198,19 @@ pub struct Geometry {
     /// Levels of halved tracks the first path came from on a long input (0: the whole grid
     /// was aligned; see [`viewsync_core::epipolar::coarse_to_fine_path`]).
     pub coarse_levels: usize,
+    /// The geometry in the working pixels the method ran in (`None` only inside the method).
+    pub working: Option<Working>,
+}
+
+/// The geometry in working pixels ([`viewsync_core::units`]): what the path was found with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Working {
+    /// A's and B's units: working pixels are `(x − center) · scale`.
+    pub units: [ViewUnits; 2],
+    /// F between working pixels, `ãᵀ F b̃ = 0`.
+    pub f: nalgebra::Matrix3<f64>,
+    /// The DTW cost's scale, working pixels.
+    pub cell_scale_px: f64,
 }
 
 impl AlignOutput {
@@ -524,18 +540,71 @@ fn frame_at(frames: &[i64], t: f64) -> f64 {
 /// function of A's with open ends; `auto` then runs the free warp on the overlap and keeps it
 /// only when it explains the data clearly better ([`AUTO_WARP_MARGIN`]). Left/right label swaps
 /// of B are repaired against A under the chosen timing, and the chosen model refitted.
+///
+/// The method runs in working pixels ([`viewsync_core::units`]): each view's median point at
+/// the origin and its spread scaled to
+/// [`WORKING_SPREAD_PX`](viewsync_core::units::WORKING_SPREAD_PX), so that its pixel scales hold for
+/// coordinates in any units. F and the noise scales are given back in the tracks' units.
 fn run_epipolar(
     prep: &Prepared,
     e: &crate::options::Epipolar,
     opts: &AlignOptions,
     par: Par,
 ) -> Result<(Alignment, Geometry, Vec<f64>), Error> {
-    let (n, m) = (prep.a_px.len(), prep.b_px.len());
-    let anchors: Vec<([f64; 2], [f64; 2])> = prep
+    let (an_a, an_b) = prep
         .anchors_px
         .as_ref()
-        .map(|an| an.pairs().collect())
-        .unwrap_or_default();
+        .map_or((&[][..], &[][..]), |an| (&an.a[..], &an.b[..]));
+    let units = |track: &'static str, s: &Sequence, an: &[[f64; 2]]| {
+        ViewUnits::of(s, an).map_err(|source| Error::Units { track, source })
+    };
+    let (ua, ub) = (units("A", &prep.a_px, an_a)?, units("B", &prep.b_px, an_b)?);
+    let (a_w, b_w) = (ua.apply(&prep.a_px), ub.apply(&prep.b_px));
+    let anchors: Vec<([f64; 2], [f64; 2])> = an_a
+        .iter()
+        .zip(an_b)
+        .map(|(&p, &q)| (ua.to_working(p), ub.to_working(q)))
+        .collect();
+    let to_units = distance_to_units(1.0, &ua, &ub);
+    let (al, mut g, times) = run_working(&a_w, &b_w, &anchors, &prep.points, e, opts, par, to_units)?;
+    // A free warp's confidence has no timing term: it is discounted when the residuals are
+    // large against the tracks' own noise (a geometry that does not explain the tracks, e.g.
+    // a pose estimator's systematic errors, which a free warp then fits).
+    if g.time.as_ref().is_none_or(|t| t.model == TimeModel::Warp) {
+        let rho = consistency_ratio(g.scale_px, &a_w, &b_w);
+        let k = 1.0 / (1.0 + (rho / CONSISTENCY_HALF).powi(4));
+        g.confidence *= k;
+        if k < 0.5 {
+            g.warnings.push(format!(
+                "geometry inconsistent: the residuals are {rho:.1} times the tracks' own noise (systematic errors of the points, which a free warp fits)"
+            ));
+        }
+    }
+    g.working = Some(Working {
+        units: [ua, ub],
+        f: g.f,
+        cell_scale_px: g.cell_scale_px,
+    });
+    g.f = f_to_units(&g.f, &ua, &ub);
+    g.scale_px *= to_units;
+    g.cell_scale_px *= to_units;
+    Ok((al, g, times))
+}
+
+/// [`run_epipolar`] in working pixels; `to_units` converts a working distance to the tracks'
+/// units (for the messages).
+#[allow(clippy::too_many_arguments)]
+fn run_working(
+    a_w: &Sequence,
+    b_w: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    points: &[String],
+    e: &crate::options::Epipolar,
+    opts: &AlignOptions,
+    par: Par,
+    to_units: f64,
+) -> Result<(Alignment, Geometry, Vec<f64>), Error> {
+    let (n, m) = (a_w.len(), b_w.len());
     let params = EpipolarParams {
         penalty: e.prior,
         band: e.band,
@@ -557,10 +626,10 @@ fn run_epipolar(
         && e.time != TimeModel::Warp
         && e.band.is_none()
         && !too_long
-        && (e.time == TimeModel::Affine || prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
+        && (e.time == TimeModel::Affine || points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
     if !timed {
-        let (_, r) = align_epipolar(&prep.a_px, &prep.b_px, &anchors, &params)?;
-        let reason = if too_long && prep.points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE {
+        let (_, r) = align_epipolar(a_w, b_w, anchors, &params)?;
+        let reason = if too_long && points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE {
             Some(format!(
                 "{} frames in all, more than the affine search's {AUTO_AFFINE_MAX_FRAMES}: the free warp over the full overlap",
                 n + m
@@ -585,7 +654,7 @@ fn run_epipolar(
         });
         return Ok(warp_output(r, asked, 0, warnings));
     }
-    let groups = swap_groups(&prep.points);
+    let groups = swap_groups(points);
     let aparams = AffineParams {
         min_overlap: e.min_overlap,
         model: opts.camera,
@@ -594,8 +663,8 @@ fn run_epipolar(
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
     let jump = |s: &Sequence| SWAP_JUMP_SCALES * viewsync_core::epipolar::track_noise(s).max(SWAP_MIN_JUMP_PX);
-    let (a_px, fixed_a) = repair_swaps_continuity(&prep.a_px, &groups, jump(&prep.a_px));
-    let (mut b_px, fixed_b) = repair_swaps_continuity(&prep.b_px, &groups, jump(&prep.b_px));
+    let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(a_w));
+    let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(b_w));
     let continuity = fixed_a.len() + fixed_b.len();
     let mut repaired = Vec::new();
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
@@ -607,7 +676,7 @@ fn run_epipolar(
         // when the full-overlap warp explains the data clearly worse than the affine fit; then
         // affine against the warp on the overlap, by the same margin.
         let (warp, use_warp) = if e.time == TimeModel::Auto {
-            let (_, rf) = align_epipolar(&a_px, &b_px, &anchors, &params)?;
+            let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
             let tf = rf.times.clone();
             let clearly = |worse: f64, better: f64| worse > (1.0 + AUTO_WARP_MARGIN) * better;
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px;
@@ -616,7 +685,7 @@ fn run_epipolar(
                 let w = partial || clearly(fit.scale_px, rf.scale_px) || departs(&fit, &tf, rf.scale_px);
                 (Some((rf, tf)), w)
             } else {
-                let crop = warp_on_overlap(&a_px, &b_px, &anchors, &params, &fit)?;
+                let crop = warp_on_overlap(&a_px, &b_px, anchors, &params, &fit)?;
                 let w = clearly(fit.scale_px, crop.0.scale_px) || departs(&fit, &crop.1, crop.0.scale_px);
                 (Some(crop), w)
             }
@@ -626,9 +695,9 @@ fn run_epipolar(
         let reason = match &warp {
             None => "affine asked for".to_string(),
             Some((r, _)) => format!(
-                "residual scale {:.2} px affine vs {:.2} px free warp ({})",
-                fit.scale_px,
-                r.scale_px,
+                "residual scale {:.3} affine vs {:.3} free warp, in the tracks' units ({})",
+                fit.scale_px * to_units,
+                r.scale_px * to_units,
                 if use_warp {
                     "the warp explains the data clearly better"
                 } else {
@@ -679,6 +748,24 @@ fn run_epipolar(
         return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
     }
     unreachable!("the second round always returns")
+}
+
+/// A free warp's confidence halves when its residual scale is this many times the tracks' own
+/// noise: generated cases sit at 0.4–0.6, real pose tracks whose warps are wrong at 2–5
+/// (docs/eval.md, "Units").
+const CONSISTENCY_HALF: f64 = 1.5;
+
+/// The residual scale against the tracks' own frame-to-frame noise (their RMS), working pixels.
+fn consistency_ratio(scale: f64, a: &Sequence, b: &Sequence) -> f64 {
+    use viewsync_core::epipolar::{track_noise, MIN_NOISE_PX};
+    let (na, nb) = (track_noise(a), track_noise(b));
+    let noise = ((na * na + nb * nb) / 2.0).sqrt();
+    scale
+        / if noise.is_finite() {
+            noise.max(MIN_NOISE_PX)
+        } else {
+            MIN_NOISE_PX
+        }
 }
 
 /// `auto` searches the affine time model only when A and B have at most this many frames
@@ -846,6 +933,7 @@ fn warp_output(
         repaired,
         warnings,
         coarse_levels: r.coarse_levels,
+        working: None,
     };
     (r.alignment, g, r.times)
 }
@@ -920,6 +1008,7 @@ fn affine_output(
         warnings,
         // The affine fit searches strided frames; no pyramid.
         coarse_levels: 0,
+        working: None,
     };
     Ok((Alignment { path, costs, total }, g, times))
 }
@@ -1125,10 +1214,16 @@ pub fn cost_matrix(
                 .geometry
                 .as_ref()
                 .ok_or_else(|| Error::Unsupported("an epipolar alignment without its geometry".into()))?;
-            // The cost the path was found with: on the cleaned tracks, with the final F.
-            let tau = viewsync_core::epipolar::TAU_SCALES * g.cell_scale_px;
-            let inputs = viewsync_core::epipolar::epipolar_inputs(&prep.a_px, &prep.b_px);
-            CostMatrix::from_cost(&SegmentEpipolar::new(&inputs.a, &inputs.b, &g.f, tau)?)
+            // The cost the path was found with: on the cleaned tracks in working pixels, with
+            // the final F.
+            let w = g
+                .working
+                .as_ref()
+                .ok_or_else(|| Error::Unsupported("an epipolar alignment without its working units".into()))?;
+            let tau = viewsync_core::epipolar::TAU_SCALES * w.cell_scale_px;
+            let (a_w, b_w) = (w.units[0].apply(&prep.a_px), w.units[1].apply(&prep.b_px));
+            let inputs = viewsync_core::epipolar::epipolar_inputs(&a_w, &b_w);
+            CostMatrix::from_cost(&SegmentEpipolar::new(&inputs.a, &inputs.b, &w.f, tau)?)
         }
     })
 }

@@ -10,7 +10,7 @@
 //! at the master time that the whole body fits best (searched between the path's time and the
 //! mapping's, residuals truncated so that one deviating point cannot choose it); a point
 //! *deviates* where its residual, smoothed over 5 frames, exceeds [`DEVIATION_SCALES`] robust
-//! noise scales (and [`DEVIATION_MIN_PX`]); a deviation spans the frames around such a peak
+//! noise scales (and [`DEVIATION_MIN_PX`], in working pixels); a deviation spans the frames around such a peak
 //! that stay above [`HYSTERESIS`] of the threshold. A single epipolar geometry explains every
 //! point that moves as the master's does, so a residual well above the noise is a different
 //! movement — except one along the epipolar line, which no two-view residual can see.
@@ -19,6 +19,7 @@ use serde::Serialize;
 use viewsync_core::geometry::sampson;
 use viewsync_core::seq::Sequence;
 use viewsync_core::stats::upper_median;
+use viewsync_core::units::distance_to_units;
 use viewsync_types::{Anchors, Track};
 
 /// Half-width (frames) of the central difference that finds pauses on the path: wide enough
@@ -37,7 +38,7 @@ pub const MIN_SEGMENT: usize = 5;
 /// A residual this many robust scales above the median is a deviation (10: measured with
 /// `viewsync coach --evaluate`, 6 and 8 flagged unaltered trainees twice as often).
 pub const DEVIATION_SCALES: f64 = 10.0;
-/// …and at least this many pixels.
+/// …and at least this many working pixels ([`viewsync_core::units`]).
 pub const DEVIATION_MIN_PX: f64 = 4.0;
 /// The time each trainee frame is compared at is searched in steps of this (master frames)…
 const TIME_FIT_STEP: f64 = 0.1;
@@ -88,9 +89,10 @@ pub struct Report {
     pub deviations: Vec<Deviation>,
     /// Plain-language findings.
     pub findings: Vec<String>,
-    /// Per point: mean residual (px) over the whole trainee sequence.
+    /// Per point: median residual over the whole trainee sequence, in the tracks' units (px for
+    /// tracks in pixels).
     pub per_point: Vec<(String, f64)>,
-    /// The robust residual scale (px) the threshold is built on.
+    /// The robust residual scale the threshold is built on, in the tracks' units.
     pub noise_px: f64,
     /// Frame rate used for durations in the findings.
     pub fps: f64,
@@ -254,11 +256,19 @@ pub fn coach(
     let master_frame0 = master.frames[0] as f64;
     let (mseqs, tseqs): (Vec<Sequence>, Vec<Sequence>) =
         names.iter().map(|n| (seq(master, n), seq(trainee, n))).unzip();
+    // Residuals in working pixels (the units taken out, as the alignment ran), so that the
+    // floors below hold in any units; reported in the tracks' units.
+    let w = g
+        .working
+        .clone()
+        .ok_or_else(|| Error::Unsupported("an epipolar alignment without its working units".into()))?;
+    let [ua, ub] = w.units;
+    let to_units = distance_to_units(1.0, &ua, &ub);
     let resid_at = |p: usize, j: usize, t: f64| -> f64 {
         let a = mseqs[p].interpolate(0, t - master_frame0);
         let b = tseqs[p].frame(j)[0];
         if a[0].is_finite() && b[0].is_finite() {
-            sampson(&g.f, a, b)
+            sampson(&w.f, ua.to_working(a), ub.to_working(b))
         } else {
             f64::NAN
         }
@@ -267,7 +277,7 @@ pub fn coach(
     // the sub-frame mapping's (smooth, not quantised) bracket it; take the time in between that
     // the whole body fits best (truncated, so the one point that moves differently does not pick
     // its own time).
-    let tau = TIME_FIT_TRUNCATION_SCALES * g.scale_px.max(0.1);
+    let tau = TIME_FIT_TRUNCATION_SCALES * (g.scale_px / to_units).max(0.1);
     let fit_time: Vec<f64> = (0..n_t)
         .map(|j| {
             let (lo, hi) = (
@@ -349,7 +359,7 @@ pub fn coach(
     let per_point: Vec<(String, f64)> = names
         .iter()
         .zip(&resid)
-        .map(|(n, r)| (n.clone(), median(r.clone())))
+        .map(|(n, r)| (n.clone(), median(r.clone()) * to_units))
         .collect();
     let secs = |s: i64, e: i64| (e - s + 1) as f64 / fps;
     let mut findings = Vec::new();
@@ -396,7 +406,7 @@ pub fn coach(
             deviations,
             findings,
             per_point,
-            noise_px,
+            noise_px: noise_px * to_units,
             fps,
         },
         alignment: out,

@@ -57,6 +57,15 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A track's coordinates have no measurable scale (every point at one place, or values too
+    /// large or too far from the origin to compute with).
+    #[error("track {track}: {source}")]
+    Units {
+        /// Which track ("A" or "B").
+        track: &'static str,
+        /// Why.
+        source: viewsync_core::units::UnitsError,
+    },
     /// Not enough inputs (tracks, library entries).
     #[error("{0}")]
     TooFew(String),

@@ -442,3 +442,128 @@ fn the_default_method_is_symmetric_within_its_documented_bound() {
         "18 joints: mean {mean:.3}, max {max:.3} frames"
     );
 }
+
+/// Every coordinate of a track through `f` (missing values stay missing).
+fn mapped(t: &Track, f: impl Fn([f64; 2]) -> [f64; 2]) -> Track {
+    let mut t = t.clone();
+    for c in t.coords.iter_mut() {
+        *c = f(*c);
+    }
+    t
+}
+
+/// Both views and the anchors through `f`.
+fn both_mapped(c: &SynthCase, f: impl Fn([f64; 2]) -> [f64; 2] + Copy) -> (Track, Track, viewsync_types::Anchors) {
+    let an = viewsync_types::Anchors::new(
+        c.anchors.a.iter().map(|&p| f(p)).collect(),
+        c.anchors.b.iter().map(|&p| f(p)).collect(),
+    )
+    .unwrap();
+    (mapped(&c.a, f), mapped(&c.b, f), an)
+}
+
+/// The largest difference of two mappings over the frames of A they share.
+fn largest_difference(x: &viewsync_types::Mapping, y: &viewsync_types::Mapping) -> f64 {
+    x.frame_a
+        .iter()
+        .zip(&x.frame_b)
+        .filter_map(|(fa, tb)| {
+            let k = y.frame_a.iter().position(|q| q == fa)?;
+            Some((y.frame_b[k] - tb).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Issue 19, item 4: the default method does not depend on the units of the coordinates. The
+/// eval's scalings and translation of both views (coordinates in 0..1, in thousandths of a
+/// pixel, …) give the same mapping to rounding, the noise scale in the new units, and F in them.
+#[test]
+fn the_default_method_does_not_depend_on_the_units() {
+    let point = curve(5, 1.0);
+    let joints = case(&[], 4, 2.0);
+    for (name, c, anchors) in [("one point", &point, true), ("18 joints", &joints, false)] {
+        let base = align(&c.a, &c.b, anchors.then_some(&c.anchors), &AlignOptions::default()).unwrap();
+        let g0 = base.geometry.clone().unwrap();
+        for (k, t) in [(1.0 / 640.0, 0.0), (1000.0, 0.0), (1e6, 0.0), (1.0, 1e6)] {
+            let (a, b, an) = both_mapped(c, |p| [k * p[0] + t, k * p[1] + t]);
+            let out = align(&a, &b, anchors.then_some(&an), &AlignOptions::default()).unwrap();
+            let d = largest_difference(&base.mapping, &out.mapping);
+            assert!(d < 1e-3, "{name}, ×{k} +{t}: mappings differ by {d} frames");
+            assert_eq!(base.mapping.frame_a, out.mapping.frame_a, "{name}, ×{k} +{t}");
+            let g = out.geometry.unwrap();
+            assert!(
+                (g.scale_px / (k * g0.scale_px) - 1.0).abs() < 1e-6,
+                "{name}, ×{k} +{t}: noise {} against {}",
+                g.scale_px,
+                g0.scale_px
+            );
+            assert!((g.confidence - g0.confidence).abs() < 1e-6, "{name}, ×{k} +{t}");
+            // F in the new units puts A's point as far (in the new units) from B's epipolar line.
+            let (pa, pb) = (c.a.at(10, 0), c.b.at(10, 0));
+            let h = |p: [f64; 2], s: f64, u: f64| nalgebra::Vector3::new(s * p[0] + u, s * p[1] + u, 1.0);
+            let dist = |f: &nalgebra::Matrix3<f64>, a: nalgebra::Vector3<f64>, b: nalgebra::Vector3<f64>| {
+                let l = f * b;
+                a.dot(&l) / l[0].hypot(l[1])
+            };
+            let (d0, d1) = (
+                dist(&g0.f, h(pa, 1.0, 0.0), h(pb, 1.0, 0.0)),
+                dist(&g.f, h(pa, k, t), h(pb, k, t)),
+            );
+            assert!(
+                (d1 / k - d0).abs() < 1e-6 * (1.0 + d0.abs()),
+                "{name}, ×{k} +{t}: epipolar distance {} against {d0}",
+                d1 / k
+            );
+        }
+    }
+}
+
+/// A track with no scale (every point at one place) is refused, not aligned with confidence.
+#[test]
+fn a_track_without_a_scale_is_refused() {
+    let c = case(&[], 1, 1.0);
+    let still = mapped(&c.b, |_| [3.0, 4.0]);
+    let e = align(&c.a, &still, None, &AlignOptions::default()).unwrap_err();
+    assert!(matches!(e, Error::Units { track: "B", .. }), "{e}");
+    let huge = mapped(&c.a, |p| [p[0] * 1e306, p[1] * 1e306]);
+    let e = align(&huge, &c.b, None, &AlignOptions::default()).unwrap_err();
+    assert!(matches!(e, Error::Units { track: "A", .. }), "{e}");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 4, failure_persistence: None, ..Default::default() })]
+
+    /// The default method under a homography of one view: exactly the same for a similarity
+    /// (the units taken out per view), within a few points of frames for a mild perspective
+    /// (the noise is then no longer the same in every part of the image).
+    #[test]
+    fn a_homography_of_one_view_leaves_the_alignment(
+        scale in 0.2f64..5.0,
+        angle in -3.1f64..3.1,
+        shift in -1000.0f64..1000.0,
+        (p1, p2) in (-3e-4f64..3e-4, -3e-4f64..3e-4),
+    ) {
+        let c = case(&[], 6, 1.0);
+        let base = align(&c.a, &c.b, None, &AlignOptions::default()).unwrap();
+        let acc0 = within_1(&base, &c);
+        let (s, co) = angle.sin_cos();
+        let similarity = move |p: [f64; 2]| [scale * (co * p[0] - s * p[1]) + shift, scale * (s * p[0] + co * p[1]) - shift];
+        let b = mapped(&c.b, similarity);
+        let out = align(&c.a, &b, None, &AlignOptions::default()).unwrap();
+        // The same to rounding, but for the median point: taken per coordinate, it turns with
+        // the view only approximately, which moves the working pixels by a fraction of one.
+        let d = largest_difference(&base.mapping, &out.mapping);
+        let acc1 = within_1(&out, &c);
+        proptest::prop_assert!(d < 0.25 && (acc1 - acc0).abs() <= 1.0, "similarity: mappings differ by {} frames, {:.1} % within 1 frame against {:.1} %", d, acc1, acc0);
+        // A perspective about the image's centre (320, 240).
+        let perspective = move |p: [f64; 2]| {
+            let (x, y) = (p[0] - 320.0, p[1] - 240.0);
+            let w = 1.0 + p1 * x + p2 * y;
+            [x / w + 320.0, y / w + 240.0]
+        };
+        let b = mapped(&c.b, move |p| similarity(perspective(p)));
+        let out = align(&c.a, &b, None, &AlignOptions::default()).unwrap();
+        let acc = within_1(&out, &c);
+        proptest::prop_assert!(acc >= acc0 - 3.0, "perspective: {:.1} % within 1 frame against {:.1} %", acc, acc0);
+    }
+}

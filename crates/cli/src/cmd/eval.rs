@@ -1,6 +1,6 @@
 //! `viewsync eval`: methods × noise × seeds on generated cases.
 use crate::progress;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,9 +42,23 @@ pub struct EvalArgs {
     /// Noise-free anchors for the aligners (tracks stay noisy): the ceiling with exact geometry.
     #[arg(long)]
     exact_anchors: bool,
+    /// Multiply every coordinate (both views, the anchors) by this before aligning: other
+    /// units (1/640 for coordinates in 0..1), for the invariance to them.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    coord_scale: f64,
+    /// Then add this to every coordinate (a far origin).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    coord_shift: f64,
 }
 
 pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
+    if !(args.coord_scale.is_finite() && args.coord_scale > 0.0 && args.coord_shift.is_finite()) {
+        bail!(
+            "--coord-scale must be a positive number and --coord-shift a finite one (got {} and {})",
+            args.coord_scale,
+            args.coord_shift
+        );
+    }
     if args.suite.iter().any(|s| s == "real") {
         let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} real cases {elapsed}"));
         let t0 = std::time::Instant::now();
@@ -91,6 +105,7 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             }),
             motions_dir: args.motions,
             exact_anchors: args.exact_anchors,
+            coordinates: (args.coord_scale, args.coord_shift),
         }
     } else {
         EvalConfig {
@@ -103,6 +118,7 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
                 .unwrap_or_else(|| eval::DEFAULT_METHODS.map(String::from).to_vec()),
             motions_dir: args.motions,
             exact_anchors: args.exact_anchors,
+            coordinates: (args.coord_scale, args.coord_shift),
         }
     };
     let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} cases {elapsed}"));
@@ -112,6 +128,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
     bar.finish();
     let rows = eval::summarize(&cfg, &results);
     outln!("{}", eval::table(&rows, cfg.noise_units));
+    if let Some(t) = eval::reliability_table(&results) {
+        outln!("Reliability of the confidence (every case of the methods that estimate one):\n");
+        outln!("{t}");
+    }
     if args.paper {
         outln!("Error histograms over all seeds (frames of A per integer error, the paper's Fig. 2):\n");
         outln!("{}", eval::error_histograms(&cfg, &results));
