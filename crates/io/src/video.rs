@@ -156,8 +156,9 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
             frames: Some(files.len()),
         });
     }
-    if !path.exists() {
-        return Err(IoError::io(path, std::io::Error::from(std::io::ErrorKind::NotFound)));
+    // The OS's own error (its wording, "No such file or directory"), not a bare kind's.
+    if let Err(e) = std::fs::metadata(path) {
+        return Err(IoError::io(path, e));
     }
     let out = spawn(
         Command::new("ffprobe")

@@ -43,12 +43,35 @@ pub const RECOGNITION_STARTS: usize = 1;
 /// warp refines timing, which a distance does not need), [`RECOGNITION_ITERATIONS`] and
 /// [`RECOGNITION_STARTS`].
 pub fn recognition_options() -> AlignOptions {
-    let mut o = AlignOptions::default();
+    with_recognition_defaults(AlignOptions::default(), Given::default())
+}
+
+/// Which of recognition's defaults a caller chose itself (those are kept as given).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Given {
+    /// The time model.
+    pub time: bool,
+    /// The warp (DTW's path or the smooth warp).
+    pub warp: bool,
+    /// The method label (which may carry its own `+iterN` and `+startsN`).
+    pub method: bool,
+}
+
+/// `o` with recognition's defaults where the caller gave none (the one place they are set):
+/// for the epipolar method, a free warp, DTW's path, [`RECOGNITION_ITERATIONS`] and
+/// [`RECOGNITION_STARTS`]. Other methods are left as they are.
+pub fn with_recognition_defaults(mut o: AlignOptions, given: Given) -> AlignOptions {
     if let Method::Epipolar(e) = &mut o.method {
-        e.time = TimeModel::Warp;
-        e.warp = Warp::Dtw;
-        e.iterations = RECOGNITION_ITERATIONS;
-        e.starts = RECOGNITION_STARTS;
+        if !given.time {
+            e.time = TimeModel::Warp;
+        }
+        if !given.warp {
+            e.warp = Warp::Dtw;
+        }
+        if !given.method {
+            e.iterations = RECOGNITION_ITERATIONS;
+            e.starts = RECOGNITION_STARTS;
+        }
     }
     o
 }

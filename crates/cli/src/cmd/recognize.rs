@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use viewsync_io::library::{csv_files, library_files, query_files};
 use viewsync_lab::recognize_eval::{evaluate, synthetic, Confusion, Work};
-use viewsync_pipeline::options::{TimeModel, Warp};
-use viewsync_pipeline::recognize::{rank_with, top_labels, Entry, Library, RankParams, Ranking};
-use viewsync_pipeline::{Aligner, Method};
+use viewsync_pipeline::recognize::{
+    rank_with, top_labels, with_recognition_defaults, Entry, Given, Library, RankParams, Ranking,
+};
+use viewsync_pipeline::Aligner;
 use viewsync_report::plot;
 use viewsync_types::Track;
 
@@ -78,22 +79,14 @@ fn work_line(w: &Work) -> String {
 /// path, three alternations from the uniform warp) where the default method's time model and
 /// warp were not chosen.
 fn recognition_aligner(args: &RecognizeArgs, threads: Option<usize>) -> Result<Aligner> {
-    let mut aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
-    let mut o = aligner.options().clone();
-    if let Method::Epipolar(e) = &mut o.method {
-        if args.tuning.time.is_none() {
-            e.time = TimeModel::Warp;
-        }
-        if args.tuning.warp.is_none() {
-            e.warp = Warp::Dtw;
-        }
-        if args.method.is_none() {
-            e.iterations = viewsync_pipeline::recognize::RECOGNITION_ITERATIONS;
-            e.starts = viewsync_pipeline::recognize::RECOGNITION_STARTS;
-        }
-        aligner = Aligner::builder().options(o).par(aligner.par()).build()?;
-    }
-    Ok(aligner)
+    let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
+    let given = Given {
+        time: args.tuning.time.is_some(),
+        warp: args.tuning.warp.is_some(),
+        method: args.method.is_some(),
+    };
+    let o = with_recognition_defaults(aligner.options().clone(), given);
+    Ok(Aligner::builder().options(o).par(aligner.par()).build()?)
 }
 
 /// One query ranked, its skipped entries noted on standard error.

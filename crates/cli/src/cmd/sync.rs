@@ -132,11 +132,12 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             bail!("{}: no such folder (--anchors-dir)", dir.display());
         }
     }
-    let anchor_files: Vec<PathBuf> = match &args.anchors_dir {
+    // Each pair's anchors file, looked for once: `DIR/<a>__<b>.csv` when it exists.
+    let anchor_files: Vec<((usize, usize), PathBuf)> = match &args.anchors_dir {
         Some(dir) => (0..tracks.len())
             .flat_map(|a| (a + 1..tracks.len()).map(move |b| (a, b)))
-            .map(|(a, b)| dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0)))
-            .filter(|p| p.exists())
+            .map(|(a, b)| ((a, b), dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0))))
+            .filter(|(_, p)| p.exists())
             .collect(),
         None => Vec::new(),
     };
@@ -144,20 +145,13 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         .tracks
         .iter()
         .chain(&args.videos)
-        .chain(&anchor_files)
         .map(|p| p.as_path())
+        .chain(anchor_files.iter().map(|(_, p)| p.as_path()))
         .collect();
     crate::args::refuse_output_dir(&output, &files, &inputs)?;
     let mut anchors = HashMap::new();
-    if let Some(dir) = &args.anchors_dir {
-        for a in 0..tracks.len() {
-            for b in a + 1..tracks.len() {
-                let p = dir.join(format!("{}__{}.csv", tracks[a].0, tracks[b].0));
-                if p.exists() {
-                    anchors.insert((a, b), load_anchors(&p, aligner.options().camera)?);
-                }
-            }
-        }
+    for (pair, p) in &anchor_files {
+        anchors.insert(*pair, load_anchors(p, aligner.options().camera)?);
     }
     let bar = progress::Progress::new(None);
     let r = sync(&tracks, reference, &anchors, &aligner, &bar)?;

@@ -75,13 +75,10 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         Some(p) if args.long => {
             // Clips played in turn: a folder's (in name order) or one clip repeated.
             let files: Vec<PathBuf> = if p.is_dir() {
-                let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                    .with_context(|| format!("{}: cannot list the folder", p.display()))?
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|f| f.extension().is_some_and(|x| x == "csv"))
-                    .collect();
-                v.sort();
-                v
+                viewsync_io::library::csv_files(p)?
+                    .into_iter()
+                    .map(|(_, f)| f)
+                    .collect()
             } else {
                 vec![p.clone()]
             };
