@@ -60,17 +60,33 @@ impl Par {
             Par::Seq => {
                 SEQ_POOL.with(
                     |p| match p.get_or_init(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok()) {
-                        Some(p) => p.install(f),
+                        Some(p) => install_in(p, f),
                         None => f(),
                     },
                 )
             }
             Par::Rayon(n) => match pool(n.get()) {
-                Some(p) => p.install(f),
+                Some(p) => install_in(&p, f),
                 None => f(),
             },
         }
     }
+}
+
+/// `pool.install(f)`, without the caller stealing work meanwhile. A worker of *another* pool
+/// that waits in `install` runs its own pool's pending jobs on its stack until `f` is done
+/// (rayon's cross-pool install); when those jobs install again, they nest: an evaluation's
+/// cases, each aligning with `Par::Seq`, piled 124 deep on one worker and overflowed its stack.
+/// From such a worker the install is made from a plain thread that the worker joins (a join
+/// blocks, it does not steal).
+fn install_in<R: Send>(pool: &rayon::ThreadPool, f: impl FnOnce() -> R + Send) -> R {
+    if pool.current_thread_index().is_some() || rayon::current_thread_index().is_none() {
+        return pool.install(f);
+    }
+    std::thread::scope(|s| match s.spawn(|| pool.install(f)).join() {
+        Ok(r) => r,
+        Err(panic) => std::panic::resume_unwind(panic),
+    })
 }
 
 thread_local! {
@@ -88,4 +104,51 @@ fn pool(n: usize) -> Option<Arc<rayon::ThreadPool>> {
     let p = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().ok()?);
     pools.insert(n, p.clone());
     Some(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rayon::prelude::*;
+    use std::cell::Cell;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    thread_local! {
+        static DEPTH: Cell<usize> = const { Cell::new(0) };
+    }
+
+    /// Jobs of an outer pool that each install a sequential computation never run nested on
+    /// one thread's stack (they did, 124 deep, in an evaluation).
+    #[test]
+    fn installs_from_another_pools_jobs_do_not_nest() {
+        let deepest = AtomicUsize::new(0);
+        let total: usize = Par::rayon(2).install(|| {
+            (0..400usize)
+                .into_par_iter()
+                .map(|k| {
+                    let d = DEPTH.with(|c| {
+                        c.set(c.get() + 1);
+                        c.get()
+                    });
+                    deepest.fetch_max(d, Ordering::Relaxed);
+                    let r = Par::Seq.install(|| {
+                        std::thread::sleep(std::time::Duration::from_micros(200));
+                        (0..100usize).into_par_iter().map(|x| x * k).sum::<usize>()
+                    });
+                    DEPTH.with(|c| c.set(c.get() - 1));
+                    r
+                })
+                .sum()
+        });
+        assert_eq!(total, (0..400).map(|k| 4950 * k).sum::<usize>());
+        assert_eq!(deepest.load(Ordering::Relaxed), 1);
+    }
+
+    #[test]
+    fn a_panic_inside_an_install_reaches_the_caller() {
+        let r = std::panic::catch_unwind(|| {
+            Par::rayon(2).install(|| (0..4).into_par_iter().for_each(|k| Par::Seq.install(|| assert!(k < 3))))
+        });
+        assert!(r.is_err());
+    }
 }

@@ -629,7 +629,9 @@ fn run_working(
         && (e.time == TimeModel::Affine || points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE);
     if !timed {
         let (_, r) = align_epipolar(a_w, b_w, anchors, &params)?;
-        let reason = if too_long && points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE {
+        // Only a long input that auto would otherwise have timed is said to be long.
+        let long_auto = too_long && points.len() >= viewsync_core::epipolar::MIN_POINTS_ANCHOR_FREE;
+        let reason = if long_auto {
             Some(format!(
                 "{} frames in all, more than the affine search's {AUTO_AFFINE_MAX_FRAMES}: the free warp over the full overlap",
                 n + m
@@ -637,7 +639,7 @@ fn run_working(
         } else {
             (e.time == TimeModel::Warp).then(|| "warp asked for".to_string())
         };
-        let warnings = if too_long && reason.is_some() {
+        let warnings = if long_auto {
             vec![format!(
                 "long input: no affine time model or partial overlap was searched ({} frames); the time model affine searches them, slowly",
                 n + m
