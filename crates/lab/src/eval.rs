@@ -34,6 +34,10 @@ pub enum Suite {
     /// All 18 joints without anchors, with tracker failures: 5 % of values missing, 3 % gross
     /// errors.
     Glitches,
+    /// All 18 joints without anchors, cameras filming one event: B's frames an affine function
+    /// of A's (random rate and offset), the recordings overlapping partially
+    /// ([`viewsync_synth::SynthOptions::affine`]).
+    Affine,
 }
 
 /// Missing and gross-error fractions of the `glitches` suite.
@@ -54,6 +58,7 @@ impl Suite {
             Suite::Joints18NoAnchors => "joints18-noanchors",
             Suite::Excerpt => "excerpt",
             Suite::Glitches => "glitches",
+            Suite::Affine => "affine",
         }
     }
 
@@ -66,6 +71,7 @@ impl Suite {
             Suite::Joints18NoAnchors,
             Suite::Excerpt,
             Suite::Glitches,
+            Suite::Affine,
         ]
         .into_iter()
         .find(|x| x.name() == s)
@@ -73,7 +79,7 @@ impl Suite {
 
     /// Whether the aligner is given the anchors.
     pub fn uses_anchors(self) -> bool {
-        !matches!(self, Suite::Joints18NoAnchors | Suite::Glitches)
+        !matches!(self, Suite::Joints18NoAnchors | Suite::Glitches | Suite::Affine)
     }
 }
 
@@ -145,6 +151,11 @@ pub struct CaseResult {
     pub excerpt_ends: Option<[(f64, f64); 2]>,
     /// The result's confidence, for methods that estimate one (`None` when it failed).
     pub confidence: Option<f64>,
+    /// The time model the default method used (`affine` or `warp`; `None` for other methods or
+    /// when it failed).
+    pub time_model: Option<&'static str>,
+    /// Affine cases: `|offset − true offset|` (frames) and `|rate / true rate − 1|`.
+    pub affine_error: Option<(f64, f64)>,
     /// Per-frame absolute errors.
     #[serde(skip)]
     pub errors: Vec<f64>,
@@ -211,11 +222,12 @@ pub fn case_options(
     units: NoiseUnits,
     clips: &[(String, Motion)],
 ) -> (String, SynthOptions) {
-    // Odd seeds get a near-pause: both kinds of warp appear in every cell.
-    let pause = seed % 2 == 1;
+    // Odd seeds get a near-pause: both kinds of warp appear in every cell (not the affine
+    // suite's cameras).
+    let pause = seed % 2 == 1 && suite != Suite::Affine;
     let (name, source) = match suite {
         Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
-        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt | Suite::Glitches => {
+        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt | Suite::Glitches | Suite::Affine => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
             let points = if suite.uses_anchors() {
                 FIVE_JOINTS.map(String::from).to_vec()
@@ -255,6 +267,7 @@ pub fn case_options(
             glitches: if suite == Suite::Glitches { GLITCHES } else { (0.0, 0.0) },
             focal_scale: 1.0,
             deviation: None,
+            affine: suite == Suite::Affine,
         },
     )
 }
@@ -316,10 +329,17 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                         let anchors = suite.uses_anchors().then_some(&case.anchors);
                         let mut o = o.clone();
                         o.subsequence = suite == Suite::Excerpt;
+                        let mut timing = (None, None);
                         let r = Aligner::new(o)
                             .align(&case.a, &case.b, anchors)
                             .map_err(AppError::from)
                             .and_then(|al| {
+                                if al.geometry.is_some() {
+                                    timing.0 = Some(al.time_model().name());
+                                }
+                                if let (Some((o, r)), Some((eo, er))) = (case.affine, al.line) {
+                                    timing.1 = Some(((eo - o).abs(), (er / r - 1.0).abs()));
+                                }
                                 if let Some((s0, s1)) = case.excerpt {
                                     let located = al.excerpt.is_some_and(|e| {
                                         (e.start - s0).abs() <= EXCERPT_TOLERANCE
@@ -330,7 +350,12 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                                     let c = al.geometry.as_ref().map(|g| g.confidence);
                                     return Ok((s.clone(), s, Vec::new(), Some(located), ends, c));
                                 }
-                                let s = score_spanning_path(&al.rows, &case.truth)?;
+                                // A partial overlap's path covers only the overlap.
+                                let s = if suite == Suite::Affine {
+                                    crate::score::score_path(&al.rows, &case.truth)?
+                                } else {
+                                    score_spanning_path(&al.rows, &case.truth)?
+                                };
                                 let ms = crate::score::score_mapping(&al.mapping, &case.truth)?;
                                 let e = crate::score::errors(&al.mapping, &case.truth)?;
                                 Ok((s, ms, e, None, None, al.geometry.as_ref().map(|g| g.confidence)))
@@ -351,6 +376,8 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                             located,
                             excerpt_ends,
                             confidence,
+                            time_model: timing.0,
+                            affine_error: timing.1,
                             errors,
                         }
                     })
@@ -431,6 +458,48 @@ fn in_other_units(
         case.anchors.b.iter().map(f).collect(),
     )?;
     Ok(case)
+}
+
+/// The time models the default method chose, per suite and noise: how often `affine`, and on
+/// affine cases the median offset and rate errors. `None` without such results.
+pub fn time_model_table(results: &[CaseResult]) -> Option<String> {
+    let mut cells: Vec<(&str, f64, &str)> = Vec::new();
+    for r in results.iter().filter(|r| r.time_model.is_some()) {
+        if !cells
+            .iter()
+            .any(|c| (c.0, c.1, c.2) == (r.suite, r.noise, r.method.as_str()))
+        {
+            cells.push((r.suite, r.noise, &r.method));
+        }
+    }
+    if cells.is_empty() {
+        return None;
+    }
+    let mut s = String::from(
+        "| suite | σ (px) | method | cases | affine chosen | offset error, median (frames) | rate error, median % |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (suite, noise, method) in cells {
+        let cell: Vec<&CaseResult> = results
+            .iter()
+            .filter(|r| r.suite == suite && r.noise == noise && r.method == method)
+            .collect();
+        let chosen = cell.iter().filter(|r| r.time_model == Some("affine")).count();
+        let offsets: Vec<f64> = cell.iter().filter_map(|r| r.affine_error.map(|e| e.0)).collect();
+        let rates: Vec<f64> = cell
+            .iter()
+            .filter_map(|r| r.affine_error.map(|e| 100.0 * e.1))
+            .collect();
+        let med = |v: &[f64], digits: usize| {
+            viewsync_core::stats::median(v).map_or("–".to_string(), |m| format!("{m:.digits$}"))
+        };
+        s.push_str(&format!(
+            "| {suite} | {noise} | {method} | {} | {chosen} | {} | {} |\n",
+            cell.len(),
+            med(&offsets, 3),
+            med(&rates, 3)
+        ));
+    }
+    Some(s)
 }
 
 /// The reliability table of the methods that estimate a confidence: their cases binned by

@@ -1253,11 +1253,12 @@ pub struct AlignReport {
     pub overlap_b: [i64; 2],
     /// Confidence in 0..1.
     pub confidence: Option<f64>,
-    /// F with `x_bᵀ F x_a = 0`, pixels, row-major.
+    /// F with `x_bᵀ F x_a = 0` in the tracks' coordinates (pixels for tracks in pixels),
+    /// row-major.
     pub fundamental_matrix: Option<[[f64; 3]; 3]>,
     /// Fraction of point pairs within 3 noise scales of their epipolar lines.
     pub inlier_ratio: Option<f64>,
-    /// The residual noise scale, px.
+    /// The residual noise scale in the tracks' units (px for tracks in pixels).
     pub noise_px: Option<f64>,
     /// Frames where left/right label swaps were undone.
     pub frames_repaired: usize,

@@ -97,7 +97,26 @@ pub struct SynthOptions {
     /// A trainee's mistake: `(point, start, frames)` moves that point of B away from the motion
     /// by 25 cm (with 3-frame smooth ramps) over B's frames `start..start + frames`.
     pub deviation: Option<(String, usize, usize)>,
+    /// Cameras filming one event: B's frames are an affine function of A's (the ratio of two
+    /// frame rates of [`AFFINE_FPS`] within [`AFFINE_RATES`], times a clock drift of up to
+    /// [`AFFINE_DRIFT`]) instead of a warp, and the two
+    /// recordings overlap partially (B starts after A, A stops before B, each by a random
+    /// [`AFFINE_CUT`] fraction of the clip). Goes with neither a pause nor an excerpt.
+    pub affine: bool,
 }
+
+/// Frame rates an affine case's cameras run at (each drawn from these).
+pub const AFFINE_FPS: [f64; 5] = [24.0, 25.0, 30.0, 50.0, 60.0];
+
+/// The range of an affine case's rate (B frames per A frame): 50 against 60 fps and the
+/// reverse, and the ratios between.
+pub const AFFINE_RATES: (f64, f64) = (0.8, 1.25);
+
+/// Largest relative clock drift of an affine case's rate (crystal clocks: tens of ppm).
+pub const AFFINE_DRIFT: f64 = 1e-4;
+
+/// Fractions of the clip an affine case cuts from B's start and from A's end.
+pub const AFFINE_CUT: (f64, f64) = (0.05, 0.25);
 
 impl SynthOptions {
     /// A case of `source` with the defaults: σ px of noise, 8 anchors, no pause, no excerpt, no
@@ -114,6 +133,7 @@ impl SynthOptions {
             glitches: (0.0, 0.0),
             focal_scale: 1.0,
             deviation: None,
+            affine: false,
         }
     }
 }
@@ -138,6 +158,8 @@ pub struct SynthCase {
     pub noise_px: (f64, f64),
     /// For an excerpt: the A-times `(start, end)` that B shows.
     pub excerpt: Option<(f64, f64)>,
+    /// For an affine case: the true `(offset, rate)` of `frame_b = offset + rate · frame_a`.
+    pub affine: Option<(f64, f64)>,
     /// B's near-pause as frames `(first, last)` of B, if any.
     pub pause_frames: Option<(usize, usize)>,
     /// The cameras and the noise-free image positions, for rendering test videos.
@@ -469,9 +491,33 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             ))
         }
     };
-    let n_b = (((span + 1.0) * ratio).round() as usize).max(10);
-    let h = random_warp(&mut rng, span, n_b, opts.pause);
-    let b_times: Vec<f64> = (0..n_b).map(|k| start + h[k * WARP_SUBSTEPS]).collect();
+    if opts.affine && (opts.pause || opts.excerpt.is_some()) {
+        return Err(AppError::options(
+            "affine",
+            "an affine case has neither a pause nor an excerpt",
+        ));
+    }
+    // An affine case: B starts `b0` clip frames in, at `rate` frames per A frame; A stops
+    // at `a_last`. Otherwise the warp.
+    let (n_b, h, b_times, affine, a_last) = if opts.affine {
+        let rate = loop {
+            let fa = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
+            let fb = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
+            if (AFFINE_RATES.0..=AFFINE_RATES.1).contains(&(fb / fa)) {
+                break fb / fa * (1.0 + rng.gen_range(-AFFINE_DRIFT..AFFINE_DRIFT));
+            }
+        };
+        let b0 = rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1) * full;
+        let a_last = ((1.0 - rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1)) * full).floor() as usize;
+        let n_b = ((full - b0) * rate).floor() as usize + 1;
+        let b_times: Vec<f64> = (0..n_b).map(|k| b0 + k as f64 / rate).collect();
+        (n_b, Vec::new(), b_times, Some((-b0 * rate, rate)), a_last)
+    } else {
+        let n_b = (((span + 1.0) * ratio).round() as usize).max(10);
+        let h = random_warp(&mut rng, span, n_b, opts.pause);
+        let b_times: Vec<f64> = (0..n_b).map(|k| start + h[k * WARP_SUBSTEPS]).collect();
+        (n_b, h, b_times, None, n_a - 1)
+    };
     // Clean projections.
     let np = names.len();
     let mut a_xy = vec![[0.0; 2]; n_a * np];
@@ -556,15 +602,39 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             }
         }
     }
-    let inside: Vec<usize> = (0..n_a)
-        .filter(|&i| i as f64 >= start - 1e-9 && i as f64 <= start + span + 1e-9)
-        .collect();
-    let truth = Mapping {
-        frame_a: inside.iter().map(|&i| i as i64).collect(),
-        frame_b: inside.iter().map(|&i| invert_warp(&h, i as f64 - start)).collect(),
+    let truth = match affine {
+        // The frames of A that B also shows, and where.
+        Some((offset, rate)) => {
+            let inside: Vec<usize> = (0..=a_last)
+                .filter(|&i| {
+                    let t = offset + rate * i as f64;
+                    t >= -1e-9 && t <= (n_b - 1) as f64 + 1e-9
+                })
+                .collect();
+            Mapping {
+                frame_a: inside.iter().map(|&i| i as i64).collect(),
+                frame_b: inside.iter().map(|&i| offset + rate * i as f64).collect(),
+            }
+        }
+        None => {
+            let inside: Vec<usize> = (0..n_a)
+                .filter(|&i| i as f64 >= start - 1e-9 && i as f64 <= start + span + 1e-9)
+                .collect();
+            Mapping {
+                frame_a: inside.iter().map(|&i| i as i64).collect(),
+                frame_b: inside.iter().map(|&i| invert_warp(&h, i as f64 - start)).collect(),
+            }
+        }
     };
+    // An affine case's A stops at `a_last`.
+    let n_a = a_last + 1;
+    a_xy.truncate(n_a * np);
+    let mut clean = clean;
+    clean[0].truncate(n_a * np);
+    depth[0].truncate(n_a * np);
     let track = |n: usize, xy: Vec<[f64; 2]>| Track::new((0..n as i64).collect(), names.clone(), xy, None);
     Ok(SynthCase {
+        affine,
         a: track(n_a, a_xy)?,
         b: track(n_b, b_xy)?,
         anchors: Anchors::new(an_a, an_b)?,
@@ -606,6 +676,43 @@ mod tests {
         }
     }
 
+    /// An affine case: B's true times are `offset + rate · frame_a`, the rate a ratio of
+    /// frame rates within the drift, and the overlap partial at both ends.
+    #[test]
+    fn affine_cases_overlap_partially_on_a_line() {
+        for seed in 0..6 {
+            let opts = SynthOptions {
+                affine: true,
+                ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, seed, 0.0)
+            };
+            let c = synthesize(&opts).unwrap();
+            let (offset, rate) = c.affine.unwrap();
+            let nominal = AFFINE_FPS
+                .iter()
+                .flat_map(|a| AFFINE_FPS.iter().map(move |b| b / a))
+                .any(|r| (rate / r - 1.0).abs() <= AFFINE_DRIFT);
+            assert!(
+                nominal && (AFFINE_RATES.0 - 1e-3..=AFFINE_RATES.1 + 1e-3).contains(&rate),
+                "rate {rate}"
+            );
+            for (fa, tb) in c.truth.frame_a.iter().zip(&c.truth.frame_b) {
+                assert!((tb - (offset + rate * *fa as f64)).abs() < 1e-9);
+                assert!(*tb >= -1e-9 && *tb <= (c.b.len() - 1) as f64 + 1e-9);
+            }
+            // B starts after A (A's first frames have no match), A stops before B.
+            assert!(c.truth.frame_a[0] > 0, "seed {seed}");
+            let last = *c.truth.frame_a.last().unwrap() as usize;
+            assert_eq!(last, c.a.len() - 1);
+            assert!(offset + rate * last as f64 <= (c.b.len() - 2) as f64, "seed {seed}");
+        }
+        let bad = SynthOptions {
+            affine: true,
+            pause: true,
+            ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, 1, 0.0)
+        };
+        assert!(synthesize(&bad).is_err());
+    }
+
     #[test]
     fn cases_are_reproducible_and_in_view() {
         let opts = SynthOptions {
@@ -619,6 +726,7 @@ mod tests {
             glitches: (0.0, 0.0),
             focal_scale: 1.0,
             deviation: None,
+            affine: false,
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

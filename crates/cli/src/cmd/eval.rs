@@ -10,7 +10,9 @@ use viewsync_synth::NoiseUnits;
 #[derive(Args)]
 pub struct EvalArgs {
     /// Case families: curve, mocap-joint (one joint, anchors), joints5 (head, wrists, ankles,
-    /// anchors), joints18-noanchors (all 18 joints, no anchors).
+    /// anchors), joints18-noanchors (all 18 joints, no anchors), excerpt, glitches; also affine
+    /// (18 joints, no anchors, cameras of one event: affine time, partial overlap) and real
+    /// (the demo's footage, --real).
     #[arg(
         long,
         value_delimiter = ',',
@@ -128,6 +130,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
     bar.finish();
     let rows = eval::summarize(&cfg, &results);
     outln!("{}", eval::table(&rows, cfg.noise_units));
+    if let Some(t) = eval::time_model_table(&results) {
+        outln!("Time models chosen (the default method's `auto`), and the affine cases' errors:\n");
+        outln!("{t}");
+    }
     if let Some(t) = eval::reliability_table(&results) {
         outln!("Reliability of the confidence (every case of the methods that estimate one):\n");
         outln!("{t}");

@@ -65,6 +65,11 @@ pub struct SynthArgs {
     /// more finely); with --motion (a clip, or a folder of clips), the clips played in turn.
     #[arg(long)]
     long: bool,
+    /// Cameras filming one event: B's frames an affine function of A's (the ratio of two of
+    /// 24, 25, 30, 50 and 60 fps within 0.8–1.25, times a clock drift of up to 0.01 %), the recordings overlapping partially (B starts later, A stops
+    /// earlier); gt.csv lists the frames of A inside the overlap.
+    #[arg(long, conflicts_with_all = ["pause", "excerpt"])]
+    affine: bool,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -117,6 +122,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         glitches: (args.dropout, args.outliers),
         focal_scale: args.telephoto,
         deviation: None,
+        affine: args.affine,
     })?;
     if args.video && case.scene.points > viewsync_synth::scene::PALETTE.len() {
         bail!(
