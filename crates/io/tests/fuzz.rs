@@ -7,7 +7,7 @@
 //! `VIEWSYNC_FUZZ_SECONDS=600 cargo test --release -p viewsync-io --test fuzz -- --nocapture`
 //! (docs/eval.md, "Fuzzing the readers").
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::path::Path;
 use viewsync_io::pose::{load_coco, load_deeplabcut, load_openpose, PoseOptions};
 use viewsync_io::track::TrackOptions;
@@ -82,15 +82,24 @@ const TIMED_BATCH: u32 = 5_000;
 /// how many cases it ran.
 fn fuzz(name: &str, seed: String, read: impl Fn(&[u8]) -> Result<(), String>) {
     let budget = seconds();
-    let mut runner = TestRunner::new(Config {
+    let config = Config {
         cases: if budget.is_some() { TIMED_BATCH } else { cases() },
         failure_persistence: None,
         ..Config::default()
-    });
+    };
     let strategy = inputs(seed);
     let start = std::time::Instant::now();
     let mut ran: u64 = 0;
-    loop {
+    for batch in 0u64.. {
+        // A runner runs its count of cases once: a fresh one per batch, on its own stream.
+        let mut runner = if budget.is_some() {
+            let mut key = [0u8; 32];
+            key[..8].copy_from_slice(&batch.to_le_bytes());
+            key[8..16].copy_from_slice(&(start.elapsed().as_nanos() as u64).to_le_bytes());
+            TestRunner::new_with_rng(config.clone(), TestRng::from_seed(RngAlgorithm::ChaCha, &key))
+        } else {
+            TestRunner::new(config.clone())
+        };
         let result = runner.run(&strategy, |bytes| {
             if let Err(e) = read(&bytes) {
                 prop_assert!(!e.is_empty() && !e.contains('\n'), "{name}: error not one line: {e:?}");
@@ -100,7 +109,7 @@ fn fuzz(name: &str, seed: String, read: impl Fn(&[u8]) -> Result<(), String>) {
         if let Err(e) = result {
             panic!("{name}: {e} (after {ran} cases)");
         }
-        ran += u64::from(runner.config().cases);
+        ran += u64::from(config.cases);
         match budget {
             Some(b) if start.elapsed().as_secs_f64() < b => continue,
             Some(_) => {
