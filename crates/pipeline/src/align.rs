@@ -677,34 +677,47 @@ fn run_working(
         // the affine overlap is partial, over that overlap. A partial overlap is accepted only
         // when the full-overlap warp explains the data clearly worse than the affine fit; then
         // affine against the warp on the overlap, by the same margin.
-        let (warp, use_warp) = if e.time == TimeModel::Auto {
+        const CLEARLY: &str = "the warp explains the data clearly better";
+        const DEPARTS: &str = "the warp strays from the line by more than 3 frames: a change of tempo";
+        let (warp, why) = if e.time == TimeModel::Auto {
             let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
             let tf = rf.times.clone();
             let clearly = |worse: f64, better: f64| worse > (1.0 + AUTO_WARP_MARGIN) * better;
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px;
             if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
                 let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
-                let w = partial || clearly(fit.scale_px, rf.scale_px) || departs(&fit, &tf, rf.scale_px);
-                (Some((rf, tf)), w)
+                let why = if partial {
+                    Some("the affine overlap is partial, but a warp over both whole tracks fits about as well: the full overlap is kept")
+                } else if clearly(fit.scale_px, rf.scale_px) {
+                    Some(CLEARLY)
+                } else if departs(&fit, &tf, rf.scale_px) {
+                    Some(DEPARTS)
+                } else {
+                    None
+                };
+                (Some((rf, tf)), why)
             } else {
                 let crop = warp_on_overlap(&a_px, &b_px, anchors, &params, &fit)?;
-                let w = clearly(fit.scale_px, crop.0.scale_px) || departs(&fit, &crop.1, crop.0.scale_px);
-                (Some(crop), w)
+                let why = if clearly(fit.scale_px, crop.0.scale_px) {
+                    Some(CLEARLY)
+                } else if departs(&fit, &crop.1, crop.0.scale_px) {
+                    Some(DEPARTS)
+                } else {
+                    None
+                };
+                (Some(crop), why)
             }
         } else {
-            (None, false)
+            (None, None)
         };
+        let use_warp = why.is_some();
         let reason = match &warp {
             None => "affine asked for".to_string(),
             Some((r, _)) => format!(
                 "residual scale {:.3} affine vs {:.3} free warp, in the tracks' units ({})",
                 fit.scale_px * to_units,
                 r.scale_px * to_units,
-                if use_warp {
-                    "the warp explains the data clearly better"
-                } else {
-                    "a free warp does not explain the data better"
-                }
+                why.unwrap_or("a free warp does not explain the data better")
             ),
         };
         // B's frame j → A's time, under the chosen model, for the repair.
