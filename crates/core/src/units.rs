@@ -81,12 +81,6 @@ pub struct ViewUnits {
 }
 
 impl ViewUnits {
-    /// The identity (the coordinates are working pixels already).
-    pub const IDENTITY: ViewUnits = ViewUnits {
-        center: [0.0, 0.0],
-        scale: 1.0,
-    };
-
     /// Measures a view's units from its track and anchors (the anchors are mapped with the
     /// view; they do not enter the measure, so that their number does not move the scale).
     pub fn of(seq: &Sequence, anchors: &[[f64; 2]]) -> Result<ViewUnits, UnitsError> {

@@ -567,19 +567,6 @@ fn run_epipolar(
         .collect();
     let to_units = distance_to_units(1.0, &ua, &ub);
     let (al, mut g, times) = run_working(&a_w, &b_w, &anchors, &prep.points, e, opts, par, to_units)?;
-    // A free warp's confidence has no timing term: it is discounted when the residuals are
-    // large against the tracks' own noise (a geometry that does not explain the tracks, e.g.
-    // a pose estimator's systematic errors, which a free warp then fits).
-    if g.time.as_ref().is_none_or(|t| t.model == TimeModel::Warp) {
-        let rho = consistency_ratio(g.scale_px, &a_w, &b_w);
-        let k = 1.0 / (1.0 + (rho / CONSISTENCY_HALF).powi(4));
-        g.confidence *= k;
-        if k < 0.5 {
-            g.warnings.push(format!(
-                "geometry inconsistent: the residuals are {rho:.1} times the tracks' own noise (systematic errors of the points, which a free warp fits)"
-            ));
-        }
-    }
     g.working = Some(Working {
         units: [ua, ub],
         f: g.f,
@@ -605,6 +592,12 @@ fn run_working(
     to_units: f64,
 ) -> Result<(Alignment, Geometry, Vec<f64>), Error> {
     let (n, m) = (a_w.len(), b_w.len());
+    // The tracks' own frame-to-frame noise: the swap repair's jump threshold, and what a free
+    // warp's residuals are held against in its confidence.
+    let noise = [
+        viewsync_core::epipolar::track_noise(a_w),
+        viewsync_core::epipolar::track_noise(b_w),
+    ];
     let params = EpipolarParams {
         penalty: e.prior,
         band: e.band,
@@ -654,7 +647,7 @@ fn run_working(
             offset_se: f64::NAN,
             reason,
         });
-        return Ok(warp_output(r, asked, 0, warnings));
+        return Ok(warp_output(r, asked, 0, warnings, noise));
     }
     let groups = swap_groups(points);
     let aparams = AffineParams {
@@ -664,9 +657,9 @@ fn run_working(
         par,
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
-    let jump = |s: &Sequence| SWAP_JUMP_SCALES * viewsync_core::epipolar::track_noise(s).max(SWAP_MIN_JUMP_PX);
-    let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(a_w));
-    let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(b_w));
+    let jump = |noise: f64| SWAP_JUMP_SCALES * noise.max(SWAP_MIN_JUMP_PX);
+    let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(noise[0]));
+    let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(noise[1]));
     let continuity = fixed_a.len() + fixed_b.len();
     let mut repaired = Vec::new();
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
@@ -758,7 +751,7 @@ fn run_working(
                 offset_se: f64::NAN,
                 reason,
             };
-            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings));
+            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings, noise));
         }
         return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
     }
@@ -770,10 +763,9 @@ fn run_working(
 /// (docs/eval.md, "Units").
 const CONSISTENCY_HALF: f64 = 1.5;
 
-/// The residual scale against the tracks' own frame-to-frame noise (their RMS), working pixels.
-fn consistency_ratio(scale: f64, a: &Sequence, b: &Sequence) -> f64 {
-    use viewsync_core::epipolar::{track_noise, MIN_NOISE_PX};
-    let (na, nb) = (track_noise(a), track_noise(b));
+/// The residual scale against the tracks' own frame-to-frame noise (A's and B's, their RMS).
+fn consistency_ratio(scale: f64, [na, nb]: [f64; 2]) -> f64 {
+    use viewsync_core::epipolar::MIN_NOISE_PX;
     let noise = ((na * na + nb * nb) / 2.0).sqrt();
     scale
         / if noise.is_finite() {
@@ -933,9 +925,20 @@ fn warp_output(
     r: viewsync_core::epipolar::Refined,
     time: Option<TimeFit>,
     repaired: usize,
-    warnings: Vec<String>,
+    mut warnings: Vec<String>,
+    tracks_noise: [f64; 2],
 ) -> (Alignment, Geometry, Vec<f64>) {
-    let confidence = r.inlier_ratio * (-(r.scale_px / CONFIDENCE_SCALE_PX).powi(2)).exp();
+    // A free warp's confidence has no timing term: it is discounted when the residuals are
+    // large against the tracks' own noise (a geometry that does not explain the tracks, e.g.
+    // a pose estimator's systematic errors, which a free warp then fits).
+    let rho = consistency_ratio(r.scale_px, tracks_noise);
+    let k = 1.0 / (1.0 + (rho / CONSISTENCY_HALF).powi(4));
+    if k < 0.5 {
+        warnings.push(format!(
+            "geometry inconsistent: the residuals are {rho:.1} times the tracks' own noise (systematic errors of the points, which a free warp fits)"
+        ));
+    }
+    let confidence = r.inlier_ratio * (-(r.scale_px / CONFIDENCE_SCALE_PX).powi(2)).exp() * k;
     let g = Geometry {
         f: r.f,
         inlier_ratio: r.inlier_ratio,
