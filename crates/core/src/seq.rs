@@ -111,6 +111,22 @@ impl Sequence {
         &self.weights
     }
 
+    /// Frames `lo..=hi` (clamped to the last frame; `lo` past it gives one frame, the last).
+    pub fn slice(&self, lo: usize, hi: usize) -> Sequence {
+        let np = self.n_points;
+        if self.is_empty() {
+            return self.clone();
+        }
+        let hi = hi.min(self.len() - 1);
+        let lo = lo.min(hi);
+        Sequence {
+            n_frames: hi + 1 - lo,
+            n_points: np,
+            coords: self.coords[lo * np..(hi + 1) * np].to_vec(),
+            weights: self.weights[lo * np..(hi + 1) * np].to_vec(),
+        }
+    }
+
     /// Point `p` at fractional frame `t` by Catmull–Rom interpolation (clamped to the ends);
     /// `NaN` when a needed sample is missing.
     pub fn interpolate(&self, p: usize, t: f64) -> [f64; 2] {

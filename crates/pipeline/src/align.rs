@@ -676,7 +676,11 @@ fn run_working(
             let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
             let tf = rf.times.clone();
             let clearly = |worse: f64, better: f64| worse > (1.0 + AUTO_WARP_MARGIN) * better;
-            let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px;
+            // Residuals far above the tracks' own noise are systematic errors of the points,
+            // which a free warp over the whole tracks partly fits, ends forced to match
+            // included: there its fit is no evidence against the affine fit's partial overlap.
+            let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px
+                || consistency_ratio(rf.scale_px, noise) > AUTO_INCONSISTENT;
             if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
                 let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
                 let why = if partial {
@@ -834,6 +838,9 @@ const SWAP_MIN_JUMP_PX: f64 = 1.0;
 /// this fraction above the affine fit on the overlap (frames forced to match outside the
 /// overlap raise it; a free warp over a full overlap is never above the affine fit).
 pub const AUTO_PARTIAL_MARGIN: f64 = 0.05;
+/// A warp whose residual scale is above this many times the tracks' own noise (generated cases
+/// 0.4–0.6, real pose tracks 2–5) does not decide the overlap: see `run_working`.
+const AUTO_INCONSISTENT: f64 = CONSISTENCY_HALF;
 /// An overlap shorter than this fraction of the shorter track gets a warning.
 const SHORT_OVERLAP: f64 = 0.5;
 /// The confidence falls to 0 when another timing (≥ 3 frames away) fits within this fraction
@@ -851,7 +858,7 @@ fn warp_on_overlap(
 ) -> Result<(viewsync_core::epipolar::Refined, Vec<f64>), Error> {
     let (n, m) = (a.len(), b.len());
     let (a0, a1, b0, b1) = span(fit, n, m);
-    let (ca, cb) = (crop(a, a0, a1), crop(b, b0, b1.max(b0 + 1).min(m - 1)));
+    let (ca, cb) = (a.slice(a0, a1), b.slice(b0, b1.max(b0 + 1).min(m - 1)));
     let (_, r) = align_epipolar(&ca, &cb, anchors, params)?;
     let mut times = vec![f64::NAN; n];
     for (k, t) in r.times.iter().enumerate() {
@@ -881,14 +888,6 @@ fn span(fit: &AffineFit, n: usize, m: usize) -> (usize, usize, usize, usize) {
     } else {
         (a0, a1, b0, b1)
     }
-}
-
-/// Frames `lo..=hi` of a sequence.
-fn crop(s: &Sequence, lo: usize, hi: usize) -> Sequence {
-    let np = s.n_points();
-    let coords: Vec<[f64; 2]> = (lo..=hi).flat_map(|f| s.frame(f).to_vec()).collect();
-    let weights: Vec<f64> = s.weights()[lo * np..(hi + 1) * np].to_vec();
-    Sequence::new(np, coords, Some(weights)).expect("a crop of a valid sequence")
 }
 
 /// The left/right pairs of point names, grouped by body part (face, arms, legs, the rest):

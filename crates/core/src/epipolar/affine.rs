@@ -104,7 +104,8 @@ pub struct AffineFit {
     pub pairs: usize,
     /// The objective at the optimum (mean truncated squared Sampson distance, px²).
     pub objective: f64,
-    /// Standard error of the offset, frames of B (from the objective's curvature).
+    /// Standard error of the offset, frames of B: from the objective's curvature, or half the
+    /// difference of the offsets the two halves of the overlap give, whichever is larger.
     pub offset_se: f64,
     /// Standard error of the rate.
     pub rate_se: f64,
@@ -137,71 +138,175 @@ fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
     r
 }
 
-/// Point pairs of the time map (A's frames strided by `stride`).
-fn affine_pairs(a: &Sequence, b: &Sequence, time: AffineTime, stride: usize) -> (Vec<Pair>, Vec<f64>, usize) {
-    let (n, m) = (a.len(), b.len());
-    let mut pairs = Vec::new();
-    let mut w = Vec::new();
-    let Some((first, last)) = time.overlap(n, m) else {
-        return (pairs, w, 0);
-    };
-    let top = (m - 1) as f64;
-    for i in (first..=last).step_by(stride.max(1)) {
-        let t = time.at(i as f64).clamp(0.0, top);
-        let before = pairs.len();
-        for p in 0..a.n_points() {
-            let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
-            if pa.iter().chain(&pb).all(|v| v.is_finite()) {
-                pairs.push((pa, pb));
-                // Unweighted: the estimator's confidences measured worse as weights on the
-                // real footage (docs/eval.md).
-                w.push(1.0);
-            }
-        }
-        if pairs.len() == before {
-            // A frame without a single pair does not overlap: marked for the caller.
-            w.push(f64::NAN);
-            pairs.push(([f64::NAN; 2], [f64::NAN; 2]));
-        }
-    }
-    // Frames with data, strided back to frames.
-    let empty = w.iter().filter(|v| v.is_nan()).count();
-    let keep: Vec<bool> = w.iter().map(|v| !v.is_nan()).collect();
-    let pairs: Vec<Pair> = pairs
-        .into_iter()
-        .zip(&keep)
-        .filter(|(_, k)| **k)
-        .map(|(p, _)| p)
-        .collect();
-    let w: Vec<f64> = w.into_iter().filter(|v| !v.is_nan()).collect();
-    let frames = ((last - first) / stride.max(1) + 1).saturating_sub(empty) * stride.max(1);
-    (pairs, w, frames)
+/// What every candidate timing of the search is scored on.
+struct Problem<'a> {
+    a: &'a Sequence,
+    b: &'a Sequence,
+    /// Each point's weight ([`cluster_weights`], A's and B's averaged).
+    weights: Vec<f64>,
+    model: CameraModel,
+    /// Frames of A a candidate's overlap must have.
+    min_frames: f64,
 }
 
-/// Mean truncated squared distance and the fitted F of one candidate (`None` when fewer than
-/// `min_frames` frames of A have a pair).
-// The arguments are the problem (sequences, timing) and the fit's settings; a struct for them
-// would be built at every call of the search.
-#[allow(clippy::too_many_arguments)]
-fn evaluate(
-    a: &Sequence,
-    b: &Sequence,
-    time: AffineTime,
-    stride: usize,
-    scale: f64,
-    init: Option<Matrix3<f64>>,
-    model: CameraModel,
-    min_frames: f64,
-) -> Option<(f64, Matrix3<f64>, Vec<f64>)> {
-    let (pairs, prior, frames) = affine_pairs(a, b, time, stride);
-    let wsum: f64 = prior.iter().sum();
-    if pairs.len() < 2 * model.min_points() || wsum <= 0.0 || (frames as f64) < min_frames {
-        return None;
+impl Problem<'_> {
+    /// Point pairs of the time map (A's frames strided by `stride`), their weights and the frames
+    /// of A they cover.
+    fn pairs(&self, time: AffineTime, stride: usize) -> (Vec<Pair>, Vec<f64>, usize) {
+        let (a, b) = (self.a, self.b);
+        let (n, m) = (a.len(), b.len());
+        let mut pairs = Vec::new();
+        let mut w = Vec::new();
+        let Some((first, last)) = time.overlap(n, m) else {
+            return (pairs, w, 0);
+        };
+        let top = (m - 1) as f64;
+        for i in (first..=last).step_by(stride.max(1)) {
+            let t = time.at(i as f64).clamp(0.0, top);
+            let before = pairs.len();
+            for p in 0..a.n_points() {
+                let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
+                if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                    pairs.push((pa, pb));
+                    // Not the estimator's confidences: they measured worse as weights on the real
+                    // footage (docs/eval.md).
+                    w.push(self.weights[p]);
+                }
+            }
+            if pairs.len() == before {
+                // A frame without a single pair does not overlap: marked for the caller.
+                w.push(f64::NAN);
+                pairs.push(([f64::NAN; 2], [f64::NAN; 2]));
+            }
+        }
+        // Frames with data, strided back to frames.
+        let empty = w.iter().filter(|v| v.is_nan()).count();
+        let keep: Vec<bool> = w.iter().map(|v| !v.is_nan()).collect();
+        let pairs: Vec<Pair> = pairs
+            .into_iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| p)
+            .collect();
+        let w: Vec<f64> = w.into_iter().filter(|v| !v.is_nan()).collect();
+        let frames = ((last - first) / stride.max(1) + 1).saturating_sub(empty) * stride.max(1);
+        (pairs, w, frames)
     }
-    let (f, d) = fit_fundamental_robust(&pairs, &prior, init, scale, model);
-    let tau2 = (AFFINE_TAU_SCALES * scale).powi(2);
-    let j = d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum;
-    j.is_finite().then_some((j, f, d))
+
+    /// Mean truncated squared distance and the fitted F of one candidate (`None` when fewer than
+    /// `min_frames` frames of A have a pair).
+    fn evaluate(
+        &self,
+        time: AffineTime,
+        stride: usize,
+        scale: f64,
+        init: Option<Matrix3<f64>>,
+    ) -> Option<(f64, Matrix3<f64>, Vec<f64>)> {
+        let (model, min_frames) = (self.model, self.min_frames);
+        let (pairs, prior, frames) = self.pairs(time, stride);
+        let wsum: f64 = prior.iter().sum();
+        if pairs.len() < 2 * model.min_points() || wsum <= 0.0 || (frames as f64) < min_frames {
+            return None;
+        }
+        let (f, d) = fit_fundamental_robust(&pairs, &prior, init, scale, model);
+        let tau2 = (AFFINE_TAU_SCALES * scale).powi(2);
+        let j = d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum;
+        j.is_finite().then_some((j, f, d))
+    }
+}
+
+/// The kernel radius of [`cluster_weights`], as a fraction of the sequence's spread: a face's
+/// eyes, ears and nose lie within it, a skeleton's hips and root mostly not (docs/eval.md).
+pub const CLUSTER_OF_SPREAD: f64 = 0.15;
+/// Fewer samples than this leave two points' jitter uncorrelated in [`cluster_weights`].
+const MIN_CORRELATION_SAMPLES: usize = 10;
+
+/// Each point's frame-to-frame jitter: its coordinates' residuals from a 7-frame cubic
+/// Savitzky–Golay fit, x and y of frame `i` at `2i` and `2i + 1` (`NaN` where undefined).
+fn jitter(s: &Sequence) -> Vec<Vec<f64>> {
+    let n = s.len();
+    (0..s.n_points())
+        .map(|p| {
+            let (x, y) = s.point_track(p);
+            let mut r = vec![f64::NAN; 2 * n];
+            for (k, c) in [x, y].iter().enumerate() {
+                for i in 3..n.saturating_sub(3) {
+                    let fit: f64 = c[i - 3..=i + 3].iter().zip(SG7).map(|(v, w)| v * w).sum::<f64>() / 21.0;
+                    r[2 * i + k] = c[i] - fit;
+                }
+            }
+            r
+        })
+        .collect()
+}
+
+/// The correlation of two jitter series over the samples where both are defined (0 with fewer
+/// than [`MIN_CORRELATION_SAMPLES`]).
+fn correlation(x: &[f64], y: &[f64]) -> f64 {
+    let both: Vec<(f64, f64)> = x
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect();
+    if both.len() < MIN_CORRELATION_SAMPLES {
+        return 0.0;
+    }
+    let k = both.len() as f64;
+    let (mx, my) = (
+        both.iter().map(|v| v.0).sum::<f64>() / k,
+        both.iter().map(|v| v.1).sum::<f64>() / k,
+    );
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in both {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx).powi(2);
+        syy += (b - my).powi(2);
+    }
+    if sxx > 0.0 && syy > 0.0 {
+        sxy / (sxx * syy).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Per-point weights that let a tight cluster of points whose errors move together count about
+/// as one point: `w_p = 1 / Σ_q max(0, ρ_pq) · mean_frames exp(−(|x_p − x_q| / r)²)`, with `ρ_pq`
+/// the correlation of the two points' frame-to-frame jitter and `r` = [`CLUSTER_OF_SPREAD`] ·
+/// spread. A pose estimator's face points (eyes, ears, nose of one small, often blurred head)
+/// share their errors (jitter correlations 0.5–0.9 on the real footage); counted five times,
+/// their bias outweighs the limbs' timing. Independent noise (generated cases) leaves the
+/// weights near 1.
+pub fn cluster_weights(s: &Sequence) -> Vec<f64> {
+    let np = s.n_points();
+    let r = CLUSTER_OF_SPREAD * spread(s);
+    if r.is_nan() || r <= 0.0 || np < 2 {
+        return vec![1.0; np];
+    }
+    // Mean closeness of every two points over the frames where both are seen.
+    let mut near = vec![0.0; np * np];
+    let mut seen = vec![0.0; np * np];
+    for f in 0..s.len() {
+        let fr = s.frame(f);
+        for p in 0..np {
+            for q in 0..np {
+                if fr[p][0].is_finite() && fr[q][0].is_finite() {
+                    near[p * np + q] += (-((fr[p][0] - fr[q][0]).hypot(fr[p][1] - fr[q][1]) / r).powi(2)).exp();
+                    seen[p * np + q] += 1.0;
+                }
+            }
+        }
+    }
+    let jit = jitter(s);
+    (0..np)
+        .map(|p| {
+            let shared: f64 = (0..np)
+                .filter(|&q| q != p && seen[p * np + q] > 0.0)
+                .map(|q| near[p * np + q] / seen[p * np + q] * correlation(&jit[p], &jit[q]).max(0.0))
+                .sum();
+            1.0 / (1.0 + shared)
+        })
+        .collect()
 }
 
 /// The spread of a sequence's points (RMS distance from their centroid), px.
@@ -238,6 +343,58 @@ const RATE_FINALISTS: usize = 3;
 
 /// A free rate must beat the candidate rate by this many times the BIC's `ln N` per parameter.
 const RATE_BIC_FACTOR: f64 = 2.0;
+
+/// Overlaps shorter than this many frames of A have no halves to compare.
+const MIN_HALF_FRAMES: usize = 10;
+/// Each half's offset is searched this many frames either side of the whole overlap's.
+const HALF_SEARCH: f64 = 1.5;
+
+/// Half the difference between the offsets fitted on the first and on the second half of the
+/// overlap (A's frames), at the fitted rate, F refitted from the whole fit's: a one-sample
+/// estimate of the offset's error from causes that change along the recording (0 when the
+/// overlap is too short to halve or a half does not fit).
+fn half_wander(problem: &Problem, (first, last): (usize, usize), time: AffineTime, f: Matrix3<f64>, scale: f64) -> f64 {
+    if last + 1 < first + 2 * MIN_HALF_FRAMES {
+        return 0.0;
+    }
+    let mid = (first + last) / 2;
+    let offset_on = |lo: usize, hi: usize| -> Option<f64> {
+        let a = problem.a.slice(lo, hi);
+        let part = Problem {
+            a: &a,
+            b: problem.b,
+            weights: problem.weights.clone(),
+            model: problem.model,
+            min_frames: 0.8 * (hi + 1 - lo) as f64,
+        };
+        // Offsets of the part: A's frame lo is the part's frame 0.
+        let shift = time.rate * lo as f64;
+        let mut fc = f;
+        let (o, j) = golden(
+            |o| {
+                let t = AffineTime {
+                    offset: o,
+                    rate: time.rate,
+                };
+                match part.evaluate(t, 1, scale, Some(fc)) {
+                    Some((j, f, _)) => {
+                        fc = f;
+                        j
+                    }
+                    None => f64::INFINITY,
+                }
+            },
+            time.offset + shift - HALF_SEARCH,
+            time.offset + shift + HALF_SEARCH,
+            20,
+        );
+        j.is_finite().then_some(o - shift)
+    };
+    match (offset_on(first, mid), offset_on(mid + 1, last)) {
+        (Some(x), Some(y)) => (x - y).abs() / 2.0,
+        _ => 0.0,
+    }
+}
 
 /// Golden-section minimum of `f` on `[lo, hi]`: the point and its value.
 fn golden(mut f: impl FnMut(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) -> (f64, f64) {
@@ -328,6 +485,14 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     let stride = (n * a.n_points()).div_ceil(COARSE_MAX_PAIRS).max(1);
     let shorter = n.min(m) as f64;
     let min_frames = (params.min_overlap * shorter).ceil().max(2.0);
+    let (wa, wb) = (cluster_weights(a), cluster_weights(b));
+    let problem = Problem {
+        a,
+        b,
+        weights: wa.iter().zip(&wb).map(|(x, y)| (x + y) / 2.0).collect(),
+        model,
+        min_frames,
+    };
     // Coarse: every integer offset at every candidate rate with enough overlap.
     let mut cands: Vec<AffineTime> = Vec::new();
     for r in candidate_rates(n, m, &params.rates) {
@@ -349,7 +514,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         use rayon::prelude::*;
         cands
             .par_iter()
-            .map(|&t| evaluate(a, b, t, stride, coarse_scale, None, model, min_frames).map(|(j, f, _)| (j, f)))
+            .map(|&t| problem.evaluate(t, stride, coarse_scale, None).map(|(j, f, _)| (j, f)))
             .collect()
     });
     let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
@@ -396,7 +561,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
                         offset: o,
                         rate: t.rate,
                     };
-                    match evaluate(a, b, tt, 1, coarse_scale, Some(fc), model, min_frames) {
+                    match problem.evaluate(tt, 1, coarse_scale, Some(fc)) {
                         Some((j, f, _)) if tt.overlap(n, m).is_some_and(|(x, y)| (y - x + 1) as f64 >= min_frames) => {
                             fc = f;
                             j
@@ -434,7 +599,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         }
     }
     // The noise scale at the coarse optimum, then the fine search at that scale.
-    let (_, _, d0) = evaluate(a, b, t0, 1, coarse_scale, Some(f0), model, min_frames)
+    let (_, _, d0) = problem
+        .evaluate(t0, 1, coarse_scale, Some(f0))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
     let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
     let mut f_cur = f0;
@@ -445,7 +611,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         };
         match t.overlap(n, m) {
             Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= min_frames => {
-                match evaluate(a, b, t, 1, scale, Some(*f_init), model, min_frames) {
+                match problem.evaluate(t, 1, scale, Some(*f_init)) {
                     Some((j, f, _)) => {
                         *f_init = f;
                         j
@@ -494,7 +660,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             rate: t0.rate,
         }
     };
-    let (j, f, d) = evaluate(a, b, time, 1, scale, Some(f_cur), model, min_frames)
+    let (j, f, d) = problem
+        .evaluate(time, 1, scale, Some(f_cur))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
     let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
     // Curvature of J along the offset and the rate (central differences, F refitted).
@@ -507,7 +674,13 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
     let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
     let sigma2 = j.max(1e-12);
-    let offset_se = (2.0 * sigma2 / (n_eff * d2o)).sqrt();
+    // The curvature sees the residuals as independent beyond a few frames; a real keypoint's
+    // bias that changes with the pose shifts the offset with the frames used instead (real
+    // footage: ±1.5 frames between windows). The two halves of the overlap, each refitted,
+    // measure that wander.
+    let offset_se = (2.0 * sigma2 / (n_eff * d2o))
+        .sqrt()
+        .max(half_wander(&problem, overlap, time, f, scale));
     let rate_se = (2.0 * sigma2 / (n_eff * d2r)).sqrt();
     // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum.
     let far = cands

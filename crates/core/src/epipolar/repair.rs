@@ -30,7 +30,6 @@ pub fn repair_swaps(
         return (b.clone(), changed);
     }
     let tau2 = (AFFINE_TAU_SCALES_REPAIR * scale_px).powi(2);
-    let involved: Vec<usize> = groups.iter().flatten().flat_map(|&(l, r)| [l, r]).collect();
     for j in 0..b.len() {
         let Some(t) = a_time(j) else { continue };
         if !(t >= 0.0 && t <= (a.len() - 1) as f64) {
@@ -38,8 +37,8 @@ pub fn repair_swaps(
         }
         let pa: Vec<[f64; 2]> = (0..np).map(|p| a.interpolate(p, t)).collect();
         let frame = &coords[j * np..(j + 1) * np];
-        let cost = |perm: &[usize]| -> f64 {
-            involved
+        let cost = |points: &[usize], perm: &[usize]| -> f64 {
+            points
                 .iter()
                 .map(|&p| {
                     let (x, y) = (pa[p], frame[perm[p]]);
@@ -51,21 +50,25 @@ pub fn repair_swaps(
                 })
                 .sum()
         };
+        // A group's swap changes only its own points' terms, so each group is decided alone:
+        // a swapped face (4 points) is not drowned by the arms and legs that fit.
         let identity: Vec<usize> = (0..np).collect();
-        let base = cost(&identity);
-        if base < SWAP_MIN_SCALES2 * scale_px * scale_px * involved.len() as f64 {
-            continue;
-        }
-        let mut best = (base, identity.clone());
-        for mask in 1u32..(1 << groups.len()) {
-            let perm = swapped(&identity, groups, mask);
-            let c = cost(&perm);
-            if c < best.0 {
-                best = (c, perm);
+        let mut perm = identity.clone();
+        for (g, pairs) in groups.iter().enumerate() {
+            let points: Vec<usize> = pairs.iter().flat_map(|&(l, r)| [l, r]).collect();
+            let base = cost(&points, &identity);
+            if base < SWAP_MIN_SCALES2 * scale_px * scale_px * points.len() as f64 {
+                continue;
+            }
+            let flipped = swapped(&identity, groups, 1 << g);
+            if cost(&points, &flipped) < (1.0 - SWAP_GAIN) * base {
+                for &(l, r) in pairs {
+                    perm.swap(l, r);
+                }
             }
         }
-        if best.0 < (1.0 - SWAP_GAIN) * base {
-            let swapped: Vec<[f64; 2]> = best.1.iter().map(|&q| frame[q]).collect();
+        if perm != identity {
+            let swapped: Vec<[f64; 2]> = perm.iter().map(|&q| frame[q]).collect();
             coords[j * np..(j + 1) * np].copy_from_slice(&swapped);
             changed.push(j);
         }

@@ -147,3 +147,46 @@ fn offset_search_reaches_a_nearby_geometry_and_never_worsens() {
     let at_target = search_offsets(&moved, target, 0.35, model, |g| Ok((unit(g) - target).norm_squared())).unwrap();
     assert_eq!(unit(&at_target), target);
 }
+
+#[test]
+fn a_cluster_whose_jitter_is_shared_counts_as_about_one_point() {
+    use rand::{Rng, SeedableRng};
+    // Five points spread over a body, five within 4 px of one head; the head's points share
+    // their jitter (one estimate of one small region) or not.
+    let case = |shared: bool| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut coords = Vec::new();
+        for i in 0..120 {
+            let t = i as f64 * 0.05;
+            let head = [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)];
+            for p in 0..10 {
+                let jit = if shared && p >= 5 {
+                    head
+                } else {
+                    [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)]
+                };
+                let base = if p < 5 {
+                    let k = p as f64;
+                    [
+                        40.0 * k - 80.0 + 10.0 * (t + k).sin(),
+                        60.0 * (k % 2.0) - 30.0 + 5.0 * (2.0 * t).cos(),
+                    ]
+                } else {
+                    [(p - 5) as f64 + 3.0 * t.sin(), -100.0 + 2.0 * t.cos()]
+                };
+                coords.push([base[0] + jit[0], base[1] + jit[1]]);
+            }
+        }
+        cluster_weights(&Sequence::new(10, coords, None).unwrap())
+    };
+    let w = case(true);
+    assert!(w.iter().all(|&x| x > 0.0 && x <= 1.0), "{w:?}");
+    assert!(w[..5].iter().all(|&x| x > 0.9), "{w:?}");
+    assert!(w[5..].iter().all(|&x| x < 0.35), "{w:?}");
+    // The head's five points together weigh about one point.
+    let head: f64 = w[5..].iter().sum();
+    assert!((0.8..1.6).contains(&head), "{head}");
+    // Independent jitter: close points are not one estimate, and keep their weight.
+    let w = case(false);
+    assert!(w.iter().all(|&x| x > 0.75), "{w:?}");
+}
