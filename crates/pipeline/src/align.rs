@@ -102,6 +102,23 @@ fn mapping_line(m: &Mapping) -> Option<(f64, f64)> {
     })
 }
 
+/// The affine fit's own line in frame numbers, `None` for a warp. The mapping is clamped to B's
+/// frames where a near-full overlap is widened to the whole tracks, so a line through it is
+/// pulled towards the clamped ends (a fit at −1.0001 frames read as −0.96).
+fn affine_line(geometry: Option<&Geometry>, a_frames: &[i64], b_frames: &[i64]) -> Option<(f64, f64)> {
+    let t = geometry?.time.as_ref()?;
+    if t.model != TimeModel::Affine || !t.offset.is_finite() || !t.rate.is_finite() {
+        return None;
+    }
+    let m = Mapping {
+        frame_a: a_frames.to_vec(),
+        frame_b: (0..a_frames.len())
+            .map(|i| frame_at(b_frames, t.offset + t.rate * i as f64))
+            .collect(),
+    };
+    mapping_line(&m)
+}
+
 /// Where an excerpt lies.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Excerpt {
@@ -516,7 +533,7 @@ impl Aligner {
                 None
             },
             linear,
-            line: mapping_line(&mapping),
+            line: affine_line(geometry.as_ref(), &a.frames, &b.frames).or_else(|| mapping_line(&mapping)),
             overlap,
             mapping,
             geometry,

@@ -118,3 +118,24 @@ fn no_overlap_is_an_error() {
         .unwrap_err();
     assert!(matches!(err, Error::Core(CoreError::NoOverlap { .. })), "{err:?}");
 }
+
+#[test]
+fn the_reported_timing_is_the_affine_fit_not_a_line_through_the_clamped_mapping() {
+    let Some(a) = demo("cam01") else {
+        return;
+    };
+    // B is A from its third frame: frame_b = frame_a − 2, within the 3 frames of both ends
+    // where the overlap is widened to the whole tracks, so the mapping is clamped at B's frame 0.
+    let b = cut(&a, 2, a.len());
+    let out = Aligner::new(AlignOptions::default()).align(&a, &b, None).unwrap();
+    assert_eq!(out.time_model(), TimeModel::Affine);
+    let t = out.geometry.as_ref().and_then(|g| g.time.clone()).unwrap();
+    let (o, r) = out.line.unwrap();
+    assert!(
+        (o - t.offset).abs() < 1e-9 && (r - t.rate).abs() < 1e-9,
+        "line {o} {r}, fit {t:?}"
+    );
+    assert!((o + 2.0).abs() < 0.05 && (r - 1.0).abs() < 1e-3, "offset {o} rate {r}");
+    assert_eq!(out.mapping.frame_b[0], 0.0, "the mapping is clamped at B's first frame");
+    assert!(out.report().offset_frames.is_some_and(|x| (x - o).abs() < 1e-12));
+}
