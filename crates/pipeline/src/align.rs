@@ -701,7 +701,7 @@ fn run_working(
             if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
                 let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
                 let why = if partial {
-                    Some("the affine overlap is partial, but a warp over both whole tracks fits about as well: the full overlap is kept")
+                    Some("the affine overlap is partial, but a warp over both whole tracks fits better by more than 3 %: the full overlap is kept")
                 } else if clearly(fit.scale_px, rf.scale_px) {
                     Some(CLEARLY)
                 } else if departs(&fit, &tf, rf.scale_px) {
@@ -851,10 +851,11 @@ pub const AUTO_WARP_MARGIN: f64 = 0.25;
 const SWAP_JUMP_SCALES: f64 = 8.0;
 /// ... and by at least this many pixels.
 const SWAP_MIN_JUMP_PX: f64 = 1.0;
-/// A partial overlap is accepted when the warp over both whole tracks has a residual scale
-/// this fraction above the affine fit on the overlap (frames forced to match outside the
-/// overlap raise it; a free warp over a full overlap is never above the affine fit).
-pub const AUTO_PARTIAL_MARGIN: f64 = 0.05;
+/// A partial overlap is accepted unless the warp over both whole tracks fits better than the
+/// affine fit on the overlap by more than this fraction (a negative margin): frames forced to
+/// match outside a true overlap make the whole-track warp worse, but its freedom fits noise a
+/// little better (1.3 % on a short generated affine clip that the old +5 % rule lost).
+pub const AUTO_PARTIAL_MARGIN: f64 = -0.03;
 /// A warp whose residual scale is above this many times the tracks' own noise (generated cases
 /// 0.4–0.6, real pose tracks 2–5) does not decide the overlap: see `run_working`.
 const AUTO_INCONSISTENT: f64 = CONSISTENCY_HALF;
