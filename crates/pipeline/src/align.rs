@@ -72,7 +72,7 @@ impl AlignOutput {
         let mut w = self.geometry.as_ref().map_or(Vec::new(), |g| g.warnings.clone());
         if self.geometry.is_some() && self.confidence() < LOW_CONFIDENCE && w.is_empty() {
             w.push(format!(
-                "low confidence {:.2}: the residuals are large against the image (noisy or inconsistent points)",
+                "low confidence {:.2}: the residuals are large against the points' motion (noisy or inconsistent points)",
                 self.confidence()
             ));
         }
@@ -198,9 +198,13 @@ pub struct Geometry {
     pub cell_scale_px: f64,
     /// Alternations until the path stopped changing.
     pub iterations: usize,
-    /// Overall confidence in 0..1: the inlier ratio discounted when the residual scale is large
-    /// against the image (`exp(−(c / 5 px)²)`): a path with most pairs well inside a few pixels of
-    /// their epipolar lines is trustworthy.
+    /// Overall confidence in 0..1, meant to rise with the share of frames timed within 1 frame
+    /// (docs/eval.md, "Reliability"). An affine fit: the probability that its line is within
+    /// 1 frame (its standard error, widened by a consistent warp's departure from the line),
+    /// times its unambiguity and inlier ratio. A free warp: the inlier ratio times
+    /// `exp(−r / r₀)`, `r` the frames' median timing standard error times the residual scale
+    /// against the view's spread, discounted when the residuals are large against the tracks'
+    /// own noise.
     pub confidence: f64,
     /// Mean truncated (at 6 px) squared Sampson distance of the path's point pairs and the
     /// anchors under F: how well one epipolar geometry explains the whole alignment, comparable
@@ -217,6 +221,10 @@ pub struct Geometry {
     pub coarse_levels: usize,
     /// The geometry in the working pixels the method ran in (`None` only inside the method).
     pub working: Option<Working>,
+    /// Per frame of A, the standard error (frames of B) of its time from that frame's points
+    /// alone ([`viewsync_core::epipolar::timing_information`]): infinite where no point moves
+    /// across its epipolar line, `NaN` outside the overlap.
+    pub timing_se: Vec<f64>,
 }
 
 /// The geometry in working pixels ([`viewsync_core::units`]): what the path was found with.
@@ -664,7 +672,7 @@ fn run_working(
             offset_se: f64::NAN,
             reason,
         });
-        return Ok(warp_output(r, asked, 0, warnings, noise));
+        return Ok(warp_output((a_w, b_w), r, asked, 0, warnings, noise));
     }
     let groups = swap_groups(points);
     let aparams = AffineParams {
@@ -692,7 +700,16 @@ fn run_working(
         let (warp, why) = if e.time == TimeModel::Auto {
             let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
             let tf = rf.times.clone();
-            let clearly = |worse: f64, better: f64| worse > (1.0 + AUTO_WARP_MARGIN) * better;
+            // A warp whose residuals are within the tracks' own noise fits the motion, not the
+            // points' systematic errors: a smaller margin is then evidence of a change of tempo.
+            let clearly = |worse: f64, better: f64| {
+                let margin = if consistency_ratio(better, noise) <= AUTO_INCONSISTENT {
+                    AUTO_WARP_MARGIN_CONSISTENT
+                } else {
+                    AUTO_WARP_MARGIN
+                };
+                worse > (1.0 + margin) * better
+            };
             // Residuals far above the tracks' own noise are systematic errors of the points,
             // which a free warp over the whole tracks partly fits, ends forced to match
             // included: there its fit is no evidence against the affine fit's partial overlap.
@@ -772,9 +789,30 @@ fn run_working(
                 offset_se: f64::NAN,
                 reason,
             };
-            return Ok(warp_output(r, Some(time), continuity + repaired.len(), warnings, noise));
+            return Ok(warp_output(
+                (&a_px, &b_px),
+                r,
+                Some(time),
+                continuity + repaired.len(),
+                warnings,
+                noise,
+            ));
         }
-        return affine_output(&a_px, &b_px, &fit, reason, continuity + repaired.len(), warnings);
+        // A warp that fits the motion (residuals within the tracks' noise) and strays from the
+        // line says the line may be wrong by about as much: its deviation joins the error.
+        let strays = warp
+            .as_ref()
+            .filter(|(r, _)| consistency_ratio(r.scale_px, noise) <= AUTO_INCONSISTENT)
+            .map_or(0.0, |(_, t)| rms_departure(&fit, t));
+        return affine_output(
+            &a_px,
+            &b_px,
+            &fit,
+            strays,
+            reason,
+            continuity + repaired.len(),
+            warnings,
+        );
     }
     unreachable!("the second round always returns")
 }
@@ -805,6 +843,22 @@ pub const AUTO_AFFINE_MAX_FRAMES: usize = 12_000;
 /// (median over A's frames, frames of B) is a real change of tempo, not noise: real cameras'
 /// warps wander a frame or two around the line, different performances many frames.
 pub const AUTO_WARP_FRAMES: f64 = 3.0;
+
+/// The RMS distance (frames of B) of a warp's times from the affine line, over the frames the
+/// warp times.
+fn rms_departure(fit: &AffineFit, warp_times: &[f64]) -> f64 {
+    let dev: Vec<f64> = warp_times
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.is_finite())
+        .map(|(i, t)| (t - fit.time.at(i as f64)).powi(2))
+        .collect();
+    if dev.is_empty() {
+        0.0
+    } else {
+        (dev.iter().sum::<f64>() / dev.len() as f64).sqrt()
+    }
+}
 
 /// True when a warp with residual scale `warp_scale` and times `warp_times` is a different
 /// tempo rather than the affine fit plus noise (see [`AUTO_WARP_FRAMES`]).
@@ -845,6 +899,10 @@ fn invert_times(times: &[f64], j: f64) -> Option<f64> {
 /// `auto` keeps the free warp only when the affine fit's residual scale exceeds the warp's by
 /// this fraction: a warp always fits noise a little better, a real change of tempo far better.
 pub const AUTO_WARP_MARGIN: f64 = 0.25;
+/// [`AUTO_WARP_MARGIN`] when the warp's residuals are consistent with the tracks' own noise
+/// (at most [`AUTO_INCONSISTENT`] times it): generated affine cases reach 1.07 (1 and 2 px),
+/// non-linear ones that kept the line 1.06–1.25 (docs/eval.md).
+pub const AUTO_WARP_MARGIN_CONSISTENT: f64 = 0.10;
 /// The continuity repair looks only at frames whose points jump by more than this many noise
 /// scales on average: a label swap moves points by a limb's width, noise and single glitches
 /// by much less.
@@ -939,6 +997,7 @@ pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
 
 /// The warp's result as the pipeline reports it.
 fn warp_output(
+    (a, b): (&Sequence, &Sequence),
     r: viewsync_core::epipolar::Refined,
     time: Option<TimeFit>,
     repaired: usize,
@@ -955,7 +1014,20 @@ fn warp_output(
             "geometry inconsistent: the residuals are {rho:.1} times the tracks' own noise (systematic errors of the points, which a free warp fits)"
         ));
     }
-    let confidence = r.inlier_ratio * (-(r.scale_px / CONFIDENCE_SCALE_PX).powi(2)).exp() * k;
+    let timing_se = timing_se(a, b, &r.f, &r.times, r.scale_px);
+    // The warp's errors come in runs of many frames where F's own error (which grows with the
+    // noise) and a weak frame's timing agree: measured, they grow with the frames' timing
+    // standard error times the residual scale against the view's spread.
+    let se: Vec<f64> = timing_se.iter().copied().filter(|v| !v.is_nan()).collect();
+    let median_se = viewsync_core::stats::median(&se).unwrap_or(f64::INFINITY);
+    let resolution = median_se * r.scale_px / viewsync_core::units::WORKING_SPREAD_PX;
+    let timing = (-resolution / WARP_RESOLUTION_SCALE).exp();
+    if timing < 0.5 {
+        warnings.push(format!(
+            "timing weak: a frame's points time it to {median_se:.2} frames at this noise (they move little across their epipolar lines)"
+        ));
+    }
+    let confidence = r.inlier_ratio * timing * k;
     let g = Geometry {
         f: r.f,
         inlier_ratio: r.inlier_ratio,
@@ -969,6 +1041,7 @@ fn warp_output(
         warnings,
         coarse_levels: r.coarse_levels,
         working: None,
+        timing_se,
     };
     (r.alignment, g, r.times)
 }
@@ -978,6 +1051,7 @@ fn affine_output(
     a: &Sequence,
     b: &Sequence,
     fit: &AffineFit,
+    strays: f64,
     reason: String,
     repaired: usize,
     mut warnings: Vec<String>,
@@ -1008,8 +1082,13 @@ fn affine_output(
     let cost = SegmentEpipolar::new(a, b, &fit.f, tau)?;
     let costs: Vec<f64> = path.iter().map(|&(i, j)| cost.cost(i, j)).collect();
     let total = costs.iter().sum();
-    let se = fit.offset_se.hypot(fit.rate_se * (a1 - a0) as f64 / 2.0);
+    let se = fit.offset_se.hypot(fit.rate_se * (a1 - a0) as f64 / 2.0).hypot(strays);
     let p_within_1 = erf(1.0 / (std::f64::consts::SQRT_2 * se.max(1e-9)));
+    if strays > 1.0 {
+        warnings.push(format!(
+            "timing may not be affine: a free warp that fits as well strays {strays:.1} frames (RMS) from the line"
+        ));
+    }
     let unambiguous = ((fit.ambiguity_ratio - 1.0) / AMBIGUITY_MARGIN).clamp(0.0, 1.0);
     if unambiguous < 0.5 {
         warnings.push(format!(
@@ -1044,8 +1123,19 @@ fn affine_output(
         // The affine fit searches strided frames; no pyramid.
         coarse_levels: 0,
         working: None,
+        timing_se: timing_se(a, b, &fit.f, &times, fit.scale_px),
     };
     Ok((Alignment { path, costs, total }, g, times))
+}
+
+/// Per frame, `1 / √I` of [`viewsync_core::epipolar::timing_information`] (`NaN` where the
+/// time is undefined).
+fn timing_se(a: &Sequence, b: &Sequence, f: &nalgebra::Matrix3<f64>, times: &[f64], scale: f64) -> Vec<f64> {
+    viewsync_core::epipolar::timing_information(a, b, f, times, scale)
+        .iter()
+        .zip(times)
+        .map(|(i, t)| if t.is_finite() { 1.0 / i.sqrt() } else { f64::NAN })
+        .collect()
 }
 
 /// Truncation of the reported path costs under the affine fit, in noise scales.
@@ -1076,8 +1166,10 @@ pub struct TimeFit {
     pub reason: String,
 }
 
-/// The residual scale (px) at which the confidence falls to 1/e of the inlier ratio.
-const CONFIDENCE_SCALE_PX: f64 = 5.0;
+/// A free warp's confidence falls to 1/e of the inlier ratio when its frames' median timing
+/// standard error times the residual scale (a fraction of the view's spread) reaches this:
+/// generated warps keep ≥ 95 % of their frames within 1 frame below a fifth of it (docs/eval.md).
+const WARP_RESOLUTION_SCALE: f64 = 0.45 / viewsync_core::units::WORKING_SPREAD_PX;
 
 fn needs_anchors(prep: &Prepared, opts: &AlignOptions) -> Result<(), Error> {
     let has = prep.anchors_px.is_some();

@@ -82,5 +82,7 @@ mod warp_refine;
 pub use warp_refine::*;
 mod subframe;
 pub use subframe::*;
+mod resolution;
+pub use resolution::*;
 #[cfg(test)]
 mod tests;

@@ -190,3 +190,35 @@ fn a_cluster_whose_jitter_is_shared_counts_as_about_one_point() {
     let w = case(false);
     assert!(w.iter().all(|&x| x > 0.75), "{w:?}");
 }
+
+#[test]
+fn only_motion_across_the_epipolar_lines_times_a_frame() {
+    // Epipolar lines horizontal in both views (`ãᵀ F b̃ = a_y − b_y`): Sampson's distance is
+    // `(a_y − b_y) / √2`, so a point moving vertically at `v` px per frame gives `v² / 2σ²`.
+    let f = Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+    let moving = |vx: f64, vy: f64| {
+        let coords = (0..20)
+            .flat_map(|i| (0..3).map(move |p| [p as f64 * 30.0 + vx * i as f64, p as f64 * 7.0 + vy * i as f64]))
+            .collect();
+        Sequence::new(3, coords, None).unwrap()
+    };
+    let times: Vec<f64> = (0..20).map(|i| i as f64 + 0.3).collect();
+    let (a, b) = (moving(0.0, 2.0), moving(0.0, 2.0));
+    let info = timing_information(&a, &b, &f, &times, 1.0);
+    // Interior frames (Catmull–Rom is exact on linear motion away from the clamped ends).
+    for &x in &info[2..17] {
+        assert!((x - 3.0 * 4.0 / 2.0).abs() < 1e-9, "{x}");
+    }
+    // Twice the noise, a quarter of the information.
+    let info2 = timing_information(&a, &b, &f, &times, 2.0);
+    assert!((info2[5] - info[5] / 4.0).abs() < 1e-9);
+    // Along the lines, nothing.
+    let (a, b) = (moving(2.0, 0.0), moving(2.0, 0.0));
+    assert!(timing_information(&a, &b, &f, &times, 1.0)
+        .iter()
+        .all(|&x| x.abs() < 1e-12));
+    // An undefined time has no information.
+    let mut t = times.clone();
+    t[4] = f64::NAN;
+    assert_eq!(timing_information(&a, &b, &f, &t, 1.0)[4], 0.0);
+}
