@@ -143,7 +143,7 @@ struct Problem<'a> {
     a: &'a Sequence,
     b: &'a Sequence,
     /// Each point's weight ([`cluster_weights`], A's and B's averaged).
-    weights: Vec<f64>,
+    weights: &'a [f64],
     model: CameraModel,
     /// Frames of A a candidate's overlap must have.
     min_frames: f64,
@@ -213,7 +213,36 @@ impl Problem<'_> {
         let j = d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum;
         j.is_finite().then_some((j, f, d))
     }
+
+    /// The best offset at `time`'s rate within `reach` frames of its offset (golden section on
+    /// every frame, F refitted from `f` at each step): the offset, its objective (infinite
+    /// when no candidate fits) and the last F.
+    fn offset_at_rate(&self, time: AffineTime, reach: f64, scale: f64, f: Matrix3<f64>) -> (f64, f64, Matrix3<f64>) {
+        let mut fc = f;
+        let (o, j) = golden(
+            |o| {
+                let t = AffineTime {
+                    offset: o,
+                    rate: time.rate,
+                };
+                match self.evaluate(t, 1, scale, Some(fc)) {
+                    Some((j, f, _)) => {
+                        fc = f;
+                        j
+                    }
+                    None => f64::INFINITY,
+                }
+            },
+            time.offset - reach,
+            time.offset + reach,
+            OFFSET_SEARCH_ITERATIONS,
+        );
+        (o, j, fc)
+    }
 }
+
+/// Golden-section steps of [`Problem::offset_at_rate`]: ±1.5 frames to a few thousandths.
+const OFFSET_SEARCH_ITERATIONS: usize = 20;
 
 /// The kernel radius of [`cluster_weights`], as a fraction of the sequence's spread: a face's
 /// eyes, ears and nose lie within it, a skeleton's hips and root mostly not (docs/eval.md).
@@ -231,8 +260,7 @@ fn jitter(s: &Sequence) -> Vec<Vec<f64>> {
             let mut r = vec![f64::NAN; 2 * n];
             for (k, c) in [x, y].iter().enumerate() {
                 for i in 3..n.saturating_sub(3) {
-                    let fit: f64 = c[i - 3..=i + 3].iter().zip(SG7).map(|(v, w)| v * w).sum::<f64>() / 21.0;
-                    r[2 * i + k] = c[i] - fit;
+                    r[2 * i + k] = sg7_residual(c, i);
                 }
             }
             r
@@ -362,32 +390,16 @@ fn half_wander(problem: &Problem, (first, last): (usize, usize), time: AffineTim
         let a = problem.a.slice(lo, hi);
         let part = Problem {
             a: &a,
-            b: problem.b,
-            weights: problem.weights.clone(),
-            model: problem.model,
             min_frames: 0.8 * (hi + 1 - lo) as f64,
+            ..*problem
         };
         // Offsets of the part: A's frame lo is the part's frame 0.
         let shift = time.rate * lo as f64;
-        let mut fc = f;
-        let (o, j) = golden(
-            |o| {
-                let t = AffineTime {
-                    offset: o,
-                    rate: time.rate,
-                };
-                match part.evaluate(t, 1, scale, Some(fc)) {
-                    Some((j, f, _)) => {
-                        fc = f;
-                        j
-                    }
-                    None => f64::INFINITY,
-                }
-            },
-            time.offset + shift - HALF_SEARCH,
-            time.offset + shift + HALF_SEARCH,
-            20,
-        );
+        let start = AffineTime {
+            offset: time.offset + shift,
+            rate: time.rate,
+        };
+        let (o, j, _) = part.offset_at_rate(start, HALF_SEARCH, scale, f);
         j.is_finite().then_some(o - shift)
     };
     match (offset_on(first, mid), offset_on(mid + 1, last)) {
@@ -486,10 +498,11 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     let shorter = n.min(m) as f64;
     let min_frames = (params.min_overlap * shorter).ceil().max(2.0);
     let (wa, wb) = (cluster_weights(a), cluster_weights(b));
+    let weights: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| (x + y) / 2.0).collect();
     let problem = Problem {
         a,
         b,
-        weights: wa.iter().zip(&wb).map(|(x, y)| (x + y) / 2.0).collect(),
+        weights: &weights,
         model,
         min_frames,
     };
@@ -553,26 +566,9 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .copied()
         .collect();
     if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
+        // (A candidate that `evaluate` accepts has at least `min_frames` frames of overlap.)
         let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
-            let mut fc = f;
-            let (o, j) = golden(
-                |o| {
-                    let tt = AffineTime {
-                        offset: o,
-                        rate: t.rate,
-                    };
-                    match problem.evaluate(tt, 1, coarse_scale, Some(fc)) {
-                        Some((j, f, _)) if tt.overlap(n, m).is_some_and(|(x, y)| (y - x + 1) as f64 >= min_frames) => {
-                            fc = f;
-                            j
-                        }
-                        _ => f64::INFINITY,
-                    }
-                },
-                t.offset - 1.0,
-                t.offset + 1.0,
-                20,
-            );
+            let (o, j, fc) = problem.offset_at_rate(t, 1.0, coarse_scale, f);
             (
                 j,
                 AffineTime {

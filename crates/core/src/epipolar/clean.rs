@@ -72,6 +72,12 @@ pub fn savitzky_golay(seq: &Sequence, h: usize) -> Sequence {
 /// Savitzky–Golay cubic smoothing over 7 frames, centre coefficients (×1/21).
 pub(super) const SG7: [f64; 7] = [-2.0, 3.0, 6.0, 7.0, 6.0, 3.0, -2.0];
 
+/// The residual of sample `i` of `c` from the 7-frame cubic Savitzky–Golay fit around it
+/// (`NaN` when a sample of the window is missing); `3 ≤ i < c.len() − 3`.
+pub(super) fn sg7_residual(c: &[f64], i: usize) -> f64 {
+    c[i] - c[i - 3..=i + 3].iter().zip(SG7).map(|(v, k)| v * k).sum::<f64>() / 21.0
+}
+
 /// The tracker noise σ (px) of a sequence, from the data alone: the residual of each coordinate
 /// from a 7-frame cubic Savitzky–Golay fit has standard deviation `σ·√(1 − 7/21)` for smooth
 /// motion; the estimate is the MAD of all residuals so scaled. Motion that is not locally cubic
@@ -82,10 +88,9 @@ pub fn track_noise(seq: &Sequence) -> f64 {
         let (x, y) = seq.point_track(p);
         for c in [x, y] {
             for i in 3..c.len().saturating_sub(3) {
-                let w = &c[i - 3..=i + 3];
-                if w.iter().all(|v| v.is_finite()) {
-                    let fit: f64 = w.iter().zip(SG7).map(|(v, k)| v * k).sum::<f64>() / 21.0;
-                    r.push((c[i] - fit).abs());
+                let e = sg7_residual(&c, i);
+                if e.is_finite() {
+                    r.push(e.abs());
                 }
             }
         }
