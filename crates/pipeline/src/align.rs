@@ -1103,6 +1103,21 @@ fn affine_output(
         ));
     }
     let confidence = p_within_1 * unambiguous * fit.inlier_ratio;
+    // A low confidence without a named cause: name the weakest of its factors.
+    if confidence < LOW_CONFIDENCE && warnings.is_empty() {
+        warnings.push(if p_within_1 <= unambiguous.min(fit.inlier_ratio) {
+            format!(
+                "offset uncertain: its standard error is {se:.2} frame (the fits on the overlap's two halves differ, or the motion times it weakly)"
+            )
+        } else if unambiguous <= fit.inlier_ratio {
+            format!(
+                "timing ambiguous: an offset 3 or more frames away fits within {:.0} % as well",
+                100.0 * (fit.ambiguity_ratio - 1.0)
+            )
+        } else {
+            format!("geometry poor: {:.0} % of the point pairs fit it", 100.0 * fit.inlier_ratio)
+        });
+    }
     let g = Geometry {
         f: fit.f,
         inlier_ratio: fit.inlier_ratio,

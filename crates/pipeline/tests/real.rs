@@ -139,3 +139,23 @@ fn the_reported_timing_is_the_affine_fit_not_a_line_through_the_clamped_mapping(
     assert_eq!(out.mapping.frame_b[0], 0.0, "the mapping is clamped at B's first frame");
     assert!(out.report().offset_frames.is_some_and(|x| (x - o).abs() < 1e-12));
 }
+
+#[test]
+fn a_low_confidence_names_its_cause() {
+    // cam03–cam04 and cam01–cam03 are real pairs the affine fit times with a low confidence;
+    // the warning must say why, not only that it is low.
+    let pairs = [("cam03", "cam04"), ("cam01", "cam03")];
+    for (x, y) in pairs {
+        let (Some(a), Some(b)) = (demo(x), demo(y)) else {
+            return;
+        };
+        let out = Aligner::new(AlignOptions::default()).align(&a, &b, None).unwrap();
+        assert!(out.confidence() < 0.5, "{x}-{y}: {}", out.confidence());
+        let w = out.warnings();
+        assert!(!w.is_empty(), "{x}-{y}: no warning");
+        assert!(
+            w.iter().all(|s| !s.starts_with("low confidence")),
+            "{x}-{y}: a warning without a cause: {w:?}"
+        );
+    }
+}
