@@ -900,7 +900,7 @@ fn invert_times(times: &[f64], j: f64) -> Option<f64> {
 /// this fraction: a warp always fits noise a little better, a real change of tempo far better.
 pub const AUTO_WARP_MARGIN: f64 = 0.25;
 /// [`AUTO_WARP_MARGIN`] when the warp's residuals are consistent with the tracks' own noise
-/// (at most [`AUTO_INCONSISTENT`] times it): generated affine cases reach 1.07 (1 and 2 px),
+/// (at most 1.5 times it, `AUTO_INCONSISTENT`): generated affine cases reach 1.07 (1 and 2 px),
 /// non-linear ones that kept the line 1.06–1.25 (docs/eval.md).
 pub const AUTO_WARP_MARGIN_CONSISTENT: f64 = 0.10;
 /// The continuity repair looks only at frames whose points jump by more than this many noise
