@@ -844,32 +844,31 @@ pub const AUTO_AFFINE_MAX_FRAMES: usize = 12_000;
 /// warps wander a frame or two around the line, different performances many frames.
 pub const AUTO_WARP_FRAMES: f64 = 3.0;
 
-/// The RMS distance (frames of B) of a warp's times from the affine line, over the frames the
-/// warp times.
-fn rms_departure(fit: &AffineFit, warp_times: &[f64]) -> f64 {
-    let dev: Vec<f64> = warp_times
+/// How far (frames of B) a warp's times lie from the affine line, on the frames the warp times.
+fn departures(fit: &AffineFit, warp_times: &[f64]) -> Vec<f64> {
+    warp_times
         .iter()
         .enumerate()
         .filter(|(_, t)| t.is_finite())
-        .map(|(i, t)| (t - fit.time.at(i as f64)).powi(2))
-        .collect();
+        .map(|(i, t)| (t - fit.time.at(i as f64)).abs())
+        .collect()
+}
+
+/// The RMS of [`departures`] (0 when the warp times no frame).
+fn rms_departure(fit: &AffineFit, warp_times: &[f64]) -> f64 {
+    let dev = departures(fit, warp_times);
     if dev.is_empty() {
         0.0
     } else {
-        (dev.iter().sum::<f64>() / dev.len() as f64).sqrt()
+        (dev.iter().map(|d| d * d).sum::<f64>() / dev.len() as f64).sqrt()
     }
 }
 
 /// True when a warp with residual scale `warp_scale` and times `warp_times` is a different
 /// tempo rather than the affine fit plus noise (see [`AUTO_WARP_FRAMES`]).
 fn departs(fit: &AffineFit, warp_times: &[f64], warp_scale: f64) -> bool {
-    let dev: Vec<f64> = warp_times
-        .iter()
-        .enumerate()
-        .filter(|(_, t)| t.is_finite())
-        .map(|(i, t)| (t - fit.time.at(i as f64)).abs())
-        .collect();
-    warp_scale <= fit.scale_px && viewsync_core::stats::median(&dev).is_some_and(|d| d > AUTO_WARP_FRAMES)
+    warp_scale <= fit.scale_px
+        && viewsync_core::stats::median(&departures(fit, warp_times)).is_some_and(|d| d > AUTO_WARP_FRAMES)
 }
 
 /// B's frame → A's (fractional) time, `None` outside the overlap.
@@ -1090,17 +1089,23 @@ fn affine_output(
         ));
     }
     let unambiguous = ((fit.ambiguity_ratio - 1.0) / AMBIGUITY_MARGIN).clamp(0.0, 1.0);
-    if unambiguous < 0.5 {
-        warnings.push(format!(
+    let ambiguous = || {
+        format!(
             "timing ambiguous: another offset fits within {:.0} % as well (too little or too repetitive motion)",
             100.0 * (fit.ambiguity_ratio - 1.0)
-        ));
+        )
+    };
+    if unambiguous < 0.5 {
+        warnings.push(ambiguous());
     }
-    if fit.inlier_ratio < 0.8 {
-        warnings.push(format!(
+    let poor = || {
+        format!(
             "geometry poor: only {:.0} % of the point pairs fit it",
             100.0 * fit.inlier_ratio
-        ));
+        )
+    };
+    if fit.inlier_ratio < 0.8 {
+        warnings.push(poor());
     }
     let confidence = p_within_1 * unambiguous * fit.inlier_ratio;
     // A low confidence without a named cause: name the weakest of its factors.
@@ -1110,12 +1115,9 @@ fn affine_output(
                 "offset uncertain: its standard error is {se:.2} frame (the fits on the overlap's two halves differ, or the motion times it weakly)"
             )
         } else if unambiguous <= fit.inlier_ratio {
-            format!(
-                "timing ambiguous: an offset 3 or more frames away fits within {:.0} % as well",
-                100.0 * (fit.ambiguity_ratio - 1.0)
-            )
+            ambiguous()
         } else {
-            format!("geometry poor: {:.0} % of the point pairs fit it", 100.0 * fit.inlier_ratio)
+            poor()
         });
     }
     let g = Geometry {
