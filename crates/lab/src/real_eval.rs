@@ -30,6 +30,8 @@ pub struct RealCase {
     pub within_1: f64,
     /// The result's confidence.
     pub confidence: f64,
+    /// The affine offset's standard error (frames; NaN for a warp or a failure).
+    pub offset_se: f64,
     /// The time model used.
     pub time_model: String,
     /// The error, when the alignment failed.
@@ -145,6 +147,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                     rate_error: f64::NAN,
                     within_1: 0.0,
                     confidence: 0.0,
+                    offset_se: f64::NAN,
                     time_model: String::new(),
                     error: None,
                 };
@@ -164,6 +167,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                             .count();
                         c.within_1 = 100.0 * ok as f64 / truth.len().max(1) as f64;
                         c.confidence = out.confidence();
+                        c.offset_se = out.report().offset_se_frames.unwrap_or(f64::NAN);
                         c.time_model = out.time_model().name().to_string();
                         if let Some((eo, er)) = out.line {
                             let mid = truth.get(truth.len() / 2).map_or(0.0, |t| t.0 as f64);

@@ -142,9 +142,9 @@ fn the_reported_timing_is_the_affine_fit_not_a_line_through_the_clamped_mapping(
 
 #[test]
 fn a_low_confidence_names_its_cause() {
-    // cam03–cam04 and cam01–cam03 are real pairs the affine fit times with a low confidence;
+    // cam03–cam04 and cam01–cam02 are real pairs the affine fit times with a low confidence;
     // the warning must say why, not only that it is low.
-    let pairs = [("cam03", "cam04"), ("cam01", "cam03")];
+    let pairs = [("cam03", "cam04"), ("cam01", "cam02")];
     for (x, y) in pairs {
         let (Some(a), Some(b)) = (demo(x), demo(y)) else {
             return;

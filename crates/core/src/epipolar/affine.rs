@@ -138,6 +138,23 @@ fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
     r
 }
 
+/// Weight of B's point `p` at time `t` given B's missing samples: 0 within 1 frame of one
+/// (interpolation undefined), rising linearly to 1 at 2 frames, so that a pair enters and
+/// leaves the objective smoothly as the timing moves.
+fn missing_fade(b: &Sequence, p: usize, t: f64) -> f64 {
+    let k = t.floor() as i64;
+    let mut w: f64 = 1.0;
+    for s in (k - 2)..=(k + 2) {
+        if s < 0 || s >= b.len() as i64 {
+            continue;
+        }
+        if !b.frame(s as usize)[p][0].is_finite() {
+            w = w.min(((t - s as f64).abs() - 1.0).clamp(0.0, 1.0));
+        }
+    }
+    w
+}
+
 /// What every candidate timing of the search is scored on.
 struct Problem<'a> {
     a: &'a Sequence,
@@ -163,14 +180,18 @@ impl Problem<'_> {
         let top = (m - 1) as f64;
         for i in (first..=last).step_by(stride.max(1)) {
             let t = time.at(i as f64).clamp(0.0, top);
+            // Frames fade in over B's first and last frame: the objective is continuous as a
+            // frame enters or leaves the overlap, so no whole-frame offset is a false minimum.
+            let edge = t.min(top - t).clamp(0.0, 1.0);
             let before = pairs.len();
             for p in 0..a.n_points() {
                 let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
-                if pa.iter().chain(&pb).all(|v| v.is_finite()) {
+                let fade = missing_fade(b, p, t);
+                if pa.iter().chain(&pb).all(|v| v.is_finite()) && fade > 0.0 {
                     pairs.push((pa, pb));
                     // Not the estimator's confidences: they measured worse as weights on the real
                     // footage (docs/eval.md).
-                    w.push(self.weights[p]);
+                    w.push(self.weights[p] * edge * fade);
                 }
             }
             if pairs.len() == before {
@@ -219,7 +240,7 @@ impl Problem<'_> {
     /// when no candidate fits) and the last F.
     fn offset_at_rate(&self, time: AffineTime, reach: f64, scale: f64, f: Matrix3<f64>) -> (f64, f64, Matrix3<f64>) {
         let mut fc = f;
-        let (o, j) = golden(
+        let (o, j) = bracketed(
             |o| {
                 let t = AffineTime {
                     offset: o,
@@ -235,12 +256,17 @@ impl Problem<'_> {
             },
             time.offset - reach,
             time.offset + reach,
+            OFFSET_GRID_STEP,
             OFFSET_SEARCH_ITERATIONS,
         );
         (o, j, fc)
     }
 }
 
+/// Grid step (frames) of the offset searches before golden section: real footage's objective
+/// has several minima within ±1.5 frames, and golden section alone settled in whichever basin
+/// its first two probes favoured (docs/eval.md).
+const OFFSET_GRID_STEP: f64 = 0.25;
 /// Golden-section steps of [`Problem::offset_at_rate`]: ±1.5 frames to a few thousandths.
 const OFFSET_SEARCH_ITERATIONS: usize = 20;
 
@@ -405,6 +431,26 @@ fn half_wander(problem: &Problem, (first, last): (usize, usize), time: AffineTim
     match (offset_on(first, mid), offset_on(mid + 1, last)) {
         (Some(x), Some(y)) => (x - y).abs() / 2.0,
         _ => 0.0,
+    }
+}
+
+/// Minimum of `f` on `[lo, hi]` when it may have several: the best of a grid of step `step`,
+/// then golden section within a step of it.
+fn bracketed(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64, step: f64, iters: usize) -> (f64, f64) {
+    let k = ((hi - lo) / step).round().max(1.0) as usize;
+    let mut best = (lo, f64::INFINITY);
+    for i in 0..=k {
+        let x = lo + (hi - lo) * i as f64 / k as f64;
+        let v = f(x);
+        if v < best.1 {
+            best = (x, v);
+        }
+    }
+    let g = golden(&mut f, (best.0 - step).max(lo), (best.0 + step).min(hi), iters);
+    if g.1 <= best.1 {
+        g
+    } else {
+        best
     }
 }
 
@@ -621,10 +667,11 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     let rate_step = MAX_DRIFT * t0.rate / 2.0;
     let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= MAX_DRIFT;
     let mut f_fixed = f_cur;
-    let (o_fixed, j_fixed) = golden(
+    let (o_fixed, j_fixed) = bracketed(
         |o| objective([o, t0.rate], &mut f_fixed),
         t0.offset - 1.5,
         t0.offset + 1.5,
+        OFFSET_GRID_STEP,
         30,
     );
     let (x, j_free) = nelder_mead(
@@ -704,4 +751,104 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         rate_se,
         ambiguity_ratio,
     })
+}
+
+#[cfg(test)]
+mod continuity {
+    use super::*;
+
+    /// Two views of 12 points on a moving body (B at a quarter turn), 60 frames.
+    fn views() -> (Sequence, Sequence) {
+        let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
+        let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
+        let t = nalgebra::Vector3::new(-3.0, 0.2, 1.0);
+        let project = |x: nalgebra::Vector3<f64>| {
+            let v = k * x;
+            [v[0] / v[2], v[1] / v[2]]
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for f in 0..60 {
+            for p in 0..12 {
+                let (u, s) = (p as f64, f as f64 * 0.1);
+                let x = nalgebra::Vector3::new(
+                    (u * 2.3 + s).sin() + 0.3 * s,
+                    (u * 1.7 + 0.5 + 0.7 * s).cos(),
+                    6.0 + (u * 0.9 + 0.4 * s).sin(),
+                );
+                a.push(project(x));
+                b.push(project(r * x + t));
+            }
+        }
+        (Sequence::new(12, a, None).unwrap(), Sequence::new(12, b, None).unwrap())
+    }
+
+    /// `Σ w·d²` and `Σ w` of the pairs of one timing under a fixed F.
+    fn sums(problem: &Problem, f: &Matrix3<f64>, offset: f64) -> (f64, f64) {
+        let (pairs, w, _) = problem.pairs(AffineTime { offset, rate: 1.0 }, 1);
+        let e = pairs
+            .iter()
+            .zip(&w)
+            .map(|(&(x, y), w)| w * sampson(f, x, y).powi(2))
+            .sum();
+        (e, w.iter().sum())
+    }
+
+    #[test]
+    fn the_objective_is_continuous_across_whole_frames() {
+        let (a, mut b) = views();
+        // A missing sample in B: the pairs that need it must fade out, not drop.
+        let np = b.n_points();
+        let mut coords = b.coords().to_vec();
+        coords[20 * np + 3] = [f64::NAN; 2];
+        coords[33 * np + 7] = [f64::NAN; 2];
+        b = Sequence::new(np, coords, None).unwrap();
+        let weights = vec![1.0; np];
+        let problem = Problem {
+            a: &a,
+            b: &b,
+            weights: &weights,
+            model: CameraModel::Perspective,
+            min_frames: 10.0,
+        };
+        // A geometry slightly off, so that every pair has a residual.
+        let pairs: Vec<Pair> = (0..60)
+            .flat_map(|i| (0..np).map(move |p| (i, p)))
+            .filter_map(|(i, p)| {
+                let (x, y) = (a.frame(i)[p], b.frame(i)[p]);
+                y[0].is_finite().then_some((x, [y[0] + 0.7 * (p as f64).sin(), y[1]]))
+            })
+            .collect();
+        let f = CameraModel::Perspective.fit(&pairs, &vec![1.0; pairs.len()]);
+        for k in [-3.0, 0.0, 2.0, 5.0] {
+            let eps = 1e-7;
+            let (lo, hi) = (sums(&problem, &f, k - eps), sums(&problem, &f, k + eps));
+            assert!((lo.1 - hi.1).abs() < 1e-4, "weight jumps at {k}: {} vs {}", lo.1, hi.1);
+            assert!(
+                (lo.0 - hi.0).abs() < 1e-4 * lo.0.max(1.0),
+                "objective jumps at {k}: {} vs {}",
+                lo.0,
+                hi.0
+            );
+        }
+    }
+
+    #[test]
+    fn the_bracketed_search_finds_the_deeper_of_two_basins() {
+        // A shallow basin near the start of the interval and a deep one near its end: golden
+        // section's first probes favour the shallow one.
+        let f = |x: f64| -(-(x + 1.0).powi(2) / 0.02).exp() - 2.0 * (-(x - 1.3).powi(2) / 0.01).exp();
+        let (x, v) = bracketed(f, -1.5, 1.5, OFFSET_GRID_STEP, 30);
+        assert!((x - 1.3).abs() < 1e-3, "{x}");
+        // The reference: a fine scan.
+        let best = (0..=30000)
+            .map(|i| -1.5 + 3.0 * i as f64 / 30000.0)
+            .map(f)
+            .fold(f64::INFINITY, f64::min);
+        assert!(v <= best + 1e-6, "{v} > {best}");
+        let (g, _) = golden(f, -1.5, 1.5, 30);
+        assert!(
+            (g - 1.3).abs() > 0.1,
+            "the case no longer needs the grid: golden alone found {g}"
+        );
+    }
 }
