@@ -107,7 +107,8 @@ pub struct AffineFit {
     /// Standard error of the offset, frames of B: from the objective's curvature, or half the
     /// difference of the offsets the two halves of the overlap give, whichever is larger.
     pub offset_se: f64,
-    /// Standard error of the rate.
+    /// Standard error of the rate, from the objective's curvature about the overlap's middle;
+    /// at most [`MAX_DRIFT`] · rate when the rate is held at a candidate.
     pub rate_se: f64,
     /// The best objective among offsets at least 3 frames from the optimum, over the optimum's
     /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous).
@@ -712,8 +713,17 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     let mut jat = |o: f64, r: f64| objective([o, r], &mut ff);
     let h = 0.25;
     let d2o = ((jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h)).max(1e-12);
-    let hr = 0.25 / ((overlap.1 - overlap.0).max(1) as f64);
-    let d2r = ((jat(time.offset, time.rate + hr) + jat(time.offset, time.rate - hr) - 2.0 * j) / (hr * hr)).max(1e-12);
+    // The rate turns about the overlap's middle (B's time there held), in a step that moves
+    // its ends by half a frame, each F refitted from the optimum's: the curvature of the rate
+    // alone, well above the refits' own noise (a quarter-frame step about A's frame 0 measured
+    // that noise, often a negative curvature, on real footage).
+    let c = (overlap.0 + overlap.1) as f64 / 2.0;
+    let hr = 1.0 / ((overlap.1 - overlap.0).max(1) as f64);
+    let at = |dr: f64| {
+        let mut f0 = f;
+        objective([time.offset - dr * c, time.rate + dr], &mut f0)
+    };
+    let d2r = ((at(hr) + at(-hr) - 2.0 * j) / (hr * hr)).max(1e-12);
     // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
     let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
     let sigma2 = j.max(1e-12);
@@ -725,6 +735,13 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .sqrt()
         .max(half_wander(&problem, overlap, time, f, scale));
     let rate_se = (2.0 * sigma2 / (n_eff * d2r)).sqrt();
+    // A rate held at a candidate is known to the free search's reach at worst: beyond it, the
+    // search would have moved it.
+    let rate_se = if free_wins {
+        rate_se
+    } else {
+        rate_se.min(MAX_DRIFT * time.rate)
+    };
     // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum.
     let far = cands
         .iter()
