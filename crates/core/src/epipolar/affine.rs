@@ -179,6 +179,7 @@ impl Problem<'_> {
             return (pairs, w, 0);
         };
         let top = (m - 1) as f64;
+        let mut empty = 0;
         for i in (first..=last).step_by(stride.max(1)) {
             let t = time.at(i as f64).clamp(0.0, top);
             // Frames fade in over B's first and last frame: the objective is continuous as a
@@ -195,22 +196,10 @@ impl Problem<'_> {
                     w.push(self.weights[p] * edge * fade);
                 }
             }
-            if pairs.len() == before {
-                // A frame without a single pair does not overlap: marked for the caller.
-                w.push(f64::NAN);
-                pairs.push(([f64::NAN; 2], [f64::NAN; 2]));
-            }
+            // A frame without a single pair does not overlap.
+            empty += usize::from(pairs.len() == before);
         }
         // Frames with data, strided back to frames.
-        let empty = w.iter().filter(|v| v.is_nan()).count();
-        let keep: Vec<bool> = w.iter().map(|v| !v.is_nan()).collect();
-        let pairs: Vec<Pair> = pairs
-            .into_iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(p, _)| p)
-            .collect();
-        let w: Vec<f64> = w.into_iter().filter(|v| !v.is_nan()).collect();
         let frames = ((last - first) / stride.max(1) + 1).saturating_sub(empty) * stride.max(1);
         (pairs, w, frames)
     }
