@@ -763,15 +763,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
 mod continuity {
     use super::*;
 
-    /// Two views of 12 points on a moving body (B at a quarter turn), 60 frames.
+    /// Two views of 12 points on a moving body, 60 frames.
     fn views() -> (Sequence, Sequence) {
-        let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
-        let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
-        let t = nalgebra::Vector3::new(-3.0, 0.2, 1.0);
-        let project = |x: nalgebra::Vector3<f64>| {
-            let v = k * x;
-            [v[0] / v[2], v[1] / v[2]]
-        };
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for f in 0..60 {
             for p in 0..12 {
@@ -781,8 +774,9 @@ mod continuity {
                     (u * 1.7 + 0.5 + 0.7 * s).cos(),
                     6.0 + (u * 0.9 + 0.4 * s).sin(),
                 );
-                a.push(project(x));
-                b.push(project(r * x + t));
+                let (pa, pb) = crate::epipolar::tests::two_views(x);
+                a.push(pa);
+                b.push(pb);
             }
         }
         (Sequence::new(12, a, None).unwrap(), Sequence::new(12, b, None).unwrap())

@@ -89,7 +89,8 @@ fn isotonic_fits() {
 }
 
 /// Eight anchors seen by two cameras (B turned 40° about the vertical and moved aside).
-fn exact_anchors() -> Vec<Pair> {
+/// A point's images in two cameras: A at the origin, B turned 0.7 rad about y and moved.
+pub(super) fn two_views(x: nalgebra::Vector3<f64>) -> Pair {
     let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
     let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
     let t = nalgebra::Vector3::new(-3.0, 0.2, 1.0);
@@ -97,11 +98,18 @@ fn exact_anchors() -> Vec<Pair> {
         let v = k * x;
         [v[0] / v[2], v[1] / v[2]]
     };
+    (project(x), project(r * x + t))
+}
+
+fn exact_anchors() -> Vec<Pair> {
     (0..8)
         .map(|i| {
             let u = i as f64;
-            let x = nalgebra::Vector3::new((u * 2.3).sin(), (u * 1.7 + 0.5).cos(), 6.0 + (u * 0.9).sin());
-            (project(x), project(r * x + t))
+            two_views(nalgebra::Vector3::new(
+                (u * 2.3).sin(),
+                (u * 1.7 + 0.5).cos(),
+                6.0 + (u * 0.9).sin(),
+            ))
         })
         .collect()
 }
