@@ -225,9 +225,9 @@ impl Problem<'_> {
         j.is_finite().then_some((j, f, d))
     }
 
-    /// The best offset at `time`'s rate within `reach` frames of its offset (golden section on
-    /// every frame, F refitted from `f` at each step): the offset, its objective (infinite
-    /// when no candidate fits) and the last F.
+    /// The best offset at `time`'s rate within `reach` frames of its offset ([`bracketed`]: a
+    /// grid, then golden section; every frame used, F refitted from the previous step's): the
+    /// offset, its objective (infinite when no candidate fits) and the last F.
     fn offset_at_rate(&self, time: AffineTime, reach: f64, scale: f64, f: Matrix3<f64>) -> (f64, f64, Matrix3<f64>) {
         let mut fc = f;
         let (o, j) = bracketed(

@@ -88,8 +88,8 @@ fn isotonic_fits() {
     assert_eq!(path_times(&[(0, 0), (1, 1), (1, 2), (2, 3)], 3), vec![0.0, 1.5, 3.0]);
 }
 
-/// Eight anchors seen by two cameras (B turned 40° about the vertical and moved aside).
-/// A point's images in two cameras: A at the origin, B turned 0.7 rad about y and moved.
+/// A point's images in two cameras: A at the origin, B turned 40° (0.7 rad) about the vertical
+/// and moved aside.
 pub(super) fn two_views(x: nalgebra::Vector3<f64>) -> Pair {
     let k = Matrix3::new(800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
     let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), 0.7);
@@ -101,6 +101,7 @@ pub(super) fn two_views(x: nalgebra::Vector3<f64>) -> Pair {
     (project(x), project(r * x + t))
 }
 
+/// Eight anchors seen by [`two_views`].
 fn exact_anchors() -> Vec<Pair> {
     (0..8)
         .map(|i| {
