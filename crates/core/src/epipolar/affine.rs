@@ -323,7 +323,7 @@ fn correlation(x: &[f64], y: &[f64]) -> f64 {
 /// weights near 1.
 pub fn cluster_weights(s: &Sequence) -> Vec<f64> {
     let np = s.n_points();
-    let r = CLUSTER_OF_SPREAD * spread(s);
+    let r = CLUSTER_OF_SPREAD * rms_spread(s);
     if r.is_nan() || r <= 0.0 || np < 2 {
         return vec![1.0; np];
     }
@@ -353,8 +353,10 @@ pub fn cluster_weights(s: &Sequence) -> Vec<f64> {
         .collect()
 }
 
-/// The spread of a sequence's points (RMS distance from their centroid), px.
-fn spread(s: &Sequence) -> f64 {
+/// The spread of a sequence's points (RMS distance from their centroid), px. Not
+/// [`ViewUnits`](crate::units::ViewUnits)' median distance: [`CLUSTER_OF_SPREAD`] and
+/// `COARSE_SCALE_OF_SPREAD` were measured against this one.
+fn rms_spread(s: &Sequence) -> f64 {
     let pts: Vec<[f64; 2]> = (0..s.len())
         .flat_map(|f| s.frame(f).to_vec())
         .filter(|p| p[0].is_finite())
@@ -527,7 +529,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     }
     let model = params.model;
     let noise = (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt();
-    let coarse_scale = (COARSE_SCALE_OF_SPREAD * spread(a).min(spread(b)))
+    let coarse_scale = (COARSE_SCALE_OF_SPREAD * rms_spread(a).min(rms_spread(b)))
         .max(2.0 * noise)
         .max(MIN_SCALE_PX);
     let stride = (n * a.n_points()).div_ceil(COARSE_MAX_PAIRS).max(1);
