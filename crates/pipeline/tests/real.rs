@@ -142,20 +142,27 @@ fn the_reported_timing_is_the_affine_fit_not_a_line_through_the_clamped_mapping(
 
 #[test]
 fn a_low_confidence_names_its_cause() {
-    // cam03–cam04 and cam01–cam02 are real pairs the affine fit times with a low confidence;
-    // the warning must say why, not only that it is low.
-    let pairs = [("cam03", "cam04"), ("cam01", "cam02")];
-    for (x, y) in pairs {
+    // Two real cut pairs the affine fit times with a low confidence (cam03–cam04 with B's
+    // first 20 frames cut, cam02–cam03 with A's first 30): the warning must say why, not only
+    // that it is low.
+    let cases = [("cam03", "cam04", 20_i64), ("cam02", "cam03", -30)];
+    for (x, y, k) in cases {
         let (Some(a), Some(b)) = (demo(x), demo(y)) else {
             return;
         };
-        let out = Aligner::new(AlignOptions::default()).align(&a, &b, None).unwrap();
-        assert!(out.confidence() < 0.5, "{x}-{y}: {}", out.confidence());
+        let c = k.unsigned_abs() as usize;
+        let (ca, cb) = if k > 0 {
+            (cut(&a, 0, 100 - c), cut(&b, c, 100))
+        } else {
+            (cut(&a, c, 100), cut(&b, 0, 100 - c))
+        };
+        let out = Aligner::new(AlignOptions::default()).align(&ca, &cb, None).unwrap();
+        assert!(out.confidence() < 0.5, "{x}-{y} cut {k}: {}", out.confidence());
         let w = out.warnings();
-        assert!(!w.is_empty(), "{x}-{y}: no warning");
+        assert!(!w.is_empty(), "{x}-{y} cut {k}: no warning");
         assert!(
             w.iter().all(|s| !s.starts_with("low confidence")),
-            "{x}-{y}: a warning without a cause: {w:?}"
+            "{x}-{y} cut {k}: a warning without a cause: {w:?}"
         );
     }
 }

@@ -11,6 +11,12 @@
 //! common frame rates), F fitted robustly at each; then Nelder–Mead on `(o, r)` from the best,
 //! with F refitted at every step. Two unknowns against thousands of residuals: the offset comes
 //! out to a small fraction of a frame. Its standard error comes from the curvature of `J`.
+//!
+//! Two truncations `τ`, in robust noise scales: 3 where the frame rate is chosen (a wrong rate
+//! must not win by fitting a few frames' gross errors), 10 where the offset is fitted. At a
+//! timing a frame off, the fastest points' residuals are many noise scales: truncated at 3 they
+//! stop counting, and the offset rests on the slow points, whose shift of time F absorbs as a
+//! shift of camera B (real footage: cut offsets 35 → 42 of 48 within 1 frame, docs/eval.md).
 #[allow(unused_imports)]
 use super::*;
 
@@ -51,8 +57,15 @@ pub const MAX_RATE: f64 = 2.5;
 pub const DEFAULT_MIN_OVERLAP: f64 = 1.0 / 3.0;
 /// The coarse search keeps at most this many point pairs per candidate (frames are strided).
 const COARSE_MAX_PAIRS: usize = 1500;
-/// Truncation of the objective, in robust noise scales.
+/// Truncation of the objective that chooses the frame rate, in robust noise scales.
 const AFFINE_TAU_SCALES: f64 = 3.0;
+/// Truncation of the objective that fits the offset, in robust noise scales: wide enough that
+/// the residuals a timing error of a frame or two gives the fastest points still count.
+const WIDE_TAU_SCALES: f64 = 10.0;
+/// The fine search looks this many frames either side of the coarse offset.
+const FINE_OFFSET_REACH: f64 = 3.0;
+/// Steps (frames) of the offset's curvature, each tried while the last gave none.
+const CURVATURE_STEPS: [f64; 3] = [0.25, 0.5, 1.0];
 /// The coarse search's scale: this fraction of the points' spread in the image, at least.
 const COARSE_SCALE_OF_SPREAD: f64 = 0.01;
 /// Nelder–Mead evaluations of the fine search.
@@ -165,6 +178,21 @@ struct Problem<'a> {
     model: CameraModel,
     /// Frames of A a candidate's overlap must have.
     min_frames: f64,
+    /// Truncation of the offset's objective, in noise scales ([`WIDE_TAU_SCALES`]).
+    wide_tau_scales: f64,
+}
+
+/// One candidate timing's scores.
+struct Scored {
+    /// Mean squared distance truncated at [`AFFINE_TAU_SCALES`] noise scales: the choice of the
+    /// frame rate.
+    robust: f64,
+    /// Mean squared distance truncated at the problem's wide truncation: the offset.
+    wide: f64,
+    /// The fitted geometry.
+    f: Matrix3<f64>,
+    /// Each pair's Sampson distance under `f`.
+    d: Vec<f64>,
 }
 
 impl Problem<'_> {
@@ -204,15 +232,9 @@ impl Problem<'_> {
         (pairs, w, frames)
     }
 
-    /// Mean truncated squared distance and the fitted F of one candidate (`None` when fewer than
-    /// `min_frames` frames of A have a pair).
-    fn evaluate(
-        &self,
-        time: AffineTime,
-        stride: usize,
-        scale: f64,
-        init: Option<Matrix3<f64>>,
-    ) -> Option<(f64, Matrix3<f64>, Vec<f64>)> {
+    /// One candidate's objectives and fitted F (`None` when fewer than `min_frames` frames of A
+    /// have a pair).
+    fn evaluate(&self, time: AffineTime, stride: usize, scale: f64, init: Option<Matrix3<f64>>) -> Option<Scored> {
         let (model, min_frames) = (self.model, self.min_frames);
         let (pairs, prior, frames) = self.pairs(time, stride);
         let wsum: f64 = prior.iter().sum();
@@ -220,15 +242,26 @@ impl Problem<'_> {
             return None;
         }
         let (f, d) = fit_fundamental_robust(&pairs, &prior, init, scale, model);
-        let tau2 = (AFFINE_TAU_SCALES * scale).powi(2);
-        let j = d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum;
-        j.is_finite().then_some((j, f, d))
+        let mean = |scales: f64| {
+            let tau2 = (scales * scale).powi(2);
+            d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum
+        };
+        let (robust, wide) = (mean(AFFINE_TAU_SCALES), mean(self.wide_tau_scales));
+        (robust.is_finite() && wide.is_finite()).then_some(Scored { robust, wide, f, d })
     }
 
-    /// The best offset at `time`'s rate within `reach` frames of its offset ([`bracketed`]: a
-    /// grid, then golden section; every frame used, F refitted from the previous step's): the
-    /// offset, its objective (infinite when no candidate fits) and the last F.
-    fn offset_at_rate(&self, time: AffineTime, reach: f64, scale: f64, f: Matrix3<f64>) -> (f64, f64, Matrix3<f64>) {
+    /// The best offset at `time`'s rate within `reach` frames of its offset under objective
+    /// `pick` ([`bracketed`]: a grid, then golden section; every frame used, F refitted from the
+    /// previous step's): the offset, its objective (infinite when no candidate fits) and the
+    /// last F.
+    fn offset_at_rate(
+        &self,
+        time: AffineTime,
+        reach: f64,
+        scale: f64,
+        f: Matrix3<f64>,
+        pick: fn(&Scored) -> f64,
+    ) -> (f64, f64, Matrix3<f64>) {
         let mut fc = f;
         let (o, j) = bracketed(
             |o| {
@@ -237,9 +270,9 @@ impl Problem<'_> {
                     rate: time.rate,
                 };
                 match self.evaluate(t, 1, scale, Some(fc)) {
-                    Some((j, f, _)) => {
-                        fc = f;
-                        j
+                    Some(sc) => {
+                        fc = sc.f;
+                        pick(&sc)
                     }
                     None => f64::INFINITY,
                 }
@@ -417,7 +450,7 @@ fn half_wander(problem: &Problem, (first, last): (usize, usize), time: AffineTim
             offset: time.offset + shift,
             rate: time.rate,
         };
-        let (o, j, _) = part.offset_at_rate(start, HALF_SEARCH, scale, f);
+        let (o, j, _) = part.offset_at_rate(start, HALF_SEARCH, scale, f, |s| s.wide);
         j.is_finite().then_some(o - shift)
     };
     match (offset_on(first, mid), offset_on(mid + 1, last)) {
@@ -543,6 +576,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         weights: &weights,
         model,
         min_frames,
+        wide_tau_scales: WIDE_TAU_SCALES,
     };
     // Coarse: every integer offset at every candidate rate with enough overlap.
     let mut cands: Vec<AffineTime> = Vec::new();
@@ -561,16 +595,21 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             }
         }
     }
-    let scored: Vec<Option<(f64, Matrix3<f64>)>> = params.par.install(|| {
+    // Each candidate's robust objective, wide objective and F.
+    let scored: Vec<Option<(f64, f64, Matrix3<f64>)>> = params.par.install(|| {
         use rayon::prelude::*;
         cands
             .par_iter()
-            .map(|&t| problem.evaluate(t, stride, coarse_scale, None).map(|(j, f, _)| (j, f)))
+            .map(|&t| {
+                problem
+                    .evaluate(t, stride, coarse_scale, None)
+                    .map(|s| (s.robust, s.wide, s.f))
+            })
             .collect()
     });
     let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
     for (t, s) in cands.iter().zip(&scored) {
-        if let Some((j, f)) = s {
+        if let Some((j, _, f)) = s {
             if best.as_ref().is_none_or(|b| *j < b.0) {
                 best = Some((*j, *t, *f));
             }
@@ -587,7 +626,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     // short clip: the strided coarse objective cannot tell them apart).
     let mut per_rate: Vec<(f64, AffineTime, Matrix3<f64>)> = Vec::new();
     for (t, s) in cands.iter().zip(&scored) {
-        if let Some((j, f)) = s {
+        if let Some((j, _, f)) = s {
             match per_rate.iter_mut().find(|x| x.1.rate == t.rate) {
                 Some(x) if *j < x.0 => *x = (*j, *t, *f),
                 Some(_) => {}
@@ -606,7 +645,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
         // (A candidate that `evaluate` accepts has at least `min_frames` frames of overlap.)
         let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
-            let (o, j, fc) = problem.offset_at_rate(t, 1.0, coarse_scale, f);
+            let (o, j, fc) = problem.offset_at_rate(t, 1.0, coarse_scale, f, |s| s.robust);
             (
                 j,
                 AffineTime {
@@ -633,9 +672,10 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         }
     }
     // The noise scale at the coarse optimum, then the fine search at that scale.
-    let (_, _, d0) = problem
+    let d0 = problem
         .evaluate(t0, 1, coarse_scale, Some(f0))
-        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
+        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?
+        .d;
     let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
     let mut f_cur = f0;
     let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| -> f64 {
@@ -646,9 +686,9 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         match t.overlap(n, m) {
             Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= min_frames => {
                 match problem.evaluate(t, 1, scale, Some(*f_init)) {
-                    Some((j, f, _)) => {
-                        *f_init = f;
-                        j
+                    Some(s) => {
+                        *f_init = s.f;
+                        s.wide
                     }
                     None => f64::INFINITY,
                 }
@@ -661,8 +701,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     let mut f_fixed = f_cur;
     let (o_fixed, j_fixed) = bracketed(
         |o| objective([o, t0.rate], &mut f_fixed),
-        t0.offset - 1.5,
-        t0.offset + 1.5,
+        t0.offset - FINE_OFFSET_REACH,
+        t0.offset + FINE_OFFSET_REACH,
         OFFSET_GRID_STEP,
         30,
     );
@@ -695,15 +735,23 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
             rate: t0.rate,
         }
     };
-    let (j, f, d) = problem
+    let Scored { wide: j, f, d, .. } = problem
         .evaluate(time, 1, scale, Some(f_cur))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
     let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
     // Curvature of J along the offset and the rate (central differences, F refitted).
     let mut ff = f;
     let mut jat = |o: f64, r: f64| objective([o, r], &mut ff);
-    let h = 0.25;
-    let d2o = ((jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h)).max(1e-12);
+    // A wider step where a kink of the objective (a pair fading at a missing sample) leaves the
+    // quarter-frame curvature not positive: the basin's width, not the kink's, is the error.
+    let mut d2o = 0.0;
+    for h in CURVATURE_STEPS {
+        d2o = (jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h);
+        if d2o > 0.0 {
+            break;
+        }
+    }
+    let d2o = d2o.max(1e-12);
     // The rate turns about the overlap's middle (B's time there held), in a step that moves
     // its ends by half a frame, each F refitted from the optimum's: the curvature of the rate
     // alone, well above the refits' own noise (a quarter-frame step about A's frame 0 measured
@@ -738,9 +786,9 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .iter()
         .zip(&scored)
         .filter(|(t, _)| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0)
-        .filter_map(|(_, s)| s.map(|s| s.0))
+        .filter_map(|(_, s)| s.map(|s| s.1))
         .fold(f64::INFINITY, f64::min);
-    let j_coarse_best = scored.iter().flatten().map(|s| s.0).fold(f64::INFINITY, f64::min);
+    let j_coarse_best = scored.iter().flatten().map(|s| s.1).fold(f64::INFINITY, f64::min);
     let ambiguity_ratio = if far.is_finite() {
         (far / j_coarse_best.max(1e-300)).max(1.0)
     } else {
@@ -811,6 +859,7 @@ mod continuity {
             weights: &weights,
             model: CameraModel::Perspective,
             min_frames: 10.0,
+            wide_tau_scales: WIDE_TAU_SCALES,
         };
         // A geometry slightly off, so that every pair has a residual.
         let pairs: Vec<Pair> = (0..60)
@@ -832,6 +881,39 @@ mod continuity {
                 hi.0
             );
         }
+    }
+
+    #[test]
+    fn the_wide_objective_orders_timings_the_robust_one_saturates_on() {
+        // Truth 0, no noise, F refitted at each timing. At a noise scale small against the
+        // residuals a timing error gives, the robust objective saturates: a timing 2 frames off
+        // scores about as a timing 1 frame off. The wide one still tells them apart.
+        let (a, b) = views();
+        let weights = vec![1.0; a.n_points()];
+        let problem = Problem {
+            a: &a,
+            b: &b,
+            weights: &weights,
+            model: CameraModel::Perspective,
+            min_frames: 10.0,
+            wide_tau_scales: WIDE_TAU_SCALES,
+        };
+        let at = |o: f64, scale: f64| {
+            problem
+                .evaluate(AffineTime { offset: o, rate: 1.0 }, 1, scale, None)
+                .unwrap()
+        };
+        let d1 = at(1.0, 1.0).d;
+        let scale = crate::stats::median(&d1).unwrap() / 6.0;
+        let (one, two) = (at(1.0, scale), at(2.0, scale));
+        assert!(one.robust <= one.wide && two.robust <= two.wide);
+        // (Measured: robust +6 %, wide +21 %.)
+        let rise = |x: f64, y: f64| y / x - 1.0;
+        let (r, w) = (rise(one.robust, two.robust), rise(one.wide, two.wide));
+        assert!(
+            w > 0.1 && w > 2.0 * r,
+            "rise from 1 to 2 frames off: robust {r}, wide {w}"
+        );
     }
 
     #[test]
