@@ -832,6 +832,18 @@ mod continuity {
         (Sequence::new(12, a, None).unwrap(), Sequence::new(12, b, None).unwrap())
     }
 
+    /// The search's problem on two sequences, as `fit_affine_time` builds it.
+    fn problem<'a>(a: &'a Sequence, b: &'a Sequence, weights: &'a [f64]) -> Problem<'a> {
+        Problem {
+            a,
+            b,
+            weights,
+            model: CameraModel::Perspective,
+            min_frames: 10.0,
+            wide_tau_scales: WIDE_TAU_SCALES,
+        }
+    }
+
     /// `Σ w·d²` and `Σ w` of the pairs of one timing under a fixed F.
     fn sums(problem: &Problem, f: &Matrix3<f64>, offset: f64) -> (f64, f64) {
         let (pairs, w, _) = problem.pairs(AffineTime { offset, rate: 1.0 }, 1);
@@ -853,14 +865,7 @@ mod continuity {
         coords[33 * np + 7] = [f64::NAN; 2];
         b = Sequence::new(np, coords, None).unwrap();
         let weights = vec![1.0; np];
-        let problem = Problem {
-            a: &a,
-            b: &b,
-            weights: &weights,
-            model: CameraModel::Perspective,
-            min_frames: 10.0,
-            wide_tau_scales: WIDE_TAU_SCALES,
-        };
+        let problem = problem(&a, &b, &weights);
         // A geometry slightly off, so that every pair has a residual.
         let pairs: Vec<Pair> = (0..60)
             .flat_map(|i| (0..np).map(move |p| (i, p)))
@@ -890,14 +895,7 @@ mod continuity {
         // scores about as a timing 1 frame off. The wide one still tells them apart.
         let (a, b) = views();
         let weights = vec![1.0; a.n_points()];
-        let problem = Problem {
-            a: &a,
-            b: &b,
-            weights: &weights,
-            model: CameraModel::Perspective,
-            min_frames: 10.0,
-            wide_tau_scales: WIDE_TAU_SCALES,
-        };
+        let problem = problem(&a, &b, &weights);
         let at = |o: f64, scale: f64| {
             problem
                 .evaluate(AffineTime { offset: o, rate: 1.0 }, 1, scale, None)
