@@ -178,8 +178,6 @@ struct Problem<'a> {
     model: CameraModel,
     /// Frames of A a candidate's overlap must have.
     min_frames: f64,
-    /// Truncation of the offset's objective, in noise scales ([`WIDE_TAU_SCALES`]).
-    wide_tau_scales: f64,
 }
 
 /// One candidate timing's scores.
@@ -187,7 +185,7 @@ struct Scored {
     /// Mean squared distance truncated at [`AFFINE_TAU_SCALES`] noise scales: the choice of the
     /// frame rate.
     robust: f64,
-    /// Mean squared distance truncated at the problem's wide truncation: the offset.
+    /// Mean squared distance truncated at [`WIDE_TAU_SCALES`] noise scales: the offset.
     wide: f64,
     /// The fitted geometry.
     f: Matrix3<f64>,
@@ -246,7 +244,7 @@ impl Problem<'_> {
             let tau2 = (scales * scale).powi(2);
             d.iter().zip(&prior).map(|(x, w)| w * (x * x).min(tau2)).sum::<f64>() / wsum
         };
-        let (robust, wide) = (mean(AFFINE_TAU_SCALES), mean(self.wide_tau_scales));
+        let (robust, wide) = (mean(AFFINE_TAU_SCALES), mean(WIDE_TAU_SCALES));
         (robust.is_finite() && wide.is_finite()).then_some(Scored { robust, wide, f, d })
     }
 
@@ -576,7 +574,6 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         weights: &weights,
         model,
         min_frames,
-        wide_tau_scales: WIDE_TAU_SCALES,
     };
     // Coarse: every integer offset at every candidate rate with enough overlap.
     let mut cands: Vec<AffineTime> = Vec::new();
@@ -840,7 +837,6 @@ mod continuity {
             weights,
             model: CameraModel::Perspective,
             min_frames: 10.0,
-            wide_tau_scales: WIDE_TAU_SCALES,
         }
     }
 
