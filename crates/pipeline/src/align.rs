@@ -789,14 +789,31 @@ fn run_working(
                 offset_se: f64::NAN,
                 reason,
             };
-            return Ok(warp_output(
+            // A warp kept only for straying from the line, with residuals far above the tracks'
+            // noise (it may be fitting the points' systematic errors), against a line that fits
+            // nearly as well: the two models disagree by frames on nearly equal evidence, so the
+            // timing is only as sure as the warp's margin over the line is of a clear one.
+            let evidence = if why == Some(DEPARTS) && consistency_ratio(r.scale_px, noise) > AUTO_INCONSISTENT {
+                ((fit.scale_px / r.scale_px - 1.0) / AUTO_WARP_MARGIN).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            let gap = 100.0 * (fit.scale_px / r.scale_px - 1.0);
+            let (al, mut g, times) = warp_output(
                 (&a_px, &b_px),
                 r,
                 Some(time),
                 continuity + repaired.len(),
                 warnings,
                 noise,
-            ));
+            );
+            g.confidence *= evidence;
+            if evidence < 0.5 {
+                g.warnings.push(format!(
+                    "time model uncertain: the affine line fits within {gap:.0} % as well as the warp, which strays more than {AUTO_WARP_FRAMES:.0} frames from it"
+                ));
+            }
+            return Ok((al, g, times));
         }
         // A warp that fits the motion (residuals within the tracks' noise) and strays from the
         // line says the line may be wrong by about as much: its deviation joins the error.

@@ -166,3 +166,70 @@ fn a_low_confidence_names_its_cause() {
         );
     }
 }
+
+/// Frames of a track whose index modulo 6 is not 5: 50 fps from 60.
+fn at_50_fps(t: &Track) -> Track {
+    let np = t.points.len();
+    let keep: Vec<usize> = (0..t.len()).filter(|f| f % 6 != 5).collect();
+    Track::new(
+        (0..keep.len() as i64).collect(),
+        t.points.clone(),
+        keep.iter()
+            .flat_map(|&f| t.coords[f * np..(f + 1) * np].to_vec())
+            .collect(),
+        None,
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_wide_objective_chooses_among_the_other_frame_rates() {
+    // cam03 at 50 fps against cam02 at 60: the robust objective put 48 fps (rate 0.8008) ahead
+    // of 50 (0.8333), 1.509 against 1.543; the wide one orders them right.
+    let (Some(a), Some(b)) = (demo("cam02"), demo("cam03")) else {
+        return;
+    };
+    let out = Aligner::new(AlignOptions::default())
+        .align(&a, &at_50_fps(&b), None)
+        .unwrap();
+    assert_eq!(out.time_model(), TimeModel::Affine);
+    let (o, r) = out.line.unwrap();
+    assert!((r / (5.0 / 6.0) - 1.0).abs() < 0.01, "rate {r}, offset {o}");
+    assert!(o.abs() < 1.0, "offset {o}");
+}
+
+#[test]
+fn a_warp_kept_on_thin_evidence_has_a_low_confidence() {
+    // cam01–cam02 with B's first 30 frames cut: the warp on the 40-frame overlap strays more
+    // than 3 frames from the affine line but fits only 1 % better, with residuals 1.6 times the
+    // tracks' noise. The warp is wrong (7.5 % of frames within 1 frame); its confidence must
+    // say so, and a warning why.
+    let (Some(a), Some(b)) = (demo("cam01"), demo("cam02")) else {
+        return;
+    };
+    let (ca, cb) = (cut(&a, 0, 70), cut(&b, 30, 100));
+    let out = Aligner::new(AlignOptions::default()).align(&ca, &cb, None).unwrap();
+    // The true overlap: A's frames 30..70 show B's 0..40.
+    let right = (30..70)
+        .filter(|&i| {
+            let m = &out.mapping;
+            m.frame_a
+                .iter()
+                .position(|&x| x == i as i64)
+                .is_some_and(|k| (m.frame_b[k] - (i as f64 - 30.0)).abs() <= 1.0)
+        })
+        .count();
+    // Whichever model wins, a timing mostly wrong must not be reported as likely right.
+    assert!(
+        right >= 30 || out.confidence() < 0.2,
+        "{right} of 40 frames within 1 frame at confidence {}",
+        out.confidence()
+    );
+    if out.time_model() == TimeModel::Warp && right < 30 {
+        assert!(
+            out.warnings().iter().any(|w| w.starts_with("time model uncertain")),
+            "{:?}",
+            out.warnings()
+        );
+    }
+}

@@ -641,22 +641,26 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .collect();
     if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
         // (A candidate that `evaluate` accepts has at least `min_frames` frames of overlap.)
-        let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, AffineTime, Matrix3<f64>) {
+        // Each finalist at its best offset under the robust objective: (robust, wide there,
+        // the timing, its F).
+        let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, f64, AffineTime, Matrix3<f64>) {
             let (o, j, fc) = problem.offset_at_rate(t, 1.0, coarse_scale, f, |s| s.robust);
-            (
-                j,
-                AffineTime {
-                    offset: o,
-                    rate: t.rate,
-                },
-                fc,
-            )
+            let t = AffineTime {
+                offset: o,
+                rate: t.rate,
+            };
+            let wide = problem
+                .evaluate(t, 1, coarse_scale, Some(fc))
+                .map_or(f64::INFINITY, |s| s.wide);
+            (j, wide, t, fc)
         };
-        let (j1, r1, g1) = refine_offset(t1, f1);
-        let (jb, rb, gb) = others
+        let (j1, _, r1, g1) = refine_offset(t1, f1);
+        // Among the other rates the wide objective chooses: the robust one saturates on close
+        // rates (48 against 50 fps on real footage, docs/eval.md).
+        let (jb, _, rb, gb) = others
             .iter()
             .map(|&(_, t, f)| refine_offset(t, f))
-            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
             .expect("at least one other rate");
         let len = rb.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
         let n_eff = (len / CORRELATED_FRAMES).max(2.0);
