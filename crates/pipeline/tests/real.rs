@@ -1,14 +1,21 @@
-//! The time model on the real footage of `shared/data/real/pose2sim_demo` (four synchronous
-//! cameras, raw MediaPipe keypoints): partial overlap, label swaps, no overlap.
+//! The time model on the real footage of the Pose2Sim demo (four synchronous cameras, raw
+//! MediaPipe keypoints, copied into the repository's `data/real/pose2sim_demo`): partial
+//! overlap, label swaps, no overlap.
 use std::path::PathBuf;
 use viewsync_core::CoreError;
 use viewsync_pipeline::{AlignOptions, Aligner, Epipolar, Error, Method, TimeModel};
 use viewsync_types::Track;
 
-fn demo(cam: &str) -> Option<Track> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join(format!("../../../shared/data/real/pose2sim_demo/keypoints/{cam}.csv"));
-    let text = std::fs::read_to_string(p).ok()?;
+/// The demo's track of camera `cam` (the bundled copy: the tests never skip for want of it).
+fn demo(cam: &str) -> Track {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../data/real/pose2sim_demo/keypoints/{cam}.csv"));
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    parse(&text).unwrap_or_else(|| panic!("{}: not a track CSV", p.display()))
+}
+
+/// A track CSV in long form (`frame,point,x,y[,confidence]`).
+fn parse(text: &str) -> Option<Track> {
     let mut frames: Vec<i64> = Vec::new();
     let mut points: Vec<String> = Vec::new();
     let mut rows = Vec::new();
@@ -47,10 +54,7 @@ fn cut(t: &Track, lo: usize, hi: usize) -> Track {
 
 #[test]
 fn partial_overlap_is_found_and_timed() {
-    let (Some(a), Some(b)) = (demo("cam01"), demo("cam04")) else {
-        eprintln!("shared/data/real not found: skipped");
-        return;
-    };
+    let (a, b) = (demo("cam01"), demo("cam04"));
     let k = 10;
     let (ca, cb) = (cut(&a, 0, 100 - k), cut(&b, k, 100));
     let out = Aligner::new(AlignOptions::default()).align(&ca, &cb, None).unwrap();
@@ -67,9 +71,7 @@ fn partial_overlap_is_found_and_timed() {
 
 #[test]
 fn swapped_labels_are_repaired() {
-    let (Some(a), Some(b)) = (demo("cam01"), demo("cam04")) else {
-        return;
-    };
+    let (a, b) = (demo("cam01"), demo("cam04"));
     // Swap left and right in B for 20 frames, as pose estimators do.
     let mut sw = b.clone();
     let np = sw.points.len();
@@ -96,9 +98,7 @@ fn swapped_labels_are_repaired() {
 
 #[test]
 fn no_overlap_is_an_error() {
-    let Some(a) = demo("cam01") else {
-        return;
-    };
+    let a = demo("cam01");
     // B sees the points only where A has no frames left to match: nothing overlaps.
     let mut b = a.clone();
     let np = b.points.len();
@@ -121,9 +121,7 @@ fn no_overlap_is_an_error() {
 
 #[test]
 fn the_reported_timing_is_the_affine_fit_not_a_line_through_the_clamped_mapping() {
-    let Some(a) = demo("cam01") else {
-        return;
-    };
+    let a = demo("cam01");
     // B is A from its third frame: frame_b = frame_a − 2, within the 3 frames of both ends
     // where the overlap is widened to the whole tracks, so the mapping is clamped at B's frame 0.
     let b = cut(&a, 2, a.len());
@@ -147,9 +145,7 @@ fn a_low_confidence_names_its_cause() {
     // that it is low.
     let cases = [("cam03", "cam04", 20_i64), ("cam02", "cam03", -30)];
     for (x, y, k) in cases {
-        let (Some(a), Some(b)) = (demo(x), demo(y)) else {
-            return;
-        };
+        let (a, b) = (demo(x), demo(y));
         let c = k.unsigned_abs() as usize;
         let (ca, cb) = if k > 0 {
             (cut(&a, 0, 100 - c), cut(&b, c, 100))
@@ -186,9 +182,7 @@ fn at_50_fps(t: &Track) -> Track {
 fn the_wide_objective_chooses_among_the_other_frame_rates() {
     // cam03 at 50 fps against cam02 at 60: the robust objective put 48 fps (rate 0.8008) ahead
     // of 50 (0.8333), 1.509 against 1.543; the wide one orders them right.
-    let (Some(a), Some(b)) = (demo("cam02"), demo("cam03")) else {
-        return;
-    };
+    let (a, b) = (demo("cam02"), demo("cam03"));
     let out = Aligner::new(AlignOptions::default())
         .align(&a, &at_50_fps(&b), None)
         .unwrap();
@@ -204,9 +198,7 @@ fn a_warp_kept_on_thin_evidence_has_a_low_confidence() {
     // than 3 frames from the affine line but fits only 1 % better, with residuals 1.6 times the
     // tracks' noise. The warp is wrong (7.5 % of frames within 1 frame); its confidence must
     // say so, and a warning why.
-    let (Some(a), Some(b)) = (demo("cam01"), demo("cam02")) else {
-        return;
-    };
+    let (a, b) = (demo("cam01"), demo("cam02"));
     let (ca, cb) = (cut(&a, 0, 70), cut(&b, 30, 100));
     let out = Aligner::new(AlignOptions::default()).align(&ca, &cb, None).unwrap();
     // The true overlap: A's frames 30..70 show B's 0..40.
