@@ -288,8 +288,12 @@ impl Problem<'_> {
 /// has several minima within ±1.5 frames, and golden section alone settled in whichever basin
 /// its first two probes favoured (docs/eval.md).
 const OFFSET_GRID_STEP: f64 = 0.25;
-/// Golden-section steps of [`Problem::offset_at_rate`]: ±1.5 frames to a few thousandths.
+/// Golden-section steps of [`Problem::offset_at_rate`]: its half-frame bracket to 3·10⁻⁵ frame
+/// (the rate's choice and the half-overlap offsets need no more).
 const OFFSET_SEARCH_ITERATIONS: usize = 20;
+/// Golden-section steps of the final offset: its half-frame bracket to 3·10⁻⁷ frame, below any
+/// digit reported.
+const FINE_OFFSET_ITERATIONS: usize = 30;
 
 /// The kernel radius of [`cluster_weights`], as a fraction of the sequence's spread: a face's
 /// eyes, ears and nose lie within it, a skeleton's hips and root mostly not (docs/eval.md).
@@ -705,7 +709,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         t0.offset - FINE_OFFSET_REACH,
         t0.offset + FINE_OFFSET_REACH,
         OFFSET_GRID_STEP,
-        30,
+        FINE_OFFSET_ITERATIONS,
     );
     let (x, j_free) = nelder_mead(
         |x| {
