@@ -672,7 +672,7 @@ fn run_working(
             offset_se: f64::NAN,
             reason,
         });
-        return Ok(warp_output((a_w, b_w), r, asked, 0, warnings, noise));
+        return Ok(warp_output((a_w, b_w), r, asked, 0, warnings, noise, None));
     }
     let groups = swap_groups(points);
     let aparams = AffineParams {
@@ -789,31 +789,17 @@ fn run_working(
                 offset_se: f64::NAN,
                 reason,
             };
-            // A warp kept only for straying from the line, with residuals far above the tracks'
-            // noise (it may be fitting the points' systematic errors), against a line that fits
-            // nearly as well: the two models disagree by frames on nearly equal evidence, so the
-            // timing is only as sure as the warp's margin over the line is of a clear one.
-            let evidence = if why == Some(DEPARTS) && consistency_ratio(r.scale_px, noise) > AUTO_INCONSISTENT {
-                ((fit.scale_px / r.scale_px - 1.0) / AUTO_WARP_MARGIN).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            let gap = 100.0 * (fit.scale_px / r.scale_px - 1.0);
-            let (al, mut g, times) = warp_output(
+            // Kept only for straying from the line: its margin over the line's residual scale.
+            let strayed = (why == Some(DEPARTS)).then(|| fit.scale_px / r.scale_px - 1.0);
+            return Ok(warp_output(
                 (&a_px, &b_px),
                 r,
                 Some(time),
                 continuity + repaired.len(),
                 warnings,
                 noise,
-            );
-            g.confidence *= evidence;
-            if evidence < 0.5 {
-                g.warnings.push(format!(
-                    "time model uncertain: the affine line fits within {gap:.0} % as well as the warp, which strays more than {AUTO_WARP_FRAMES:.0} frames from it"
-                ));
-            }
-            return Ok((al, g, times));
+                strayed,
+            ));
         }
         // A warp that fits the motion (residuals within the tracks' noise) and strays from the
         // line says the line may be wrong by about as much: its deviation joins the error.
@@ -1011,7 +997,9 @@ pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
     groups
 }
 
-/// The warp's result as the pipeline reports it.
+/// The warp's result as the pipeline reports it. `strayed`: when `auto` kept the warp only for
+/// straying from the affine line, the warp's margin over the line (residual scales, line / warp
+/// − 1).
 fn warp_output(
     (a, b): (&Sequence, &Sequence),
     r: viewsync_core::epipolar::Refined,
@@ -1019,6 +1007,7 @@ fn warp_output(
     repaired: usize,
     mut warnings: Vec<String>,
     tracks_noise: [f64; 2],
+    strayed: Option<f64>,
 ) -> (Alignment, Geometry, Vec<f64>) {
     // A free warp's confidence has no timing term: it is discounted when the residuals are
     // large against the tracks' own noise (a geometry that does not explain the tracks, e.g.
@@ -1043,7 +1032,21 @@ fn warp_output(
             "timing weak: a frame's points time it to {median_se:.2} frames at this noise (they move little across their epipolar lines)"
         ));
     }
-    let confidence = r.inlier_ratio * timing * k;
+    // A warp kept only for straying, with residuals far above the tracks' noise (it may be
+    // fitting the points' systematic errors), against a line that fits nearly as well: the two
+    // models disagree by frames on nearly equal evidence, so the timing is only as sure as the
+    // warp's margin over the line is of a clear one.
+    let evidence = match strayed {
+        Some(margin) if rho > AUTO_INCONSISTENT => (margin / AUTO_WARP_MARGIN).clamp(0.0, 1.0),
+        _ => 1.0,
+    };
+    if evidence < 0.5 {
+        warnings.push(format!(
+            "time model uncertain: the affine line fits within {:.0} % as well as the warp, which strays more than {AUTO_WARP_FRAMES:.0} frames from it",
+            100.0 * strayed.unwrap_or(0.0)
+        ));
+    }
+    let confidence = r.inlier_ratio * timing * k * evidence;
     let g = Geometry {
         f: r.f,
         inlier_ratio: r.inlier_ratio,
