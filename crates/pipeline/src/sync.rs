@@ -60,23 +60,63 @@ pub struct SeqOffset {
 pub struct Offsets {
     /// Per sequence, in input order.
     pub sequences: Vec<SeqOffset>,
-    /// Per pair `(a, b)`: |O_a − O_b − R_b·o_ab|, frames of the reference: how far the pair's own
-    /// estimate is from the joint solution.
+    /// Per pair `(a, b)`: how far the pair's own line is from the joint solution, frames of the
+    /// reference: the larger of `|(O_a + R_a·f) − (O_b + R_b·(o_ab + r_ab·f))|` at the first and
+    /// the last frame `f` of A the pair's mapping covers (its offset and its rate both count).
     pub pair_residuals: Vec<(usize, usize, f64)>,
 }
 
-/// Pairs whose residual exceeds this (reference frames) are down-weighted (Huber).
+/// Pairs whose residual exceeds this (reference frames) are down-weighted: a real pair's offset
+/// is known to about half a frame.
 const OFFSET_HUBER_FRAMES: f64 = 0.5;
-/// Iterations of the reweighted solution.
+/// Iterations of each weighting (Huber, then Cauchy) of the reweighted solution.
 const OFFSET_IRLS: usize = 10;
+
+/// One pair's line `frame_b = o + r · frame_a` in the joint solution.
+struct PairLine {
+    a: usize,
+    b: usize,
+    o: f64,
+    r: f64,
+    /// The pair's confidence (floored: no pair is ignored outright).
+    confidence: f64,
+    /// A's first and last frame of the pair's overlap.
+    ends: [f64; 2],
+}
+
+impl PairLine {
+    /// The pair's line against the joint solution (`off`, `log_r` per sequence), reference
+    /// frames: the larger difference at the two ends of its overlap.
+    fn residual(&self, off: &[f64], log_r: &[f64]) -> f64 {
+        let (ra, rb) = (log_r[self.a].exp(), log_r[self.b].exp());
+        self.ends
+            .iter()
+            .map(|&f| ((off[self.a] + ra * f) - (off[self.b] + rb * (self.o + self.r * f))).abs())
+            .fold(0.0, f64::max)
+    }
+}
 
 /// Solves `reference_frame = O_s + R_s · frame_s` for every sequence from the pairs'
 /// `frame_b = o + r · frame_a`: `ln R_a − ln R_b = ln r` and `O_a − O_b = R_b · o` by
-/// weighted least squares (pair confidence × Huber weight), the reference fixed at (0, 1).
+/// weighted least squares, the reference fixed at (0, 1). A pair weighs its confidence times a
+/// robust weight of its residual (its line against the joint one at the ends of its overlap, so
+/// that a wrong rate counts as much as a wrong offset): Huber first, then Cauchy from the Huber
+/// solution, under which a pair several frames off counts for almost nothing (a Huber weight
+/// still let one pair with 48 fps for 50 pull every rate by 0.7 % on real footage).
 fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)]) -> Offsets {
-    let lines: Vec<(usize, usize, f64, f64, f64)> = pairs
+    let lines: Vec<PairLine> = pairs
         .iter()
-        .filter_map(|(a, b, out)| out.line.map(|(o, r)| (*a, *b, o, r, out.confidence.max(0.05))))
+        .filter_map(|(a, b, out)| {
+            let fa = &out.mapping.frame_a;
+            out.line.map(|(o, r)| PairLine {
+                a: *a,
+                b: *b,
+                o,
+                r,
+                confidence: out.confidence.max(0.05),
+                ends: [fa.first(), fa.last()].map(|f| f.map_or(0.0, |&f| f as f64)),
+            })
+        })
         .collect();
     // Solves x_a − x_b = y over the graph (x_ref = 0) with weights, by normal equations.
     let solve = |ys: &[f64], ws: &[f64]| -> Vec<f64> {
@@ -85,7 +125,7 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
         let pos = |s: usize| idx.iter().position(|&q| q == s);
         let mut h = nalgebra::DMatrix::<f64>::zeros(k, k);
         let mut g = nalgebra::DVector::<f64>::zeros(k);
-        for ((&(a, b, ..), y), w) in lines.iter().zip(ys).zip(ws) {
+        for ((&PairLine { a, b, .. }, y), w) in lines.iter().zip(ys).zip(ws) {
             for (s, sign) in [(a, 1.0), (b, -1.0)] {
                 if let Some(i) = pos(s) {
                     g[i] += w * sign * y;
@@ -107,18 +147,20 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
         }
         out
     };
-    let base_w: Vec<f64> = lines.iter().map(|l| l.4).collect();
+    let base_w: Vec<f64> = lines.iter().map(|l| l.confidence).collect();
     let mut w = base_w.clone();
     let (mut log_r, mut off) = (vec![0.0; n], vec![0.0; n]);
-    for _ in 0..OFFSET_IRLS {
-        let yr: Vec<f64> = lines.iter().map(|l| l.3.max(1e-9).ln()).collect();
+    for it in 0..2 * OFFSET_IRLS {
+        let yr: Vec<f64> = lines.iter().map(|l| l.r.max(1e-9).ln()).collect();
         log_r = solve(&yr, &w);
-        let yo: Vec<f64> = lines.iter().map(|l| log_r[l.1].exp() * l.2).collect();
+        let yo: Vec<f64> = lines.iter().map(|l| log_r[l.b].exp() * l.o).collect();
         off = solve(&yo, &w);
         for (k, l) in lines.iter().enumerate() {
-            let e = (off[l.0] - off[l.1] - log_r[l.1].exp() * l.2).abs();
+            let e = l.residual(&off, &log_r);
             w[k] = base_w[k]
-                * if e > OFFSET_HUBER_FRAMES {
+                * if it >= OFFSET_IRLS {
+                    1.0 / (1.0 + (e / OFFSET_HUBER_FRAMES).powi(2))
+                } else if e > OFFSET_HUBER_FRAMES {
                     OFFSET_HUBER_FRAMES / e
                 } else {
                     1.0
@@ -129,7 +171,11 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
     // The unknowns above are (O, ln R) with O_a − O_b = R_b o: consistent with x_a − x_b = y.
     let sequences = (0..n)
         .map(|s| {
-            let conf: Vec<f64> = lines.iter().filter(|l| l.0 == s || l.1 == s).map(|l| l.4).collect();
+            let conf: Vec<f64> = lines
+                .iter()
+                .filter(|l| l.a == s || l.b == s)
+                .map(|l| l.confidence)
+                .collect();
             SeqOffset {
                 offset: off[s],
                 rate: log_r[s].exp(),
@@ -141,10 +187,7 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
             }
         })
         .collect();
-    let pair_residuals = lines
-        .iter()
-        .map(|l| (l.0, l.1, (off[l.0] - off[l.1] - log_r[l.1].exp() * l.2).abs()))
-        .collect();
+    let pair_residuals = lines.iter().map(|l| (l.a, l.b, l.residual(&off, &log_r))).collect();
     Offsets {
         sequences,
         pair_residuals,
@@ -408,5 +451,82 @@ mod tests {
         let inv = invert(&m, &[0, 1, 2, 3, 4, 5, 6]);
         assert_eq!(inv, vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]);
         assert_eq!(interp(&[0.0, 1.0], &[10.0, 20.0], 0.25), 12.5);
+    }
+
+    type Timings = Vec<(usize, usize, PairTiming)>;
+
+    /// Four cameras on one timeline, `reference_frame = O + R·frame` (the last one at 50 fps
+    /// against 60), each pair's line exact but `bad`'s, whose rate is 4 % off with the middle
+    /// of its overlap right (48 fps taken for 50, as on the real footage).
+    fn four_cameras(bad: Option<(usize, usize)>) -> (Vec<(String, Track)>, Timings) {
+        const O: [f64; 4] = [0.0, 3.0, -5.0, 10.0];
+        const R: [f64; 4] = [1.0, 1.0, 1.0, 1.2];
+        let frames: Vec<i64> = (0..100).collect();
+        let track = Track::new(frames.clone(), vec!["p".into()], vec![[0.0, 0.0]; 100], None).unwrap();
+        let tracks = (0..4).map(|s| (format!("cam{s}"), track.clone())).collect();
+        let mut pairs = Vec::new();
+        for a in 0..4 {
+            for b in a + 1..4 {
+                // f_b = o + r·f_a from O_a + R_a·f_a = O_b + R_b·f_b.
+                let (mut o, mut r) = ((O[a] - O[b]) / R[b], R[a] / R[b]);
+                if bad == Some((a, b)) {
+                    let mid = o + r * 50.0;
+                    r *= 0.96;
+                    o = mid - r * 50.0;
+                }
+                let frame_b = frames.iter().map(|&f| o + r * f as f64).collect();
+                let confidence = if bad == Some((a, b)) { 0.78 } else { 0.95 };
+                pairs.push((
+                    a,
+                    b,
+                    PairTiming {
+                        time_model: TimeModel::Affine,
+                        line: Some((o, r)),
+                        confidence,
+                        mapping: Mapping {
+                            frame_a: frames.clone(),
+                            frame_b,
+                        },
+                    },
+                ));
+            }
+        }
+        (tracks, pairs)
+    }
+
+    #[test]
+    fn the_joint_solution_recovers_consistent_pairs_exactly() {
+        let (tracks, pairs) = four_cameras(None);
+        let o = timeline(&tracks, 0, &pairs).unwrap().offsets.unwrap();
+        for (s, (want_o, want_r)) in [(0.0, 1.0), (3.0, 1.0), (-5.0, 1.0), (10.0, 1.2)]
+            .into_iter()
+            .enumerate()
+        {
+            assert!(
+                (o.sequences[s].offset - want_o).abs() < 1e-6,
+                "{s}: {:?}",
+                o.sequences[s]
+            );
+            assert!((o.sequences[s].rate - want_r).abs() < 1e-9, "{s}: {:?}", o.sequences[s]);
+        }
+        assert!(o.pair_residuals.iter().all(|r| r.2 < 1e-6), "{:?}", o.pair_residuals);
+    }
+
+    #[test]
+    fn a_pair_with_the_wrong_rate_does_not_pull_the_others() {
+        // The bad line crosses the truth in the middle of its overlap and is 2 frames off at
+        // either end: a Huber weight alone still let it pull every rate by 0.4 %.
+        let (tracks, pairs) = four_cameras(Some((2, 3)));
+        let o = timeline(&tracks, 0, &pairs).unwrap().offsets.unwrap();
+        for (s, want_r) in [1.0, 1.0, 1.0, 1.2].into_iter().enumerate() {
+            let r = o.sequences[s].rate;
+            assert!(
+                (r / want_r - 1.0).abs() < 0.002,
+                "sequence {s}: rate {r}, truth {want_r}"
+            );
+        }
+        let worst = o.pair_residuals.iter().max_by(|x, y| x.2.total_cmp(&y.2)).unwrap();
+        assert_eq!((worst.0, worst.1), (2, 3), "{:?}", o.pair_residuals);
+        assert!(worst.2 > 1.0, "{:?}", o.pair_residuals);
     }
 }

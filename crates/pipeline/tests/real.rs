@@ -225,3 +225,41 @@ fn a_warp_kept_on_thin_evidence_has_a_low_confidence() {
         );
     }
 }
+
+#[test]
+fn sync_keeps_every_rate_when_one_pair_takes_the_wrong_one() {
+    // Four cameras starting at different frames, one at 50 fps, cam03 the reference. The pair
+    // cam03–cam04 at 50 fps takes 48 fps (rate 0.8008 for 0.8333); the other two pairs with the
+    // 50 fps camera have it right. A joint solution that weighed pairs by their offset at frame
+    // 0 alone put the 50 fps camera's rate 1.4 % off and pulled the others' by 0.7 %.
+    let tracks = vec![
+        ("cam01".to_string(), demo("cam01")),
+        ("cam02".to_string(), cut(&demo("cam02"), 10, 100)),
+        ("cam03".to_string(), cut(&demo("cam03"), 4, 85)),
+        ("cam04".to_string(), at_50_fps(&demo("cam04"))),
+    ];
+    let r = viewsync_pipeline::sync::sync(
+        &tracks,
+        2,
+        &std::collections::HashMap::new(),
+        &Aligner::new(AlignOptions::default()),
+        &viewsync_pipeline::Silent,
+    )
+    .unwrap();
+    let offsets = r.offsets.expect("every pair affine");
+    // reference_frame = O + R·frame; cam04's frame j shows the original frame j + ⌊j/5⌋, on
+    // the line 1.2·j − 0.4 within ±0.4.
+    let truth = [(-4.0, 1.0), (6.0, 1.0), (0.0, 1.0), (-4.4, 1.2)];
+    for (s, &(o, rate)) in truth.iter().enumerate() {
+        let got = offsets.sequences[s];
+        assert!(
+            (got.rate / rate - 1.0).abs() < 0.005,
+            "{}: rate {} (truth {rate})",
+            tracks[s].0,
+            got.rate
+        );
+        let mid = tracks[s].1.len() as f64 / 2.0;
+        let err = (got.offset + got.rate * mid) - (o + rate * mid);
+        assert!(err.abs() < 1.0, "{}: {err:+.2} frames at its middle", tracks[s].0);
+    }
+}
