@@ -57,6 +57,29 @@ fn pick(t: &Track, keep: &[usize]) -> Result<Track, LabError> {
     )?)
 }
 
+/// Cuts of the 50 fps camera's cases (frames of 60 fps before resampling).
+pub const FPS_CUTS: [usize; 2] = [10, 20];
+
+/// For each index `i` of A (showing original frame `fa[i]`) inside B's span, the time in B
+/// whose index `j` shows original frame `fb[j]` (`fb` increasing), interpolated between them.
+fn resampled_truth(fa: &[usize], fb: &[usize]) -> Vec<(usize, f64)> {
+    fa.iter()
+        .enumerate()
+        .filter_map(|(i, &o)| {
+            let j = fb.partition_point(|&f| f < o);
+            if j >= fb.len() || (j == 0 && fb[0] != o) {
+                return None;
+            }
+            if fb[j] == o {
+                Some((i, j as f64))
+            } else {
+                let (f0, f1) = (fb[j - 1] as f64, fb[j] as f64);
+                Some((i, (j - 1) as f64 + (o as f64 - f0) / (f1 - f0)))
+            }
+        })
+        .collect()
+}
+
 /// Runs the suite on the tracks `cam01.csv` … in `dir`.
 pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<RealCase>, LabError> {
     let mut cams = Vec::new();
@@ -112,22 +135,38 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 ));
             }
             // B at 50 fps: keep 5 frames of every 6; B's index j shows frame j + ⌊j/5⌋.
-            let kept: Vec<usize> = (0..n).filter(|f| f % 6 != 5).collect();
-            let truth: Vec<(usize, f64)> = (0..n)
-                .filter_map(|i| {
-                    let j = kept.partition_point(|&f| f < i);
-                    if j >= kept.len() {
-                        return None;
-                    }
-                    if kept[j] == i || j == 0 {
-                        Some((i, j as f64))
-                    } else {
-                        let (f0, f1) = (kept[j - 1] as f64, kept[j] as f64);
-                        Some((i, (j - 1) as f64 + (i as f64 - f0) / (f1 - f0)))
-                    }
-                })
-                .collect();
+            let at_50 = |frames: &[usize]| -> Vec<usize> {
+                frames
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| j % 6 != 5)
+                    .map(|(_, &f)| f)
+                    .collect()
+            };
+            let kept = at_50(&all);
+            let truth = resampled_truth(&all, &kept);
             jobs.push((format!("{pair} 50fps"), a0, pick(b, &kept)?, 0.0, 5.0 / 6.0, truth));
+            // The 50 fps camera starting later or earlier as well: B cut as above, then resampled.
+            for &k in &FPS_CUTS {
+                if 3 * k >= n {
+                    continue;
+                }
+                let head: Vec<usize> = (0..n - k).collect();
+                let tail: Vec<usize> = (k..n).collect();
+                for (sign, fa, fb) in [("+", &head, &tail), ("-", &tail, &head)] {
+                    let kept = at_50(fb);
+                    let truth = resampled_truth(fa, &kept);
+                    let offset = truth.first().map_or(0.0, |&(i, t)| t - 5.0 / 6.0 * i as f64);
+                    jobs.push((
+                        format!("{pair} 50fps cut{sign}{k}"),
+                        pick(a, fa)?,
+                        pick(b, &kept)?,
+                        offset,
+                        5.0 / 6.0,
+                        truth,
+                    ));
+                }
+            }
         }
     }
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -220,13 +259,27 @@ pub fn table(cases: &[RealCase]) -> String {
     };
     s.push('\n');
     s.push_str(&summary("as-is", &group(&|c| c.case.ends_with("as-is"))));
-    s.push_str(&summary("cut", &group(&|c| c.case.contains(" cut"))));
-    let fps = group(&|c| c.case.ends_with("50fps"));
-    s.push_str(&summary("50 fps", &fps));
-    let rate_ok = fps.iter().filter(|c| c.rate_error <= 0.01).count();
-    s.push_str(&format!("50 fps: rate within 1 % in {rate_ok} of {}\n", fps.len()));
+    s.push_str(&summary(
+        "cut",
+        &group(&|c| c.case.contains(" cut") && !c.case.contains("50fps")),
+    ));
+    for (name, pred) in [
+        (
+            "50 fps",
+            &(|c: &RealCase| c.case.ends_with("50fps")) as &dyn Fn(&RealCase) -> bool,
+        ),
+        ("50 fps cut", &|c: &RealCase| c.case.contains("50fps cut")),
+    ] {
+        let fps = group(pred);
+        s.push_str(&summary(name, &fps));
+        let rate_ok = fps.iter().filter(|c| c.rate_error <= 0.01).count();
+        s.push_str(&format!("{name}: rate within 1 % in {rate_ok} of {}\n", fps.len()));
+    }
+    // The issue's cases (as they are, cut, 50 fps), then with the 50 fps camera cut as well.
+    let issue = cases.iter().filter(|c| !c.case.contains("50fps cut"));
+    s.push_str(&format!("\n{}", reliability(issue.map(|c| (c.confidence, c.within_1)))));
     s.push_str(&format!(
-        "\n{}",
+        "\nWith the 50 fps camera cut as well:\n\n{}",
         reliability(cases.iter().map(|c| (c.confidence, c.within_1)))
     ));
     s
@@ -247,4 +300,26 @@ pub fn reliability(cases: impl Iterator<Item = (f64, f64)>) -> String {
         s.push_str(&format!("| {lo:.1}–{:.1} | {} | {mean:.1} |\n", hi.min(1.0), v.len()));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_resampled_truth_interpolates_between_kept_frames() {
+        // B keeps 5 frames of 6 of the original frames 2..14: indices 0..4 show 2..6, 5.. show 8...
+        let fb: Vec<usize> = (2..14)
+            .enumerate()
+            .filter(|(j, _)| j % 6 != 5)
+            .map(|(_, f)| f)
+            .collect();
+        assert_eq!(fb, vec![2, 3, 4, 5, 6, 8, 9, 10, 11, 12]);
+        let fa: Vec<usize> = (0..10).collect();
+        let t = resampled_truth(&fa, &fb);
+        // A's frames 0 and 1 come before B's first; frame 7 falls between B's 4 (6) and 5 (8).
+        assert_eq!(t[0], (2, 0.0));
+        assert_eq!(t.iter().find(|x| x.0 == 7), Some(&(7, 4.5)));
+        assert_eq!(t.last(), Some(&(9, 6.0)));
+    }
 }
