@@ -2,7 +2,7 @@
 //! cameras (raw MediaPipe keypoints, true offset 0 within ±1 frame), every pair as it is, cut to
 //! known offsets (drop B's first k frames and A's last k, or the other way round: truth
 //! `frame_b = frame_a ∓ k` on an overlap of n − 2k frames), and one camera resampled to 50 fps
-//! (keep 5 frames of 6: rate 5/6). Errors are measured against that truth; the truth itself is
+//! (keep 5 frames of 6: rate 5/6), also cut. Errors are measured against that truth; the truth itself is
 //! known to about ±1 frame (the dataset's README).
 use crate::LabError;
 use serde::Serialize;
@@ -13,11 +13,27 @@ use viewsync_types::Track;
 /// The cut offsets of the suite (frames).
 pub const CUTS: [usize; 4] = [5, 10, 20, 30];
 
+/// The suite's groups of cases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    /// A pair as it is (truth 0).
+    AsIs,
+    /// One track cut by [`CUTS`] frames.
+    Cut,
+    /// B resampled to 50 fps.
+    Fps50,
+    /// B cut by [`FPS_CUTS`] frames, then resampled to 50 fps.
+    Fps50Cut,
+}
+
 /// One case and how the default method did.
 #[derive(Debug, Clone, Serialize)]
 pub struct RealCase {
-    /// `camA-camB` and the variant (`as-is`, `cut+10`, `cut-10`, `50fps`).
+    /// `camA-camB` and the variant (`as-is`, `cut+10`, `cut-10`, `50fps`, `50fps cut+10`).
     pub case: String,
+    /// The case's group.
+    pub group: Group,
     /// The true offset and rate (`frame_b = offset + rate · frame_a`).
     pub truth: (f64, f64),
     /// The estimate (the report's offset and rate), when the alignment ran.
@@ -93,7 +109,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
         ));
     }
     // (name, A, B, truth offset, truth rate, truth time of B for A's index, A indices in truth overlap)
-    type Job = (String, Track, Track, f64, f64, Vec<(usize, f64)>);
+    type Job = (String, Group, Track, Track, f64, f64, Vec<(usize, f64)>);
     let mut jobs: Vec<Job> = Vec::new();
     for x in 0..cams.len() {
         for y in x + 1..cams.len() {
@@ -104,6 +120,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
             let (a0, b0) = (pick(a, &all)?, pick(b, &all)?);
             jobs.push((
                 format!("{pair} as-is"),
+                Group::AsIs,
                 a0.clone(),
                 b0.clone(),
                 0.0,
@@ -119,6 +136,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 // B loses its first k frames: frame_b = frame_a − k on A's frames k..n−k.
                 jobs.push((
                     format!("{pair} cut+{k}"),
+                    Group::Cut,
                     pick(a, &head)?,
                     pick(b, &tail)?,
                     -(k as f64),
@@ -127,6 +145,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 ));
                 jobs.push((
                     format!("{pair} cut-{k}"),
+                    Group::Cut,
                     pick(a, &tail)?,
                     pick(b, &head)?,
                     k as f64,
@@ -145,7 +164,15 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
             };
             let kept = at_50(&all);
             let truth = resampled_truth(&all, &kept);
-            jobs.push((format!("{pair} 50fps"), a0, pick(b, &kept)?, 0.0, 5.0 / 6.0, truth));
+            jobs.push((
+                format!("{pair} 50fps"),
+                Group::Fps50,
+                a0,
+                pick(b, &kept)?,
+                0.0,
+                5.0 / 6.0,
+                truth,
+            ));
             // The 50 fps camera starting later or earlier as well: B cut as above, then resampled.
             for &k in &FPS_CUTS {
                 if 3 * k >= n {
@@ -159,6 +186,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                     let offset = truth.first().map_or(0.0, |&(i, t)| t - 5.0 / 6.0 * i as f64);
                     jobs.push((
                         format!("{pair} 50fps cut{sign}{k}"),
+                        Group::Fps50Cut,
                         pick(a, fa)?,
                         pick(b, &kept)?,
                         offset,
@@ -175,11 +203,12 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
     let cases: Vec<RealCase> = par.install(|| {
         use rayon::prelude::*;
         jobs.par_iter()
-            .map(|(case, a, b, o, r, truth)| {
+            .map(|(case, group, a, b, o, r, truth)| {
                 let res = aligner.align(a, b, None);
                 progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
                 let mut c = RealCase {
                     case: case.clone(),
+                    group: *group,
                     truth: (*o, *r),
                     estimate: None,
                     offset_error: f64::NAN,
@@ -246,7 +275,7 @@ pub fn table(cases: &[RealCase]) -> String {
             }
         ));
     }
-    let group = |pred: &dyn Fn(&RealCase) -> bool| -> Vec<&RealCase> { cases.iter().filter(|c| pred(c)).collect() };
+    let group = |g: Group| -> Vec<&RealCase> { cases.iter().filter(|c| c.group == g).collect() };
     let summary = |name: &str, g: &[&RealCase]| -> String {
         let w: Vec<f64> = g.iter().map(|c| c.within_1).collect();
         let ok = g.iter().filter(|c| c.offset_error <= 1.0).count();
@@ -258,25 +287,16 @@ pub fn table(cases: &[RealCase]) -> String {
         )
     };
     s.push('\n');
-    s.push_str(&summary("as-is", &group(&|c| c.case.ends_with("as-is"))));
-    s.push_str(&summary(
-        "cut",
-        &group(&|c| c.case.contains(" cut") && !c.case.contains("50fps")),
-    ));
-    for (name, pred) in [
-        (
-            "50 fps",
-            &(|c: &RealCase| c.case.ends_with("50fps")) as &dyn Fn(&RealCase) -> bool,
-        ),
-        ("50 fps cut", &|c: &RealCase| c.case.contains("50fps cut")),
-    ] {
-        let fps = group(pred);
+    s.push_str(&summary("as-is", &group(Group::AsIs)));
+    s.push_str(&summary("cut", &group(Group::Cut)));
+    for (name, g) in [("50 fps", Group::Fps50), ("50 fps cut", Group::Fps50Cut)] {
+        let fps = group(g);
         s.push_str(&summary(name, &fps));
         let rate_ok = fps.iter().filter(|c| c.rate_error <= 0.01).count();
         s.push_str(&format!("{name}: rate within 1 % in {rate_ok} of {}\n", fps.len()));
     }
     // The issue's cases (as they are, cut, 50 fps), then with the 50 fps camera cut as well.
-    let issue = cases.iter().filter(|c| !c.case.contains("50fps cut"));
+    let issue = cases.iter().filter(|c| c.group != Group::Fps50Cut);
     s.push_str(&format!("\n{}", reliability(issue.map(|c| (c.confidence, c.within_1)))));
     s.push_str(&format!(
         "\nWith the 50 fps camera cut as well:\n\n{}",
