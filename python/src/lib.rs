@@ -19,12 +19,18 @@ pyo3::create_exception!(
 );
 
 /// A track as it crosses the boundary: frames, point names, coordinates `(x, y)` per frame and
-/// point as little-endian f64 bytes, optional confidences likewise.
-type TrackParts<'py> = (Vec<i64>, Vec<String>, Bound<'py, PyBytes>, Option<Bound<'py, PyBytes>>);
+/// point as little-endian f64 bytes, optional confidences likewise, the frame rate if known.
+type TrackParts<'py> = (
+    Vec<i64>,
+    Vec<String>,
+    Bound<'py, PyBytes>,
+    Option<Bound<'py, PyBytes>>,
+    Option<f64>,
+);
 /// Anchors as they cross the boundary: the points in A and in B.
 type AnchorParts = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 /// A track going back to Python (as [`TrackParts`]).
-type TrackOut = (Vec<i64>, Vec<String>, Vec<u8>, Option<Vec<u8>>);
+type TrackOut = (Vec<i64>, Vec<String>, Vec<u8>, Option<Vec<u8>>, Option<f64>);
 
 fn f64s(b: &[u8]) -> PyResult<Vec<f64>> {
     if !b.len().is_multiple_of(8) {
@@ -80,12 +86,15 @@ fn vision_err(e: viewsync_vision::VisionError) -> PyErr {
 }
 
 fn to_track(p: &TrackParts<'_>, max_gap: usize, what: &str) -> PyResult<Track> {
-    let (frames, names, coords, conf) = p;
+    let (frames, names, coords, conf, fps) = p;
     let c = f64s(coords.as_bytes())?;
     let coords: Vec<[f64; 2]> = c.chunks_exact(2).map(|v| [v[0], v[1]]).collect();
     let conf = conf.as_ref().map(|b| f64s(b.as_bytes())).transpose()?;
     let mut t =
         Track::new(frames.clone(), names.clone(), coords, conf).map_err(|e| err("input", format!("{what}: {e}")))?;
+    if let Some(fps) = fps {
+        t = t.with_fps(*fps).map_err(|e| err("input", format!("{what}: {e}")))?;
+    }
     viewsync_io::track::fill_gaps(&mut t, what, max_gap).map_err(|e| err("input", e.to_string()))?;
     Ok(t)
 }
@@ -96,6 +105,7 @@ fn from_track(t: &Track) -> TrackOut {
         t.points.clone(),
         bytes(t.coords.iter().flat_map(|c| [c[0], c[1]])),
         t.confidence.as_ref().map(|c| bytes(c.iter().copied())),
+        t.fps,
     )
 }
 

@@ -75,6 +75,22 @@ def test_pickling(cams):
     assert al2.report == al.report
 
 
+def test_frame_rates_time_a_50_fps_camera_at_their_ratio(cams):
+    """Tracks that know their frame rates are timed at the rates' ratio; the rate travels
+    through pickling and the report."""
+    a = viewsync.read_track(cams[1]).with_fps(60)
+    b = viewsync.read_track(cams[3])
+    keep = [k for k in range(len(b)) if k % 6 != 5]
+    b50 = viewsync.Track.from_numpy(b.xy[keep], b.names, fps=50)
+    assert repr(b50).endswith("50 fps)") and pickle.loads(pickle.dumps(b50)) == b50
+    assert b50 != b50.with_fps(None)
+    al = viewsync.align(a, b50)
+    assert (al.report["fps_a"], al.report["fps_b"]) == (60.0, 50.0)
+    assert al.time_model == "affine" and abs(al.rate / (5 / 6) - 1) < 0.005 and abs(al.offset) < 1
+    with pytest.raises(viewsync.InputError, match="frame rate"):
+        a.with_fps(0)
+
+
 def test_bad_inputs_raise_classes_with_the_cli_messages(cams, tmp_path):
     t = viewsync.read_track(cams[0])
     with pytest.raises(viewsync.InputError, match="shape"):
@@ -183,6 +199,7 @@ def test_pose_from_a_real_clip():
     t = viewsync.pose(data / "cam02_first10.mp4")
     ref = viewsync.read_track(data / "cam02_first10.csv", max_gap=0)
     assert t.names == ref.names and len(t) == 10
+    assert ref.fps is None and t.fps == 60.0  # the container's rate
     np.testing.assert_allclose(t.xy, ref.xy, atol=0.5, equal_nan=True)
     with pytest.raises(viewsync.InputError, match="person"):
         viewsync.pose(data / "cam02_first10.mp4", person=7)

@@ -26,6 +26,45 @@ pub struct InputArgs {
     pub keep_tracks: Option<std::path::PathBuf>,
 }
 
+/// The inputs' frame rates (`--fps`), for the commands that time recordings against each other.
+#[derive(Args, Clone, Default)]
+pub struct FpsArg {
+    /// Frame rates of the inputs, frames per second: one per input in order (comma-separated)
+    /// or one for all. With every rate known, the affine time model's rate is their ratio
+    /// (50 against 60 fps: 0.8333) instead of one searched among common frame rates. Default: a
+    /// video's own rate; a track file's is unknown.
+    #[arg(long, value_delimiter = ',', value_name = "FPS")]
+    pub fps: Vec<f64>,
+}
+
+impl FpsArg {
+    /// Sets each track's frame rate from `--fps` (named by `paths` in errors); without it,
+    /// keeps what the inputs said.
+    pub fn apply(&self, tracks: &mut [&mut viewsync_types::Track], paths: &[&Path]) -> Result<()> {
+        if self.fps.is_empty() {
+            return Ok(());
+        }
+        if self.fps.len() != 1 && self.fps.len() != tracks.len() {
+            bail!(
+                "--fps gives {} frame rates for {} inputs: give one per input, in order, or one for all",
+                self.fps.len(),
+                tracks.len()
+            );
+        }
+        for (k, t) in tracks.iter_mut().enumerate() {
+            let fps = self.fps[if self.fps.len() == 1 { 0 } else { k }];
+            if !(fps.is_finite() && fps > 0.0) {
+                bail!(
+                    "--fps {fps}: not a positive number of frames per second (for {})",
+                    paths[k].display()
+                );
+            }
+            t.fps = Some(fps);
+        }
+        Ok(())
+    }
+}
+
 /// Video files that stand in for tracks (by extension; a folder of frames is not one here).
 pub const VIDEO_EXTENSIONS: [&str; 9] = ["mp4", "mov", "avi", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv"];
 

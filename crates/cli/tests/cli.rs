@@ -1205,6 +1205,95 @@ fn real_cameras_are_timed_affinely_with_a_report_and_joint_offsets() {
     }
 }
 
+/// A copy of a real camera's track at 50 fps: frames whose number modulo 6 is 5 dropped, the
+/// rest renumbered.
+fn real_at_50(cam: &str, to: &Path) {
+    let text = std::fs::read_to_string(real(cam)).unwrap();
+    let mut lines = text.lines();
+    let mut out = format!("{}\n", lines.next().unwrap());
+    for line in lines {
+        let (f, rest) = line.split_once(',').unwrap();
+        let f: i64 = f.parse().unwrap();
+        if f % 6 != 5 {
+            out.push_str(&format!("{},{rest}\n", f - f / 6));
+        }
+    }
+    std::fs::write(to, out).unwrap();
+}
+
+#[test]
+fn frame_rates_given_time_a_50_fps_camera_at_their_ratio() {
+    let d = tmp();
+    let b50 = d.path().join("cam04_50.csv");
+    real_at_50("cam04", &b50);
+    let (p, rep) = (d.path().join("p.csv"), d.path().join("r.json"));
+    let args = |fps: &'static str| {
+        vec![
+            "align".to_string(),
+            s(&real("cam02")).to_string(),
+            s(&b50).to_string(),
+            "-o".into(),
+            s(&p).to_string(),
+            "--report".into(),
+            s(&rep).to_string(),
+            "--fps".into(),
+            fps.into(),
+        ]
+    };
+    let a: Vec<String> = args("60,50");
+    run_ok(&a.iter().map(|x| x.as_str()).collect::<Vec<_>>());
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    assert_eq!(
+        (r["fps_a"].as_f64(), r["fps_b"].as_f64()),
+        (Some(60.0), Some(50.0)),
+        "{r}"
+    );
+    assert_eq!(r["time_model"], "affine", "{r}");
+    let rate = r["rate"].as_f64().unwrap();
+    assert!((rate / (5.0 / 6.0) - 1.0).abs() < 0.005, "{r}");
+    assert!(r["offset_frames"].as_f64().unwrap().abs() < 1.0, "{r}");
+    assert!(
+        r["time_model_reason"].as_str().unwrap().contains("frame rates given"),
+        "{r}"
+    );
+    // Rates that are not positive numbers, or not one per input, are refused.
+    std::fs::remove_file(&p).unwrap();
+    for (fps, want) in [
+        ("0", "not a positive number"),
+        ("60,-50", "not a positive number"),
+        ("60,50,30", "3 frame rates for 2 inputs"),
+    ] {
+        let a = args(fps);
+        expect_bad(&a.iter().map(|x| x.as_str()).collect::<Vec<_>>(), &p, &["--fps", want]);
+    }
+    // sync: the 50 fps camera's rate onto the 60 fps reference is 6/5.
+    let o = d.path().join("OUT");
+    run_ok(&["sync", s(&real("cam02")), s(&b50), "-o", s(&o), "--fps", "60,50"]);
+    let text = std::fs::read_to_string(o.join("offsets.csv")).unwrap();
+    let row: Vec<f64> = text
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!((row[1] / 1.2 - 1.0).abs() < 0.005 && row[0].abs() < 1.0, "{text}");
+    expect_bad(
+        &[
+            "sync",
+            s(&real("cam02")),
+            s(&b50),
+            "-o",
+            s(&d.path().join("OUT2")),
+            "--fps",
+            "60,50,50",
+        ],
+        &d.path().join("OUT2"),
+        &["--fps", "3 frame rates for 2 inputs"],
+    );
+}
+
 /// An output is never an input, a special file, or another output: refused before any work,
 /// exit 2, the input intact and nothing written.
 #[test]

@@ -40,8 +40,10 @@ pub struct VideoInfo {
     pub width: u32,
     /// Height in pixels.
     pub height: u32,
-    /// Frames per second.
+    /// Frames per second ([`FOLDER_FPS`] where nothing says: see `fps_known`).
     pub fps: f64,
+    /// Whether `fps` is the container's own (not assumed for a folder or a stream without one).
+    pub fps_known: bool,
     /// Number of frames, when the container tells (or the folder holds).
     pub frames: Option<usize>,
 }
@@ -153,6 +155,7 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
             width,
             height,
             fps: FOLDER_FPS,
+            fps_known: false,
             frames: Some(files.len()),
         });
     }
@@ -196,9 +199,8 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
         let v = n.parse::<f64>().ok()? / d.parse::<f64>().ok()?;
         (v.is_finite() && v > 0.0).then_some(v)
     };
-    let fps = rate("avg_frame_rate")
-        .or_else(|| rate("r_frame_rate"))
-        .unwrap_or(FOLDER_FPS);
+    let container_fps = rate("avg_frame_rate").or_else(|| rate("r_frame_rate"));
+    let fps = container_fps.unwrap_or(FOLDER_FPS);
     let mut frames = stream["nb_frames"].as_str().and_then(|s| s.parse::<usize>().ok());
     if frames.is_none() {
         // Containers such as Matroska do not store a count; counting packets needs no decoding.
@@ -222,6 +224,7 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
         width,
         height,
         fps,
+        fps_known: container_fps.is_some(),
         frames,
     })
 }

@@ -25,7 +25,14 @@ pub enum Group {
     Fps50,
     /// B cut by [`FPS_CUTS`] frames, then resampled to 50 fps.
     Fps50Cut,
+    /// [`Group::Fps50`] with both frame rates given (60 and 50 fps, as a video's container says).
+    Fps50Given,
+    /// [`Group::Fps50Cut`] with both frame rates given.
+    Fps50CutGiven,
 }
+
+/// The demo's frame rate, and the resampled camera's.
+const DEMO_FPS: (f64, f64) = (60.0, 50.0);
 
 /// One case and how the default method did.
 #[derive(Debug, Clone, Serialize)]
@@ -197,6 +204,23 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
             }
         }
     }
+    // The 50 fps camera's cases again with both frame rates known, as when videos are given.
+    let given: Vec<Job> = jobs
+        .iter()
+        .filter(|j| matches!(j.1, Group::Fps50 | Group::Fps50Cut))
+        .map(|(name, g, a, b, o, r, truth)| {
+            let (mut a, mut b) = (a.clone(), b.clone());
+            a.fps = Some(DEMO_FPS.0);
+            b.fps = Some(DEMO_FPS.1);
+            let g = if *g == Group::Fps50 {
+                Group::Fps50Given
+            } else {
+                Group::Fps50CutGiven
+            };
+            (format!("{name} fps given"), g, a, b, *o, *r, truth.clone())
+        })
+        .collect();
+    jobs.extend(given);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = jobs.len();
     let aligner = Aligner::new(AlignOptions::default());
@@ -289,18 +313,37 @@ pub fn table(cases: &[RealCase]) -> String {
     s.push('\n');
     s.push_str(&summary("as-is", &group(Group::AsIs)));
     s.push_str(&summary("cut", &group(Group::Cut)));
-    for (name, g) in [("50 fps", Group::Fps50), ("50 fps cut", Group::Fps50Cut)] {
+    for (name, g) in [
+        ("50 fps", Group::Fps50),
+        ("50 fps cut", Group::Fps50Cut),
+        ("50 fps, frame rates given", Group::Fps50Given),
+        ("50 fps cut, frame rates given", Group::Fps50CutGiven),
+    ] {
         let fps = group(g);
         s.push_str(&summary(name, &fps));
         let rate_ok = fps.iter().filter(|c| c.rate_error <= 0.01).count();
         s.push_str(&format!("{name}: rate within 1 % in {rate_ok} of {}\n", fps.len()));
     }
-    // The issue's cases (as they are, cut, 50 fps), then with the 50 fps camera cut as well.
-    let issue = cases.iter().filter(|c| c.group != Group::Fps50Cut);
-    s.push_str(&format!("\n{}", reliability(issue.map(|c| (c.confidence, c.within_1)))));
+    // The issue's cases (as they are, cut, 50 fps), then with the 50 fps camera cut as well
+    // (frame rates unknown, as from track files), then every case with the 50 fps camera's
+    // frame rates given instead.
+    let bins = |keep: &dyn Fn(Group) -> bool| {
+        reliability(
+            cases
+                .iter()
+                .filter(|c| keep(c.group))
+                .map(|c| (c.confidence, c.within_1)),
+        )
+    };
+    use Group::*;
+    s.push_str(&format!("\n{}", bins(&|g| matches!(g, AsIs | Cut | Fps50))));
     s.push_str(&format!(
         "\nWith the 50 fps camera cut as well:\n\n{}",
-        reliability(cases.iter().map(|c| (c.confidence, c.within_1)))
+        bins(&|g| matches!(g, AsIs | Cut | Fps50 | Fps50Cut))
+    ));
+    s.push_str(&format!(
+        "\nThe same with the 50 fps camera's frame rates given:\n\n{}",
+        bins(&|g| matches!(g, AsIs | Cut | Fps50Given | Fps50CutGiven))
     ));
     s
 }

@@ -51,6 +51,9 @@ pub struct AlignOutput {
     pub line: Option<(f64, f64)>,
     /// First and last frame of A, and of B, on the path: the overlap.
     pub overlap: ((i64, i64), (i64, i64)),
+    /// A's and B's frame rates (frames per second), where the tracks know them. When both are
+    /// known the affine time model's rate is their ratio (up to a clock drift).
+    pub fps: [Option<f64>; 2],
 }
 
 impl AlignOutput {
@@ -545,6 +548,7 @@ impl Aligner {
             overlap,
             mapping,
             geometry,
+            fps: [a.fps, b.fps],
         })
     }
 }
@@ -591,7 +595,7 @@ fn run_epipolar(
         .map(|(&p, &q)| (ua.to_working(p), ub.to_working(q)))
         .collect();
     let to_units = distance_to_units(1.0, &ua, &ub);
-    let (al, mut g, times) = run_working(&a_w, &b_w, &anchors, &prep.points, e, opts, par, to_units)?;
+    let (al, mut g, times) = run_working(&a_w, &b_w, &anchors, &prep.points, prep.rate, e, opts, par, to_units)?;
     g.working = Some(Working {
         units: [ua, ub],
         f: g.f,
@@ -611,6 +615,7 @@ fn run_working(
     b_w: &Sequence,
     anchors: &[([f64; 2], [f64; 2])],
     points: &[String],
+    rate: Option<f64>,
     e: &crate::options::Epipolar,
     opts: &AlignOptions,
     par: Par,
@@ -678,7 +683,9 @@ fn run_working(
     let aparams = AffineParams {
         min_overlap: e.min_overlap,
         model: opts.camera,
-        rates: Vec::new(),
+        // Frame rates that both tracks know leave one candidate rate: their ratio (the fine
+        // search still frees it within a clock drift).
+        rates: rate.into_iter().collect(),
         par,
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
@@ -742,7 +749,7 @@ fn run_working(
             (None, None)
         };
         let use_warp = why.is_some();
-        let reason = match &warp {
+        let mut reason = match &warp {
             None => "affine asked for".to_string(),
             Some((r, _)) => format!(
                 "residual scale {:.3} affine vs {:.3} free warp, in the tracks' units ({})",
@@ -751,6 +758,9 @@ fn run_working(
                 why.unwrap_or("a free warp does not explain the data better")
             ),
         };
+        if let Some(r) = rate {
+            reason.push_str(&format!("; the affine rate from the frame rates given, {r:.5}"));
+        }
         // B's frame j → A's time, under the chosen model, for the repair.
         let times_warp = warp.as_ref().map(|(r, t)| (r.f, t.clone(), r.scale_px));
         let (f, a_time_of_b, scale): (nalgebra::Matrix3<f64>, TimeOfB, f64) = match (&times_warp, use_warp) {
@@ -921,6 +931,9 @@ pub const AUTO_PARTIAL_MARGIN: f64 = -0.03;
 const AUTO_INCONSISTENT: f64 = CONSISTENCY_HALF;
 /// An overlap shorter than this fraction of the shorter track gets a warning.
 const SHORT_OVERLAP: f64 = 0.5;
+/// A rate doubt ([`AffineFit::rate_doubt`]) above this is said in a warning.
+const RATE_DOUBT_WARN: f64 = 0.2;
+
 /// The confidence falls to 0 when another timing (≥ 3 frames away) fits within this fraction
 /// of the best.
 const AMBIGUITY_MARGIN: f64 = 0.3;
@@ -1127,7 +1140,15 @@ fn affine_output(
     if fit.inlier_ratio < 0.8 {
         warnings.push(poor());
     }
-    let confidence = p_within_1 * unambiguous * fit.inlier_ratio;
+    // A frame rate chosen among close candidates (48 against 50 fps on a short clip).
+    let rate_sure = 1.0 - fit.rate_doubt;
+    if fit.rate_doubt > RATE_DOUBT_WARN {
+        warnings.push(format!(
+            "frame rate uncertain: another common frame rate fits almost as well (a {:.0} % chance by the fit); the tracks' frame rates, when known, settle it",
+            100.0 * fit.rate_doubt
+        ));
+    }
+    let confidence = p_within_1 * unambiguous * fit.inlier_ratio * rate_sure;
     // A low confidence without a named cause: name the weakest of its factors.
     if confidence < LOW_CONFIDENCE && warnings.is_empty() {
         warnings.push(if p_within_1 <= unambiguous.min(fit.inlier_ratio) {
@@ -1428,6 +1449,10 @@ pub struct AlignReport {
     pub warnings: Vec<String>,
     /// Levels of halved tracks the first path came from (0: the whole grid was aligned).
     pub coarse_to_fine_levels: usize,
+    /// A's frame rate (frames per second), where known (a video's, or given).
+    pub fps_a: Option<f64>,
+    /// B's frame rate, where known. With both known, `rate` is timed from their ratio.
+    pub fps_b: Option<f64>,
 }
 
 impl AlignOutput {
@@ -1460,6 +1485,8 @@ impl AlignOutput {
             frames_repaired: g.map_or(0, |g| g.repaired),
             warnings: self.warnings(),
             coarse_to_fine_levels: g.map_or(0, |g| g.coarse_levels),
+            fps_a: self.fps[0],
+            fps_b: self.fps[1],
         }
     }
 }

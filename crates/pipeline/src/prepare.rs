@@ -23,6 +23,16 @@ pub struct Prepared {
     pub anchors_px: Option<Anchors>,
     /// Shared point names.
     pub points: Vec<String>,
+    /// B frames per A frame from the tracks' frame rates, when both are known.
+    pub rate: Option<f64>,
+}
+
+/// B frames per A frame from the tracks' frame rates, when both are known.
+pub fn frame_rate_ratio(a: &Track, b: &Track) -> Option<f64> {
+    match (a.fps, b.fps) {
+        (Some(fa), Some(fb)) => Some(fb / fa),
+        _ => None,
+    }
 }
 
 fn subset(track: &Track, idx: &[usize]) -> Result<Sequence, Error> {
@@ -69,6 +79,7 @@ pub fn prepare(a: &Track, b: &Track, anchors: Option<&Anchors>, normalize: bool)
         anchors_b: p.anchors_b,
         anchors_px: anchors.cloned(),
         points: names,
+        rate: frame_rate_ratio(a, b),
     })
 }
 
@@ -131,7 +142,9 @@ pub fn stabilize(track: &Track, anchors: Option<&[[f64; 2]]>, point: &str, which
         .unwrap_or([0.0; 2]);
     let anchors = anchors.map(|an| an.iter().map(|q| [q[0] - first[0], q[1] - first[1]]).collect());
     let points = keep.iter().map(|&p| track.points[p].clone()).collect();
-    Ok((Track::new(track.frames.clone(), points, coords, conf)?, anchors))
+    let mut out = Track::new(track.frames.clone(), points, coords, conf)?;
+    out.fps = track.fps;
+    Ok((out, anchors))
 }
 
 /// The inputs as the method sees them: stabilised when the options ask for it.

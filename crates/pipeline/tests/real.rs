@@ -193,6 +193,36 @@ fn the_wide_objective_chooses_among_the_other_frame_rates() {
 }
 
 #[test]
+fn frame_rates_given_settle_the_rate_a_short_clip_leaves_open() {
+    // cam04 at 50 fps, starting 10 frames after cam02 at 60: B's index j shows frame
+    // 10 + j + ⌊j/5⌋, so frame_b = (frame_a − 10)·5/6. Among the common frame rates the fit
+    // takes 48 fps (rate 0.8008) for 50; its confidence must carry that doubt. With both
+    // frame rates known, the rate is their ratio.
+    let (a, b) = (cut(&demo("cam02"), 0, 90), at_50_fps(&cut(&demo("cam04"), 10, 100)));
+    let truth = |i: f64| (i - 10.0) * 5.0 / 6.0;
+    let aligner = Aligner::new(AlignOptions::default());
+    let open = aligner.align(&a, &b, None).unwrap();
+    let (o, r) = open.line.unwrap();
+    if (r / (5.0 / 6.0) - 1.0).abs() > 0.01 {
+        assert!(open.confidence() < 0.8, "rate {r} at confidence {}", open.confidence());
+        assert!(
+            open.warnings().iter().any(|w| w.starts_with("frame rate uncertain")),
+            "rate {r}, offset {o}: {:?}",
+            open.warnings()
+        );
+    }
+    let (a, b) = (a.with_fps(60.0).unwrap(), b.with_fps(50.0).unwrap());
+    let given = aligner.align(&a, &b, None).unwrap();
+    assert_eq!(given.fps, [Some(60.0), Some(50.0)]);
+    assert_eq!(given.time_model(), TimeModel::Affine);
+    let (o, r) = given.line.unwrap();
+    assert!((r / (5.0 / 6.0) - 1.0).abs() < 0.005, "rate {r}");
+    assert!((o + r * 50.0 - truth(50.0)).abs() < 1.0, "offset {o}, rate {r}");
+    let report = given.report();
+    assert_eq!((report.fps_a, report.fps_b), (Some(60.0), Some(50.0)));
+}
+
+#[test]
 fn a_warp_kept_on_thin_evidence_has_a_low_confidence() {
     // cam01–cam02 with B's first 30 frames cut: the warp on the 40-frame overlap strays more
     // than 3 frames from the affine line but fits only 1 % better, with residuals 1.6 times the

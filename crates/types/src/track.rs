@@ -23,6 +23,9 @@ pub struct Track {
     pub coords: Vec<[f64; 2]>,
     /// Per-(frame, point) confidence in 0..1, when the source has it.
     pub confidence: Option<Vec<f64>>,
+    /// Frames per second, when known (a video's container rate, or given by the user): two
+    /// tracks that both know theirs are timed at the rate their ratio gives.
+    pub fps: Option<f64>,
 }
 
 impl Track {
@@ -77,7 +80,26 @@ impl Track {
             points,
             coords,
             confidence,
+            fps: None,
         })
+    }
+
+    /// The same track with its frame rate known (frames per second, finite and positive).
+    ///
+    /// ```
+    /// use viewsync_types::Track;
+    /// let t = Track::new(vec![0], vec!["hand".into()], vec![[1.0, 2.0]], None).unwrap();
+    /// assert_eq!(t.clone().with_fps(50.0).unwrap().fps, Some(50.0));
+    /// assert!(t.with_fps(0.0).is_err());
+    /// ```
+    pub fn with_fps(mut self, fps: f64) -> Result<Self, TypesError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(TypesError::Invalid(format!(
+                "frame rate {fps} is not a positive number of frames per second"
+            )));
+        }
+        self.fps = Some(fps);
+        Ok(self)
     }
 
     /// Number of frames.
@@ -112,6 +134,7 @@ impl Track {
                 .confidence
                 .as_ref()
                 .map(|c| (0..self.len()).flat_map(pick).map(|i| c[i]).collect()),
+            fps: self.fps,
         }
     }
 }

@@ -94,30 +94,44 @@ def _f64(a) -> np.ndarray:
 
 class Track:
     """Keypoints per frame: ``xy`` of shape ``(frames, points, 2)`` (NaN for missing), point
-    ``names``, integer ``frames`` and optional ``confidence`` of shape ``(frames, points)``.
+    ``names``, integer ``frames``, optional ``confidence`` of shape ``(frames, points)`` and
+    optional ``fps`` (frames per second: a video's own rate, or given). Two tracks that both
+    know their ``fps`` are timed at the rate their ratio gives (50 against 60 fps: 0.8333).
 
     Build one with :meth:`from_numpy`, :meth:`from_pandas` or :func:`read_track`. Tracks pickle.
     """
 
-    __slots__ = ("frames", "names", "xy", "confidence")
+    __slots__ = ("frames", "names", "xy", "confidence", "fps")
 
-    def __init__(self, frames, names, xy, confidence=None):
+    def __init__(self, frames, names, xy, confidence=None, fps=None):
         self.frames = np.asarray(frames, dtype=np.int64)
         self.names = [str(n) for n in names]
         self.xy = _f64(xy).reshape(len(self.frames), len(self.names), 2)
         self.confidence = None if confidence is None else _f64(confidence).reshape(len(self.frames), len(self.names))
+        self.fps = None if fps is None else float(fps)
 
     @classmethod
     def _from_parts(cls, parts) -> "Track":
-        frames, names, coords, conf = parts
+        frames, names, coords, conf, fps = parts
         n, p = len(frames), len(names)
         xy = np.frombuffer(coords, dtype="<f8").reshape(n, p, 2).copy()
         c = None if conf is None else np.frombuffer(conf, dtype="<f8").reshape(n, p).copy()
-        return cls(frames, names, xy, c)
+        return cls(frames, names, xy, c, fps)
 
     def _parts(self):
         conf = None if self.confidence is None else _f64(self.confidence).tobytes()
-        return (self.frames.tolist(), list(self.names), _f64(self.xy).tobytes(), conf)
+        return (self.frames.tolist(), list(self.names), _f64(self.xy).tobytes(), conf, self.fps)
+
+    def with_fps(self, fps: Optional[float]) -> "Track":
+        """The same track with its frame rate set (``None``: unknown).
+
+        >>> import numpy as np, viewsync
+        >>> viewsync.Track.from_numpy(np.zeros((5, 2, 2)), ["a", "b"]).with_fps(50)
+        Track(5 frames, 2 points, 50 fps)
+        """
+        if fps is not None and not (np.isfinite(fps) and fps > 0):
+            raise InputError(f"frame rate {fps} is not a positive number of frames per second")
+        return Track(self.frames, self.names, self.xy, self.confidence, fps)
 
     @classmethod
     def from_numpy(
@@ -127,6 +141,7 @@ class Track:
         frames=None,
         confidence=None,
         max_gap: int = 10,
+        fps: Optional[float] = None,
     ) -> "Track":
         """A track from ``xy`` of shape ``(frames, points, 2)``, NaN for missing values.
 
@@ -147,7 +162,7 @@ class Track:
             raise InputError(f"xy has {xy.shape[1]} points but {len(names)} names were given")
         n = xy.shape[0]
         f = np.arange(n, dtype=np.int64) if frames is None else np.asarray(frames, dtype=np.int64)
-        t = cls(f, names, xy, confidence)
+        t = cls(f, names, xy, confidence, fps)
         return cls._from_parts(_call(_native.make_track, t._parts(), max_gap))
 
     @classmethod
@@ -203,7 +218,8 @@ class Track:
         return len(self.frames)
 
     def __repr__(self) -> str:
-        return f"Track({len(self.frames)} frames, {len(self.names)} points)"
+        rate = "" if self.fps is None else f", {self.fps:g} fps"
+        return f"Track({len(self.frames)} frames, {len(self.names)} points{rate})"
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, Track):
@@ -216,13 +232,16 @@ class Track:
             and np.array_equal(self.frames, other.frames)
             and np.array_equal(self.xy, other.xy, equal_nan=True)
             and same_conf
+            and self.fps == other.fps
         )
 
     def __getstate__(self):
-        return (self.frames, self.names, self.xy, self.confidence)
+        return (self.frames, self.names, self.xy, self.confidence, self.fps)
 
     def __setstate__(self, s):
-        self.frames, self.names, self.xy, self.confidence = s
+        # A pickle from before frame rates has four fields.
+        self.frames, self.names, self.xy, self.confidence = s[:4]
+        self.fps = s[4] if len(s) > 4 else None
 
 
 def read_track(path: Union[str, PathLike], format: Optional[str] = None, person: int = 0, max_gap: int = 10) -> Track:

@@ -1,7 +1,7 @@
 """Type stubs of the native module (use the functions of `viewsync`, which wrap these)."""
 from typing import List, Optional, Sequence, Tuple
 
-TrackParts = Tuple[List[int], List[str], bytes, Optional[bytes]]
+TrackParts = Tuple[List[int], List[str], bytes, Optional[bytes], Optional[float]]
 AnchorParts = Tuple[List[List[float]], List[List[float]]]
 
 class NativeError(Exception):

@@ -40,6 +40,8 @@ pub struct AlignArgs {
     #[arg(long)]
     pub truth: Option<PathBuf>,
     #[command(flatten)]
+    pub fps: crate::args::FpsArg,
+    #[command(flatten)]
     pub tuning: Tuning,
     #[command(flatten)]
     pub input: InputArgs,
@@ -68,8 +70,10 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     .collect();
     crate::args::refuse_outputs(&outputs, &inputs)?;
     let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
-    let la = args.input.load(&args.a)?;
-    let lb = args.input.load(&args.b)?;
+    let mut la = args.input.load(&args.a)?;
+    let mut lb = args.input.load(&args.b)?;
+    args.fps
+        .apply(&mut [&mut la.track, &mut lb.track], &[&args.a, &args.b])?;
     let anchors = args
         .anchors
         .as_deref()

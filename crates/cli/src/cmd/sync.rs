@@ -43,6 +43,8 @@ pub struct SyncArgs {
     #[arg(long)]
     pub method: Option<String>,
     #[command(flatten)]
+    pub fps: crate::args::FpsArg,
+    #[command(flatten)]
     pub tuning: Tuning,
     #[command(flatten)]
     pub input: InputArgs,
@@ -112,6 +114,18 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     } else {
         args.videos.clone()
     };
+    // Frame rates: `--fps`, else the videos' own (given with `--videos` for track files).
+    let paths: Vec<&std::path::Path> = args.tracks.iter().map(|p| p.as_path()).collect();
+    args.fps
+        .apply(&mut tracks.iter_mut().map(|(_, t)| t).collect::<Vec<_>>(), &paths)?;
+    if args.fps.fps.is_empty() && !args.videos.is_empty() {
+        for ((_, t), v) in tracks.iter_mut().zip(&args.videos) {
+            let info = viewsync_io::video::probe(v)?;
+            if t.fps.is_none() && info.fps_known {
+                t.fps = Some(info.fps);
+            }
+        }
+    }
     let mut files: Vec<PathBuf> = ["to_reference.csv", "consistency.csv", "offsets.csv"]
         .iter()
         .map(PathBuf::from)

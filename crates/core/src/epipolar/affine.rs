@@ -126,6 +126,13 @@ pub struct AffineFit {
     /// The best objective among offsets at least 3 frames from the optimum, over the optimum's
     /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous).
     pub ambiguity_ratio: f64,
+    /// The probability that another candidate frame rate is the right one, when the rate was
+    /// chosen among candidates other than 1 (48 against 50 fps): `1 / (1 + e^Λ)`,
+    /// `Λ = (N_eff/2)·ln(J₂/J₁)` the log-likelihood ratio of the runner-up's wide objective
+    /// `J₂` against the chosen one's; counted only when the two rates' timings part by more
+    /// than a frame over the overlap. 0 when the rates were given, or rate 1 was chosen (the
+    /// same frame rate, the prior).
+    pub rate_doubt: f64,
 }
 
 /// The candidate rates of the coarse search.
@@ -643,6 +650,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .take(RATE_FINALISTS)
         .copied()
         .collect();
+    let mut rate_doubt = 0.0;
     if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
         // (A candidate that `evaluate` accepts has at least `min_frames` frames of overlap.)
         // Each finalist at its best offset under the robust objective: (robust, wide there,
@@ -661,11 +669,9 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         let (j1, _, r1, g1) = refine_offset(t1, f1);
         // Among the other rates the wide objective chooses: the robust one saturates on close
         // rates (48 against 50 fps on real footage, docs/eval.md).
-        let (jb, _, rb, gb) = others
-            .iter()
-            .map(|&(_, t, f)| refine_offset(t, f))
-            .min_by(|x, y| x.1.total_cmp(&y.1))
-            .expect("at least one other rate");
+        let mut refined: Vec<_> = others.iter().map(|&(_, t, f)| refine_offset(t, f)).collect();
+        refined.sort_by(|x, y| x.1.total_cmp(&y.1));
+        let (jb, wb, rb, gb) = refined[0];
         let len = rb.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
         let n_eff = (len / CORRELATED_FRAMES).max(2.0);
         if !(jb < j1 && n_eff * (j1 / jb).ln() > CANDIDATE_BIC_FACTOR * n_eff.ln()) {
@@ -674,6 +680,20 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         } else {
             t0 = rb;
             f0 = gb;
+            // The runner-up among the other rates, when its timing parts from the chosen one's
+            // by more than a frame at the overlap's ends.
+            for &(j2, w2, r2, _) in &refined[1..] {
+                let parts = (r2.rate - rb.rate).abs() * len > 1.0;
+                if !parts {
+                    continue;
+                }
+                for (x2, x1) in [(w2, wb), (j2, jb)] {
+                    if x2.is_finite() && x1 > 0.0 {
+                        let llr = 0.5 * n_eff * (x2 / x1).ln().max(0.0);
+                        rate_doubt = f64::max(rate_doubt, 1.0 / (1.0 + llr.exp()));
+                    }
+                }
+            }
         }
     }
     // The noise scale at the coarse optimum, then the fine search at that scale.
@@ -811,6 +831,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         offset_se,
         rate_se,
         ambiguity_ratio,
+        rate_doubt,
     })
 }
 

@@ -502,12 +502,17 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     if with_person == 0 {
         return Err(VisionError::Target("nobody found: no person on any frame".into()));
     }
-    let track = Track::new(
+    let mut track = Track::new(
         frames.iter().map(|(k, _)| *k as i64).collect(),
         names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
         coords,
         Some(conf),
     )?;
+    // The container's frame rate times the track against another video's (a stream without
+    // one leaves it unknown).
+    if info.fps_known {
+        track.fps = Some(fps);
+    }
     let summaries = ranked
         .iter()
         .map(|p| PersonSummary {
