@@ -27,10 +27,30 @@ pub struct Prepared {
     pub rate: Option<f64>,
 }
 
-/// B frames per A frame from the tracks' frame rates, when both are known.
+/// B's samples per sample of A from the tracks' frame rates, when both are known: the rates'
+/// ratio, times the ratio of the tracks' frame steps (a video posed on every 2nd frame keeps
+/// its frame numbers 0, 2, 4, …: one sample is two frames).
+///
+/// ```
+/// use viewsync_pipeline::prepare::frame_rate_ratio;
+/// use viewsync_types::Track;
+/// let t = |frames: Vec<i64>, fps: f64| {
+///     let n = frames.len();
+///     Track::new(frames, vec!["p".into()], vec![[0.0; 2]; n], None).unwrap().with_fps(fps).unwrap()
+/// };
+/// assert_eq!(frame_rate_ratio(&t((0..10).collect(), 60.0), &t((0..10).collect(), 50.0)), Some(50.0 / 60.0));
+/// // B posed on every 2nd frame: half as many samples per second.
+/// let every2: Vec<i64> = (0..10).map(|k| 2 * k).collect();
+/// assert_eq!(frame_rate_ratio(&t((0..10).collect(), 60.0), &t(every2, 60.0)), Some(0.5));
+/// ```
 pub fn frame_rate_ratio(a: &Track, b: &Track) -> Option<f64> {
+    // The mean frame step (1 for consecutive frames).
+    let step = |t: &Track| match (t.frames.first(), t.frames.last()) {
+        (Some(f0), Some(f1)) if t.len() > 1 => (f1 - f0) as f64 / (t.len() - 1) as f64,
+        _ => 1.0,
+    };
     match (a.fps, b.fps) {
-        (Some(fa), Some(fb)) => Some(fb / fa),
+        (Some(fa), Some(fb)) => Some(fb / fa * step(a) / step(b)),
         _ => None,
     }
 }
