@@ -124,7 +124,9 @@ pub struct AffineFit {
     /// at most [`MAX_DRIFT`] · rate when the rate is held at a candidate.
     pub rate_se: f64,
     /// The best objective among offsets at least 3 frames from the optimum, over the optimum's
-    /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous).
+    /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous): the
+    /// larger of the coarse search's ratio and that of its best far candidate refined on every
+    /// frame.
     pub ambiguity_ratio: f64,
     /// The probability that another candidate frame rate is the right one, when the rate was
     /// chosen among candidates other than 1 (48 against 50 fps): `1 / (1 + e^Λ)`,
@@ -806,18 +808,31 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
     } else {
         rate_se.min(MAX_DRIFT * time.rate)
     };
-    // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum.
-    let far = cands
+    // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum, on the
+    // coarse (strided) objective and again refined on every frame at the fine noise scale
+    // against the optimum; ambiguous only when both say so. The strided objective alone put
+    // right timings of short real overlaps at confidences below 0.1 (a far candidate within
+    // 1 %, clearly worse refined: docs/eval.md, "An ambiguity refined").
+    let far_from = |t: &AffineTime| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0;
+    let best_far = cands
         .iter()
         .zip(&scored)
-        .filter(|(t, _)| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0)
-        .filter_map(|(_, s)| s.map(|s| s.1))
-        .fold(f64::INFINITY, f64::min);
+        .filter(|(t, _)| far_from(t))
+        .filter_map(|(t, s)| s.map(|s| (s.1, *t, s.2)))
+        .min_by(|x, y| x.0.total_cmp(&y.0));
     let j_coarse_best = scored.iter().flatten().map(|s| s.1).fold(f64::INFINITY, f64::min);
-    let ambiguity_ratio = if far.is_finite() {
-        (far / j_coarse_best.max(1e-300)).max(1.0)
-    } else {
-        f64::INFINITY
+    let ambiguity_ratio = match best_far {
+        Some((far, t, f_far)) => {
+            let coarse = (far / j_coarse_best.max(1e-300)).max(1.0);
+            let (_, j_far, _) = problem.offset_at_rate(t, 1.0, scale, f_far, |s| s.wide);
+            let refined = if j_far.is_finite() {
+                (j_far / j.max(1e-300)).max(1.0)
+            } else {
+                f64::INFINITY
+            };
+            coarse.max(refined)
+        }
+        None => f64::INFINITY,
     };
     let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
     Ok(AffineFit {
