@@ -79,6 +79,8 @@ fn pose_matches_the_reference_and_follows_the_performer() {
     );
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(stderr.contains("a person on 10 (100.0 %)"), "{stderr}");
+    // The container's frame rate is said (the track file does not keep it).
+    assert!(stderr.contains("10 frame(s) at 60.000 fps"), "{stderr}");
 }
 
 #[test]

@@ -75,8 +75,10 @@ pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
     bar.finish();
     let out = out?;
     let others = out.people.len() - 1;
+    // The frame rate is said: a track file does not keep it (give it back with --fps).
+    let rate = out.track.fps.map_or(String::new(), |f| format!(" at {f:.3} fps"));
     eprintln!(
-        "viewsync: pose: {}: {} frame(s), a person on {} ({:.1} %); person {} of {} found{}{}",
+        "viewsync: pose: {}: {} frame(s){rate}, a person on {} ({:.1} %); person {} of {} found{}{}",
         video.display(),
         out.frames,
         out.frames_with_person,
