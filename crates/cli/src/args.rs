@@ -53,13 +53,8 @@ impl FpsArg {
         }
         for (k, t) in tracks.iter_mut().enumerate() {
             let fps = self.fps[if self.fps.len() == 1 { 0 } else { k }];
-            if !(fps.is_finite() && fps > 0.0) {
-                bail!(
-                    "--fps {fps}: not a positive number of frames per second (for {})",
-                    paths[k].display()
-                );
-            }
-            t.fps = Some(fps);
+            t.set_fps(fps)
+                .map_err(|e| anyhow::anyhow!("--fps {fps}: {e} (for {})", paths[k].display()))?;
         }
         Ok(())
     }

@@ -93,13 +93,20 @@ impl Track {
     /// assert!(t.with_fps(0.0).is_err());
     /// ```
     pub fn with_fps(mut self, fps: f64) -> Result<Self, TypesError> {
+        self.set_fps(fps)?;
+        Ok(self)
+    }
+
+    /// Sets the frame rate (frames per second, finite and positive); refused, the track
+    /// unchanged, otherwise.
+    pub fn set_fps(&mut self, fps: f64) -> Result<(), TypesError> {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(TypesError::Invalid(format!(
                 "frame rate {fps} is not a positive number of frames per second"
             )));
         }
         self.fps = Some(fps);
-        Ok(self)
+        Ok(())
     }
 
     /// Number of frames.
