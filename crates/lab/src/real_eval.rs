@@ -61,25 +61,6 @@ pub struct RealCase {
     pub error: Option<String>,
 }
 
-/// Frames `keep` of a track (by index), renumbered from 0.
-fn pick(t: &Track, keep: &[usize]) -> Result<Track, LabError> {
-    let np = t.points.len();
-    let coords = keep
-        .iter()
-        .flat_map(|&f| t.coords[f * np..(f + 1) * np].to_vec())
-        .collect();
-    let conf = t
-        .confidence
-        .as_ref()
-        .map(|c| keep.iter().flat_map(|&f| c[f * np..(f + 1) * np].to_vec()).collect());
-    Ok(Track::new(
-        (0..keep.len() as i64).collect(),
-        t.points.clone(),
-        coords,
-        conf,
-    )?)
-}
-
 /// Cuts of the 50 fps camera's cases (frames of 60 fps before resampling).
 pub const FPS_CUTS: [usize; 2] = [10, 20];
 
@@ -124,7 +105,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
             let n = a.len().min(b.len());
             let pair = format!("{}-{}", cams[x].0, cams[y].0);
             let all: Vec<usize> = (0..n).collect();
-            let (a0, b0) = (pick(a, &all)?, pick(b, &all)?);
+            let (a0, b0) = (a.resample(&all)?, b.resample(&all)?);
             jobs.push((
                 format!("{pair} as-is"),
                 Group::AsIs,
@@ -144,8 +125,8 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 jobs.push((
                     format!("{pair} cut+{k}"),
                     Group::Cut,
-                    pick(a, &head)?,
-                    pick(b, &tail)?,
+                    a.resample(&head)?,
+                    b.resample(&tail)?,
                     -(k as f64),
                     1.0,
                     (k..n - k).map(|i| (i, (i - k) as f64)).collect(),
@@ -153,8 +134,8 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 jobs.push((
                     format!("{pair} cut-{k}"),
                     Group::Cut,
-                    pick(a, &tail)?,
-                    pick(b, &head)?,
+                    a.resample(&tail)?,
+                    b.resample(&head)?,
                     k as f64,
                     1.0,
                     (0..n - 2 * k).map(|i| (i, (i + k) as f64)).collect(),
@@ -175,7 +156,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 format!("{pair} 50fps"),
                 Group::Fps50,
                 a0,
-                pick(b, &kept)?,
+                b.resample(&kept)?,
                 0.0,
                 5.0 / 6.0,
                 truth,
@@ -194,8 +175,8 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                     jobs.push((
                         format!("{pair} 50fps cut{sign}{k}"),
                         Group::Fps50Cut,
-                        pick(a, fa)?,
-                        pick(b, &kept)?,
+                        a.resample(fa)?,
+                        b.resample(&kept)?,
                         offset,
                         5.0 / 6.0,
                         truth,

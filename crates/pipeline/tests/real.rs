@@ -42,14 +42,7 @@ fn parse(text: &str) -> Option<Track> {
 
 /// Frames `lo..hi` of a track, renumbered from 0.
 fn cut(t: &Track, lo: usize, hi: usize) -> Track {
-    let np = t.points.len();
-    Track::new(
-        (0..(hi - lo) as i64).collect(),
-        t.points.clone(),
-        t.coords[lo * np..hi * np].to_vec(),
-        None,
-    )
-    .unwrap()
+    t.resample(&(lo..hi).collect::<Vec<_>>()).unwrap()
 }
 
 #[test]
@@ -165,17 +158,8 @@ fn a_low_confidence_names_its_cause() {
 
 /// Frames of a track whose index modulo 6 is not 5: 50 fps from 60.
 fn at_50_fps(t: &Track) -> Track {
-    let np = t.points.len();
-    let keep: Vec<usize> = (0..t.len()).filter(|f| f % 6 != 5).collect();
-    Track::new(
-        (0..keep.len() as i64).collect(),
-        t.points.clone(),
-        keep.iter()
-            .flat_map(|&f| t.coords[f * np..(f + 1) * np].to_vec())
-            .collect(),
-        None,
-    )
-    .unwrap()
+    t.resample(&(0..t.len()).filter(|f| f % 6 != 5).collect::<Vec<_>>())
+        .unwrap()
 }
 
 #[test]

@@ -129,6 +129,45 @@ impl Track {
         self.coords[f * self.points.len() + p]
     }
 
+    /// A new recording made of the frames at indices `keep` (strictly increasing, each below
+    /// [`Track::len`]), numbered from 0, confidences kept: a clip that starts later, or a camera
+    /// at a lower frame rate. Its frame rate is unknown (the frames kept need not be evenly
+    /// spaced).
+    ///
+    /// ```
+    /// use viewsync_types::Track;
+    /// let t = Track::new(vec![10, 11, 12], vec!["hand".into()], vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], None).unwrap();
+    /// let r = t.resample(&[1, 2]).unwrap();
+    /// assert_eq!((r.frames.clone(), r.at(0, 0)[0]), (vec![0, 1], 1.0));
+    /// assert!(t.resample(&[2, 1]).is_err() && t.resample(&[3]).is_err());
+    /// ```
+    pub fn resample(&self, keep: &[usize]) -> Result<Track, TypesError> {
+        if let Some(w) = keep.windows(2).find(|w| w[1] <= w[0]) {
+            return Err(TypesError::Invalid(format!(
+                "frame indices must increase: {} follows {}",
+                w[1], w[0]
+            )));
+        }
+        if let Some(&f) = keep.iter().find(|&&f| f >= self.len()) {
+            return Err(TypesError::Invalid(format!(
+                "frame index {f} is beyond the track's {} frames",
+                self.len()
+            )));
+        }
+        let np = self.points.len();
+        let rows = |v: &[f64]| -> Vec<f64> { keep.iter().flat_map(|&f| v[f * np..(f + 1) * np].to_vec()).collect() };
+        Ok(Track {
+            frames: (0..keep.len() as i64).collect(),
+            points: self.points.clone(),
+            coords: keep
+                .iter()
+                .flat_map(|&f| self.coords[f * np..(f + 1) * np].to_vec())
+                .collect(),
+            confidence: self.confidence.as_deref().map(rows),
+            fps: None,
+        })
+    }
+
     /// The track restricted to the points at `keep` (in that order), confidences kept.
     pub fn select_points(&self, keep: &[usize]) -> Track {
         let np = self.points.len();
