@@ -11,8 +11,8 @@ use crate::{AlignOptions, Error, Method};
 use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
 use viewsync_core::dtw::{dtw_path_dependent, dtw_with, Alignment, DtwOptions, Ends, Window};
 use viewsync_core::epipolar::{
-    align_epipolar, epipolar_inputs, fit_affine_time, repair_swaps, repair_swaps_continuity, AffineFit, AffineParams,
-    EpipolarParams,
+    align_epipolar, epipolar_inputs, repair_swaps, repair_swaps_continuity, search_affine_time, AffineFit,
+    AffineParams, EpipolarParams,
 };
 use viewsync_core::geometry::{CameraModel, Matrix9};
 use viewsync_core::linear::{best_linear, linear_path, LinearWarp};
@@ -697,7 +697,10 @@ fn run_working(
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
     for round in 0..2 {
         let inputs = epipolar_inputs(&a_px, &b_px);
-        let fit = fit_affine_time(&inputs.a, &inputs.b, &aparams)?;
+        // The fit's diagnostics (standard errors, ambiguity) wait until it is kept: a first
+        // round that repairs, or a warp chosen instead, discards it.
+        let search = search_affine_time(&inputs.a, &inputs.b, &aparams)?;
+        let fit = search.fit.clone();
         // auto: the free warp over both whole tracks (full overlap, today's default) and, when
         // the affine overlap is partial, over that overlap. A partial overlap is accepted only
         // when the full-overlap warp explains the data clearly worse than the affine fit; then
@@ -820,7 +823,7 @@ fn run_working(
         return affine_output(
             &a_px,
             &b_px,
-            &fit,
+            &search.diagnose(),
             strays,
             reason,
             continuity + repaired.len(),

@@ -566,7 +566,60 @@ fn nelder_mead(mut f: impl FnMut([f64; 2]) -> f64, start: [f64; 2], step: [f64; 
 }
 
 /// Fits the affine time map and the geometry. `a`, `b` in pixels, points paired by index.
+///
+/// The same as [`search_affine_time`] followed by [`AffineSearch::diagnose`].
 pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Result<AffineFit, CoreError> {
+    Ok(search_affine_time(a, b, params)?.diagnose())
+}
+
+/// The affine fit's search, before the diagnostics: the timing, F and residuals, and what the
+/// diagnostics need. A caller that may discard the fit (a first round before a repair, a warp
+/// chosen instead) reads [`AffineSearch::fit`] and calls [`AffineSearch::diagnose`] only for
+/// the fit it keeps: the diagnostics cost a few dozen refits of F.
+#[derive(Debug, Clone)]
+pub struct AffineSearch<'s> {
+    a: &'s Sequence,
+    b: &'s Sequence,
+    weights: Vec<f64>,
+    model: CameraModel,
+    min_frames: f64,
+    cands: Vec<AffineTime>,
+    scored: Vec<Option<(f64, f64, Matrix3<f64>)>>,
+    scale: f64,
+    free_wins: bool,
+    /// The fit, its diagnostics ([`AffineFit::offset_se`], [`AffineFit::rate_se`],
+    /// [`AffineFit::ambiguity_ratio`]) not yet computed: `NaN`.
+    pub fit: AffineFit,
+}
+
+/// The fine objective: the wide objective at `x = (offset, rate)` at the noise scale `scale`,
+/// F refitted from `f_init` (which it updates); infinite where the overlap is too short.
+fn fine_objective(problem: &Problem, scale: f64, x: [f64; 2], f_init: &mut Matrix3<f64>) -> f64 {
+    let t = AffineTime {
+        offset: x[0],
+        rate: x[1],
+    };
+    match t.overlap(problem.a.len(), problem.b.len()) {
+        Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= problem.min_frames => {
+            match problem.evaluate(t, 1, scale, Some(*f_init)) {
+                Some(s) => {
+                    *f_init = s.f;
+                    s.wide
+                }
+                None => f64::INFINITY,
+            }
+        }
+        _ => f64::INFINITY,
+    }
+}
+
+/// The affine fit's search: the coarse search over integer offsets and candidate rates, the
+/// choice of the rate, and the fine search of `(offset, rate)`; see [`AffineSearch`].
+pub fn search_affine_time<'s>(
+    a: &'s Sequence,
+    b: &'s Sequence,
+    params: &AffineParams,
+) -> Result<AffineSearch<'s>, CoreError> {
     let (n, m) = (a.len(), b.len());
     if n < 2 || m < 2 {
         return Err(CoreError::EmptySequence(if n < 2 { "A" } else { "B" }));
@@ -705,24 +758,7 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .d;
     let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
     let mut f_cur = f0;
-    let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| -> f64 {
-        let t = AffineTime {
-            offset: x[0],
-            rate: x[1],
-        };
-        match t.overlap(n, m) {
-            Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= min_frames => {
-                match problem.evaluate(t, 1, scale, Some(*f_init)) {
-                    Some(s) => {
-                        *f_init = s.f;
-                        s.wide
-                    }
-                    None => f64::INFINITY,
-                }
-            }
-            _ => f64::INFINITY,
-        }
-    };
+    let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| fine_objective(&problem, scale, x, f_init);
     let rate_step = MAX_DRIFT * t0.rate / 2.0;
     let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= MAX_DRIFT;
     let mut f_fixed = f_cur;
@@ -766,76 +802,8 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         .evaluate(time, 1, scale, Some(f_cur))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
     let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
-    // Curvature of J along the offset and the rate (central differences, F refitted).
-    let mut ff = f;
-    let mut jat = |o: f64, r: f64| objective([o, r], &mut ff);
-    // A wider step where a kink of the objective (a pair fading at a missing sample) leaves the
-    // quarter-frame curvature not positive: the basin's width, not the kink's, is the error.
-    let mut d2o = 0.0;
-    for h in CURVATURE_STEPS {
-        d2o = (jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h);
-        if d2o > 0.0 {
-            break;
-        }
-    }
-    let d2o = d2o.max(1e-12);
-    // The rate turns about the overlap's middle (B's time there held), in a step that moves
-    // its ends by half a frame, each F refitted from the optimum's: the curvature of the rate
-    // alone, well above the refits' own noise (a quarter-frame step about A's frame 0 measured
-    // that noise, often a negative curvature, on real footage).
-    let c = (overlap.0 + overlap.1) as f64 / 2.0;
-    let hr = 1.0 / ((overlap.1 - overlap.0).max(1) as f64);
-    let at = |dr: f64| {
-        let mut f0 = f;
-        objective([time.offset - dr * c, time.rate + dr], &mut f0)
-    };
-    let d2r = ((at(hr) + at(-hr) - 2.0 * j) / (hr * hr)).max(1e-12);
-    // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
-    let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
-    let sigma2 = j.max(1e-12);
-    // The curvature sees the residuals as independent beyond a few frames; a real keypoint's
-    // bias that changes with the pose shifts the offset with the frames used instead (real
-    // footage: ±1.5 frames between windows). The two halves of the overlap, each refitted,
-    // measure that wander.
-    let offset_se = (2.0 * sigma2 / (n_eff * d2o))
-        .sqrt()
-        .max(half_wander(&problem, overlap, time, f, scale));
-    let rate_se = (2.0 * sigma2 / (n_eff * d2r)).sqrt();
-    // A rate held at a candidate is known to the free search's reach at worst: beyond it, the
-    // search would have moved it.
-    let rate_se = if free_wins {
-        rate_se
-    } else {
-        rate_se.min(MAX_DRIFT * time.rate)
-    };
-    // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum, on the
-    // coarse (strided) objective and again refined on every frame at the fine noise scale
-    // against the optimum; ambiguous only when both say so. The strided objective alone put
-    // right timings of short real overlaps at confidences below 0.1 (a far candidate within
-    // 1 %, clearly worse refined: docs/eval.md, "An ambiguity refined").
-    let far_from = |t: &AffineTime| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0;
-    let best_far = cands
-        .iter()
-        .zip(&scored)
-        .filter(|(t, _)| far_from(t))
-        .filter_map(|(t, s)| s.map(|s| (s.1, *t, s.2)))
-        .min_by(|x, y| x.0.total_cmp(&y.0));
-    let j_coarse_best = scored.iter().flatten().map(|s| s.1).fold(f64::INFINITY, f64::min);
-    let ambiguity_ratio = match best_far {
-        Some((far, t, f_far)) => {
-            let coarse = (far / j_coarse_best.max(1e-300)).max(1.0);
-            let (_, j_far, _) = problem.offset_at_rate(t, 1.0, scale, f_far, |s| s.wide);
-            let refined = if j_far.is_finite() {
-                (j_far / j.max(1e-300)).max(1.0)
-            } else {
-                f64::INFINITY
-            };
-            coarse.max(refined)
-        }
-        None => f64::INFINITY,
-    };
     let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
-    Ok(AffineFit {
+    let fit = AffineFit {
         time,
         f,
         overlap,
@@ -843,11 +811,121 @@ pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Res
         inlier_ratio: inliers as f64 / d.len().max(1) as f64,
         pairs: d.len(),
         objective: j,
-        offset_se,
-        rate_se,
-        ambiguity_ratio,
+        offset_se: f64::NAN,
+        rate_se: f64::NAN,
+        ambiguity_ratio: f64::NAN,
         rate_doubt,
+    };
+    Ok(AffineSearch {
+        a,
+        b,
+        weights,
+        model,
+        min_frames,
+        cands,
+        scored,
+        scale,
+        free_wins,
+        fit,
     })
+}
+
+impl AffineSearch<'_> {
+    /// The fit with its diagnostics: the offset's and the rate's standard errors (the
+    /// objective's curvature, the two halves' wander) and the ambiguity.
+    pub fn diagnose(self) -> AffineFit {
+        let n = self.a.len();
+        let problem = Problem {
+            a: self.a,
+            b: self.b,
+            weights: &self.weights,
+            model: self.model,
+            min_frames: self.min_frames,
+        };
+        let (cands, scored, scale, free_wins) = (&self.cands, &self.scored, self.scale, self.free_wins);
+        let AffineFit {
+            time,
+            f,
+            overlap,
+            objective: j,
+            ..
+        } = self.fit;
+        let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| fine_objective(&problem, scale, x, f_init);
+        // Curvature of J along the offset and the rate (central differences, F refitted).
+        let mut ff = f;
+        let mut jat = |o: f64, r: f64| objective([o, r], &mut ff);
+        // A wider step where a kink of the objective (a pair fading at a missing sample) leaves the
+        // quarter-frame curvature not positive: the basin's width, not the kink's, is the error.
+        let mut d2o = 0.0;
+        for h in CURVATURE_STEPS {
+            d2o = (jat(time.offset + h, time.rate) + jat(time.offset - h, time.rate) - 2.0 * j) / (h * h);
+            if d2o > 0.0 {
+                break;
+            }
+        }
+        let d2o = d2o.max(1e-12);
+        // The rate turns about the overlap's middle (B's time there held), in a step that moves
+        // its ends by half a frame, each F refitted from the optimum's: the curvature of the rate
+        // alone, well above the refits' own noise (a quarter-frame step about A's frame 0 measured
+        // that noise, often a negative curvature, on real footage).
+        let c = (overlap.0 + overlap.1) as f64 / 2.0;
+        let hr = 1.0 / ((overlap.1 - overlap.0).max(1) as f64);
+        let at = |dr: f64| {
+            let mut f0 = f;
+            objective([time.offset - dr * c, time.rate + dr], &mut f0)
+        };
+        let d2r = ((at(hr) + at(-hr) - 2.0 * j) / (hr * hr)).max(1e-12);
+        // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
+        let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
+        let sigma2 = j.max(1e-12);
+        // The curvature sees the residuals as independent beyond a few frames; a real keypoint's
+        // bias that changes with the pose shifts the offset with the frames used instead (real
+        // footage: ±1.5 frames between windows). The two halves of the overlap, each refitted,
+        // measure that wander.
+        let offset_se = (2.0 * sigma2 / (n_eff * d2o))
+            .sqrt()
+            .max(half_wander(&problem, overlap, time, f, scale));
+        let rate_se = (2.0 * sigma2 / (n_eff * d2r)).sqrt();
+        // A rate held at a candidate is known to the free search's reach at worst: beyond it, the
+        // search would have moved it.
+        let rate_se = if free_wins {
+            rate_se
+        } else {
+            rate_se.min(MAX_DRIFT * time.rate)
+        };
+        // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum, on the
+        // coarse (strided) objective and again refined on every frame at the fine noise scale
+        // against the optimum; ambiguous only when both say so. The strided objective alone put
+        // right timings of short real overlaps at confidences below 0.1 (a far candidate within
+        // 1 %, clearly worse refined: docs/eval.md, "An ambiguity refined").
+        let far_from = |t: &AffineTime| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0;
+        let best_far = cands
+            .iter()
+            .zip(scored)
+            .filter(|(t, _)| far_from(t))
+            .filter_map(|(t, s)| s.map(|s| (s.1, *t, s.2)))
+            .min_by(|x, y| x.0.total_cmp(&y.0));
+        let j_coarse_best = scored.iter().flatten().map(|s| s.1).fold(f64::INFINITY, f64::min);
+        let ambiguity_ratio = match best_far {
+            Some((far, t, f_far)) => {
+                let coarse = (far / j_coarse_best.max(1e-300)).max(1.0);
+                let (_, j_far, _) = problem.offset_at_rate(t, 1.0, scale, f_far, |s| s.wide);
+                let refined = if j_far.is_finite() {
+                    (j_far / j.max(1e-300)).max(1.0)
+                } else {
+                    f64::INFINITY
+                };
+                coarse.max(refined)
+            }
+            None => f64::INFINITY,
+        };
+        AffineFit {
+            offset_se,
+            rate_se,
+            ambiguity_ratio,
+            ..self.fit
+        }
+    }
 }
 
 #[cfg(test)]
@@ -893,6 +971,26 @@ mod continuity {
             .map(|(&(x, y), w)| w * sampson(f, x, y).powi(2))
             .sum();
         (e, w.iter().sum())
+    }
+
+    #[test]
+    fn a_search_diagnosed_is_the_fit() {
+        // B three frames behind A: the search alone finds the timing; the diagnostics are
+        // left unset until asked for, and then equal the whole fit's.
+        let (a, b) = views();
+        let b = b.slice(3, b.len() - 1);
+        let params = AffineParams::default();
+        let search = search_affine_time(&a, &b, &params).unwrap();
+        let light = search.fit.clone();
+        assert!((light.time.offset + 3.0).abs() < 0.05 && (light.time.rate - 1.0).abs() < 1e-3);
+        assert!(light.offset_se.is_nan() && light.rate_se.is_nan() && light.ambiguity_ratio.is_nan());
+        let full = search.diagnose();
+        assert_eq!(full, fit_affine_time(&a, &b, &params).unwrap());
+        assert_eq!(
+            (full.time, full.f, full.objective),
+            (light.time, light.f, light.objective)
+        );
+        assert!(full.offset_se.is_finite() && full.rate_se.is_finite() && full.ambiguity_ratio >= 1.0);
     }
 
     #[test]
