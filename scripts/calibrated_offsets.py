@@ -36,6 +36,8 @@ import tempfile
 
 import numpy as np
 
+from fixed_f_windows import load  # frames x points x 2, NaN where missing
+
 DEMO = os.path.join(os.path.dirname(__file__), "..", "data", "real", "pose2sim_demo")
 CAMS = ["cam01", "cam02", "cam03", "cam04"]
 GOOD = ["cam01", "cam02", "cam04"]  # cam03's calibration does not fit the footage
@@ -84,16 +86,9 @@ def fundamental(pa, pb):
     return ex @ pb @ np.linalg.pinv(pa)
 
 
-def load(path):
-    """frames x points x 2 (NaN where missing), and the point names in file order."""
-    rows = list(csv.DictReader(open(path)))
-    names = list(dict.fromkeys(r["point"] for r in rows))
-    n = max(int(r["frame"]) for r in rows) + 1
-    x = np.full((n, len(names), 2), np.nan)
-    for r in rows:
-        if r["x"] and r["y"]:
-            x[int(r["frame"]), names.index(r["point"])] = (float(r["x"]), float(r["y"]))
-    return x, names
+def point_names(path):
+    """The point names of a track CSV, in file order (the order `load` puts them in)."""
+    return list(dict.fromkeys(r["point"] for r in csv.DictReader(open(path))))
 
 
 def undistort(x, cam):
@@ -204,9 +199,10 @@ def aligner_jackknife(viewsync):
 
 def main():
     cams = calibration()
-    raw = {c: load(os.path.join(DEMO, "keypoints", f"{c}.csv")) for c in CAMS}
-    names = raw["cam01"][1]
-    x = {c: undistort(raw[c][0], cams[c]) for c in CAMS}
+    paths = {c: os.path.join(DEMO, "keypoints", f"{c}.csv") for c in CAMS}
+    names = point_names(paths["cam01"])
+    assert all(point_names(p) == names for p in paths.values()), "the tracks name other points"
+    x = {c: undistort(load(paths[c]), cams[c]) for c in CAMS}
 
     def median_px(conv):
         out = []
