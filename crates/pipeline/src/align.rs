@@ -700,7 +700,7 @@ fn run_working(
         // The fit's diagnostics (standard errors, ambiguity) wait until it is kept: a first
         // round that repairs, or a warp chosen instead, discards it.
         let search = search_affine_time(&inputs.a, &inputs.b, &aparams)?;
-        let fit = search.fit.clone();
+        let fit = search.fit().clone();
         // auto: the free warp over both whole tracks (full overlap, today's default) and, when
         // the affine overlap is partial, over that overlap. A partial overlap is accepted only
         // when the full-overlap warp explains the data clearly worse than the affine fit; then

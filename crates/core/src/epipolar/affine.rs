@@ -587,9 +587,7 @@ pub struct AffineSearch<'s> {
     scored: Vec<Option<(f64, f64, Matrix3<f64>)>>,
     scale: f64,
     free_wins: bool,
-    /// The fit, its diagnostics ([`AffineFit::offset_se`], [`AffineFit::rate_se`],
-    /// [`AffineFit::ambiguity_ratio`]) not yet computed: `NaN`.
-    pub fit: AffineFit,
+    fit: AffineFit,
 }
 
 /// The fine objective: the wide objective at `x = (offset, rate)` at the noise scale `scale`,
@@ -831,6 +829,12 @@ pub fn search_affine_time<'s>(
 }
 
 impl AffineSearch<'_> {
+    /// The fit, its diagnostics ([`AffineFit::offset_se`], [`AffineFit::rate_se`],
+    /// [`AffineFit::ambiguity_ratio`]) not yet computed: `NaN`.
+    pub fn fit(&self) -> &AffineFit {
+        &self.fit
+    }
+
     /// The fit with its diagnostics: the offset's and the rate's standard errors (the
     /// objective's curvature, the two halves' wander) and the ambiguity.
     pub fn diagnose(self) -> AffineFit {
@@ -981,7 +985,7 @@ mod continuity {
         let b = b.slice(3, b.len() - 1);
         let params = AffineParams::default();
         let search = search_affine_time(&a, &b, &params).unwrap();
-        let light = search.fit.clone();
+        let light = search.fit().clone();
         assert!((light.time.offset + 3.0).abs() < 0.05 && (light.time.rate - 1.0).abs() < 1e-3);
         assert!(light.offset_se.is_nan() && light.rate_se.is_nan() && light.ambiguity_ratio.is_nan());
         let full = search.diagnose();
