@@ -200,6 +200,11 @@ def test_pose_from_a_real_clip():
     ref = viewsync.read_track(data / "cam02_first10.csv", max_gap=0)
     assert t.names == ref.names and len(t) == 10
     assert ref.fps is None and t.fps == 60.0  # the container's rate
-    np.testing.assert_allclose(t.xy, ref.xy, atol=0.5, equal_nan=True)
+    # The same keypoints, to another CPU's rounding, which the tracker's crop carries from frame
+    # to frame (the CLI's pose test: within 2 px, median 0.25 px).
+    np.testing.assert_array_equal(np.isnan(t.xy), np.isnan(ref.xy))
+    d = np.linalg.norm(t.xy - ref.xy, axis=-1)
+    d = d[np.isfinite(d)]
+    assert d.max() <= 2.0 and np.median(d) <= 0.25, (d.max(), np.median(d))
     with pytest.raises(viewsync.InputError, match="person"):
         viewsync.pose(data / "cam02_first10.mp4", person=7)

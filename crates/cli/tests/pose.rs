@@ -34,9 +34,13 @@ fn visible(p: &Path) -> std::collections::HashMap<(i64, String), (f64, f64)> {
         .collect()
 }
 
-/// Keypoints within this distance of the reference (px): the runtime is pinned, so the
-/// results are the same to the hundredth of a pixel; a tenth allows another CPU's rounding.
-const TOLERANCE_PX: f64 = 0.5;
+/// Keypoints within this distance of the reference (px). The runtime is pinned, but its
+/// kernels round differently on another CPU, and the tracker's crop carries that from frame to
+/// frame: an AMD EPYC against the reference's machine, median 0.06 px, at most 0.81 px by the
+/// tenth frame. A wrong model or crop moves keypoints by many pixels.
+const TOLERANCE_PX: f64 = 2.0;
+/// ... and their median distance (px).
+const MEDIAN_TOLERANCE_PX: f64 = 0.25;
 
 #[test]
 fn pose_matches_the_reference_and_follows_the_performer() {
@@ -51,6 +55,7 @@ fn pose_matches_the_reference_and_follows_the_performer() {
     }
     let (got, want) = (visible(&out), visible(&reference));
     assert_eq!(got.len(), want.len(), "visible keypoints");
+    let mut dist = Vec::new();
     for (k, (x, y)) in &want {
         let (gx, gy) = got.get(k).unwrap_or_else(|| panic!("{k:?} missing"));
         let d = (gx - x).hypot(gy - y);
@@ -58,7 +63,14 @@ fn pose_matches_the_reference_and_follows_the_performer() {
             d <= TOLERANCE_PX,
             "{k:?}: {d:.2} px from the reference; if intended, regenerate with VIEWSYNC_BLESS=1"
         );
+        dist.push(d);
     }
+    dist.sort_by(f64::total_cmp);
+    let median = dist[dist.len() / 2];
+    assert!(
+        median <= MEDIAN_TOLERANCE_PX,
+        "median {median:.2} px from the reference; if intended, regenerate with VIEWSYNC_BLESS=1"
+    );
     // 17 COCO names, every frame with the person, the performer (not the bystander behind).
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.starts_with("frame,point,x,y,confidence\n0,nose,"));
@@ -123,16 +135,15 @@ fn a_video_stands_in_for_a_track() {
     let keep = dir.path().join("kept");
     std::fs::create_dir(&keep).unwrap();
     ok(&["align", s(&clip), s(&track), "-o", s(&p1), "--keep-tracks", s(&keep)]);
-    ok(&["align", s(&track), s(&track), "-o", s(&p2)]);
+    // The video aligns as the track it gives (kept); that track is the reference's to the
+    // other CPU's rounding (above), so it is compared with the kept one, not the reference.
+    let kept = keep.join("cam02_first10.csv");
+    ok(&["align", s(&kept), s(&track), "-o", s(&p2)]);
     assert_eq!(
         std::fs::read_to_string(&p1).unwrap(),
         std::fs::read_to_string(&p2).unwrap()
     );
-    assert_eq!(
-        visible(&keep.join("cam02_first10.csv")).len(),
-        visible(&track).len(),
-        "the kept track"
-    );
+    assert_eq!(visible(&kept).len(), visible(&track).len(), "the kept track");
 }
 
 #[test]
