@@ -154,16 +154,18 @@ impl Track {
                 self.len()
             )));
         }
+        // The kept frames' rows of a frame-major table (coordinates, confidences).
+        fn rows<T: Copy>(v: &[T], keep: &[usize], np: usize) -> Vec<T> {
+            keep.iter()
+                .flat_map(|&f| v[f * np..(f + 1) * np].iter().copied())
+                .collect()
+        }
         let np = self.points.len();
-        let rows = |v: &[f64]| -> Vec<f64> { keep.iter().flat_map(|&f| v[f * np..(f + 1) * np].to_vec()).collect() };
         Ok(Track {
             frames: (0..keep.len() as i64).collect(),
             points: self.points.clone(),
-            coords: keep
-                .iter()
-                .flat_map(|&f| self.coords[f * np..(f + 1) * np].to_vec())
-                .collect(),
-            confidence: self.confidence.as_deref().map(rows),
+            coords: rows(&self.coords, keep, np),
+            confidence: self.confidence.as_deref().map(|c| rows(c, keep, np)),
             fps: None,
         })
     }
