@@ -4,8 +4,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # Chromium renders the HTML reports in the headless-browser test.
 bash scripts/setup.sh chromium
-cargo test --workspace --all-targets
-cargo test --workspace --doc
+# One build for everything: the release profile of the binary that setup.sh built (the Python
+# tests run it too), every crate compiled once (crates/hack pins the shared features).
+# cargo nextest runs every test binary at once on both cores, the slowest first
+# (.config/nextest.toml); plain cargo test where nextest is not installed.
+TESTS=(--release --workspace --exclude viewsync-python --all-targets)
+if cargo nextest --version >/dev/null 2>&1; then
+  cargo nextest run "${TESTS[@]}"
+else
+  cargo test "${TESTS[@]}"
+fi
+cargo test --release --workspace --exclude viewsync-python --doc
 # The Python package: the wheel built with maturin (abi3) into a fresh virtual environment,
 # then its pytest suite (numpy/pandas in and out, the CLI's results, exceptions, pickling,
 # threads, a two-process Dask cluster).
@@ -13,6 +22,6 @@ PYENV_DIR="$(mktemp -d)/venv"
 python3 -m venv "$PYENV_DIR"
 "$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check maturin pytest numpy pandas "dask[distributed]"
 rm -rf target/wheels
-(cd python && CARGO_TARGET_DIR="$PWD/../target" "$PYENV_DIR/bin/maturin" build --release -q -o ../target/wheels)
+(cd python && "$PYENV_DIR/bin/maturin" build --release -q -o ../target/wheels)
 "$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check target/wheels/viewsync-*.whl
 (cd python && "$PYENV_DIR/bin/python" -m pytest -q tests)
