@@ -26,4 +26,12 @@ if ! "$POSE_ENV/bin/python" -c "import mediapipe, cv2" >/dev/null 2>&1; then
   "$POSE_ENV/bin/python" -c "import mediapipe, cv2" || { echo "setup: the pose runtime does not import" >&2; exit 1; }
 fi
 command -v cargo >/dev/null || { echo "setup: cargo not found: install the Rust toolchain (rustup) first" >&2; exit 1; }
-cargo build --release -q -p viewsync
+# The binary: built in the repository's target/ (the tests and the demo run target/release/viewsync)
+# and installed where cargo installs programs (~/.cargo/bin, on the PATH of a shell that rustup set
+# up), so that `viewsync …` works as the README writes it. One build: the install reuses target/.
+cargo install -q --locked --force --path crates/cli --target-dir target
+BIN_DIR="${CARGO_INSTALL_ROOT:-${CARGO_HOME:-$HOME/.cargo}}/bin"
+case ":$PATH:" in
+  *":$BIN_DIR:"*) ;;
+  *) echo "setup: viewsync is installed in $BIN_DIR, which is not on this shell's PATH: add it (rustup's \$HOME/.cargo/env does)" >&2 ;;
+esac

@@ -15,13 +15,12 @@ else
   cargo test "${TESTS[@]}"
 fi
 cargo test --release --workspace --exclude viewsync-python --doc
-# The Python package: the wheel built with maturin (abi3) into a fresh virtual environment,
-# then its pytest suite (numpy/pandas in and out, the CLI's results, exceptions, pickling,
-# threads, a two-process Dask cluster).
+# The Python package, installed as the README installs it (`pip install ./python`: maturin builds
+# the abi3 wheel, reusing target/), into a fresh virtual environment; then its pytest suite
+# (numpy/pandas in and out, the CLI's results, exceptions, pickling, threads, a two-process Dask
+# cluster).
 PYENV_DIR="$(mktemp -d)/venv"
 python3 -m venv "$PYENV_DIR"
-"$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check maturin pytest numpy pandas "dask[distributed]"
-rm -rf target/wheels
-(cd python && "$PYENV_DIR/bin/maturin" build --release -q -o ../target/wheels)
-"$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check target/wheels/viewsync-*.whl
+"$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check pytest numpy pandas "dask[distributed]"
+"$PYENV_DIR/bin/python" -m pip install -q --disable-pip-version-check ./python
 (cd python && "$PYENV_DIR/bin/python" -m pytest -q tests)
