@@ -70,8 +70,48 @@ pub fn is_video(path: &Path) -> bool {
         .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
 }
 
-/// [`refuse_overwrite`] for every output, and two outputs naming one file refused too.
-pub fn refuse_outputs(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
+/// What an output file holds, for the checks every command makes before any work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Text whose format does not depend on the file's name (CSV, JSON, HTML).
+    Data,
+    /// A plot, whose format the extension names (`.png` or `.svg`: [`PlotFormat`]).
+    ///
+    /// [`PlotFormat`]: viewsync_report::plot::PlotFormat
+    Plot,
+}
+
+/// Every output checked before any work, so that a command that fails leaves none of its
+/// outputs behind: its folder exists, its extension suits its [`Kind`], it replaces no input and
+/// no special file ([`refuse_overwrite`]), and no two outputs name one file.
+pub fn refuse_outputs(outputs: &[(&Path, Kind)], inputs: &[&Path]) -> Result<()> {
+    for &(o, kind) in outputs {
+        refuse_missing_folder(o)?;
+        if kind == Kind::Plot {
+            viewsync_report::plot::PlotFormat::of(o)?;
+        }
+    }
+    refuse_files(&outputs.iter().map(|&(o, _)| o).collect::<Vec<_>>(), inputs)
+}
+
+/// An output file's folder must exist (the command creates no folder for a file it is given).
+fn refuse_missing_folder(output: &Path) -> Result<()> {
+    let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) else {
+        return Ok(());
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => bail!("{}: {} is not a folder", output.display(), dir.display()),
+        Err(_) => bail!(
+            "{}: the folder {} does not exist: create it first",
+            output.display(),
+            dir.display()
+        ),
+    }
+}
+
+/// [`refuse_overwrite`] for every file, and two files naming one refused too.
+fn refuse_files(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
     for (k, o) in outputs.iter().enumerate() {
         refuse_overwrite(o, inputs)?;
         if outputs[..k].iter().any(|p| p == o) {
@@ -106,8 +146,9 @@ pub fn refuse_output_dir(dir: &Path, files: &[std::path::PathBuf], inputs: &[&Pa
             }
         }
     }
+    // The folder and its subfolders are made by the command: only the files are checked.
     let paths: Vec<std::path::PathBuf> = files.iter().map(|f| dir.join(f)).collect();
-    refuse_outputs(&paths.iter().map(|p| p.as_path()).collect::<Vec<_>>(), inputs)
+    refuse_files(&paths.iter().map(|p| p.as_path()).collect::<Vec<_>>(), inputs)
 }
 
 /// Refuses to write `output` when it is one of `inputs` (the same file, by any path) or exists

@@ -1379,6 +1379,95 @@ fn outputs_never_replace_inputs_or_special_files() {
     assert_eq!(std::fs::read(&video).unwrap(), b"not really a video");
 }
 
+/// Issue 36, item 5: every output is checked before any work (its folder, its extension), so a
+/// command that fails leaves none of its outputs behind.
+#[test]
+fn outputs_are_checked_before_any_is_written() {
+    let dir = tmp();
+    let d = dir.path();
+    let k = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/real/pose2sim_demo/keypoints");
+    let (a, b) = (k.join("cam01.csv"), k.join("cam02.csv"));
+    let refused = |args: &[&str], want: &str, left: &[&Path]| {
+        let out = run(args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {e}", args.join(" "));
+        assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+        assert!(e.contains(want), "{}: wanted '{want}' in: {e}", args.join(" "));
+        for f in left {
+            assert!(!f.exists(), "{}: left {} behind", args.join(" "), f.display());
+        }
+    };
+    let (path, map) = (d.join("p.csv"), d.join("m.csv"));
+    let wrong_plot = d.join("cost.txt");
+    refused(
+        &[
+            "align",
+            s(&a),
+            s(&b),
+            "-o",
+            s(&path),
+            "--mapping",
+            s(&map),
+            "--plot",
+            s(&wrong_plot),
+        ],
+        "must end in .png or .svg",
+        &[&path, &map, &wrong_plot],
+    );
+    let lost = d.join("no_such_folder");
+    for (flag, file) in [
+        ("-o", "p.csv"),
+        ("--mapping", "m.csv"),
+        ("--plot", "c.png"),
+        ("--report", "r.json"),
+    ] {
+        let out = lost.join(file);
+        let mut args = vec!["align", s(&a), s(&b)];
+        if flag != "-o" {
+            args.extend(["-o", s(&path)]);
+        }
+        args.extend([flag, s(&out)]);
+        refused(&args, "does not exist", &[&path, &out]);
+    }
+    let gt = d.join("gt.csv");
+    std::fs::write(&gt, "frame_a,frame_b_true\n0,0\n1,1\n").unwrap();
+    std::fs::write(&path, "frame_a,frame_b,cost\n0,0,0\n1,1,0\n").unwrap();
+    refused(
+        &["score", s(&path), s(&gt), "--histogram", s(&d.join("h.txt"))],
+        "must end in .png or .svg",
+        &[&d.join("h.txt")],
+    );
+    refused(
+        &["convert", s(&a), "-o", s(&lost.join("a.csv"))],
+        "does not exist",
+        &[&lost],
+    );
+    refused(
+        &["eval", "--seeds", "1", "--json", s(&lost.join("all.json"))],
+        "does not exist",
+        &[&lost],
+    );
+    // render: a strip in a folder that is missing fails before the mosaic is written.
+    let video = d.join("R.mp4");
+    std::fs::write(&video, b"not really a video").unwrap();
+    let mosaic = d.join("synced.mp4");
+    refused(
+        &[
+            "render",
+            "--reference",
+            s(&video),
+            "--video",
+            &format!("{}:{}", s(&video), s(&path)),
+            "-o",
+            s(&mosaic),
+            "--strip",
+            s(&lost.join("strip.png")),
+        ],
+        "does not exist",
+        &[&mosaic, &lost],
+    );
+}
+
 #[test]
 fn standard_output_failures_are_errors_not_panics() {
     // Issue 19, item 2: a full device is a one-line error (exit 2), a reader that went away

@@ -58,6 +58,32 @@ fn colormap(t: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
+/// A plot's file format, named by the file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PlotFormat {
+    /// `.png`: a bitmap of [`PLOT_SIZE`].
+    Png,
+    /// `.svg`: vector graphics (heat maps block-averaged more coarsely).
+    Svg,
+}
+
+impl PlotFormat {
+    /// The format `path` names (`.png` or `.svg`, any case), or the error every plot function
+    /// gives for it: commands call it before any work, so a bad name fails nothing half-written.
+    pub fn of(path: &Path) -> Result<Self, AppError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("png") => Ok(Self::Png),
+            Some("svg") => Ok(Self::Svg),
+            _ => Err(plot_err(path, "the plot file must end in .png or .svg")),
+        }
+    }
+}
+
 /// Renders to `path` (`.png` or `.svg`) through a temporary file, so a failure leaves nothing.
 fn render(
     path: &Path,
@@ -65,12 +91,8 @@ fn render(
     draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
 ) -> Result<(), AppError> {
     register_font();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("png") => {
+    match PlotFormat::of(path)? {
+        PlotFormat::Png => {
             let dir = path
                 .parent()
                 .filter(|d| !d.as_os_str().is_empty())
@@ -87,7 +109,7 @@ fn render(
             tmp.persist(path).map_err(|e| plot_err(path, e.error))?;
             Ok(())
         }
-        Some("svg") => {
+        PlotFormat::Svg => {
             let mut s = String::new();
             {
                 let root = SVGBackend::with_string(&mut s, PLOT_SIZE).into_drawing_area();
@@ -97,7 +119,6 @@ fn render(
             viewsync_io::atomic::write_bytes(path, s.as_bytes())?;
             Ok(())
         }
-        _ => Err(plot_err(path, "the plot file must end in .png or .svg")),
     }
 }
 

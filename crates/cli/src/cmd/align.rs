@@ -59,11 +59,12 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     .into_iter()
     .flatten()
     .collect();
-    let outputs: Vec<&std::path::Path> = [
-        Some(args.output.as_path()),
-        args.mapping.as_deref(),
-        args.plot.as_deref(),
-        args.report.as_deref(),
+    use crate::args::Kind;
+    let outputs: Vec<(&std::path::Path, Kind)> = [
+        Some((args.output.as_path(), Kind::Data)),
+        args.mapping.as_deref().map(|p| (p, Kind::Data)),
+        args.plot.as_deref().map(|p| (p, Kind::Plot)),
+        args.report.as_deref().map(|p| (p, Kind::Data)),
     ]
     .into_iter()
     .flatten()

@@ -39,6 +39,9 @@ pub struct BenchArgs {
 
 /// `viewsync bench`.
 pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
+    if let Some(j) = &b.json {
+        crate::args::refuse_outputs(&[(j, crate::args::Kind::Data)], &[&b.motions])?;
+    }
     let rows = viewsync_lab::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
         eprintln!(
             "viewsync: bench: {} {}x{}: {:.3} s",

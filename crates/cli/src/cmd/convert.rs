@@ -18,7 +18,7 @@ pub struct ConvertArgs {
 }
 
 pub fn run(c: ConvertArgs) -> Result<ExitCode> {
-    crate::args::refuse_overwrite(&c.output, &[&c.input])?;
+    crate::args::refuse_outputs(&[(&c.output, crate::args::Kind::Data)], &[&c.input])?;
     let l = c.input_args.load(&c.input)?;
     write_track(&c.output, &l.track)?;
     outln!(

@@ -61,7 +61,17 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             args.coord_shift
         );
     }
-    if args.suite.iter().any(|s| s == "real") {
+    let real = args.suite.iter().any(|s| s == "real");
+    if let Some(j) = &args.json {
+        // The real suite's cases go beside the file; both are checked before hours of work.
+        let beside = j.with_extension("real.json");
+        let mut outputs = vec![(j.as_path(), crate::args::Kind::Data)];
+        if real {
+            outputs.push((beside.as_path(), crate::args::Kind::Data));
+        }
+        crate::args::refuse_outputs(&outputs, &[&args.real, &args.motions])?;
+    }
+    if real {
         let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} real cases {elapsed}"));
         let t0 = std::time::Instant::now();
         let cases = viewsync_lab::real_eval::run(&args.real, crate::args::par(threads), &|k, n| bar.set(k, n))?;

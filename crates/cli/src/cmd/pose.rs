@@ -118,7 +118,7 @@ pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
 }
 
 pub fn run(args: PoseArgs) -> Result<ExitCode> {
-    crate::args::refuse_overwrite(&args.output, &[&args.video])?;
+    crate::args::refuse_outputs(&[(&args.output, crate::args::Kind::Data)], &[&args.video])?;
     let out = run_pose(&args.video, &args.pose)?;
     viewsync_io::track::write_track(&args.output, &out.track)?;
     outln!("{}", args.output.display());

@@ -118,7 +118,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
     let label = aligner.options().label();
     let prune = !args.exhaustive;
     if let Some(p) = &args.plot {
-        crate::args::refuse_outputs(&[p], &[])?;
+        crate::args::refuse_outputs(&[(p, crate::args::Kind::Plot)], &[])?;
     }
     let bar = progress::Progress::new(None);
     let quiet = |k: usize, total: usize| bar.set(k, total);

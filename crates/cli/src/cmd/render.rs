@@ -66,9 +66,11 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         .filter_map(|v| v.split(':').nth(2).map(PathBuf::from))
         .collect();
     inputs.extend(track_files.iter().map(|p| p.as_path()));
-    let mut files: Vec<&Path> = args.strip.as_deref().into_iter().collect();
+    // The strip's extension (.png, .jpg) is checked by `render` before any frame is decoded.
+    use crate::args::Kind;
+    let mut files: Vec<(&Path, Kind)> = args.strip.as_deref().map(|p| (p, Kind::Data)).into_iter().collect();
     match &args.output {
-        Some(o) if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("mp4")) => files.push(o),
+        Some(o) if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("mp4")) => files.push((o, Kind::Data)),
         Some(o) => crate::args::refuse_output_dir(o, &[], &inputs)?,
         None => {}
     }

@@ -22,6 +22,9 @@ pub struct ScoreArgs {
 }
 
 pub fn run(args: ScoreArgs) -> Result<ExitCode> {
+    if let Some(h) = &args.histogram {
+        crate::args::refuse_outputs(&[(h, crate::args::Kind::Plot)], &[&args.path, &args.truth])?;
+    }
     let truth = load_ground_truth(&args.truth)?;
     let (score, est) = if args.mapping {
         let m = load_mapping(&args.path)?;

@@ -74,7 +74,7 @@ pub fn run(args: TrackArgs) -> Result<ExitCode> {
     let (Some(video), Some(output)) = (&args.video, &args.output) else {
         bail!("give VIDEO, --point and -o (or --evaluate)");
     };
-    crate::args::refuse_overwrite(output, &[video])?;
+    crate::args::refuse_outputs(&[(output, crate::args::Kind::Data)], &[video])?;
     let points: Vec<(String, [f64; 2])> = args.points.iter().map(|p| parse_point(p)).collect::<Result<_>>()?;
     let opts = TrackerOptions {
         radius: args.radius.unwrap_or(DEFAULT_RADIUS),
