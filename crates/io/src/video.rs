@@ -300,6 +300,9 @@ enum Source {
 pub struct VideoReader {
     path: PathBuf,
     info: VideoInfo,
+    /// The size frames are returned at: the video's own, or the one [`VideoReader::open_scaled`]
+    /// was given.
+    size: (u32, u32),
     source: Source,
     decoded: usize,
     done: bool,
@@ -308,7 +311,27 @@ pub struct VideoReader {
 impl VideoReader {
     /// Opens `path`: a video file (through ffmpeg) or a folder of PNG/JPEG frames.
     pub fn open(path: &Path) -> Result<Self, IoError> {
-        let info = probe(path)?;
+        Self::open_as(path, probe(path)?, None)
+    }
+
+    /// Opens `path` to return every frame scaled to `width × height` (bilinear): ffmpeg scales a
+    /// video file as it decodes, in its own single-threaded process (the caller decodes several
+    /// at once), so a small preview of a large video costs little more than the decoding; a frame
+    /// folder's frames are scaled here.
+    ///
+    /// `info` is the video's [`probe`], which the caller has made already.
+    pub fn open_scaled(path: &Path, info: VideoInfo, width: u32, height: u32) -> Result<Self, IoError> {
+        if width == 0 || height == 0 {
+            return Err(IoError::file(
+                &path.display().to_string(),
+                "cannot scale frames to a size of 0",
+            ));
+        }
+        Self::open_as(path, info, Some((width, height)))
+    }
+
+    fn open_as(path: &Path, info: VideoInfo, scaled: Option<(u32, u32)>) -> Result<Self, IoError> {
+        let size = scaled.unwrap_or((info.width, info.height));
         let source = if is_frame_folder(path) {
             Source::Folder {
                 files: folder_frames(path)?,
@@ -316,9 +339,17 @@ impl VideoReader {
             }
         } else {
             let mut cmd = Command::new("ffmpeg");
-            cmd.args(["-nostdin", "-loglevel", "error", "-i"])
-                .arg(path)
-                .args(["-map", "0:v:0", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+            cmd.args(["-nostdin", "-loglevel", "error"]);
+            if scaled.is_some() {
+                // Scaled readers decode several videos at once (a mosaic): one thread each
+                // spends a quarter less time than ffmpeg's frame threads.
+                cmd.args(["-threads", "1"]);
+            }
+            cmd.arg("-i").arg(path).args(["-map", "0:v:0"]);
+            if size != (info.width, info.height) {
+                cmd.args(["-vf", &format!("scale={}:{}:flags=fast_bilinear", size.0, size.1)]);
+            }
+            cmd.args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
                 .stdin(Stdio::null())
                 .stdout(Stdio::piped());
             let mut ff = Ffmpeg::start(cmd, path)?;
@@ -328,10 +359,16 @@ impl VideoReader {
         Ok(Self {
             path: path.to_path_buf(),
             info,
+            size,
             source,
             decoded: 0,
             done: false,
         })
+    }
+
+    /// The size frames are returned at (`info()` has the video's own).
+    pub fn frame_size(&self) -> (u32, u32) {
+        self.size
     }
 
     /// Size, rate and (when known) length.
@@ -346,7 +383,7 @@ impl VideoReader {
 
     /// The next frame, or `None` at the end.
     pub fn next_frame(&mut self) -> Result<Option<RgbImage>, IoError> {
-        let mut img = RgbImage::new(self.info.width, self.info.height);
+        let mut img = RgbImage::new(self.size.0, self.size.1);
         Ok(self.read_into(&mut img)?.then_some(img))
     }
 
@@ -377,14 +414,18 @@ impl VideoReader {
                             ),
                         ));
                     }
-                    *img = frame;
+                    *img = if self.size == frame.dimensions() {
+                        frame
+                    } else {
+                        image::imageops::resize(&frame, self.size.0, self.size.1, image::imageops::FilterType::Triangle)
+                    };
                     *next += 1;
                     true
                 }
             }
             Source::Pipe { ff, out } => {
-                if img.dimensions() != (self.info.width, self.info.height) {
-                    *img = RgbImage::new(self.info.width, self.info.height);
+                if img.dimensions() != self.size {
+                    *img = RgbImage::new(self.size.0, self.size.1);
                 }
                 let buf: &mut [u8] = img;
                 let mut filled = 0;

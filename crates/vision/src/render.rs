@@ -12,7 +12,7 @@ use crate::VisionError as AppError;
 use image::{imageops, Rgb, RgbImage};
 use std::path::{Path, PathBuf};
 use viewsync_io::path::{load_alignment, load_mapping};
-use viewsync_io::video::{probe, write_image, VideoReader, VideoWriter};
+use viewsync_io::video::{probe, write_image, VideoInfo, VideoReader, VideoWriter};
 use viewsync_io::IoError;
 use viewsync_types::Track;
 
@@ -37,6 +37,35 @@ pub const POINT_COLOURS: [[u8; 3]; 12] = [
 
 /// A mosaic wider than this is scaled down (a 1080p screen shows it whole).
 pub const MAX_MOSAIC_WIDTH: u32 = 1920;
+/// A preview mosaic's tiles are at most this many pixels on their long side: enough to judge the
+/// sync by eye, and four 1080p cameras render faster than they play (docs/eval.md, "Mosaic").
+pub const PREVIEW_TILE: u32 = 720;
+
+/// How large the synchronized mosaic is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum MosaicSize {
+    /// Each tile at most [`PREVIEW_TILE`] pixels on its long side (the default).
+    #[default]
+    Preview,
+    /// Each tile at the reference's size, the mosaic at most [`MAX_MOSAIC_WIDTH`] wide.
+    Full,
+}
+
+impl std::str::FromStr for MosaicSize {
+    type Err = AppError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "preview" => Ok(Self::Preview),
+            "full" => Ok(Self::Full),
+            _ => Err(AppError::options(
+                "mosaic_size",
+                format!("'{s}' is not a mosaic size: preview or full"),
+            )),
+        }
+    }
+}
 /// Height of each cell's label bar (pixels).
 const LABEL_BAR: u32 = 22;
 /// Width of a key-frame thumbnail (pixels).
@@ -68,6 +97,8 @@ pub struct RenderOptions {
     pub output: Option<PathBuf>,
     /// Key-frame strip: `(frames, PNG file)`.
     pub strip: Option<(usize, PathBuf)>,
+    /// The mosaic's size.
+    pub mosaic_size: MosaicSize,
 }
 
 /// What was rendered.
@@ -236,15 +267,23 @@ fn overlay(img: &mut RgbImage, track: &Track, frame: usize, scale: f64) {
     }
 }
 
-/// One labelled cell: `frame` scaled to `size`, points drawn, label bar on top.
-fn cell(frame: &RgbImage, size: (u32, u32), label: &str, track: Option<(&Track, usize)>) -> RgbImage {
+/// One labelled cell: `frame` scaled to `size`, points drawn, label bar on top. The frame may
+/// come decoded at a smaller size than its video's: the track's pixels are those of the video,
+/// `source_width` pixels wide.
+fn cell(
+    frame: &RgbImage,
+    size: (u32, u32),
+    label: &str,
+    track: Option<(&Track, usize)>,
+    source_width: u32,
+) -> RgbImage {
     let mut img = if frame.dimensions() == size {
         frame.clone()
     } else {
         imageops::resize(frame, size.0, size.1, imageops::FilterType::Triangle)
     };
     if let Some((t, f)) = track {
-        overlay(&mut img, t, f, size.0 as f64 / frame.width() as f64);
+        overlay(&mut img, t, f, size.0 as f64 / source_width.max(1) as f64);
     }
     bar(&mut img, LABEL_BAR);
     text(&mut img, 6, 3, label, 15.0);
@@ -259,20 +298,34 @@ pub fn grid(n: usize) -> (u32, u32) {
 }
 
 /// Cell size for a mosaic of `n` videos whose reference is `w × h`.
-pub fn cell_size(n: usize, w: u32, h: u32) -> (u32, u32) {
+pub fn cell_size(n: usize, w: u32, h: u32, size: MosaicSize) -> (u32, u32) {
     let (cols, _) = grid(n);
-    let s = (MAX_MOSAIC_WIDTH as f64 / (cols * w) as f64).min(1.0);
+    let mut s = (MAX_MOSAIC_WIDTH as f64 / (cols * w) as f64).min(1.0);
+    if size == MosaicSize::Preview {
+        s = s.min(PREVIEW_TILE as f64 / w.max(h).max(1) as f64);
+    }
     let even = |v: f64| ((v / 2.0).floor() as u32 * 2).max(2);
     (even(w as f64 * s), even(h as f64 * s))
 }
 
-/// Pastes cells into a grid.
+/// Pastes cells into a grid (black where there is no cell), a row of pixels at a time: the
+/// pixel-by-pixel `imageops::replace` ([`mosaic_reference`] in the tests) took most of a
+/// preview's time.
 pub fn mosaic(cells: &[RgbImage], size: (u32, u32)) -> RgbImage {
     let (cols, rows) = grid(cells.len());
-    let mut out = RgbImage::from_pixel(cols * size.0, rows * size.1, Rgb([0, 0, 0]));
+    let mut out = RgbImage::new(cols * size.0, rows * size.1);
+    let stride = out.width() as usize * 3;
+    let buf: &mut [u8] = &mut out;
     for (k, c) in cells.iter().enumerate() {
-        let (x, y) = ((k as u32 % cols) * size.0, (k as u32 / cols) * size.1);
-        imageops::replace(&mut out, c, x as i64, y as i64);
+        let (x0, y0) = ((k as u32 % cols) * size.0, (k as u32 / cols) * size.1);
+        // A cell larger than its slot is cut to it, as `replace` does.
+        let (w, h) = (c.width().min(size.0) as usize * 3, c.height().min(size.1) as usize);
+        let src: &[u8] = c;
+        let src_stride = c.width() as usize * 3;
+        for y in 0..h {
+            let at = (y0 as usize + y) * stride + x0 as usize * 3;
+            buf[at..at + w].copy_from_slice(&src[y * src_stride..y * src_stride + w]);
+        }
     }
     out
 }
@@ -284,46 +337,148 @@ fn short(p: &Path) -> String {
         .unwrap_or_else(|| p.display().to_string())
 }
 
-/// Keeps a decoder positioned on the frame last asked for.
+/// Frames a decoding thread may hold ahead of the mosaic: each video decodes while the others
+/// and the encoder work (a pipe holds less than one frame).
+const DECODE_AHEAD: usize = 4;
+/// Mosaic frames waiting for the encoding thread.
+const ENCODE_AHEAD: usize = 4;
+
+/// Keeps a decoder positioned on the frame last asked for. The decoder runs on a thread of its
+/// own, [`DECODE_AHEAD`] frames ahead, so that the videos decode at once.
 struct Follower {
-    reader: VideoReader,
+    frames: Option<std::sync::mpsc::Receiver<Result<RgbImage, IoError>>>,
+    thread: Option<std::thread::JoinHandle<()>>,
     current: RgbImage,
-    index: Option<usize>,
+    /// Frames received so far.
+    received: usize,
     name: PathBuf,
+    /// The video's own width (its tracks' pixels).
+    width: u32,
 }
 
 impl Follower {
-    fn open(path: &Path) -> Result<Self, AppError> {
-        let reader = VideoReader::open(path)?;
-        let (w, h) = (reader.info().width, reader.info().height);
+    /// Decodes `path` at the cell size: the scaling happens in the decoder, beside this process.
+    fn open(path: &Path, info: &VideoInfo, cell: (u32, u32)) -> Result<Self, AppError> {
+        let mut reader = VideoReader::open_scaled(path, info.clone(), cell.0, cell.1)?;
+        let width = reader.info().width;
+        let (tx, rx) = std::sync::mpsc::sync_channel(DECODE_AHEAD);
+        let thread = std::thread::spawn(move || loop {
+            let mut img = RgbImage::new(cell.0, cell.1);
+            let sent = match reader.read_into(&mut img) {
+                Ok(true) => tx.send(Ok(img)),
+                Ok(false) => break,
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    break;
+                }
+            };
+            // The mosaic needs no more frames of this video.
+            if sent.is_err() {
+                break;
+            }
+        });
         Ok(Self {
-            reader,
-            current: RgbImage::new(w, h),
-            index: None,
+            frames: Some(rx),
+            thread: Some(thread),
+            current: RgbImage::new(cell.0, cell.1),
+            received: 0,
             name: path.to_path_buf(),
+            width,
         })
     }
 
     fn goto(&mut self, k: usize) -> Result<&RgbImage, AppError> {
-        while self.index.is_none_or(|i| i < k) {
-            if !self.reader.read_into(&mut self.current)? {
-                return Err(IoError::file(
-                    &self.name.display().to_string(),
-                    format!(
-                        "the video ends at frame {}, but the path asks for frame {k}",
-                        self.reader.position()
-                    ),
-                )
-                .into());
+        while self.received <= k {
+            let next = self.frames.as_ref().and_then(|rx| rx.recv().ok());
+            match next {
+                Some(frame) => {
+                    self.current = frame?;
+                    self.received += 1;
+                }
+                None => {
+                    return Err(IoError::file(
+                        &self.name.display().to_string(),
+                        format!(
+                            "the video ends at frame {}, but the path asks for frame {k}",
+                            self.received
+                        ),
+                    )
+                    .into())
+                }
             }
-            self.index = Some(self.reader.position() - 1);
         }
         Ok(&self.current)
     }
 }
 
-/// A frame to show: its label, the image, and the track to draw with the frame number.
-type Shown<'a> = (String, RgbImage, Option<(&'a Track, usize)>);
+impl Drop for Follower {
+    fn drop(&mut self) {
+        // Closing the channel stops the thread at its next frame; its reader ends ffmpeg.
+        self.frames = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The mosaic's encoder on a thread of its own, [`ENCODE_AHEAD`] frames behind.
+struct Encoder {
+    frames: Option<std::sync::mpsc::SyncSender<RgbImage>>,
+    thread: Option<std::thread::JoinHandle<Result<VideoWriter, IoError>>>,
+    written: usize,
+}
+
+impl Encoder {
+    fn start(mut writer: VideoWriter) -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<RgbImage>(ENCODE_AHEAD);
+        let thread = std::thread::spawn(move || {
+            for img in rx {
+                writer.write(&img)?;
+            }
+            Ok(writer)
+        });
+        Self {
+            frames: Some(tx),
+            thread: Some(thread),
+            written: 0,
+        }
+    }
+
+    fn write(&mut self, img: RgbImage) -> Result<(), AppError> {
+        let sent = self.frames.as_ref().is_some_and(|tx| tx.send(img).is_ok());
+        if !sent {
+            // The encoder stopped on an error: it is in the thread's result.
+            return self.join().map(|_| ());
+        }
+        self.written += 1;
+        Ok(())
+    }
+
+    /// Waits for every frame to be encoded; the writer, to finish.
+    fn join(&mut self) -> Result<VideoWriter, AppError> {
+        self.frames = None;
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(done)) => Ok(done?),
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Err(AppError::Input("the mosaic's encoder has already stopped".to_string())),
+        }
+    }
+}
+
+impl Drop for Encoder {
+    fn drop(&mut self) {
+        // On an early return the thread ends with the channel; the writer's own drop discards
+        // the unfinished file.
+        self.frames = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// A frame to show: its label, the image, the track to draw with the frame number, and the
+/// video's own width.
+type Shown<'a> = (String, RgbImage, Option<(&'a Track, usize)>, u32);
 
 /// Renders the synchronized mosaic and/or the key-frame strip; `progress(done, total)`.
 pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<RenderSummary, AppError> {
@@ -352,10 +507,21 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
             ));
         }
     }
-    let ref_info = probe(&opts.reference)?;
+    // Every video probed at once (ffprobe takes a tenth of a second each).
+    let infos: Vec<Result<VideoInfo, IoError>> = std::thread::scope(|scope| {
+        let probes: Vec<_> = std::iter::once(&opts.reference)
+            .chain(opts.videos.iter().map(|v| &v.video))
+            .map(|p| scope.spawn(move || probe(p)))
+            .collect();
+        probes
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+            .collect()
+    });
+    let infos: Vec<VideoInfo> = infos.into_iter().collect::<Result<_, _>>()?;
+    let ref_info = infos[0].clone();
     let mut maps = Vec::new();
-    for v in &opts.videos {
-        let info = probe(&v.video)?;
+    for (v, info) in opts.videos.iter().zip(&infos[1..]) {
         maps.push(load_frame_map(&v.path, ref_info.frames, info.frames, &v.video)?);
     }
     let first = maps.iter().map(|m| m.first).max().unwrap_or(0);
@@ -366,7 +532,7 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
         )));
     }
     let n = opts.videos.len() + 1;
-    let size = cell_size(n, ref_info.width, ref_info.height);
+    let size = cell_size(n, ref_info.width, ref_info.height, opts.mosaic_size);
     let keyframes: Vec<usize> = match &opts.strip {
         Some((k, _)) if *k == 0 => return Err(AppError::options("keyframes", "must be at least 1")),
         Some((k, _)) => {
@@ -395,15 +561,21 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
     let mut writer = match &opts.output {
         Some(p) => {
             let (cols, rows) = grid(n);
-            Some(VideoWriter::create(p, cols * size.0, rows * size.1, ref_info.fps)?)
+            Some(Encoder::start(VideoWriter::create(
+                p,
+                cols * size.0,
+                rows * size.1,
+                ref_info.fps,
+            )?))
         }
         None => None,
     };
-    let mut reference = Follower::open(&opts.reference)?;
+    let mut reference = Follower::open(&opts.reference, &infos[0], size)?;
     let mut others: Vec<Follower> = opts
         .videos
         .iter()
-        .map(|v| Follower::open(&v.video))
+        .zip(&infos[1..])
+        .map(|(v, info)| Follower::open(&v.video, info, size))
         .collect::<Result<_, _>>()?;
     let total = (last - first + 1) as u64;
     let mut out_size = (0, 0);
@@ -419,6 +591,7 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
             format!("reference {} · frame {r}", short(&opts.reference)),
             rf,
             opts.reference_track.as_ref().map(|t| (t, r)),
+            reference.width,
         ));
         for ((v, m), f) in opts.videos.iter().zip(&maps).zip(others.iter_mut()) {
             let k = m.at(r).expect("inside the common range");
@@ -427,16 +600,17 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
                 format!("{} · frame {k}", short(&v.video)),
                 img,
                 v.track.as_ref().map(|t| (t, k)),
+                f.width,
             ));
         }
         if let Some(w) = writer.as_mut() {
-            let cells: Vec<RgbImage> = frames.iter().map(|(l, f, t)| cell(f, size, l, *t)).collect();
+            let cells: Vec<RgbImage> = frames.iter().map(|(l, f, t, w)| cell(f, size, l, *t, *w)).collect();
             let m = mosaic(&cells, size);
             out_size = m.dimensions();
-            w.write(&m)?;
+            w.write(m)?;
         }
         if key {
-            for (k, (_, f, t)) in frames.iter().enumerate() {
+            for (k, (_, f, t, w)) in frames.iter().enumerate() {
                 let label = if k == 0 {
                     format!("ref {r}")
                 } else {
@@ -446,14 +620,14 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
                         maps[k - 1].at(r).unwrap_or(0)
                     )
                 };
-                strip_cells[k].push(cell(f, thumb, &label, *t));
+                strip_cells[k].push(cell(f, thumb, &label, *t, *w));
             }
         }
         progress(r as u64 - first as u64 + 1, total);
     }
-    let frames = writer.as_ref().map_or(0, VideoWriter::frames);
-    if let Some(w) = writer {
-        w.finish()?;
+    let frames = writer.as_ref().map_or(0, |w| w.written);
+    if let Some(mut w) = writer {
+        w.join()?.finish()?;
     }
     if let Some((_, path)) = &opts.strip {
         let cols = keyframes.len() as u32;
@@ -488,9 +662,52 @@ mod tests {
         assert_eq!(grid(2), (2, 1));
         assert_eq!(grid(3), (2, 2));
         assert_eq!(grid(6), (3, 2));
-        assert_eq!(cell_size(2, 640, 480), (640, 480));
-        assert_eq!(cell_size(6, 640, 480), (640, 480));
-        assert_eq!(cell_size(16, 640, 480), (480, 360));
+        let full = MosaicSize::Full;
+        assert_eq!(cell_size(2, 640, 480, full), (640, 480));
+        assert_eq!(cell_size(6, 640, 480, full), (640, 480));
+        assert_eq!(cell_size(16, 640, 480, full), (480, 360));
+        // Four portrait 1080p cameras: 960 px wide tiles in full, 720 px tall in a preview.
+        assert_eq!(cell_size(4, 1080, 1920, full), (960, 1706));
+        assert_eq!(cell_size(4, 1080, 1920, MosaicSize::Preview), (404, 720));
+        // Small videos are never enlarged.
+        assert_eq!(cell_size(3, 96, 72, MosaicSize::Preview), (96, 72));
+    }
+
+    /// The plain mosaic: every cell pasted pixel by pixel.
+    fn mosaic_reference(cells: &[RgbImage], size: (u32, u32)) -> RgbImage {
+        let (cols, rows) = grid(cells.len());
+        let mut out = RgbImage::from_pixel(cols * size.0, rows * size.1, Rgb([0, 0, 0]));
+        for (k, c) in cells.iter().enumerate() {
+            let (x, y) = ((k as u32 % cols) * size.0, (k as u32 / cols) * size.1);
+            let cut = imageops::crop_imm(c, 0, 0, c.width().min(size.0), c.height().min(size.1)).to_image();
+            imageops::replace(&mut out, &cut, x as i64, y as i64);
+        }
+        out
+    }
+
+    #[test]
+    fn mosaic_equals_its_plain_reference() {
+        // Every count of cells up to 7 (full and partial grids), odd sizes, smaller and larger
+        // cells than their slot.
+        for n in 1..=7usize {
+            for (w, h) in [(5u32, 3u32), (8, 8), (13, 2)] {
+                let cells: Vec<RgbImage> = (0..n)
+                    .map(|k| {
+                        let (cw, ch) = match k % 3 {
+                            0 => (w, h),
+                            1 => (w - 1, h),
+                            _ => (w + 2, h + 1),
+                        };
+                        RgbImage::from_fn(cw, ch, |x, y| Rgb([(k * 40) as u8, (x * 17) as u8, (y * 29) as u8 + 1]))
+                    })
+                    .collect();
+                assert_eq!(
+                    mosaic(&cells, (w, h)),
+                    mosaic_reference(&cells, (w, h)),
+                    "{n} cells of {w}×{h}"
+                );
+            }
+        }
     }
 
     #[test]

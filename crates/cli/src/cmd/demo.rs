@@ -227,6 +227,7 @@ fn video(dir: &Path, case: &viewsync_synth::SynthCase) -> Result<String> {
             }],
             output: Some(dir.join("synced.mp4")),
             strip: Some((6, dir.join("strip.png"))),
+            mosaic_size: Default::default(),
         },
         &|_, _| {},
     )?;

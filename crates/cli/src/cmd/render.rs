@@ -5,7 +5,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use viewsync_io::track::{load_track, TrackOptions};
-use viewsync_vision::render::{render, RenderOptions, VideoInput};
+use viewsync_vision::render::{render, MosaicSize, RenderOptions, VideoInput};
 
 #[derive(Args)]
 pub struct RenderArgs {
@@ -28,6 +28,10 @@ pub struct RenderArgs {
     /// The synchronized mosaic: an .mp4 (H.264) or a folder of PNG frames.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
+    /// The mosaic's size: preview (each tile at most 720 px on its long side) or full (the
+    /// reference's size, at most 1920 px wide).
+    #[arg(long, default_value = "preview", value_name = "preview|full")]
+    pub mosaic_size: MosaicSize,
 }
 
 fn overlay_track(p: &Path) -> Result<viewsync_types::Track> {
@@ -81,6 +85,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         videos,
         output: args.output.clone(),
         strip: args.strip.clone().map(|s| (args.keyframes, s)),
+        mosaic_size: args.mosaic_size,
     };
     let progress = Progress::new(None);
     let summary = render(&opts, &|done, total| progress.set(done as usize, total as usize))?;

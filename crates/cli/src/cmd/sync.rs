@@ -10,6 +10,7 @@ use viewsync_io::path::{write_alignment, write_mapping};
 use viewsync_io::sync::{write_consistency, write_to_reference, ConsistencyRow};
 use viewsync_lab::sync_eval;
 use viewsync_pipeline::sync::sync;
+use viewsync_vision::render::MosaicSize;
 
 /// Arguments of `viewsync sync`.
 #[derive(Args)]
@@ -30,6 +31,13 @@ pub struct SyncArgs {
     /// synchronized mosaic synced.mp4, strip.png, and from_reference/<name>.csv.
     #[arg(long, value_delimiter = ',', value_name = "VIDEO")]
     pub videos: Vec<PathBuf>,
+    /// The synchronized mosaic's size: preview (each tile at most 720 px on its long side) or
+    /// full (the reference's size, at most 1920 px wide).
+    #[arg(long, default_value = "preview", value_name = "preview|full")]
+    pub mosaic_size: MosaicSize,
+    /// With videos: no mosaic and no strip (only the offsets and mappings are wanted).
+    #[arg(long)]
+    pub no_mosaic: bool,
     /// Evaluate instead: one clip from 6 viewpoints (all joints, no anchors) per seed.
     #[arg(long, value_name = "MOTION.csv")]
     pub evaluate: Option<PathBuf>,
@@ -138,7 +146,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             files.push(PathBuf::from("from_reference").join(format!("{}.csv", tracks[a].0)));
         }
     }
-    if !videos.is_empty() {
+    if !videos.is_empty() && !args.no_mosaic {
         files.extend(["synced.mp4", "strip.png"].iter().map(PathBuf::from));
     }
     if let Some(dir) = &args.anchors_dir {
@@ -220,7 +228,8 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     }
     // Videos given for the tracks are the videos of the mosaic.
     if !videos.is_empty() {
-        render_videos(&videos, &tracks, reference, &r, &output)?;
+        let mosaic = (!args.no_mosaic).then_some(args.mosaic_size);
+        render_videos(&videos, &tracks, reference, &r, &output, mosaic)?;
     }
     outln!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
@@ -234,13 +243,15 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The synchronized mosaic: each video's time at every reference frame handed to render.
+/// Each video's time at every reference frame (`from_reference/<name>.csv`), and the
+/// synchronized mosaic of that size unless `mosaic` is `None`.
 fn render_videos(
     paths: &[PathBuf],
     tracks: &[(String, viewsync_types::Track)],
     reference: usize,
     r: &viewsync_pipeline::sync::SyncResult,
     output: &std::path::Path,
+    mosaic: Option<MosaicSize>,
 ) -> Result<()> {
     use viewsync_vision::render::{render, RenderOptions, VideoInput};
     let dir = output.join("from_reference");
@@ -259,6 +270,10 @@ fn render_videos(
             track: Some(track.clone()),
         });
     }
+    let Some(mosaic_size) = mosaic else {
+        return Ok(());
+    };
+    let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} mosaic frames {elapsed} (eta {eta})"));
     let summary = render(
         &RenderOptions {
             reference: paths[reference].clone(),
@@ -266,9 +281,11 @@ fn render_videos(
             videos,
             output: Some(output.join("synced.mp4")),
             strip: Some((6, output.join("strip.png"))),
+            mosaic_size,
         },
-        &|_, _| {},
+        &|done, total| bar.set(done as usize, total as usize),
     )?;
+    bar.finish();
     outln!(
         "wrote {}: {} frames of {}×{}, and strip.png",
         output.join("synced.mp4").display(),
