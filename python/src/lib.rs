@@ -154,12 +154,9 @@ fn aligner(
     match &mut o.method {
         Method::Epipolar(e) => {
             if let Some(t) = time {
-                e.time = match t {
-                    "auto" => TimeModel::Auto,
-                    "affine" => TimeModel::Affine,
-                    "warp" => TimeModel::Warp,
-                    _ => return Err(err("input", format!("time '{t}': use auto, affine or warp"))),
-                };
+                e.time = t
+                    .parse::<TimeModel>()
+                    .map_err(|e| err("input", format!("time '{t}': use {}", e.expected)))?;
             }
             if let Some(f) = min_overlap {
                 e.min_overlap = f;
@@ -193,8 +190,8 @@ fn read_track(path: std::path::PathBuf, format: Option<&str>, person: usize, max
     let format = match format {
         None => None,
         Some(f) => Some(
-            viewsync_io::pose::PoseFormat::parse(f)
-                .ok_or_else(|| err("input", format!("format '{f}': use track, openpose, coco or dlc")))?,
+            f.parse::<viewsync_io::pose::PoseFormat>()
+                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))?,
         ),
     };
     let opts = viewsync_io::pose::PoseOptions {
@@ -330,10 +327,10 @@ fn timeline(
     let ts = named_tracks(&tracks, &names)?;
     let mut timings = Vec::new();
     for (a, b, model, line, confidence, fa, fb) in pairs {
-        let time_model = match model.as_str() {
-            "affine" => TimeModel::Affine,
-            "warp" => TimeModel::Warp,
-            m => return Err(err("input", format!("time model '{m}': affine or warp"))),
+        // A pair's timing is affine or a warp: `auto` is a request, not a result.
+        let time_model = match model.parse::<TimeModel>() {
+            Ok(m) if m != TimeModel::Auto => m,
+            _ => return Err(err("input", format!("time model '{model}': affine or warp"))),
         };
         if fa.len() != fb.len() || a >= b || b >= ts.len() {
             return Err(err("input", format!("pair ({a}, {b}): a bad timing")));

@@ -9,6 +9,11 @@ use viewsync_pipeline::options::DEFAULT_PYRAMID_RADIUS;
 use viewsync_pipeline::{AlignOptions, Aligner, CameraModel, Method, Par, Pyramid, Search, TimeModel, Warp};
 use viewsync_types::Anchors;
 
+/// A choice's unknown name in flag language: `unknown --time 'x': use auto, affine or warp`.
+fn flag_name(flag: &str, e: &viewsync_types::UnknownName) -> anyhow::Error {
+    anyhow::anyhow!("unknown {flag} '{}': use {}", e.got, e.expected)
+}
+
 /// How track inputs are read.
 #[derive(Args)]
 pub struct InputArgs {
@@ -190,10 +195,7 @@ impl InputArgs {
         }
         let format = match &self.format {
             None => None,
-            Some(f) => Some(
-                PoseFormat::parse(f)
-                    .with_context(|| format!("unknown --format '{f}': use track, openpose, coco or dlc"))?,
-            ),
+            Some(f) => Some(f.parse::<PoseFormat>().map_err(|e| flag_name("--format", &e))?),
         };
         let person = match self.pose.choice()? {
             viewsync_vision::pose::PersonChoice::Auto => 0,
@@ -326,10 +328,14 @@ impl Tuning {
         if self.stabilize.is_some() {
             o.stabilize = self.stabilize.clone();
         }
-        o.camera = match self.camera.as_str() {
-            "perspective" => o.camera,
-            "affine" => CameraModel::Affine,
-            c => bail!("unknown --camera '{c}': use perspective or affine"),
+        // `perspective`, the default, leaves the method's own camera (the label's `+affine`).
+        o.camera = match self
+            .camera
+            .parse::<CameraModel>()
+            .map_err(|e| flag_name("--camera", &e))?
+        {
+            CameraModel::Perspective => o.camera,
+            c => c,
         };
         if let Some(p) = self.prior {
             if !(p.is_finite() && p >= 0.0) {
@@ -376,21 +382,14 @@ impl Tuning {
                 if let Some(p) = self.prior {
                     e.prior = p;
                 }
-                match self.warp.as_deref() {
-                    None => {}
-                    Some("smooth") => e.warp = Warp::Smooth,
-                    Some("dtw") => e.warp = Warp::Dtw,
-                    Some(w) => bail!("unknown --warp '{w}': use smooth or dtw"),
+                if let Some(w) = &self.warp {
+                    e.warp = w.parse::<Warp>().map_err(|e| flag_name("--warp", &e))?;
                 }
                 if self.band.is_some() {
                     e.band = self.band;
                 }
-                match self.time.as_deref() {
-                    None => {}
-                    Some("auto") => e.time = TimeModel::Auto,
-                    Some("affine") => e.time = TimeModel::Affine,
-                    Some("warp") => e.time = TimeModel::Warp,
-                    Some(t) => bail!("unknown --time '{t}': use auto, affine or warp"),
+                if let Some(t) = &self.time {
+                    e.time = t.parse::<TimeModel>().map_err(|e| flag_name("--time", &e))?;
                 }
                 if let Some(f) = self.min_overlap {
                     e.min_overlap = f;

@@ -94,16 +94,35 @@ pub enum PoseFormat {
     DeepLabCut,
 }
 
+impl std::str::FromStr for PoseFormat {
+    type Err = viewsync_types::UnknownName;
+
+    /// A `--format` name: `track` (or `csv`), `openpose`, `coco`, `dlc` (or `deeplabcut`).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        viewsync_types::name::lookup(s, "format", "track, openpose, coco or dlc", &Self::NAMES)
+    }
+}
+
+impl std::fmt::Display for PoseFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl PoseFormat {
-    /// Parses a `--format` name.
-    pub fn parse(s: &str) -> Option<Self> {
-        Some(match s {
-            "track" | "csv" => Self::Track,
-            "openpose" => Self::OpenPose,
-            "coco" => Self::Coco,
-            "dlc" | "deeplabcut" => Self::DeepLabCut,
-            _ => return None,
-        })
+    /// Every format with its names (the first of a format is the one it prints as).
+    const NAMES: [(&'static str, PoseFormat); 6] = [
+        ("track", Self::Track),
+        ("csv", Self::Track),
+        ("openpose", Self::OpenPose),
+        ("coco", Self::Coco),
+        ("dlc", Self::DeepLabCut),
+        ("deeplabcut", Self::DeepLabCut),
+    ];
+
+    /// The format's name, as [`FromStr`](std::str::FromStr) reads it.
+    pub fn name(self) -> &'static str {
+        Self::NAMES.iter().find(|(_, f)| *f == self).map_or("track", |(n, _)| n)
     }
 
     /// Guesses the format of a path: a folder is OpenPose, `.json` COCO, a CSV whose first
@@ -576,6 +595,25 @@ pub fn load_any(path: &Path, format: Option<PoseFormat>, opts: &PoseOptions) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn format_names_round_trip() {
+        for f in [
+            PoseFormat::Track,
+            PoseFormat::OpenPose,
+            PoseFormat::Coco,
+            PoseFormat::DeepLabCut,
+        ] {
+            assert_eq!(f.to_string().parse::<PoseFormat>(), Ok(f));
+        }
+        assert_eq!("csv".parse::<PoseFormat>(), Ok(PoseFormat::Track));
+        assert_eq!("deeplabcut".parse::<PoseFormat>(), Ok(PoseFormat::DeepLabCut));
+        let e = "mmpose".parse::<PoseFormat>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown format 'mmpose': use track, openpose, coco or dlc"
+        );
+    }
 
     fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
         let p = dir.join(name);

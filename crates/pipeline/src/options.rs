@@ -127,13 +127,59 @@ pub enum TimeModel {
 }
 
 impl TimeModel {
-    /// The name in labels and reports.
+    /// Every model with its name (`--time`, `time=`, labels and reports).
+    const NAMES: [(&'static str, TimeModel); 3] = [
+        ("auto", TimeModel::Auto),
+        ("affine", TimeModel::Affine),
+        ("warp", TimeModel::Warp),
+    ];
+
+    /// The name in labels and reports, as [`FromStr`] reads it.
     pub fn name(self) -> &'static str {
-        match self {
-            TimeModel::Auto => "auto",
-            TimeModel::Affine => "affine",
-            TimeModel::Warp => "warp",
-        }
+        Self::NAMES.iter().find(|(_, m)| *m == self).map_or("auto", |(n, _)| n)
+    }
+}
+
+impl FromStr for TimeModel {
+    type Err = viewsync_types::UnknownName;
+
+    /// `auto`, `affine` or `warp`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        viewsync_types::name::lookup(s, "time model", "auto, affine or warp", &Self::NAMES)
+    }
+}
+
+impl fmt::Display for TimeModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Warp {
+    /// Every warp with its name (`--warp`).
+    const NAMES: [(&'static str, Warp); 2] = [("smooth", Warp::Smooth), ("dtw", Warp::Dtw)];
+
+    /// The warp's name, as [`FromStr`] reads it.
+    pub fn name(self) -> &'static str {
+        Self::NAMES
+            .iter()
+            .find(|(_, w)| *w == self)
+            .map_or("smooth", |(n, _)| n)
+    }
+}
+
+impl FromStr for Warp {
+    type Err = viewsync_types::UnknownName;
+
+    /// `smooth` or `dtw`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        viewsync_types::name::lookup(s, "warp", "smooth or dtw", &Self::NAMES)
+    }
+}
+
+impl fmt::Display for Warp {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -520,6 +566,28 @@ impl FromStr for AlignOptions {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every choice's names: each value prints as a name that parses back to it, and an unknown
+    /// name lists the known ones (the CLI and Python parse with these, and nothing else).
+    #[test]
+    fn choice_names_round_trip() {
+        for t in [TimeModel::Auto, TimeModel::Affine, TimeModel::Warp] {
+            assert_eq!(t.to_string().parse::<TimeModel>(), Ok(t));
+        }
+        for w in [Warp::Smooth, Warp::Dtw] {
+            assert_eq!(w.to_string().parse::<Warp>(), Ok(w));
+        }
+        for c in [CameraModel::Perspective, CameraModel::Affine] {
+            assert_eq!(c.to_string().parse::<CameraModel>(), Ok(c));
+        }
+        let e = "fast".parse::<TimeModel>().unwrap_err();
+        assert_eq!(e.to_string(), "unknown time model 'fast': use auto, affine or warp");
+        assert_eq!(
+            "Affine".parse::<CameraModel>().unwrap_err().expected,
+            "perspective or affine"
+        );
+        assert!("".parse::<Warp>().is_err());
+    }
 
     #[test]
     fn labels_round_trip() {

@@ -7,7 +7,8 @@
 //! * [`anchors`]: [`Anchors`], static correspondences between two views (the one shape);
 //! * [`path`]: [`PathRow`] (a warping path's step) and [`Mapping`] (A's frames → B's times);
 //! * [`motion`]: [`Motion`], 3-D points over frames (motion capture, for generated cases);
-//! * [`error`]: [`TypesError`], what a constructor refused.
+//! * [`error`]: [`TypesError`], what a constructor refused;
+//! * [`name`]: the names of choices ([`UnknownName`], what a `FromStr` of a choice refuses).
 //!
 //! ```
 //! use viewsync_types::{Mapping, PathRow};
@@ -19,11 +20,13 @@
 pub mod anchors;
 pub mod error;
 pub mod motion;
+pub mod name;
 pub mod path;
 pub mod track;
 
 pub use anchors::Anchors;
 pub use error::TypesError;
 pub use motion::Motion;
+pub use name::UnknownName;
 pub use path::{Mapping, PathRow};
 pub use track::Track;

@@ -309,7 +309,7 @@ pub fn cell_size(n: usize, w: u32, h: u32, size: MosaicSize) -> (u32, u32) {
 }
 
 /// Pastes cells into a grid (black where there is no cell), a row of pixels at a time: the
-/// pixel-by-pixel `imageops::replace` ([`mosaic_reference`] in the tests) took most of a
+/// pixel-by-pixel `imageops::replace` (`mosaic_reference` in the tests) took most of a
 /// preview's time.
 pub fn mosaic(cells: &[RgbImage], size: (u32, u32)) -> RgbImage {
     let (cols, rows) = grid(cells.len());
