@@ -186,7 +186,30 @@ fn make_track(parts: TrackParts<'_>, max_gap: usize) -> PyResult<TrackOut> {
 /// A track read from a file in any format the command line reads.
 #[pyfunction]
 #[pyo3(signature = (path, format = None, person = 0, max_gap = 10))]
-fn read_track(path: std::path::PathBuf, format: Option<&str>, person: usize, max_gap: usize) -> PyResult<TrackOut> {
+fn read_track(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    format: Option<&str>,
+    person: usize,
+    max_gap: usize,
+) -> PyResult<TrackOut> {
+    // A video stands in for its keypoints, as on the command line: the person asked for (0, the
+    // one doing the movement), gaps up to `max_gap` interpolated.
+    if format.is_none() && viewsync_io::pose::is_video(&path) {
+        use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
+        let params = PoseParams {
+            person: if person == 0 {
+                PersonChoice::Auto
+            } else {
+                PersonChoice::Rank(person)
+            },
+            ..PoseParams::default()
+        };
+        let mut track = run(py, |c| estimate(&path, &params, c))?.map_err(vision_err)?.track;
+        viewsync_io::track::fill_gaps(&mut track, &path.display().to_string(), max_gap)
+            .map_err(|e| err("input", e.to_string()))?;
+        return Ok(from_track(&track));
+    }
     let format = match format {
         None => None,
         Some(f) => Some(
@@ -240,11 +263,13 @@ fn align(
 ) -> PyResult<(Vec<(i64, i64)>, Vec<f64>, Vec<i64>, Vec<f64>, String)> {
     let (ta, tb) = (to_track(&a, 0, "A")?, to_track(&b, 0, "B")?);
     let an = anchors_of(anchors)?;
+    // The anchors are checked for the method's camera model (`fmatrix+affine`: 4 suffice), as
+    // the command line checks them: after the method is parsed.
+    let al = aligner(method, time, min_overlap, subsequence, threads)?;
     if let Some(an) = &an {
-        viewsync_pipeline::check_anchors(an, viewsync_pipeline::CameraModel::Perspective)
+        viewsync_pipeline::check_anchors(an, al.options().camera)
             .map_err(|e| err("geometry", format!("anchors: {e}")))?;
     }
-    let al = aligner(method, time, min_overlap, subsequence, threads)?;
     let out = run(py, |c| al.align_with(&ta, &tb, an.as_ref(), c))?.map_err(pipeline_err)?;
     let report = serde_json::to_string(&out.report()).map_err(|e| err("internal", e.to_string()))?;
     Ok((
@@ -372,17 +397,30 @@ fn timeline_json(names: &[String], reference: usize, t: &viewsync_pipeline::sync
     })
 }
 
-/// The library entries nearest to the query: `([(index, distance)], [(index, why skipped)])`.
+/// Recognition's method label, as `viewsync recognize` runs it (the Python constant
+/// `RECOGNITION_METHOD`).
 #[pyfunction]
-#[pyo3(signature = (library, query, method = "epipolar", threads = None))]
-#[allow(clippy::type_complexity)]
+fn recognition_method() -> String {
+    viewsync_pipeline::recognize::recognition_options().label()
+}
+
+/// The library entries nearest to the query: `([(index, distance)], [(index, why skipped)])`.
+/// As `viewsync recognize`: recognition's defaults where `method` is not given (a label given
+/// keeps its own), coarse to fine unless `exhaustive` (or `top` above 1, which aligns every
+/// entry in full).
+#[pyfunction]
+#[pyo3(signature = (library, query, method = None, top = 1, exhaustive = false, threads = None))]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn recognize(
     py: Python<'_>,
     library: Vec<(String, String, TrackParts<'_>)>,
     query: TrackParts<'_>,
-    method: &str,
+    method: Option<&str>,
+    top: usize,
+    exhaustive: bool,
     threads: Option<usize>,
 ) -> PyResult<(Vec<(usize, f64)>, Vec<(usize, String)>)> {
+    use viewsync_pipeline::recognize::{rank_with, with_recognition_defaults, Given, Library, RankParams};
     let q = to_track(&query, 0, "query")?;
     let lib: Vec<viewsync_pipeline::recognize::Entry> = library
         .iter()
@@ -394,8 +432,23 @@ fn recognize(
             })
         })
         .collect::<PyResult<_>>()?;
-    let al = aligner(method, None, None, false, threads)?;
-    let r = run(py, |c| viewsync_pipeline::recognize::rank(&q, &lib, &al, c))?.map_err(pipeline_err)?;
+    let base = aligner(method.unwrap_or("epipolar"), None, None, false, threads)?;
+    let given = Given {
+        method: method.is_some(),
+        ..Given::default()
+    };
+    let al = Aligner::builder()
+        .options(with_recognition_defaults(base.options().clone(), given))
+        .par(base.par())
+        .build()
+        .map_err(pipeline_err)?;
+    let lib = Library::new(lib);
+    let params = RankParams {
+        top: top.max(1),
+        prune: !exhaustive,
+        ..RankParams::default()
+    };
+    let r = run(py, |c| rank_with(&q, &lib, &al, &params, c))?.map_err(pipeline_err)?;
     Ok((
         r.ranked,
         r.skipped.into_iter().map(|s| (s.entry, s.error.to_string())).collect(),
@@ -455,6 +508,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sync, m)?)?;
     m.add_function(wrap_pyfunction!(timeline, m)?)?;
     m.add_function(wrap_pyfunction!(recognize, m)?)?;
+    m.add_function(wrap_pyfunction!(recognition_method, m)?)?;
     m.add_function(wrap_pyfunction!(coach, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;
     Ok(())

@@ -65,15 +65,7 @@ impl FpsArg {
     }
 }
 
-/// Video files that stand in for tracks (by extension; a folder of frames is not one here).
-pub const VIDEO_EXTENSIONS: [&str; 9] = ["mp4", "mov", "avi", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv"];
-
-/// Whether `path` names a video file (by its extension).
-pub fn is_video(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
-}
+pub use viewsync_io::pose::is_video;
 
 /// What an output file holds, for the checks every command makes before any work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -94,6 +94,17 @@ pub enum PoseFormat {
     DeepLabCut,
 }
 
+/// Video files that stand in for tracks, by extension (a folder of frames is not one here):
+/// the command line and the Python package pose them for their keypoints.
+pub const VIDEO_EXTENSIONS: [&str; 9] = ["mp4", "mov", "avi", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv"];
+
+/// Whether `path` names a video file (by its extension, in any case).
+pub fn is_video(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
+}
+
 impl std::str::FromStr for PoseFormat {
     type Err = viewsync_types::UnknownName;
 

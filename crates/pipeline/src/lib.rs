@@ -16,6 +16,11 @@
 //! * [`recognize`]: a library ranked against a query (what was skipped is reported);
 //! * [`error`]: the typed [`Error`].
 //!
+//! Runnable programs on the repository's bundled data, from its root:
+//! `cargo run --release -p viewsync-pipeline --example align` (and `sync`, `coach`,
+//! `recognize`): two real cameras aligned, four put on one timeline, a trainee compared with a
+//! master, actions recognised against a library.
+//!
 //! ```
 //! use viewsync_pipeline::{Aligner, AlignOptions};
 //! use viewsync_types::Track;

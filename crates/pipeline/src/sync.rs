@@ -268,6 +268,15 @@ pub fn sync(
             format!("{} is out of range (1..={n})", reference + 1),
         ));
     }
+    // Names label the outputs (pairs/<a>__<b>.csv): two alike would write over each other.
+    for (k, (name, _)) in tracks.iter().enumerate() {
+        if tracks[..k].iter().any(|(other, _)| other == name) {
+            return Err(Error::options(
+                "names",
+                format!("two tracks are named '{name}': each needs its own name"),
+            ));
+        }
+    }
     aligner.options().validate()?;
     let jobs: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
     let done = std::sync::atomic::AtomicUsize::new(0);

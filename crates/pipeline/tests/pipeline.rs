@@ -229,6 +229,13 @@ fn sync_refuses_what_it_cannot_do_and_is_consistent() {
             ..
         })
     ));
+    // Two tracks of one name: refused here, for every front end (their outputs would collide).
+    let mut twice = tracks.clone();
+    twice[2].0 = "v0".to_string();
+    assert!(matches!(
+        sync(&twice, 0, &HashMap::new(), &aligner, &Silent),
+        Err(Error::Options { option: "names", .. })
+    ));
     let r = sync(&tracks, 0, &HashMap::new(), &aligner, &Silent).unwrap();
     assert_eq!(r.pairs.len(), 3);
     assert_eq!(r.consistency.len(), 1);

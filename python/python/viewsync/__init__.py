@@ -247,14 +247,9 @@ class Track:
 def read_track(path: Union[str, PathLike], format: Optional[str] = None, person: int = 0, max_gap: int = 10) -> Track:
     """Reads a track in any format the command line reads: track CSV (long or wide), an OpenPose
     JSON folder, COCO keypoint JSON, a DeepLabCut CSV (``format`` detected from the path), or a
-    video (its body keypoints, as :func:`pose` finds them)."""
-    p = str(path)
-    if format is None and p.lower().rsplit(".", 1)[-1] in _VIDEO_EXTENSIONS:
-        return pose(p)
-    return Track._from_parts(_call(_native.read_track, p, format, person, max_gap))
-
-
-_VIDEO_EXTENSIONS = {"mp4", "mov", "avi", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv"}
+    video (its body keypoints, as :func:`pose` finds them: the ``person`` asked for, 0 the one
+    doing the movement, and gaps up to ``max_gap`` frames interpolated, as on the command line)."""
+    return Track._from_parts(_call(_native.read_track, str(path), format, person, max_gap))
 
 
 def _track(t) -> Track:
@@ -396,16 +391,20 @@ def _name(t, k: int) -> str:
     return f"seq{k + 1}"
 
 
-#: Recognition's default method, as ``viewsync recognize`` runs it: the default method with a
-#: free warp over whole sequences, DTW's path, three alternations from the uniform warp.
-RECOGNITION_METHOD = "epipolar+dtw+time:warp+iter3+starts1"
+#: Recognition's default method, as ``viewsync recognize`` runs it (the label the library
+#: gives): the default method with a free warp over whole sequences, DTW's path, few
+#: alternations from the uniform warp.
+RECOGNITION_METHOD = _native.recognition_method()
 
 
-def recognize(library: Sequence[Tuple[str, Any]], query, top: int = 1, method: str = RECOGNITION_METHOD, threads: Optional[int] = None) -> List[Tuple[str, str, float]]:
+def recognize(library: Sequence[Tuple[str, Any]], query, top: int = 1, method: Optional[str] = None, threads: Optional[int] = None, exhaustive: bool = False) -> List[Tuple[str, str, float]]:
     """The ``top`` library entries nearest to ``query`` by view-invariant matching:
     ``[(label, name, distance)]``, nearest first. ``library`` holds ``(label, track)`` or
     ``(label, name, track)`` items. Entries that cannot be aligned are skipped with a warning.
-    ``method`` defaults to :data:`RECOGNITION_METHOD` (``viewsync recognize``'s)."""
+    As ``viewsync recognize``: without ``method``, recognition's defaults
+    (:data:`RECOGNITION_METHOD`); with one, the time model and warp of recognition unless the
+    label sets them; coarse to fine for ``top=1`` (the same answer as ``exhaustive=True``,
+    faster)."""
     import warnings
 
     entries = []
@@ -416,7 +415,7 @@ def recognize(library: Sequence[Tuple[str, Any]], query, top: int = 1, method: s
         else:
             label, name, t = item
         entries.append((str(label), str(name), _track(t)._parts()))
-    ranked, skipped = _call(_native.recognize, entries, _track(query)._parts(), method, threads)
+    ranked, skipped = _call(_native.recognize, entries, _track(query)._parts(), method, top, exhaustive, threads)
     for k, why in skipped:
         warnings.warn(f"library entry {entries[k][1]} skipped: {why}", stacklevel=2)
     return [(entries[k][0], entries[k][1], d) for k, d in ranked[: max(0, top)]]

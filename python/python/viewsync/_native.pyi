@@ -29,10 +29,13 @@ def sync(
     time: Optional[str] = None,
     threads: Optional[int] = None,
 ) -> str: ...
+def recognition_method() -> str: ...
 def recognize(
     library: Sequence[Tuple[str, str, TrackParts]],
     query: TrackParts,
-    method: str = "epipolar",
+    method: Optional[str] = None,
+    top: int = 1,
+    exhaustive: bool = False,
     threads: Optional[int] = None,
 ) -> Tuple[List[Tuple[int, float]], List[Tuple[int, str]]]: ...
 def coach(

@@ -71,7 +71,7 @@ def _rank_chunk(chunk, query, method):
     return [(label, name, d, index[name]) for label, name, d in viewsync.recognize(lib, query, top=len(lib), method=method, threads=1)]
 
 
-def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: int = 1, method: str = viewsync.RECOGNITION_METHOD, chunk: int = 8) -> List[List[Any]]:
+def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: int = 1, method: Optional[str] = None, chunk: int = 8) -> List[List[Any]]:
     """Recognition of every query against the library on the cluster: the library is scattered
     to the workers once (in chunks of ``chunk`` entries), every query mapped over the chunks,
     and the ``top`` nearest kept per query — the same answer as :func:`viewsync.recognize`."""
