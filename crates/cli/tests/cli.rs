@@ -1447,6 +1447,25 @@ fn outputs_are_checked_before_any_is_written() {
         "does not exist",
         &[&lost],
     );
+    // sync: a mosaic that fails after the offsets are computed (its videos are shorter than the
+    // tracks) leaves none of the offsets, pairs or mappings behind.
+    let clip = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/pose/cam02_first10.mp4");
+    let videos = format!("{},{}", s(&clip), s(&clip));
+    let out = d.join("synced");
+    refused(
+        &["sync", s(&a), s(&b), "--videos", &videos, "-o", s(&out)],
+        &format!(
+            "{}: frame_a reaches 99",
+            out.join("from_reference").join("cam02.csv").display()
+        ),
+        &[&out],
+    );
+    assert!(
+        std::fs::read_dir(d)
+            .unwrap()
+            .all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(".viewsync")),
+        "no staging folder left"
+    );
     // render: a strip in a folder that is missing fails before the mosaic is written.
     let video = d.join("R.mp4");
     std::fs::write(&video, b"not really a video").unwrap();

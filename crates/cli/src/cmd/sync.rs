@@ -178,59 +178,79 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     let bar = progress::Progress::new(None);
     let r = sync(&tracks, reference, &anchors, &aligner, &bar)?;
     bar.finish();
-    std::fs::create_dir_all(output.join("pairs"))
-        .with_context(|| format!("{}: cannot create folder", output.display()))?;
-    for (a, b, out) in &r.pairs {
-        write_alignment(
-            &output
-                .join("pairs")
-                .join(format!("{}__{}.csv", r.names[*a], r.names[*b])),
-            &out.rows,
-        )?;
-    }
-    let rows: Vec<(&str, i64, f64)> = r
-        .to_reference
-        .iter()
-        .map(|(s, f, t)| (r.names[*s].as_str(), *f, *t))
-        .collect();
-    write_to_reference(&output.join("to_reference.csv"), &rows)?;
-    let triples: Vec<ConsistencyRow> = r
-        .consistency
-        .iter()
-        .map(|t| ConsistencyRow {
-            names: t.names.clone(),
-            frames: t.frames,
-            median_error: t.median_error,
-            mean_error: t.mean_error,
-            max_error: t.max_error,
-        })
-        .collect();
-    write_consistency(&output.join("consistency.csv"), &triples)?;
-    if let Some(o) = &r.offsets {
-        let mut text = String::from("name,offset_frames,rate,confidence\n");
-        let mut order: Vec<usize> = vec![r.reference];
-        order.extend((0..r.names.len()).filter(|&s| s != r.reference));
-        for s in order {
-            let q = o.sequences[s];
-            text.push_str(&format!(
-                "{},{:.4},{:.6},{:.3}\n",
-                r.names[s], q.offset, q.rate, q.confidence
-            ));
+    // Every output is written into a staging folder and moved into OUT only when all are: a
+    // mosaic that fails (a video shorter than its track) leaves no offsets behind.
+    let staged = viewsync_io::atomic::Staged::new(&output)?;
+    let final_dir = output.clone();
+    let output = staged.path().to_path_buf();
+    let written = (|| -> Result<()> {
+        std::fs::create_dir_all(output.join("pairs"))
+            .with_context(|| format!("{}: cannot create folder", final_dir.display()))?;
+        for (a, b, out) in &r.pairs {
+            write_alignment(
+                &output
+                    .join("pairs")
+                    .join(format!("{}__{}.csv", r.names[*a], r.names[*b])),
+                &out.rows,
+            )?;
         }
-        viewsync_io::atomic::write_bytes(&output.join("offsets.csv"), text.as_bytes())?;
-        for (a, b, e) in &o.pair_residuals {
-            outln!(
-                "pair {} vs {}: residual against the joint solution {e:.3} frames",
-                r.names[*a],
-                r.names[*b]
-            );
+        let rows: Vec<(&str, i64, f64)> = r
+            .to_reference
+            .iter()
+            .map(|(s, f, t)| (r.names[*s].as_str(), *f, *t))
+            .collect();
+        write_to_reference(&output.join("to_reference.csv"), &rows)?;
+        let triples: Vec<ConsistencyRow> = r
+            .consistency
+            .iter()
+            .map(|t| ConsistencyRow {
+                names: t.names.clone(),
+                frames: t.frames,
+                median_error: t.median_error,
+                mean_error: t.mean_error,
+                max_error: t.max_error,
+            })
+            .collect();
+        write_consistency(&output.join("consistency.csv"), &triples)?;
+        if let Some(o) = &r.offsets {
+            let mut text = String::from("name,offset_frames,rate,confidence\n");
+            let mut order: Vec<usize> = vec![r.reference];
+            order.extend((0..r.names.len()).filter(|&s| s != r.reference));
+            for s in order {
+                let q = o.sequences[s];
+                text.push_str(&format!(
+                    "{},{:.4},{:.6},{:.3}\n",
+                    r.names[s], q.offset, q.rate, q.confidence
+                ));
+            }
+            viewsync_io::atomic::write_bytes(&output.join("offsets.csv"), text.as_bytes())?;
+            for (a, b, e) in &o.pair_residuals {
+                outln!(
+                    "pair {} vs {}: residual against the joint solution {e:.3} frames",
+                    r.names[*a],
+                    r.names[*b]
+                );
+            }
         }
+        // Videos given for the tracks are the videos of the mosaic.
+        if !videos.is_empty() {
+            let mosaic = (!args.no_mosaic).then_some(args.mosaic_size);
+            render_videos(&videos, &tracks, reference, &r, &output, &final_dir, mosaic)?;
+        }
+        Ok(())
+    })();
+    // A message about a file being written names it where it was going to be, not the staging
+    // folder (which is gone).
+    if let Err(e) = written {
+        let text = crate::errors::render(&e);
+        let (tmp, out) = (output.display().to_string(), final_dir.display().to_string());
+        if text.contains(&tmp) {
+            bail!("{}", text.replace(&tmp, &out));
+        }
+        return Err(e);
     }
-    // Videos given for the tracks are the videos of the mosaic.
-    if !videos.is_empty() {
-        let mosaic = (!args.no_mosaic).then_some(args.mosaic_size);
-        render_videos(&videos, &tracks, reference, &r, &output, mosaic)?;
-    }
+    staged.commit()?;
+    let output = final_dir;
     outln!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
         r.names.len(),
@@ -251,6 +271,7 @@ fn render_videos(
     reference: usize,
     r: &viewsync_pipeline::sync::SyncResult,
     output: &std::path::Path,
+    final_dir: &std::path::Path,
     mosaic: Option<MosaicSize>,
 ) -> Result<()> {
     use viewsync_vision::render::{render, RenderOptions, VideoInput};
@@ -288,7 +309,7 @@ fn render_videos(
     bar.finish();
     outln!(
         "wrote {}: {} frames of {}×{}, and strip.png",
-        output.join("synced.mp4").display(),
+        final_dir.join("synced.mp4").display(),
         summary.frames,
         summary.size.0,
         summary.size.1
