@@ -397,6 +397,12 @@ fn timeline_json(names: &[String], reference: usize, t: &viewsync_pipeline::sync
     })
 }
 
+/// Refuses a frame rate a track cannot have (`Track.with_fps`): the check `Track::set_fps` makes.
+#[pyfunction]
+fn check_fps(fps: f64) -> PyResult<()> {
+    viewsync_types::track::check_fps(fps).map_err(|e| err("input", e.to_string()))
+}
+
 /// Recognition's method label, as `viewsync recognize` runs it (the Python constant
 /// `RECOGNITION_METHOD`).
 #[pyfunction]
@@ -509,6 +515,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(timeline, m)?)?;
     m.add_function(wrap_pyfunction!(recognize, m)?)?;
     m.add_function(wrap_pyfunction!(recognition_method, m)?)?;
+    m.add_function(wrap_pyfunction!(check_fps, m)?)?;
     m.add_function(wrap_pyfunction!(coach, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;
     Ok(())

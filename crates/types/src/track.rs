@@ -28,6 +28,17 @@ pub struct Track {
     pub fps: Option<f64>,
 }
 
+/// A frame rate a track can have: frames per second, finite and positive (the one check every
+/// front end makes).
+pub fn check_fps(fps: f64) -> Result<(), TypesError> {
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(TypesError::Invalid(format!(
+            "frame rate {fps} is not a positive number of frames per second"
+        )));
+    }
+    Ok(())
+}
+
 impl Track {
     /// A track, checked: frames strictly increasing, point names distinct and not empty, one
     /// coordinate (finite or `NaN`) and, when given, one confidence (0..1 or `NaN`) per frame
@@ -100,11 +111,7 @@ impl Track {
     /// Sets the frame rate (frames per second, finite and positive); refused, the track
     /// unchanged, otherwise.
     pub fn set_fps(&mut self, fps: f64) -> Result<(), TypesError> {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(TypesError::Invalid(format!(
-                "frame rate {fps} is not a positive number of frames per second"
-            )));
-        }
+        check_fps(fps)?;
         self.fps = Some(fps);
         Ok(())
     }

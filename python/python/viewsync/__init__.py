@@ -129,8 +129,8 @@ class Track:
         >>> viewsync.Track.from_numpy(np.zeros((5, 2, 2)), ["a", "b"]).with_fps(50)
         Track(5 frames, 2 points, 50 fps)
         """
-        if fps is not None and not (np.isfinite(fps) and fps > 0):
-            raise InputError(f"frame rate {fps} is not a positive number of frames per second")
+        if fps is not None:
+            _call(_native.check_fps, float(fps))
         return Track(self.frames, self.names, self.xy, self.confidence, fps)
 
     @classmethod
