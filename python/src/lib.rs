@@ -426,7 +426,7 @@ fn recognize(
     exhaustive: bool,
     threads: Option<usize>,
 ) -> PyResult<(Vec<(usize, f64)>, Vec<(usize, String)>)> {
-    use viewsync_pipeline::recognize::{rank_with, with_recognition_defaults, Given, Library, RankParams};
+    use viewsync_pipeline::recognize::{rank_with, recognition_aligner, Given, Library, RankParams};
     let q = to_track(&query, 0, "query")?;
     let lib: Vec<viewsync_pipeline::recognize::Entry> = library
         .iter()
@@ -443,11 +443,7 @@ fn recognize(
         method: method.is_some(),
         ..Given::default()
     };
-    let al = Aligner::builder()
-        .options(with_recognition_defaults(base.options().clone(), given))
-        .par(base.par())
-        .build()
-        .map_err(pipeline_err)?;
+    let al = recognition_aligner(&base, given).map_err(pipeline_err)?;
     let lib = Library::new(lib);
     let params = RankParams {
         top: top.max(1),

@@ -281,36 +281,17 @@ pub enum CameraModel {
     Affine,
 }
 
-impl std::str::FromStr for CameraModel {
-    type Err = viewsync_types::UnknownName;
-
-    /// `perspective` or `affine`.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        viewsync_types::name::lookup(s, "camera model", "perspective or affine", &Self::NAMES)
-    }
-}
-
-impl std::fmt::Display for CameraModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+viewsync_types::choice_names!(
+    CameraModel,
+    "camera model",
+    "perspective or affine",
+    [
+        ("perspective", CameraModel::Perspective),
+        ("affine", CameraModel::Affine)
+    ]
+);
 
 impl CameraModel {
-    /// Every model with its name (`--camera`, `camera=`).
-    const NAMES: [(&'static str, CameraModel); 2] = [
-        ("perspective", CameraModel::Perspective),
-        ("affine", CameraModel::Affine),
-    ];
-
-    /// The model's name, as [`FromStr`](std::str::FromStr) reads it.
-    pub fn name(self) -> &'static str {
-        Self::NAMES
-            .iter()
-            .find(|(_, m)| *m == self)
-            .map_or("perspective", |(n, _)| n)
-    }
-
     /// Correspondences needed to determine the geometry.
     pub fn min_points(self) -> usize {
         match self {

@@ -105,37 +105,22 @@ pub fn is_video(path: &Path) -> bool {
         .is_some_and(|e| VIDEO_EXTENSIONS.iter().any(|v| v.eq_ignore_ascii_case(e)))
 }
 
-impl std::str::FromStr for PoseFormat {
-    type Err = viewsync_types::UnknownName;
-
-    /// A `--format` name: `track` (or `csv`), `openpose`, `coco`, `dlc` (or `deeplabcut`).
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        viewsync_types::name::lookup(s, "format", "track, openpose, coco or dlc", &Self::NAMES)
-    }
-}
-
-impl std::fmt::Display for PoseFormat {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+// A `--format` name: `track` (or `csv`), `openpose`, `coco`, `dlc` (or `deeplabcut`).
+viewsync_types::choice_names!(
+    PoseFormat,
+    "format",
+    "track, openpose, coco or dlc",
+    [
+        ("track", PoseFormat::Track),
+        ("csv", PoseFormat::Track),
+        ("openpose", PoseFormat::OpenPose),
+        ("coco", PoseFormat::Coco),
+        ("dlc", PoseFormat::DeepLabCut),
+        ("deeplabcut", PoseFormat::DeepLabCut),
+    ]
+);
 
 impl PoseFormat {
-    /// Every format with its names (the first of a format is the one it prints as).
-    const NAMES: [(&'static str, PoseFormat); 6] = [
-        ("track", Self::Track),
-        ("csv", Self::Track),
-        ("openpose", Self::OpenPose),
-        ("coco", Self::Coco),
-        ("dlc", Self::DeepLabCut),
-        ("deeplabcut", Self::DeepLabCut),
-    ];
-
-    /// The format's name, as [`FromStr`](std::str::FromStr) reads it.
-    pub fn name(self) -> &'static str {
-        Self::NAMES.iter().find(|(_, f)| *f == self).map_or("track", |(n, _)| n)
-    }
-
     /// Guesses the format of a path: a folder is OpenPose, `.json` COCO, a CSV whose first
     /// field is `scorer` DeepLabCut, any other file a track.
     pub fn detect(path: &Path) -> Self {

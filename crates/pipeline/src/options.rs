@@ -126,62 +126,25 @@ pub enum TimeModel {
     Warp,
 }
 
-impl TimeModel {
-    /// Every model with its name (`--time`, `time=`, labels and reports).
-    const NAMES: [(&'static str, TimeModel); 3] = [
+// `--time`, `time=`, labels and reports.
+viewsync_types::choice_names!(
+    TimeModel,
+    "time model",
+    "auto, affine or warp",
+    [
         ("auto", TimeModel::Auto),
         ("affine", TimeModel::Affine),
-        ("warp", TimeModel::Warp),
-    ];
+        ("warp", TimeModel::Warp)
+    ]
+);
 
-    /// The name in labels and reports, as [`FromStr`] reads it.
-    pub fn name(self) -> &'static str {
-        Self::NAMES.iter().find(|(_, m)| *m == self).map_or("auto", |(n, _)| n)
-    }
-}
-
-impl FromStr for TimeModel {
-    type Err = viewsync_types::UnknownName;
-
-    /// `auto`, `affine` or `warp`.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        viewsync_types::name::lookup(s, "time model", "auto, affine or warp", &Self::NAMES)
-    }
-}
-
-impl fmt::Display for TimeModel {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl Warp {
-    /// Every warp with its name (`--warp`).
-    const NAMES: [(&'static str, Warp); 2] = [("smooth", Warp::Smooth), ("dtw", Warp::Dtw)];
-
-    /// The warp's name, as [`FromStr`] reads it.
-    pub fn name(self) -> &'static str {
-        Self::NAMES
-            .iter()
-            .find(|(_, w)| *w == self)
-            .map_or("smooth", |(n, _)| n)
-    }
-}
-
-impl FromStr for Warp {
-    type Err = viewsync_types::UnknownName;
-
-    /// `smooth` or `dtw`.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        viewsync_types::name::lookup(s, "warp", "smooth or dtw", &Self::NAMES)
-    }
-}
-
-impl fmt::Display for Warp {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+// `--warp`.
+viewsync_types::choice_names!(
+    Warp,
+    "warp",
+    "smooth or dtw",
+    [("smooth", Warp::Smooth), ("dtw", Warp::Dtw)]
+);
 
 /// The default method: DTW on a robust sub-frame epipolar cost with the geometry re-estimated
 /// from the path, a temporal prior, a smooth warp and sub-frame timing; works without anchors

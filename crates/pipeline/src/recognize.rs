@@ -76,6 +76,15 @@ pub fn with_recognition_defaults(mut o: AlignOptions, given: Given) -> AlignOpti
     o
 }
 
+/// `base` with recognition's defaults where the caller gave none ([`with_recognition_defaults`]),
+/// on the same threads: what the command line and the Python package both recognise with.
+pub fn recognition_aligner(base: &Aligner, given: Given) -> Result<Aligner, Error> {
+    Aligner::builder()
+        .options(with_recognition_defaults(base.options().clone(), given))
+        .par(base.par())
+        .build()
+}
+
 /// The distance between two sequences: how well one epipolar geometry explains the whole
 /// alignment for `epipolar`, the mean local cost along the path for the other methods.
 pub fn distance(query: &Track, item: &Track, aligner: &Aligner) -> Result<f64, Error> {

@@ -41,3 +41,38 @@ pub fn lookup<T: Copy>(
             expected,
         })
 }
+
+/// Names a choice: `choice_names!(Type, "what", "a, b or c", [("a", Type::A), …])` gives the
+/// type a `name()` (the first name of each value), `FromStr` through [`lookup`] and `Display`.
+/// Every value must appear in the table (a round-trip test of each choice holds it).
+#[macro_export]
+macro_rules! choice_names {
+    ($ty:ty, $what:literal, $expected:literal, [$(($name:literal, $value:expr)),+ $(,)?]) => {
+        impl $ty {
+            /// Every value with its names (a value's first name is the one it prints as).
+            const NAMES: &'static [(&'static str, $ty)] = &[$(($name, $value)),+];
+
+            /// The value's name, as its `FromStr` reads it.
+            pub fn name(self) -> &'static str {
+                Self::NAMES
+                    .iter()
+                    .find(|(_, v)| *v == self)
+                    .map_or(Self::NAMES[0].0, |(n, _)| n)
+            }
+        }
+
+        impl ::std::str::FromStr for $ty {
+            type Err = $crate::name::UnknownName;
+
+            fn from_str(s: &str) -> ::std::result::Result<Self, Self::Err> {
+                $crate::name::lookup(s, $what, $expected, Self::NAMES)
+            }
+        }
+
+        impl ::std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+    };
+}

@@ -7,9 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use viewsync_io::library::{csv_files, library_files, query_files};
 use viewsync_lab::recognize_eval::{evaluate, synthetic, Confusion, Work};
-use viewsync_pipeline::recognize::{
-    rank_with, top_labels, with_recognition_defaults, Entry, Given, Library, RankParams, Ranking,
-};
+use viewsync_pipeline::recognize::{rank_with, top_labels, Entry, Given, Library, RankParams, Ranking};
 use viewsync_pipeline::Aligner;
 use viewsync_report::plot;
 use viewsync_types::Track;
@@ -85,8 +83,7 @@ fn recognition_aligner(args: &RecognizeArgs, threads: Option<usize>) -> Result<A
         warp: args.tuning.warp.is_some(),
         method: args.method.is_some(),
     };
-    let o = with_recognition_defaults(aligner.options().clone(), given);
-    Ok(Aligner::builder().options(o).par(aligner.par()).build()?)
+    Ok(viewsync_pipeline::recognize::recognition_aligner(&aligner, given)?)
 }
 
 /// One query ranked, its skipped entries noted on standard error.
