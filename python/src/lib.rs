@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::collections::HashMap;
 use std::str::FromStr;
+use viewsync_io::track::Gaps;
 use viewsync_pipeline::{AlignOptions, Aligner, Cancel, Method, Par, TimeModel};
 use viewsync_types::{Anchors, Track};
 
@@ -85,7 +86,31 @@ fn vision_err(e: viewsync_vision::VisionError) -> PyErr {
     err(kind(&e), e.to_string())
 }
 
-fn to_track(p: &TrackParts<'_>, max_gap: usize, what: &str) -> PyResult<Track> {
+/// What the command line reads a track with for `method`: gaps kept for the default method,
+/// filled up to its default `--max-gap` for the methods that need complete frames.
+fn gaps_for(method: &viewsync_pipeline::Method) -> Gaps {
+    if method.needs_complete_frames() {
+        Gaps::Fill {
+            max_gap: viewsync_io::track::DEFAULT_MAX_GAP,
+        }
+    } else {
+        Gaps::Keep
+    }
+}
+
+/// Gaps as the command line's `coach` and `recognize` read them: filled up to `--max-gap`'s
+/// default.
+const FILLED: Gaps = Gaps::Fill {
+    max_gap: viewsync_io::track::DEFAULT_MAX_GAP,
+};
+
+/// `max_gap` as Python gives it: `None` keeps missing values (the default method's reading),
+/// a number fills runs up to it.
+fn gaps_of(max_gap: Option<usize>) -> Gaps {
+    max_gap.map_or(Gaps::Keep, |max_gap| Gaps::Fill { max_gap })
+}
+
+fn to_track(p: &TrackParts<'_>, gaps: Gaps, what: &str) -> PyResult<Track> {
     let (frames, names, coords, conf, fps) = p;
     let c = f64s(coords.as_bytes())?;
     let coords: Vec<[f64; 2]> = c.chunks_exact(2).map(|v| [v[0], v[1]]).collect();
@@ -95,7 +120,7 @@ fn to_track(p: &TrackParts<'_>, max_gap: usize, what: &str) -> PyResult<Track> {
     if let Some(fps) = fps {
         t = t.with_fps(*fps).map_err(|e| err("input", format!("{what}: {e}")))?;
     }
-    viewsync_io::track::fill_gaps(&mut t, what, max_gap).map_err(|e| err("input", e.to_string()))?;
+    viewsync_io::track::apply_gaps(&mut t, what, gaps).map_err(|e| err("input", e.to_string()))?;
     Ok(t)
 }
 
@@ -175,26 +200,27 @@ fn aligner(
         .map_err(pipeline_err)
 }
 
-/// A track from its parts: checked, gaps of at most `max_gap` frames filled as when a track
-/// CSV is read.
+/// A track from its parts: checked; gaps kept (`max_gap` None) or runs of at most `max_gap`
+/// frames filled, as when a track CSV is read.
 #[pyfunction]
-#[pyo3(signature = (parts, max_gap = 10))]
-fn make_track(parts: TrackParts<'_>, max_gap: usize) -> PyResult<TrackOut> {
-    Ok(from_track(&to_track(&parts, max_gap, "track")?))
+#[pyo3(signature = (parts, max_gap = None))]
+fn make_track(parts: TrackParts<'_>, max_gap: Option<usize>) -> PyResult<TrackOut> {
+    Ok(from_track(&to_track(&parts, gaps_of(max_gap), "track")?))
 }
 
 /// A track read from a file in any format the command line reads.
 #[pyfunction]
-#[pyo3(signature = (path, format = None, person = 0, max_gap = 10))]
+#[pyo3(signature = (path, format = None, person = 0, max_gap = None))]
 fn read_track(
     py: Python<'_>,
     path: std::path::PathBuf,
     format: Option<&str>,
     person: usize,
-    max_gap: usize,
+    max_gap: Option<usize>,
 ) -> PyResult<TrackOut> {
+    let gaps = gaps_of(max_gap);
     // A video stands in for its keypoints, as on the command line: the person asked for (0, the
-    // one doing the movement), gaps up to `max_gap` interpolated.
+    // one doing the movement), gaps kept or filled up to `max_gap`.
     if format.is_none() && viewsync_io::pose::is_video(&path) {
         use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
         let params = PoseParams {
@@ -206,7 +232,7 @@ fn read_track(
             ..PoseParams::default()
         };
         let mut track = run(py, |c| estimate(&path, &params, c))?.map_err(vision_err)?.track;
-        viewsync_io::track::fill_gaps(&mut track, &path.display().to_string(), max_gap)
+        viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)
             .map_err(|e| err("input", e.to_string()))?;
         return Ok(from_track(&track));
     }
@@ -219,7 +245,7 @@ fn read_track(
     };
     let opts = viewsync_io::pose::PoseOptions {
         person,
-        track: viewsync_io::track::TrackOptions { max_gap },
+        track: viewsync_io::track::TrackOptions { gaps },
         ..Default::default()
     };
     let l = viewsync_io::pose::load_any(&path, format, &opts).map_err(|e| err("input", e.to_string()))?;
@@ -229,7 +255,7 @@ fn read_track(
 /// Writes a track CSV (long form), atomically.
 #[pyfunction]
 fn write_track(parts: TrackParts<'_>, path: std::path::PathBuf) -> PyResult<()> {
-    let t = to_track(&parts, 0, "track")?;
+    let t = to_track(&parts, Gaps::Keep, "track")?;
     viewsync_io::track::write_track(&path, &t).map_err(|e| err("input", e.to_string()))
 }
 
@@ -261,11 +287,12 @@ fn align(
     subsequence: bool,
     threads: Option<usize>,
 ) -> PyResult<(Vec<(i64, i64)>, Vec<f64>, Vec<i64>, Vec<f64>, String)> {
-    let (ta, tb) = (to_track(&a, 0, "A")?, to_track(&b, 0, "B")?);
+    let al = aligner(method, time, min_overlap, subsequence, threads)?;
+    let gaps = gaps_for(&al.options().method);
+    let (ta, tb) = (to_track(&a, gaps, "A")?, to_track(&b, gaps, "B")?);
     let an = anchors_of(anchors)?;
     // The anchors are checked for the method's camera model (`fmatrix+affine`: 4 suffice), as
     // the command line checks them: after the method is parsed.
-    let al = aligner(method, time, min_overlap, subsequence, threads)?;
     if let Some(an) = &an {
         viewsync_pipeline::check_anchors(an, al.options().camera)
             .map_err(|e| err("geometry", format!("anchors: {e}")))?;
@@ -294,8 +321,8 @@ fn sync(
     time: Option<&str>,
     threads: Option<usize>,
 ) -> PyResult<String> {
-    let ts = named_tracks(&tracks, &names)?;
     let al = aligner(method, time, None, false, threads)?;
+    let ts = named_tracks(&tracks, &names, gaps_for(&al.options().method))?;
     let r = run(py, |c| {
         viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
     })?
@@ -325,7 +352,7 @@ fn sync(
 type PairTimingParts = (usize, usize, String, Option<(f64, f64)>, f64, Vec<i64>, Vec<f64>);
 
 /// Tracks with their names (one name per track).
-fn named_tracks(tracks: &[TrackParts<'_>], names: &[String]) -> PyResult<Vec<(String, Track)>> {
+fn named_tracks(tracks: &[TrackParts<'_>], names: &[String], gaps: Gaps) -> PyResult<Vec<(String, Track)>> {
     if names.len() != tracks.len() {
         return Err(err(
             "input",
@@ -335,7 +362,7 @@ fn named_tracks(tracks: &[TrackParts<'_>], names: &[String]) -> PyResult<Vec<(St
     tracks
         .iter()
         .zip(names)
-        .map(|(p, n)| to_track(p, 0, n).map(|t| (n.clone(), t)))
+        .map(|(p, n)| to_track(p, gaps, n).map(|t| (n.clone(), t)))
         .collect()
 }
 
@@ -349,7 +376,7 @@ fn timeline(
     pairs: Vec<PairTimingParts>,
     reference: usize,
 ) -> PyResult<String> {
-    let ts = named_tracks(&tracks, &names)?;
+    let ts = named_tracks(&tracks, &names, Gaps::Keep)?;
     let mut timings = Vec::new();
     for (a, b, model, line, confidence, fa, fb) in pairs {
         // A pair's timing is affine or a warp: `auto` is a request, not a result.
@@ -427,11 +454,11 @@ fn recognize(
     threads: Option<usize>,
 ) -> PyResult<(Vec<(usize, f64)>, Vec<(usize, String)>)> {
     use viewsync_pipeline::recognize::{rank_with, recognition_aligner, Given, Library, RankParams};
-    let q = to_track(&query, 0, "query")?;
+    let q = to_track(&query, FILLED, "query")?;
     let lib: Vec<viewsync_pipeline::recognize::Entry> = library
         .iter()
         .map(|(label, name, p)| {
-            to_track(p, 0, name).map(|track| viewsync_pipeline::recognize::Entry {
+            to_track(p, FILLED, name).map(|track| viewsync_pipeline::recognize::Entry {
                 label: label.clone(),
                 name: name.clone(),
                 track,
@@ -468,7 +495,10 @@ fn coach(
     anchors: Option<AnchorParts>,
     threads: Option<usize>,
 ) -> PyResult<String> {
-    let (m, t) = (to_track(&master, 0, "master")?, to_track(&trainee, 0, "trainee")?);
+    let (m, t) = (
+        to_track(&master, FILLED, "master")?,
+        to_track(&trainee, FILLED, "trainee")?,
+    );
     let an = anchors_of(anchors)?;
     let al = aligner("epipolar", None, None, false, threads)?;
     let a = run(py, |_| viewsync_pipeline::coach::coach(&m, &t, an.as_ref(), &al, fps))?.map_err(pipeline_err)?;

@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::Path;
 use viewsync_io::pose::{load_any, PoseFormat, PoseOptions};
-use viewsync_io::track::{FilledGap, LoadedTrack, TrackOptions, DEFAULT_MAX_GAP};
+use viewsync_io::track::{FilledGap, Gaps, LoadedTrack, TrackOptions, DEFAULT_MAX_GAP};
 use viewsync_pipeline::options::DEFAULT_PYRAMID_RADIUS;
 use viewsync_pipeline::{AlignOptions, Aligner, CameraModel, Method, Par, Pyramid, Search, TimeModel, Warp};
 use viewsync_types::Anchors;
@@ -20,7 +20,9 @@ pub struct InputArgs {
     /// Input format: track, openpose, coco, dlc (default: detected from the path).
     #[arg(long)]
     pub format: Option<String>,
-    /// Longest run of missing values per point that is interpolated.
+    /// Longest run of missing values per point that is interpolated, for the methods that
+    /// need complete frames (rank, euclidean, fmatrix, linear); the default method takes gaps
+    /// of any length as missing observations.
     #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
     pub max_gap: usize,
     /// How videos given for tracks are turned into keypoints, and whom to follow.
@@ -180,10 +182,26 @@ pub fn refuse_overwrite(output: &Path, inputs: &[&Path]) -> Result<()> {
 }
 
 impl InputArgs {
-    /// Reads a track in any supported format, printing a note for every interpolated gap.
-    pub fn load(&self, path: &Path) -> Result<LoadedTrack> {
+    /// What reading does with missing values for `method`: kept for the default method,
+    /// filled up to `--max-gap` for the methods that need complete frames.
+    pub fn gaps_for(&self, method: &Method) -> Gaps {
+        if method.needs_complete_frames() {
+            Gaps::Fill { max_gap: self.max_gap }
+        } else {
+            Gaps::Keep
+        }
+    }
+
+    /// Gaps filled up to `--max-gap` (what the commands that are not alignments read with).
+    pub fn filled(&self) -> Gaps {
+        Gaps::Fill { max_gap: self.max_gap }
+    }
+
+    /// Reads a track in any supported format, missing values as `gaps` says, printing a note
+    /// for every interpolated gap.
+    pub fn load(&self, path: &Path, gaps: Gaps) -> Result<LoadedTrack> {
         if self.format.is_none() && is_video(path) {
-            return self.load_video(path);
+            return self.load_video(path, gaps);
         }
         let format = match &self.format {
             None => None,
@@ -195,7 +213,7 @@ impl InputArgs {
         };
         let opts = PoseOptions {
             person,
-            track: TrackOptions { max_gap: self.max_gap },
+            track: TrackOptions { gaps },
             ..PoseOptions::default()
         };
         let l = load_any(path, format, &opts)?;
@@ -205,9 +223,9 @@ impl InputArgs {
 }
 
 impl InputArgs {
-    /// Keypoints from a video (as `viewsync pose` finds them), gaps filled as when the track
-    /// CSV is read, kept under `--keep-tracks` when asked.
-    fn load_video(&self, path: &Path) -> Result<LoadedTrack> {
+    /// Keypoints from a video (as `viewsync pose` finds them), gaps as when the track CSV is
+    /// read, kept under `--keep-tracks` when asked.
+    fn load_video(&self, path: &Path, gaps: Gaps) -> Result<LoadedTrack> {
         let out = crate::cmd::pose::run_pose(path, &self.pose)?;
         if let Some(dir) = &self.keep_tracks {
             let stem = path
@@ -221,7 +239,7 @@ impl InputArgs {
             viewsync_io::track::write_track(&file, &out.track)?;
         }
         let mut track = out.track;
-        let filled = viewsync_io::track::fill_gaps(&mut track, &path.display().to_string(), self.max_gap)?;
+        let filled = viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)?;
         note_filled(path, &filled);
         Ok(LoadedTrack { track, filled })
     }

@@ -337,11 +337,13 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
         .chain(std::iter::once("21,3,3\n".to_string()))
         .collect();
     let gap = write("gap.csv", &gap);
+    // Methods that need complete frames fill gaps up to --max-gap and refuse longer ones (the
+    // default method takes them as missing observations).
     align(
         &gap,
         &b,
         Some(&an),
-        &[],
+        &["--method", "rank"],
         &["gap.csv", "missing for 20 frames", "--max-gap"],
     );
     // The mapping is not written either when the alignment fails.
@@ -393,7 +395,9 @@ fn bad_input_gives_a_located_one_line_error_and_no_output() {
 /// Issue 19, item 5: a track with a gap in its frame numbers gives a path that steps over the
 /// gap, and `score` reads it (the frames of A the gap removed are counted as missing).
 #[test]
-fn a_path_over_a_gap_in_the_frame_numbers_is_scored() {
+fn skipped_rows_are_missing_frames_stepped_through_one_by_one() {
+    // Rows missing for frames 40..=49 of A (frame numbers skipped): missing observations, so
+    // the path keeps unit steps through them and the report says they were not observed.
     let d = tmp();
     synth(d.path(), &["--noise", "1", "--seed", "3"]);
     let a = std::fs::read_to_string(d.path().join("A.csv")).unwrap();
@@ -409,7 +413,7 @@ fn a_path_over_a_gap_in_the_frame_numbers_is_scored() {
         .collect();
     let gapped = d.path().join("A_gap.csv");
     std::fs::write(&gapped, kept).unwrap();
-    let path = d.path().join("p.csv");
+    let (path, rep) = (d.path().join("p.csv"), d.path().join("r.json"));
     run_ok(&[
         "align",
         s(&gapped),
@@ -418,12 +422,39 @@ fn a_path_over_a_gap_in_the_frame_numbers_is_scored() {
         s(&d.path().join("anchors.csv")),
         "-o",
         s(&path),
+        "--report",
+        s(&rep),
     ]);
-    let rows = std::fs::read_to_string(&path).unwrap();
-    assert!(rows.lines().any(|l| l.starts_with("50,")) && !rows.lines().any(|l| l.starts_with("45,")));
+    let rows: Vec<(i64, i64)> = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<i64> = l.split(',').take(2).map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1])
+        })
+        .collect();
+    assert!(
+        rows.windows(2)
+            .all(|w| (w[1].0 - w[0].0) <= 1 && (w[1].1 - w[0].1) <= 1),
+        "{rows:?}"
+    );
+    assert!(rows.iter().any(|r| r.0 == 45));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    assert_eq!(r["frames_unobserved"]["a"], serde_json::json!([[40, 49]]), "{r}");
+    assert_eq!(r["frames_unobserved"]["b"], serde_json::json!([]), "{r}");
     let v = score(&path, &d.path().join("gt.csv"));
-    assert_eq!(v["frames_missing"].as_u64(), Some(10), "{v}");
-    assert!(v["within_1"].as_f64().is_some_and(|p| p > 50.0), "{v}");
+    assert_eq!(v["frames_missing"].as_u64(), Some(0), "{v}");
+    assert!(v["within_1"].as_f64().is_some_and(|p| p > 90.0), "{v}");
+    // A frame number beyond any recording is refused, file and line named.
+    let far = d.path().join("far.csv");
+    std::fs::write(&far, "frame,x,y\n0,1,1\n1,2,2\n5000000,3,3\n").unwrap();
+    let q = d.path().join("q.csv");
+    expect_bad(
+        &["align", s(&far), s(&gapped), "-o", s(&q)],
+        &q,
+        &["far.csv:4:", "jumps by 4999999"],
+    );
 }
 
 #[test]

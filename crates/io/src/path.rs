@@ -92,11 +92,9 @@ fn read_table(
     Ok(out)
 }
 
-/// Reads an alignment (the `cost` column may be absent). Checks the path's steps: each goes
-/// from one pair of the tracks' frames to the next, `(1,0)`, `(0,1)` or `(1,1)` in the tracks'
-/// frame order. The reader does not see the tracks, so in frame numbers a step may advance a
-/// side by more than 1 (a track with gaps in its frame numbers, or every Nth frame kept); it
-/// never stays on one pair or goes back.
+/// Reads an alignment (the `cost` column may be absent). Checks the path's steps: each is
+/// `(1,0)`, `(0,1)` or `(1,1)` in frame numbers (FORMATS.md): a track's skipped frame numbers
+/// are missing frames, which a path steps through one by one.
 pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, IoError> {
     let rows = read_table(reader, file, &["frame_a", "frame_b", "cost"], 2, true)?;
     let mut out: Vec<PathRow> = Vec::with_capacity(rows.len());
@@ -108,7 +106,7 @@ pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, Io
         };
         if let Some(p) = out.last() {
             let (da, db) = (r.frame_a - p.frame_a, r.frame_b - p.frame_b);
-            if da < 0 || db < 0 || (da, db) == (0, 0) {
+            if da < 0 || db < 0 || (da, db) == (0, 0) || da > 1 || db > 1 {
                 return Err(IoError::at(
                     file,
                     Some(line),
@@ -120,8 +118,10 @@ pub fn parse_alignment(reader: impl Read, file: &str) -> Result<Vec<PathRow>, Io
                         r.frame_b,
                         if (da, db) == (0, 0) {
                             "repeats a pair"
-                        } else {
+                        } else if da < 0 || db < 0 {
                             "goes back (a path is monotone)"
+                        } else {
+                            "skips frames (each step advances A, B or both by one frame)"
                         }
                     ),
                 ));
@@ -209,12 +209,10 @@ mod tests {
         assert_eq!(p.len(), 4);
         let p = parse_alignment("frame_a,frame_b\n0,0\n1,1\n".as_bytes(), "p.csv").unwrap();
         assert_eq!(p[1].frame_b, 1);
-        // A track with gaps in its frame numbers (or every Nth frame) steps over them.
-        let p = parse_alignment("frame_a,frame_b,cost\n0,0,0\n2,1,0\n5,1,0\n".as_bytes(), "p.csv").unwrap();
-        assert_eq!(p[2].frame_a, 5);
         for (bad, what) in [
             ("0,0,0\n1,0,0\n0,1,0\n", "goes back"),
             ("0,0,0\n1,1,0\n1,1,0\n", "repeats a pair"),
+            ("0,0,0\n1,1,0\n4,2,0\n", "skips frames"),
         ] {
             let e = parse_alignment(format!("frame_a,frame_b,cost\n{bad}").as_bytes(), "p.csv")
                 .unwrap_err()

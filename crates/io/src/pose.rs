@@ -5,7 +5,7 @@
 //! Keypoints with zero confidence become missing values; the confidence goes to the track's
 //! `confidence` column.
 use crate::error::IoError;
-use crate::track::{fill_gaps, LoadedTrack, Track, TrackOptions};
+use crate::track::{apply_gaps, LoadedTrack, Track, TrackOptions};
 use serde_json::Value;
 use std::path::Path;
 
@@ -185,12 +185,15 @@ fn read_json(path: &Path) -> Result<Value, IoError> {
 }
 
 /// Builds a track from per-frame flat `[x, y, c, …]` keypoint lists (`None` = nobody).
+/// `numbered`: the frame numbers are a video's (skipped numbers become missing frames); COCO's
+/// image ids need not be, and are kept as they are.
 fn track_from_frames(
     file: &str,
     frames: Vec<i64>,
     names: &[&str],
     per_frame: Vec<Option<Vec<f64>>>,
     opts: &PoseOptions,
+    numbered: bool,
 ) -> Result<LoadedTrack, IoError> {
     let np = names.len();
     let mut coords = Vec::with_capacity(frames.len() * np);
@@ -230,7 +233,27 @@ fn track_from_frames(
     if keep.len() < np {
         track = track.select_points(&keep);
     }
-    let filled = fill_gaps(&mut track, file, opts.track.max_gap)?;
+    let numbers = track.frames.clone();
+    let max_jump = crate::track::MAX_FRAME_JUMP;
+    let contiguous = |t: Track| {
+        if numbered {
+            t.with_missing_frames(max_jump)
+        } else {
+            Ok(t)
+        }
+    };
+    let mut track = contiguous(track).map_err(|(k, jump)| {
+        IoError::file(
+            file,
+            format!(
+                "frame {} follows frame {} ({jump} numbers later, more than {}): not one recording's frames",
+                numbers[k],
+                numbers[k - 1],
+                crate::track::MAX_FRAME_JUMP
+            ),
+        )
+    })?;
+    let filled = apply_gaps(&mut track, file, opts.track.gaps)?;
     Ok(LoadedTrack { track, filled })
 }
 
@@ -319,7 +342,14 @@ pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoEr
         per_frame.push(Some(kp));
     }
     let names = names.ok_or_else(|| IoError::file(&dname, format!("person {} appears in no frame", opts.person)))?;
-    track_from_frames(&dname, files.iter().map(|f| f.0).collect(), names, per_frame, opts)
+    track_from_frames(
+        &dname,
+        files.iter().map(|f| f.0).collect(),
+        names,
+        per_frame,
+        opts,
+        true,
+    )
 }
 
 /// Reads COCO keypoint JSON: a results list `[{"image_id", "keypoints", "score"}, …]` or a
@@ -429,7 +459,7 @@ pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError
                 .map(|p| p.1.clone())
         })
         .collect();
-    track_from_frames(&file, images, &COCO_17, per_frame, opts)
+    track_from_frames(&file, images, &COCO_17, per_frame, opts, false)
 }
 
 /// Reads a DeepLabCut CSV (header rows `scorer`, `bodyparts`, `coords`, then one row per frame:
@@ -575,7 +605,7 @@ pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, I
         per_frame.push(Some(kp));
     }
     let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
-    track_from_frames(&file, frames, &refs, per_frame, opts)
+    track_from_frames(&file, frames, &refs, per_frame, opts, true)
 }
 
 /// Reads any supported input as a track.

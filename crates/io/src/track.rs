@@ -13,19 +13,49 @@ pub const DEFAULT_MAX_GAP: usize = 10;
 /// The name given to the point of a short-form (`frame,x,y`) track.
 pub const SHORT_FORM_POINT: &str = "point";
 
+/// A frame number this far past the previous one is not a recording's (a 60 fps camera would
+/// have run for more than four hours in between): a typo or a foreign column, refused.
+pub const MAX_FRAME_JUMP: i64 = 1_000_000;
+
+/// What to do with missing values while reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Gaps {
+    /// Missing stays missing (the default method weighs each frame by what it observes): only
+    /// skipped frame numbers are turned into missing frames.
+    Keep,
+    /// Runs of at most `max_gap` missing frames filled by linear interpolation (the nearest
+    /// value at the ends), longer ones refused: for methods that need complete frames.
+    Fill {
+        /// The longest run filled.
+        max_gap: usize,
+    },
+}
+
 /// How to read a track.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TrackOptions {
-    /// Longest run of missing values (per point) that is filled by linear interpolation (or by
-    /// the nearest value at the ends); longer runs are refused.
-    pub max_gap: usize,
+    /// Missing values kept, or filled (see [`Gaps`]).
+    pub gaps: Gaps,
+}
+
+impl TrackOptions {
+    /// Missing values kept as missing.
+    pub fn keep() -> Self {
+        Self { gaps: Gaps::Keep }
+    }
+
+    /// Runs of at most `max_gap` missing frames filled, longer ones refused.
+    pub fn fill(max_gap: usize) -> Self {
+        Self {
+            gaps: Gaps::Fill { max_gap },
+        }
+    }
 }
 
 impl Default for TrackOptions {
     fn default() -> Self {
-        Self {
-            max_gap: DEFAULT_MAX_GAP,
-        }
+        Self::fill(DEFAULT_MAX_GAP)
     }
 }
 
@@ -251,10 +281,32 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             any_conf |= ci_conf.is_some();
         }
     }
-    let mut track =
+    let lines: Vec<u64> = per_point[&order[0]].iter().map(|s| s.line).collect();
+    let track =
         Track::new(frames, order, coords, any_conf.then_some(conf)).map_err(|e| IoError::file(file, e.to_string()))?;
-    let filled = fill_gaps(&mut track, file, opts.max_gap)?;
+    let mut track = track.with_missing_frames(MAX_FRAME_JUMP).map_err(|(k, jump)| {
+        IoError::at(
+            file,
+            Some(lines[k]),
+            format!("frame number jumps by {jump} (more than {MAX_FRAME_JUMP}): not one recording's frames"),
+        )
+    })?;
+    let filled = apply_gaps(&mut track, file, opts.gaps)?;
     Ok(LoadedTrack { track, filled })
+}
+
+/// Missing values as `gaps` says: kept (a track with no value at all is refused), or filled
+/// ([`fill_gaps`]).
+pub fn apply_gaps(track: &mut Track, file: &str, gaps: Gaps) -> Result<Vec<FilledGap>, IoError> {
+    match gaps {
+        Gaps::Fill { max_gap } => fill_gaps(track, file, max_gap),
+        Gaps::Keep => {
+            if track.span().is_none() {
+                return Err(IoError::file(file, "no point has a value at any frame"));
+            }
+            Ok(Vec::new())
+        }
+    }
 }
 
 /// Handles missing values.

@@ -38,6 +38,10 @@ pub enum Suite {
     /// of A's (random rate and offset), the recordings overlapping partially
     /// ([`viewsync_synth::SynthOptions::affine`]).
     Affine,
+    /// The `affine` suite's cameras, one view not observing the subject for a while: the
+    /// whole body or the legs for 10–60 frames, a late start or an early loss
+    /// ([`crate::occlusion`]); scored on the frames both views observe.
+    Occlusion,
 }
 
 /// Missing and gross-error fractions of the `glitches` suite.
@@ -59,6 +63,7 @@ impl Suite {
             Suite::Excerpt => "excerpt",
             Suite::Glitches => "glitches",
             Suite::Affine => "affine",
+            Suite::Occlusion => "occlusion",
         }
     }
 
@@ -72,14 +77,23 @@ impl Suite {
             Suite::Excerpt,
             Suite::Glitches,
             Suite::Affine,
+            Suite::Occlusion,
         ]
         .into_iter()
         .find(|x| x.name() == s)
     }
 
+    /// Cameras filming one event (an affine time model, a partial overlap).
+    pub fn is_one_event(self) -> bool {
+        matches!(self, Suite::Affine | Suite::Occlusion)
+    }
+
     /// Whether the aligner is given the anchors.
     pub fn uses_anchors(self) -> bool {
-        !matches!(self, Suite::Joints18NoAnchors | Suite::Glitches | Suite::Affine)
+        !matches!(
+            self,
+            Suite::Joints18NoAnchors | Suite::Glitches | Suite::Affine | Suite::Occlusion
+        )
     }
 }
 
@@ -224,10 +238,15 @@ pub fn case_options(
 ) -> (String, SynthOptions) {
     // Odd seeds get a near-pause: both kinds of warp appear in every cell (not the affine
     // suite's cameras).
-    let pause = seed % 2 == 1 && suite != Suite::Affine;
+    let pause = seed % 2 == 1 && !suite.is_one_event();
     let (name, source) = match suite {
         Suite::Curve => ("curve".to_string(), Source::Curve { frames: CURVE_FRAMES }),
-        Suite::Joints5 | Suite::Joints18NoAnchors | Suite::Excerpt | Suite::Glitches | Suite::Affine => {
+        Suite::Joints5
+        | Suite::Joints18NoAnchors
+        | Suite::Excerpt
+        | Suite::Glitches
+        | Suite::Affine
+        | Suite::Occlusion => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
             let points = if suite.uses_anchors() {
                 FIVE_JOINTS.map(String::from).to_vec()
@@ -267,7 +286,7 @@ pub fn case_options(
             glitches: if suite == Suite::Glitches { GLITCHES } else { (0.0, 0.0) },
             focal_scale: 1.0,
             deviation: None,
-            affine: suite == Suite::Affine,
+            affine: suite.is_one_event(),
         },
     )
 }
@@ -313,6 +332,13 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
             .map(|&(suite, noise, seed)| {
                 let (name, opts) = case_options(suite, seed, noise, cfg.noise_units, &clips);
                 let mut case = synthesize(&opts)?;
+                let name = if suite == Suite::Occlusion {
+                    let (cut, what) = crate::occlusion::occlude(case, seed);
+                    case = cut;
+                    format!("{name} ({what})")
+                } else {
+                    name
+                };
                 if cfg.exact_anchors {
                     let clean = synthesize(&SynthOptions {
                         noise: 0.0,
@@ -351,7 +377,7 @@ pub fn run(cfg: &EvalConfig, par: Par, progress: &(dyn Fn(usize, usize) + Sync))
                                     return Ok((s.clone(), s, Vec::new(), Some(located), ends, c));
                                 }
                                 // A partial overlap's path covers only the overlap.
-                                let s = if suite == Suite::Affine {
+                                let s = if suite.is_one_event() {
                                     crate::score::score_path(&al.rows, &case.truth)?
                                 } else {
                                     score_spanning_path(&al.rows, &case.truth)?

@@ -37,6 +37,7 @@ pub mod bench;
 pub mod coach_eval;
 pub mod error;
 pub mod eval;
+pub mod occlusion;
 pub mod real_eval;
 pub mod recognize_eval;
 pub mod score;

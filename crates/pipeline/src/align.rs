@@ -8,6 +8,7 @@
 use crate::options::{Dtw, Search, TimeModel, Warp};
 use crate::prepare::{prepare, preprocess, Prepared};
 use crate::{AlignOptions, Error, Method};
+use std::borrow::Cow;
 use viewsync_core::cost::{Euclidean, LocalCost, SampsonCost};
 use viewsync_core::dtw::{dtw_path_dependent, dtw_with, Alignment, DtwOptions, Ends, Window};
 use viewsync_core::epipolar::{
@@ -54,6 +55,10 @@ pub struct AlignOutput {
     /// A's and B's frame rates (frames per second), where the tracks know them. When both are
     /// known the affine time model's rate is their ratio (up to a clock drift).
     pub fps: [Option<f64>; 2],
+    /// A's and B's runs of frames (first and last frame number) inside the aligned span where
+    /// none of the points used has a value: their timing comes from the time model, not from
+    /// observations.
+    pub unobserved: [Vec<(i64, i64)>; 2],
 }
 
 impl AlignOutput {
@@ -278,6 +283,12 @@ impl AlignOutput {
                 self.geometry.as_ref().map_or(0, |g| g.repaired)
             ));
         }
+        let unseen = |runs: &[(i64, i64)]| runs.iter().map(|(f0, f1)| f1 - f0 + 1).sum::<i64>();
+        let [ua, ub] = [unseen(&self.unobserved[0]), unseen(&self.unobserved[1])];
+        if ua + ub > 0 {
+            // Said only when there are some: their timing is the time model's, not observed.
+            s.push_str(&format!(" frames_unobserved_a={ua} frames_unobserved_b={ub}"));
+        }
         if let Some(g) = &self.geometry {
             let f: Vec<String> = g.f.transpose().iter().map(|v| format!("{v:.6e}")).collect();
             s.push_str(&format!(
@@ -470,6 +481,8 @@ impl Aligner {
         if let Some(an) = anchors {
             check_anchors(an, opts.camera)?;
         }
+        let (a, b) = (observed(a, "A", &opts.method)?, observed(b, "B", &opts.method)?);
+        let (a, b) = (a.as_ref(), b.as_ref());
         if opts.stabilize.is_some() {
             let (sa, sb, an) = preprocess(a, b, anchors, opts)?;
             let inner = Aligner {
@@ -521,6 +534,8 @@ impl Aligner {
             },
             None => Mapping::from_rows(&rows),
         };
+        let shared = |t: &Track| -> Vec<usize> { prep.points.iter().filter_map(|p| t.point_index(p)).collect() };
+        let unobserved = [a.unobserved_runs(&shared(a)), b.unobserved_runs(&shared(b))];
         let overlap = (
             (
                 rows.first().map_or(0, |r| r.frame_a),
@@ -549,8 +564,42 @@ impl Aligner {
             mapping,
             geometry,
             fps: [a.fps, b.fps],
+            unobserved,
         })
     }
+}
+
+/// The part of a track the method aligns. The default method: from the first to the last
+/// frame where some point is seen (empty frames before and after are not part of the
+/// recording's motion; inside, a frame without values is a missing observation). The methods
+/// that need complete frames: the track as it is, refused when a frame has no value at all
+/// (gaps are filled when the track is read, up to `max_gap`).
+fn observed<'t>(track: &'t Track, which: &'static str, method: &Method) -> Result<Cow<'t, Track>, Error> {
+    let np = track.points.len();
+    let Some((lo, hi)) = track.span() else {
+        return Err(Error::Options {
+            option: "tracks",
+            message: format!("track {which} has no value at any frame"),
+        });
+    };
+    if !method.needs_complete_frames() {
+        return Ok(if (lo, hi) == (0, track.len() - 1) {
+            Cow::Borrowed(track)
+        } else {
+            Cow::Owned(track.frames_between(lo, hi))
+        });
+    }
+    let all: Vec<usize> = (0..np).collect();
+    if let Some(&(f0, f1)) = track.unobserved_runs(&all).first() {
+        return Err(Error::Options {
+            option: "max_gap",
+            message: format!(
+                "method {} needs every frame observed: track {which} has no value at frames {f0}..={f1} (fill the gaps when reading the track, or use the default method)",
+                method.name()
+            ),
+        });
+    }
+    Ok(Cow::Borrowed(track))
 }
 
 /// The frame number at fractional index `t` (frame numbers may not start at 0 or be contiguous).
@@ -1456,6 +1505,19 @@ pub struct AlignReport {
     pub fps_a: Option<f64>,
     /// B's frame rate, where known. With both known, `rate` is timed from their ratio.
     pub fps_b: Option<f64>,
+    /// Per view (`a`, `b`), the runs of frames `[first, last]` inside the aligned span where
+    /// no point used was observed.
+    pub frames_unobserved: FramesUnobserved,
+}
+
+/// Per view, runs of frames `[first, last]` that were not observed (see
+/// [`AlignReport::frames_unobserved`]).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct FramesUnobserved {
+    /// A's runs.
+    pub a: Vec<[i64; 2]>,
+    /// B's runs.
+    pub b: Vec<[i64; 2]>,
 }
 
 impl AlignOutput {
@@ -1490,6 +1552,10 @@ impl AlignOutput {
             coarse_to_fine_levels: g.map_or(0, |g| g.coarse_levels),
             fps_a: self.fps[0],
             fps_b: self.fps[1],
+            frames_unobserved: FramesUnobserved {
+                a: self.unobserved[0].iter().map(|&(f0, f1)| [f0, f1]).collect(),
+                b: self.unobserved[1].iter().map(|&(f0, f1)| [f0, f1]).collect(),
+            },
         }
     }
 }

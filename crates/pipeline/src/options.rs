@@ -209,6 +209,14 @@ impl Default for Method {
 pub const METHOD_NAMES: [&str; 5] = ["epipolar", "rank", "euclidean", "fmatrix", "linear"];
 
 impl Method {
+    /// True for the methods whose costs need every frame observed (rank, euclidean, fmatrix,
+    /// linear): their tracks' gaps are filled when read. The default method takes missing
+    /// observations as they are: a frame weighs by the points it shows, and where nothing is
+    /// seen the time model carries the timing.
+    pub fn needs_complete_frames(&self) -> bool {
+        !matches!(self, Method::Epipolar(_))
+    }
+
     /// The method's name.
     pub fn name(&self) -> &'static str {
         match self {

@@ -574,3 +574,64 @@ proptest::proptest! {
         proptest::prop_assert!(acc >= acc0 - 3.0, "perspective: {:.1} % within 1 frame against {:.1} %", acc, acc0);
     }
 }
+
+/// `t` with every point missing at the frame indices in `blank`.
+fn blanked(t: &Track, blank: impl Fn(usize) -> bool) -> Track {
+    let np = t.points.len();
+    let mut coords = t.coords.clone();
+    for f in (0..t.len()).filter(|&f| blank(f)) {
+        coords[f * np..(f + 1) * np].fill([f64::NAN; 2]);
+    }
+    Track::new(t.frames.clone(), t.points.clone(), coords, t.confidence.clone()).unwrap()
+}
+
+#[test]
+fn leading_empty_frames_and_a_long_inner_gap_are_missing_observations() {
+    // Cameras of one event, 18 joints, no anchors: B sees nothing for its first 12 frames and
+    // loses the performer for 30 frames in the middle. The default method aligns what it sees;
+    // the methods that need complete frames refuse, naming the option that fills gaps.
+    let getup = viewsync_io_free_motion(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/motions/getup_faceup.csv"
+    ));
+    let source = Source::Motion {
+        motion: getup,
+        points: Vec::new(),
+    };
+    let c = synthesize(&SynthOptions {
+        affine: true,
+        ..SynthOptions::new(source, 4, 1.0)
+    })
+    .unwrap();
+    let n = c.b.len();
+    let b = blanked(&c.b, |f| f < 12 || (n / 2..n / 2 + 30).contains(&f));
+    let out = Aligner::new(AlignOptions::default()).align(&c.a, &b, None).unwrap();
+    assert_eq!(out.rows[0].frame_b, b.frames[12], "the empty head is not aligned");
+    assert!(out
+        .alignment
+        .path
+        .windows(2)
+        .all(|w| w[1].0 - w[0].0 <= 1 && w[1].1 - w[0].1 <= 1));
+    let gap = (b.frames[n / 2], b.frames[n / 2 + 29]);
+    assert_eq!(out.unobserved[1], vec![gap]);
+    assert!(out.unobserved[0].is_empty());
+    assert_eq!(out.report().frames_unobserved.b, vec![[gap.0, gap.1]]);
+    // Scored where B observes the motion: the frames of A mapped outside the gap.
+    let (ok, all) = c
+        .truth
+        .frame_a
+        .iter()
+        .zip(&c.truth.frame_b)
+        .filter(|(_, tb)| **tb >= b.frames[12] as f64 && !(gap.0 as f64..=gap.1 as f64).contains(*tb))
+        .fold((0, 0), |(ok, all), (fa, tb)| {
+            let k = out.mapping.frame_a.iter().position(|x| x == fa);
+            let hit = k.is_some_and(|k| (out.mapping.frame_b[k] - tb).abs() <= 1.0);
+            (ok + hit as usize, all + 1)
+        });
+    assert!(ok as f64 >= 0.95 * all as f64, "{ok} of {all} observed frames within 1");
+    let rank: AlignOptions = "euclidean".parse().unwrap();
+    match align(&c.a, &b, None, &rank) {
+        Err(Error::Options { option: "max_gap", .. }) => {}
+        other => panic!("{other:?}"),
+    }
+}

@@ -177,6 +177,102 @@ impl Track {
         })
     }
 
+    /// Indices of the first and last frames where some point has a value: the part of the
+    /// recording that shows anything (`None` when no frame does). Empty frames before and after
+    /// it are not part of an alignment.
+    ///
+    /// ```
+    /// use viewsync_types::Track;
+    /// let nan = [f64::NAN; 2];
+    /// let t = Track::new(vec![0, 1, 2, 3], vec!["hand".into()], vec![nan, [1.0, 2.0], nan, [3.0, 4.0]], None)?;
+    /// assert_eq!(t.span(), Some((1, 3)));
+    /// # Ok::<(), viewsync_types::TypesError>(())
+    /// ```
+    pub fn span(&self) -> Option<(usize, usize)> {
+        let np = self.points.len();
+        let seen = |f: &usize| (0..np).any(|p| !self.coords[f * np + p][0].is_nan());
+        let first = (0..self.len()).find(seen)?;
+        let last = (0..self.len()).rev().find(seen)?;
+        Some((first, last))
+    }
+
+    /// The frames at indices `lo..=hi` (each below [`Track::len`], `lo <= hi`), frame numbers,
+    /// confidences and frame rate kept.
+    pub fn frames_between(&self, lo: usize, hi: usize) -> Track {
+        let np = self.points.len();
+        let hi = hi.min(self.len().saturating_sub(1));
+        let cells = lo * np..(hi + 1) * np;
+        Track {
+            frames: self.frames[lo..=hi].to_vec(),
+            points: self.points.clone(),
+            coords: self.coords[cells.clone()].to_vec(),
+            confidence: self.confidence.as_ref().map(|c| c[cells].to_vec()),
+            fps: self.fps,
+        }
+    }
+
+    /// The track with a frame for every frame number from its first to its last: a number the
+    /// track skips (rows missing from a file) becomes a frame where every point is missing, so
+    /// that frame numbers and frame indices step together. `Err((k, jump))` when frame `k`
+    /// follows its predecessor by more than `max_jump` numbers (a number beyond any plausible
+    /// recording), the track unchanged.
+    ///
+    /// ```
+    /// use viewsync_types::Track;
+    /// let t = Track::new(vec![3, 4, 7], vec!["hand".into()], vec![[0.0, 0.0]; 3], None)?;
+    /// let t = t.with_missing_frames(10).unwrap();
+    /// assert_eq!(t.frames, vec![3, 4, 5, 6, 7]);
+    /// assert!(t.at(2, 0)[0].is_nan() && t.at(4, 0)[0] == 0.0);
+    /// # Ok::<(), viewsync_types::TypesError>(())
+    /// ```
+    pub fn with_missing_frames(self, max_jump: i64) -> Result<Track, (usize, i64)> {
+        if let Some(k) = (1..self.len()).find(|&k| self.frames[k] - self.frames[k - 1] > max_jump) {
+            return Err((k, self.frames[k] - self.frames[k - 1]));
+        }
+        if self.frames.windows(2).all(|w| w[1] == w[0] + 1) {
+            return Ok(self);
+        }
+        let np = self.points.len();
+        let (first, last) = (self.frames[0], self.frames[self.len() - 1]);
+        let nf = (last - first + 1) as usize;
+        let mut coords = vec![[f64::NAN; 2]; nf * np];
+        let mut conf = self.confidence.as_ref().map(|_| vec![f64::NAN; nf * np]);
+        for (k, &f) in self.frames.iter().enumerate() {
+            let at = (f - first) as usize * np;
+            coords[at..at + np].copy_from_slice(&self.coords[k * np..(k + 1) * np]);
+            if let (Some(dst), Some(src)) = (conf.as_mut(), self.confidence.as_ref()) {
+                dst[at..at + np].copy_from_slice(&src[k * np..(k + 1) * np]);
+            }
+        }
+        Ok(Track {
+            frames: (first..=last).collect(),
+            points: self.points,
+            coords,
+            confidence: conf,
+            fps: self.fps,
+        })
+    }
+
+    /// Runs of frames (first and last frame number) where none of the points at `points` has a
+    /// value: the times a view did not observe.
+    pub fn unobserved_runs(&self, points: &[usize]) -> Vec<(i64, i64)> {
+        let np = self.points.len();
+        let mut runs = Vec::new();
+        let mut start: Option<usize> = None;
+        for f in 0..=self.len() {
+            let empty = f < self.len() && points.iter().all(|&p| self.coords[f * np + p][0].is_nan());
+            match (empty, start) {
+                (true, None) => start = Some(f),
+                (false, Some(s)) => {
+                    runs.push((self.frames[s], self.frames[f - 1]));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        runs
+    }
+
     /// The track restricted to the points at `keep` (in that order), confidences kept.
     pub fn select_points(&self, keep: &[usize]) -> Track {
         let np = self.points.len();

@@ -140,15 +140,16 @@ class Track:
         names: Sequence[str],
         frames=None,
         confidence=None,
-        max_gap: int = 10,
+        max_gap: Optional[int] = None,
         fps: Optional[float] = None,
     ) -> "Track":
         """A track from ``xy`` of shape ``(frames, points, 2)``, NaN for missing values.
 
-        ``frames`` defaults to ``0..n``. Gaps are filled as when the command line reads a track
-        CSV (one point per frame: runs of at most ``max_gap`` missing frames interpolated;
-        several points: frames where every point is missing), so the same data give the same
-        result here and there.
+        ``frames`` defaults to ``0..n``. Missing values stay missing (``max_gap`` None: the
+        default method takes them as missing observations, as the command line does); with
+        ``max_gap`` a number they are filled as the command line fills them for the methods
+        that need complete frames (one point per frame: runs of at most ``max_gap`` missing
+        frames interpolated; several points: frames where every point is missing).
 
         >>> import numpy as np, viewsync
         >>> t = viewsync.Track.from_numpy(np.zeros((5, 2, 2)), ["a", "b"])
@@ -166,7 +167,7 @@ class Track:
         return cls._from_parts(_call(_native.make_track, t._parts(), max_gap))
 
     @classmethod
-    def from_pandas(cls, df, max_gap: int = 10) -> "Track":
+    def from_pandas(cls, df, max_gap: Optional[int] = None) -> "Track":
         """A track from the long form: columns ``frame, point, x, y[, confidence]`` (one row per
         frame and point, as the track CSV)."""
         for c in ("frame", "point", "x", "y"):
@@ -244,11 +245,14 @@ class Track:
         self.fps = s[4] if len(s) > 4 else None
 
 
-def read_track(path: Union[str, PathLike], format: Optional[str] = None, person: int = 0, max_gap: int = 10) -> Track:
+def read_track(path: Union[str, PathLike], format: Optional[str] = None, person: int = 0, max_gap: Optional[int] = None) -> Track:
     """Reads a track in any format the command line reads: track CSV (long or wide), an OpenPose
     JSON folder, COCO keypoint JSON, a DeepLabCut CSV (``format`` detected from the path), or a
     video (its body keypoints, as :func:`pose` finds them: the ``person`` asked for, 0 the one
-    doing the movement, and gaps up to ``max_gap`` frames interpolated, as on the command line)."""
+    doing the movement). Missing values stay missing, and skipped frame numbers become missing
+    frames; ``max_gap`` a number fills runs of at most that many frames and refuses longer ones
+    (what the command line does for the methods that need complete frames). :func:`align` and
+    :func:`sync` fill what their method needs, as the command line does."""
     return Track._from_parts(_call(_native.read_track, str(path), format, person, max_gap))
 
 

@@ -71,8 +71,12 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     .collect();
     crate::args::refuse_outputs(&outputs, &inputs)?;
     let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
-    let mut la = args.input.load(&args.a)?;
-    let mut lb = args.input.load(&args.b)?;
+    let mut la = args
+        .input
+        .load(&args.a, args.input.gaps_for(&aligner.options().method))?;
+    let mut lb = args
+        .input
+        .load(&args.b, args.input.gaps_for(&aligner.options().method))?;
     args.fps
         .apply(&mut [&mut la.track, &mut lb.track], &[&args.a, &args.b])?;
     let anchors = args

@@ -97,8 +97,8 @@ pub fn run(args: CoachArgs, threads: Option<usize>) -> Result<ExitCode> {
         .collect();
     let files: Vec<PathBuf> = ["report.json", "report.html"].iter().map(PathBuf::from).collect();
     crate::args::refuse_output_dir(out, &files, &inputs)?;
-    let master = args.input.load(mp)?.track;
-    let trainee = args.input.load(tp)?.track;
+    let master = args.input.load(mp, args.input.filled())?.track;
+    let trainee = args.input.load(tp, args.input.filled())?.track;
     let anchors = args
         .anchors
         .as_deref()

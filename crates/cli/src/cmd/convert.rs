@@ -19,7 +19,7 @@ pub struct ConvertArgs {
 
 pub fn run(c: ConvertArgs) -> Result<ExitCode> {
     crate::args::refuse_outputs(&[(&c.output, crate::args::Kind::Data)], &[&c.input])?;
-    let l = c.input_args.load(&c.input)?;
+    let l = c.input_args.load(&c.input, c.input_args.filled())?;
     write_track(&c.output, &l.track)?;
     outln!(
         "wrote {}: frames={} points={} ({})",

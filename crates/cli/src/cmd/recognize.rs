@@ -165,7 +165,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         .context("--library DIR is required (or --synthetic MOTIONS_DIR)")?;
     let mut library = Vec::new();
     for (label, f) in library_files(dir)? {
-        let track = args.input.load(&f)?.track;
+        let track = args.input.load(&f, args.input.filled())?.track;
         library.push(Entry {
             label,
             name: f.display().to_string(),
@@ -216,7 +216,11 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         // Every query read before any work: a bad file stops the batch at once.
         let mut queries = Vec::new();
         for (l, f) in files {
-            queries.push((l, f.display().to_string(), args.input.load(&f)?.track));
+            queries.push((
+                l,
+                f.display().to_string(),
+                args.input.load(&f, args.input.filled())?.track,
+            ));
         }
         let mut results = Vec::new();
         let (mut known, mut right) = (0, 0);
@@ -262,7 +266,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         .query
         .as_ref()
         .context("--query Q.csv is required (or --queries DIR, or --evaluate)")?;
-    let query = args.input.load(q)?.track;
+    let query = args.input.load(q, args.input.filled())?.track;
     let ranking = rank_query(&query, &q.display().to_string(), &library, &aligner, &params, &bar)?;
     bar.finish();
     let top = top_labels(&ranking.ranked, library.entries(), top_k);

@@ -36,7 +36,7 @@ pub struct RenderArgs {
 
 fn overlay_track(p: &Path) -> Result<viewsync_types::Track> {
     // Drawn as tracked: missing stays missing.
-    Ok(load_track(p, &TrackOptions { max_gap: 0 })
+    Ok(load_track(p, &TrackOptions::fill(0))
         .or_else(|_| load_track(p, &TrackOptions::default()))?
         .track)
 }

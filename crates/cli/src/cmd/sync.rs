@@ -93,7 +93,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     }
     let mut tracks = Vec::new();
     for p in &args.tracks {
-        let l = args.input.load(p)?;
+        let l = args.input.load(p, args.input.gaps_for(&aligner.options().method))?;
         let name = p
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
