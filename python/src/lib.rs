@@ -331,8 +331,10 @@ fn sync(
         to_reference: r.to_reference.clone(),
         consistency: r.consistency.clone(),
         offsets: r.offsets.clone(),
+        misfits: r.misfits.clone(),
+        reference: r.reference,
     };
-    let mut json = timeline_json(&r.names, r.reference, &t);
+    let mut json = timeline_json(&r.names, &t);
     json["pairs"] = r
         .pairs
         .iter()
@@ -403,13 +405,14 @@ fn timeline(
         ));
     }
     let t = viewsync_pipeline::sync::timeline(&ts, reference, &timings).map_err(pipeline_err)?;
-    Ok(timeline_json(&names, reference, &t).to_string())
+    Ok(timeline_json(&names, &t).to_string())
 }
 
-fn timeline_json(names: &[String], reference: usize, t: &viewsync_pipeline::sync::Timeline) -> serde_json::Value {
+fn timeline_json(names: &[String], t: &viewsync_pipeline::sync::Timeline) -> serde_json::Value {
     serde_json::json!({
         "names": names,
-        "reference": reference,
+        "reference": t.reference,
+        "inconsistent": t.misfits.iter().map(|m| &names[m.sequence]).collect::<Vec<_>>(),
         "to_reference": t.to_reference.iter().map(|(s, f, r)| (&names[*s], f, r)).collect::<Vec<_>>(),
         "consistency": t.consistency.iter().map(|x| serde_json::json!({
             "names": x.names, "frames": x.frames, "median_error": x.median_error,

@@ -1157,6 +1157,63 @@ fn real(cam: &str) -> PathBuf {
 }
 
 #[test]
+fn a_sync_with_a_camera_of_another_performance_exits_3_and_names_it() {
+    // The demo's cameras, one replaced by another performance (cam04's keypoints played
+    // backwards): its triples disagree by tens of frames; sync says so, keeps the others.
+    let d = tmp();
+    let text = std::fs::read_to_string(real("cam04")).unwrap();
+    let mut lines: Vec<&str> = text.lines().skip(1).collect();
+    lines.reverse();
+    let last: i64 = lines[0].split(',').next().unwrap().parse().unwrap();
+    let mut other = String::from("frame,point,x,y,confidence\n");
+    for l in &lines {
+        let (f, rest) = l.split_once(',').unwrap();
+        other.push_str(&format!("{},{rest}\n", last - f.parse::<i64>().unwrap()));
+    }
+    // Rows of one frame in the file's point order (the reversal reversed them too).
+    let mut rows: Vec<(i64, usize, String)> = other
+        .lines()
+        .skip(1)
+        .enumerate()
+        .map(|(k, l)| {
+            (
+                l.split(',').next().unwrap().parse().unwrap(),
+                usize::MAX - k,
+                l.to_string(),
+            )
+        })
+        .collect();
+    rows.sort();
+    let body: String = rows.iter().map(|r| format!("{}\n", r.2)).collect();
+    let other_path = d.path().join("other.csv");
+    std::fs::write(&other_path, format!("frame,point,x,y,confidence\n{body}")).unwrap();
+    let out_dir = d.path().join("out");
+    let out = run(&[
+        "sync",
+        s(&other_path),
+        s(&real("cam01")),
+        s(&real("cam02")),
+        s(&real("cam03")),
+        "-o",
+        s(&out_dir),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("inconsistent: 'other' does not fit"), "{stdout}");
+    assert!(stdout.contains("the timeline is on 'cam01'"), "{stdout}");
+    let offsets = std::fs::read_to_string(out_dir.join("offsets.csv")).unwrap();
+    let names: Vec<&str> = offsets.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(names, ["cam01", "cam02", "cam03"], "{offsets}");
+    let to_ref = std::fs::read_to_string(out_dir.join("to_reference.csv")).unwrap();
+    assert!(!to_ref.contains("other,"), "the misfit is left out of to_reference.csv");
+}
+
+#[test]
 fn real_cameras_are_timed_affinely_with_a_report_and_joint_offsets() {
     let d = tmp();
     let (p, rep) = (d.path().join("p.csv"), d.path().join("r.json"));

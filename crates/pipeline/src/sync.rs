@@ -17,6 +17,8 @@ use viewsync_types::{Anchors, Mapping, Track};
 pub struct Triple {
     /// Sequence names.
     pub names: [String; 3],
+    /// The sequences' indices (input order).
+    pub indices: [usize; 3],
     /// Frames of `a` compared.
     pub frames: usize,
     /// Median |(a→b→c)(i) − (a→c)(i)|, frames of `c`.
@@ -42,6 +44,80 @@ pub struct SyncResult {
     pub consistency: Vec<Triple>,
     /// The joint offsets and rates, when every pair was related affinely.
     pub offsets: Option<Offsets>,
+    /// The sequences that do not fit the others (see [`Misfit`]); empty when every triple is
+    /// consistent. `reference`, `to_reference` and `offsets` then hold only the others.
+    pub misfits: Vec<Misfit>,
+}
+
+/// A triple whose median consistency error exceeds this (frames of its last sequence) is
+/// inconsistent: cameras of one event agree within a frame; a camera that films another
+/// performance, or another person, is tens of frames off.
+pub const INCONSISTENT_FRAMES: f64 = 2.0;
+
+/// A sequence left out of the timeline because its pairs contradict the others'.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Misfit {
+    /// The sequence (input order).
+    pub sequence: usize,
+    /// Its triples, among the sequences still in when it was left out, that are inconsistent.
+    pub inconsistent_triples: usize,
+    /// Its triples among those sequences.
+    pub triples: usize,
+    /// The median of those triples' median errors, frames.
+    pub median_error: f64,
+    /// The mean confidence of its pairs with those sequences.
+    pub confidence: f64,
+}
+
+/// The sequences to leave out so that every remaining triple is consistent: while some triple
+/// is inconsistent ([`INCONSISTENT_FRAMES`]), the sequence in most inconsistent triples (then
+/// the larger median error, then the lower mean pair confidence) is left out.
+fn find_misfits(n: usize, consistency: &[Triple], pairs: &[(usize, usize, PairTiming)]) -> Vec<Misfit> {
+    let mut alive = vec![true; n];
+    let mut out = Vec::new();
+    loop {
+        let live: Vec<&Triple> = consistency
+            .iter()
+            .filter(|t| t.indices.iter().all(|&i| alive[i]))
+            .collect();
+        if !live.iter().any(|t| t.median_error > INCONSISTENT_FRAMES) {
+            return out;
+        }
+        let score = |s: usize| {
+            let mine: Vec<f64> = live
+                .iter()
+                .filter(|t| t.indices.contains(&s))
+                .map(|t| t.median_error)
+                .collect();
+            let bad = mine.iter().filter(|&&e| e > INCONSISTENT_FRAMES).count();
+            let conf: Vec<f64> = pairs
+                .iter()
+                .filter(|(a, b, _)| (*a == s || *b == s) && alive[*a] && alive[*b])
+                .map(|p| p.2.confidence)
+                .collect();
+            let conf = conf.iter().sum::<f64>() / conf.len().max(1) as f64;
+            Misfit {
+                sequence: s,
+                inconsistent_triples: bad,
+                triples: mine.len(),
+                median_error: upper_median(&mine).unwrap_or(0.0),
+                confidence: conf,
+            }
+        };
+        let worst = (0..n)
+            .filter(|&s| alive[s])
+            .map(score)
+            .max_by(|x, y| {
+                x.inconsistent_triples
+                    .cmp(&y.inconsistent_triples)
+                    .then(x.median_error.total_cmp(&y.median_error))
+                    .then(y.confidence.total_cmp(&x.confidence))
+            })
+            .expect("a live triple has live sequences");
+        alive[worst.sequence] = false;
+        out.push(worst);
+    }
 }
 
 /// One sequence on the reference's timeline: `reference_frame = offset + rate · frame`.
@@ -195,9 +271,15 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
 }
 
 impl SyncResult {
-    /// The median over triples of their median consistency error (frames); 0 with no triple.
+    /// The median over triples of their median consistency error (frames), the triples with a
+    /// misfit left out; 0 with no triple.
     pub fn median_consistency(&self) -> f64 {
-        let v: Vec<f64> = self.consistency.iter().map(|t| t.median_error).collect();
+        let v: Vec<f64> = self
+            .consistency
+            .iter()
+            .filter(|t| !t.indices.iter().any(|&i| self.misfits.iter().any(|m| m.sequence == i)))
+            .map(|t| t.median_error)
+            .collect();
         upper_median(&v).unwrap_or(0.0)
     }
 }
@@ -302,18 +384,15 @@ pub fn sync(
         .par()
         .install(|| jobs.par_iter().map(run).collect::<Result<_, Error>>())?;
     let timings: Vec<(usize, usize, PairTiming)> = pairs.iter().map(|(a, b, o)| (*a, *b, PairTiming::of(o))).collect();
-    let Timeline {
-        to_reference,
-        consistency,
-        offsets,
-    } = timeline(tracks, reference, &timings)?;
+    let t = timeline(tracks, reference, &timings)?;
     Ok(SyncResult {
         names: tracks.iter().map(|t| t.0.clone()).collect(),
-        reference,
+        reference: t.reference,
         pairs,
-        to_reference,
-        consistency,
-        offsets,
+        to_reference: t.to_reference,
+        consistency: t.consistency,
+        offsets: t.offsets,
+        misfits: t.misfits,
     })
 }
 
@@ -349,14 +428,70 @@ pub struct Timeline {
     pub to_reference: Vec<(usize, i64, f64)>,
     /// Every triple's consistency.
     pub consistency: Vec<Triple>,
-    /// The joint offsets and rates, when every pair is affine.
+    /// The joint offsets and rates, when every pair is affine (a misfit's offset and rate are
+    /// `NaN`, its confidence 0).
     pub offsets: Option<Offsets>,
+    /// The sequences left out (see [`Misfit`]).
+    pub misfits: Vec<Misfit>,
+    /// The reference the timeline is on: the one asked for, or, when it is a misfit, the first
+    /// sequence that is not.
+    pub reference: usize,
 }
 
 /// The timeline from every pair's timing (`pairs` holds each `(a, b)`, `a < b`, once): what
 /// [`sync`] does after aligning the pairs, for pairs aligned elsewhere (one task per pair on a
-/// cluster).
+/// cluster). Sequences whose pairs contradict the others' are left out ([`Misfit`]): the
+/// timeline is then that of the others (every triple is still reported).
 pub fn timeline(
+    tracks: &[(String, Track)],
+    reference: usize,
+    pairs: &[(usize, usize, PairTiming)],
+) -> Result<Timeline, Error> {
+    let full = timeline_of(tracks, reference, pairs)?;
+    let n = tracks.len();
+    let misfits = find_misfits(n, &full.consistency, pairs);
+    if misfits.is_empty() {
+        return Ok(full);
+    }
+    let kept: Vec<usize> = (0..n).filter(|s| !misfits.iter().any(|m| m.sequence == *s)).collect();
+    let at = |s: usize| kept.iter().position(|&k| k == s);
+    let new_reference = if at(reference).is_some() { reference } else { kept[0] };
+    let sub_tracks: Vec<(String, Track)> = kept.iter().map(|&s| tracks[s].clone()).collect();
+    let sub_pairs: Vec<(usize, usize, PairTiming)> = pairs
+        .iter()
+        .filter_map(|(a, b, t)| Some((at(*a)?, at(*b)?, t.clone())))
+        .collect();
+    let sub = timeline_of(&sub_tracks, at(new_reference).expect("kept"), &sub_pairs)?;
+    let offsets = sub.offsets.map(|o| {
+        let missing = SeqOffset {
+            offset: f64::NAN,
+            rate: f64::NAN,
+            confidence: 0.0,
+        };
+        let mut sequences = vec![missing; n];
+        for (k, q) in o.sequences.into_iter().enumerate() {
+            sequences[kept[k]] = q;
+        }
+        Offsets {
+            sequences,
+            pair_residuals: o
+                .pair_residuals
+                .into_iter()
+                .map(|(a, b, e)| (kept[a], kept[b], e))
+                .collect(),
+        }
+    });
+    Ok(Timeline {
+        to_reference: sub.to_reference.into_iter().map(|(s, f, t)| (kept[s], f, t)).collect(),
+        consistency: full.consistency,
+        offsets,
+        misfits,
+        reference: new_reference,
+    })
+}
+
+/// [`timeline`] over every sequence given, none left out.
+fn timeline_of(
     tracks: &[(String, Track)],
     reference: usize,
     pairs: &[(usize, usize, PairTiming)],
@@ -432,6 +567,7 @@ pub fn timeline(
                 let k = e.len();
                 consistency.push(Triple {
                     names: [tracks[a].0.clone(), tracks[b].0.clone(), tracks[c].0.clone()],
+                    indices: [a, b, c],
                     frames: k,
                     median_error: upper_median(&e).unwrap_or(0.0),
                     mean_error: e.iter().sum::<f64>() / k.max(1) as f64,
@@ -444,6 +580,8 @@ pub fn timeline(
         to_reference,
         consistency,
         offsets,
+        misfits: Vec::new(),
+        reference,
     })
 }
 

@@ -2,8 +2,7 @@
 //! MediaPipe keypoints, copied into the repository's `data/real/pose2sim_demo`): partial
 //! overlap, label swaps, no overlap.
 use std::path::PathBuf;
-use viewsync_core::CoreError;
-use viewsync_pipeline::{AlignOptions, Aligner, Epipolar, Error, Method, TimeModel};
+use viewsync_pipeline::{AlignOptions, Aligner, Epipolar, Method, TimeModel};
 use viewsync_types::Track;
 
 /// The demo's track of camera `cam` (the bundled copy: the tests never skip for want of it).
@@ -90,26 +89,34 @@ fn swapped_labels_are_repaired() {
 }
 
 #[test]
-fn no_overlap_is_an_error() {
+fn a_view_that_sees_the_subject_for_five_frames_is_aligned_on_them() {
+    // B sees the performer only in its first 5 frames (A's frames 0..=4), then loses them:
+    // its span is those 5 frames (the empty rest is not part of the recording's motion), and
+    // they are matched to A's, not refused for want of overlap.
     let a = demo("cam01");
-    // B sees the points only where A has no frames left to match: nothing overlaps.
     let mut b = a.clone();
     let np = b.points.len();
-    for f in 0..b.len() {
-        for p in 0..np {
-            if f >= 5 {
-                b.coords[f * np + p] = [f64::NAN; 2];
-            }
-        }
+    for f in 5..b.len() {
+        b.coords[f * np..(f + 1) * np].fill([f64::NAN; 2]);
     }
     let e = Epipolar {
         time: TimeModel::Affine,
         ..Epipolar::default()
     };
-    let err = Aligner::new(AlignOptions::with_method(Method::Epipolar(e)))
+    let out = Aligner::new(AlignOptions::with_method(Method::Epipolar(e)))
         .align(&a, &b, None)
-        .unwrap_err();
-    assert!(matches!(err, Error::Core(CoreError::NoOverlap { .. })), "{err:?}");
+        .unwrap();
+    assert_eq!(out.shape.1, 5);
+    assert_eq!(out.mapping.frame_a, vec![0, 1, 2, 3, 4]);
+    assert!(
+        out.mapping
+            .frame_b
+            .iter()
+            .zip(0..)
+            .all(|(t, k)| (t - k as f64).abs() < 0.5),
+        "{:?}",
+        out.mapping
+    );
 }
 
 #[test]

@@ -212,10 +212,11 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             })
             .collect();
         write_consistency(&output.join("consistency.csv"), &triples)?;
+        let misfit = |s: usize| r.misfits.iter().any(|m| m.sequence == s);
         if let Some(o) = &r.offsets {
             let mut text = String::from("name,offset_frames,rate,confidence\n");
             let mut order: Vec<usize> = vec![r.reference];
-            order.extend((0..r.names.len()).filter(|&s| s != r.reference));
+            order.extend((0..r.names.len()).filter(|&s| s != r.reference && !misfit(s)));
             for s in order {
                 let q = o.sequences[s];
                 text.push_str(&format!(
@@ -235,7 +236,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         // Videos given for the tracks are the videos of the mosaic.
         if !videos.is_empty() {
             let mosaic = (!args.no_mosaic).then_some(args.mosaic_size);
-            render_videos(&videos, &tracks, reference, &r, &output, &final_dir, mosaic)?;
+            render_videos(&videos, &tracks, &r, &output, &final_dir, mosaic)?;
         }
         Ok(())
     })();
@@ -253,22 +254,47 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     let output = final_dir;
     outln!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",
-        r.names.len(),
+        r.names.len() - r.misfits.len(),
         r.names[r.reference],
         r.pairs.len(),
         r.consistency.len(),
         r.median_consistency(),
         output.display()
     );
-    Ok(ExitCode::SUCCESS)
+    if r.misfits.is_empty() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    // Cameras that contradict the others: named, left out of the offsets, the mappings and
+    // the mosaic, and the exit code says so (FORMATS.md, "Sync offsets").
+    for m in &r.misfits {
+        outln!(
+            "inconsistent: '{}' does not fit the others: {} of its {} triples disagree by more than {} frames (median {:.1} frames), its pairs' mean confidence {:.2}; left out of offsets.csv, to_reference.csv, from_reference/ and the mosaic",
+            r.names[m.sequence],
+            m.inconsistent_triples,
+            m.triples,
+            viewsync_pipeline::sync::INCONSISTENT_FRAMES,
+            m.median_error,
+            m.confidence
+        );
+    }
+    if r.reference != reference {
+        outln!(
+            "inconsistent: the reference '{}' does not fit; the timeline is on '{}'",
+            r.names[reference],
+            r.names[r.reference]
+        );
+    }
+    Ok(ExitCode::from(INCONSISTENT_EXIT))
 }
+
+/// `sync`'s exit code when some cameras are inconsistent with the others (FORMATS.md).
+pub const INCONSISTENT_EXIT: u8 = 3;
 
 /// Each video's time at every reference frame (`from_reference/<name>.csv`), and the
 /// synchronized mosaic of that size unless `mosaic` is `None`.
 fn render_videos(
     paths: &[PathBuf],
     tracks: &[(String, viewsync_types::Track)],
-    reference: usize,
     r: &viewsync_pipeline::sync::SyncResult,
     output: &std::path::Path,
     final_dir: &std::path::Path,
@@ -277,10 +303,11 @@ fn render_videos(
     use viewsync_vision::render::{render, RenderOptions, VideoInput};
     let dir = output.join("from_reference");
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    let reference = r.reference;
     let ref_frames = &tracks[reference].1.frames;
     let mut videos = Vec::new();
     for (s, (name, track)) in tracks.iter().enumerate() {
-        if s == reference {
+        if s == reference || r.misfits.iter().any(|m| m.sequence == s) {
             continue;
         }
         let p = dir.join(format!("{name}.csv"));
