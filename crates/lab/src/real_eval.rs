@@ -29,6 +29,32 @@ pub enum Group {
     Fps50Given,
     /// [`Group::Fps50Cut`] with both frame rates given.
     Fps50CutGiven,
+    /// B loses the performer for a while: the whole body for [`OCCLUDED_BODY`] frames, or the
+    /// legs for [`OCCLUDED_LEGS`] frames; scored on the frames B observes.
+    Occluded,
+    /// B sees the performer only from frame [`LATE_FRAMES`] on (empty frames before).
+    Late,
+}
+
+/// B's frames (indices, inclusive) without any keypoint in the `occluded` group's body case.
+pub const OCCLUDED_BODY: (usize, usize) = (35, 64);
+/// B's frames without the legs' keypoints in the `occluded` group's legs case.
+pub const OCCLUDED_LEGS: (usize, usize) = (30, 69);
+/// B's first frames without any keypoint in the `late` group.
+pub const LATE_FRAMES: usize = 30;
+
+/// `t` with the points `pick` selects missing at frame indices `lo..=hi`.
+fn blanked(t: &Track, (lo, hi): (usize, usize), pick: impl Fn(&str) -> bool) -> Track {
+    let mut t = t.clone();
+    let np = t.points.len();
+    for f in lo..=hi.min(t.len().saturating_sub(1)) {
+        for p in 0..np {
+            if pick(&t.points[p]) {
+                t.coords[f * np + p] = [f64::NAN; 2];
+            }
+        }
+    }
+    t
 }
 
 /// The demo's frame rate, and the resampled camera's.
@@ -139,6 +165,43 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                     k as f64,
                     1.0,
                     (0..n - 2 * k).map(|i| (i, (i + k) as f64)).collect(),
+                ));
+            }
+            // B loses the performer (the body, or the legs) for a while, or sees them late.
+            let legs = |p: &str| ["hip", "knee", "ankle", "heel", "foot"].iter().any(|l| p.contains(l));
+            let (bl, bh) = OCCLUDED_BODY;
+            if bh + 10 < n {
+                jobs.push((
+                    format!("{pair} body{}", bh - bl + 1),
+                    Group::Occluded,
+                    a0.clone(),
+                    blanked(&b0, OCCLUDED_BODY, |_| true),
+                    0.0,
+                    1.0,
+                    (0..n)
+                        .filter(|i| !(bl..=bh).contains(i))
+                        .map(|i| (i, i as f64))
+                        .collect(),
+                ));
+                jobs.push((
+                    format!("{pair} legs{}", OCCLUDED_LEGS.1 - OCCLUDED_LEGS.0 + 1),
+                    Group::Occluded,
+                    a0.clone(),
+                    blanked(&b0, OCCLUDED_LEGS, legs),
+                    0.0,
+                    1.0,
+                    (0..n).map(|i| (i, i as f64)).collect(),
+                ));
+            }
+            if 3 * LATE_FRAMES < n {
+                jobs.push((
+                    format!("{pair} late{LATE_FRAMES}"),
+                    Group::Late,
+                    a0.clone(),
+                    blanked(&b0, (0, LATE_FRAMES - 1), |_| true),
+                    0.0,
+                    1.0,
+                    (LATE_FRAMES..n).map(|i| (i, i as f64)).collect(),
                 ));
             }
             // B at 50 fps: keep 5 frames of every 6; B's index j shows frame j + ⌊j/5⌋.
@@ -294,6 +357,8 @@ pub fn table(cases: &[RealCase]) -> String {
     s.push('\n');
     s.push_str(&summary("as-is", &group(Group::AsIs)));
     s.push_str(&summary("cut", &group(Group::Cut)));
+    s.push_str(&summary("occluded (body or legs)", &group(Group::Occluded)));
+    s.push_str(&summary("late start", &group(Group::Late)));
     for (name, g) in [
         ("50 fps", Group::Fps50),
         ("50 fps cut", Group::Fps50Cut),
@@ -325,6 +390,10 @@ pub fn table(cases: &[RealCase]) -> String {
     s.push_str(&format!(
         "\nThe same with the 50 fps camera's frame rates given:\n\n{}",
         bins(&|g| matches!(g, AsIs | Cut | Fps50Given | Fps50CutGiven))
+    ));
+    s.push_str(&format!(
+        "\nEvery case (occluded and late starts included):\n\n{}",
+        bins(&|_| true)
     ));
     s
 }
