@@ -194,6 +194,62 @@ pub fn validate_anchors(a: &[[f64; 2]], b: &[[f64; 2]]) -> Result<(), CoreError>
     Ok(())
 }
 
+/// Anchors a homography maps within this fraction of their spread in B (RMS) lie on one plane
+/// of the scene, up to the noise of clicking them (1–2 px on a 100–500 px spread: 0.3–2 %; a
+/// test's floor points, 1.1 %): they fix a homography, and the epipolar geometry only through
+/// their noise. Anchors through a scene's depth are far above (generated scenes: 19 % at least,
+/// 60 seeds).
+pub const COPLANAR_ANCHOR_FRACTION: f64 = 0.03;
+
+/// The RMS transfer error of the best homography from A's anchors to B's, as a fraction of the
+/// anchors' RMS spread in B (`None` with fewer than 5 anchors: 4 always fit one). Near 0: the
+/// anchors lie on one plane of the scene ([`COPLANAR_ANCHOR_FRACTION`]), a degenerate geometry
+/// that [`validate_anchors`] refuses only when it is exact.
+///
+/// ```
+/// use viewsync_core::geometry::homography_residual;
+/// let a: Vec<[f64; 2]> = (0..9).map(|k| [(k % 3) as f64 * 100.0, (k / 3) as f64 * 80.0 + (k * k) as f64]).collect();
+/// let on_plane: Vec<[f64; 2]> = a.iter().map(|p| [2.0 * p[0] + 5.0, 1.5 * p[1] - 3.0]).collect();
+/// assert!(homography_residual(&a, &on_plane).unwrap() < 1e-9);
+/// ```
+pub fn homography_residual(a: &[[f64; 2]], b: &[[f64; 2]]) -> Option<f64> {
+    if a.len() != b.len() || a.len() < 5 {
+        return None;
+    }
+    let (na, nb) = (Normalizer::hartley(a.iter()), Normalizer::hartley(b.iter()));
+    let (qa, qb): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (
+        a.iter().map(|&p| na.apply(p)).collect(),
+        b.iter().map(|&p| nb.apply(p)).collect(),
+    );
+    // DLT: two rows per pair, h (row-major H) the null vector of their moment matrix.
+    let mut m = nalgebra::DMatrix::<f64>::zeros(9, 9);
+    for (p, q) in qa.iter().zip(&qb) {
+        let (x, y, u, v) = (p[0], p[1], q[0], q[1]);
+        for r in [
+            [x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y, -u],
+            [0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y, -v],
+        ] {
+            for i in 0..9 {
+                for j in 0..9 {
+                    m[(i, j)] += r[i] * r[j];
+                }
+            }
+        }
+    }
+    let h = smallest_eigenvector(&m);
+    let h = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    // Transfer error in B's normalised units (RMS distance √2 from the centroid).
+    let mut sum = 0.0;
+    for (p, q) in qa.iter().zip(&qb) {
+        let t = apply_homography(&h, *p);
+        if !(t[0].is_finite() && t[1].is_finite()) {
+            return Some(f64::INFINITY);
+        }
+        sum += (t[0] - q[0]).powi(2) + (t[1] - q[1]).powi(2);
+    }
+    Some((sum / a.len() as f64).sqrt() / std::f64::consts::SQRT_2)
+}
+
 /// Eigenvector of the smallest eigenvalue of a symmetric matrix.
 fn smallest_eigenvector(m: &nalgebra::DMatrix<f64>) -> nalgebra::DVector<f64> {
     let eig = m.clone().symmetric_eigen();

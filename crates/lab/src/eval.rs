@@ -42,6 +42,9 @@ pub enum Suite {
     /// whole body or the legs for 10–60 frames, a late start or an early loss
     /// ([`crate::occlusion`]); scored on the frames both views observe.
     Occlusion,
+    /// Cameras of one event (as `affine`) whose rate is drawn continuously in 0.8–1.25 on even
+    /// seeds (a phone's average rate, a slowed clip), a ratio of common frame rates on odd ones.
+    Rates,
 }
 
 /// Missing and gross-error fractions of the `glitches` suite.
@@ -64,6 +67,7 @@ impl Suite {
             Suite::Glitches => "glitches",
             Suite::Affine => "affine",
             Suite::Occlusion => "occlusion",
+            Suite::Rates => "rates",
         }
     }
 
@@ -78,6 +82,7 @@ impl Suite {
             Suite::Glitches,
             Suite::Affine,
             Suite::Occlusion,
+            Suite::Rates,
         ]
         .into_iter()
         .find(|x| x.name() == s)
@@ -85,14 +90,14 @@ impl Suite {
 
     /// Cameras filming one event (an affine time model, a partial overlap).
     pub fn is_one_event(self) -> bool {
-        matches!(self, Suite::Affine | Suite::Occlusion)
+        matches!(self, Suite::Affine | Suite::Occlusion | Suite::Rates)
     }
 
     /// Whether the aligner is given the anchors.
     pub fn uses_anchors(self) -> bool {
         !matches!(
             self,
-            Suite::Joints18NoAnchors | Suite::Glitches | Suite::Affine | Suite::Occlusion
+            Suite::Joints18NoAnchors | Suite::Glitches | Suite::Affine | Suite::Occlusion | Suite::Rates
         )
     }
 }
@@ -246,7 +251,8 @@ pub fn case_options(
         | Suite::Excerpt
         | Suite::Glitches
         | Suite::Affine
-        | Suite::Occlusion => {
+        | Suite::Occlusion
+        | Suite::Rates => {
             let (clip, motion) = &clips[(seed as usize) % clips.len()];
             let points = if suite.uses_anchors() {
                 FIVE_JOINTS.map(String::from).to_vec()
@@ -287,6 +293,7 @@ pub fn case_options(
             focal_scale: 1.0,
             deviation: None,
             affine: suite.is_one_event(),
+            continuous_rate: suite == Suite::Rates && seed.is_multiple_of(2),
         },
     )
 }

@@ -499,7 +499,10 @@ impl Aligner {
         let prep = prepare(a, b, anchors, opts.method.normalize())?;
         let (alignment, linear, geometry, sub) = match &opts.method {
             Method::Epipolar(e) => {
-                let (al, g, sub) = run_epipolar(&prep, e, opts, self.par)?;
+                let (al, mut g, sub) = run_epipolar(&prep, e, opts, self.par)?;
+                if let (Some(an), CameraModel::Perspective) = (anchors, opts.camera) {
+                    coplanar_anchors(an, &mut g);
+                }
                 (al, None, Some(g), Some(sub))
             }
             _ => {
@@ -566,6 +569,27 @@ impl Aligner {
             fps: [a.fps, b.fps],
             unobserved,
         })
+    }
+}
+
+/// The confidence of a result whose anchors lie on one plane: they fix F only through their
+/// noise, and such starts misaligned most frames of generated cases (issue 33).
+pub const COPLANAR_CONFIDENCE: f64 = 0.3;
+
+/// Anchors on one plane of the scene (a homography maps them within
+/// [`COPLANAR_ANCHOR_FRACTION`](viewsync_core::geometry::COPLANAR_ANCHOR_FRACTION) of their
+/// spread): a warning, and the confidence held at [`COPLANAR_CONFIDENCE`].
+fn coplanar_anchors(an: &Anchors, g: &mut Geometry) {
+    use viewsync_core::geometry::{homography_residual, COPLANAR_ANCHOR_FRACTION};
+    let Some(r) = homography_residual(&an.a, &an.b) else {
+        return;
+    };
+    if r < COPLANAR_ANCHOR_FRACTION {
+        g.warnings.push(format!(
+            "anchors on one plane: a homography maps A's to B's within {:.2} % of their spread, so they fix the epipolar geometry only through their noise; add anchors off that plane (at other depths), or leave them out when the tracks have 5 points or more",
+            100.0 * r
+        ));
+        g.confidence = g.confidence.min(COPLANAR_CONFIDENCE);
     }
 }
 

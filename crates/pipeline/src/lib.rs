@@ -44,7 +44,8 @@ pub mod recognize;
 pub mod sync;
 
 pub use align::{
-    align, check_anchors, cost_matrix, AlignOutput, AlignReport, Aligner, AlignerBuilder, Excerpt, Geometry,
+    align, check_anchors, cost_matrix, AlignOutput, AlignReport, Aligner, AlignerBuilder, Excerpt, FramesUnobserved,
+    Geometry, COPLANAR_CONFIDENCE,
 };
 pub use error::Error;
 pub use options::{AlignOptions, Dtw, Epipolar, LabelError, Linear, Method, Pyramid, Rank, Search, TimeModel, Warp};

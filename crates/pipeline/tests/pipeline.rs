@@ -635,3 +635,94 @@ fn leading_empty_frames_and_a_long_inner_gap_are_missing_observations() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_rate_between_the_common_frame_rate_ratios_is_timed_affinely() {
+    // Cameras of one event whose rate is no ratio of common frame rates (a phone's average
+    // rate, a slowed clip): the affine model finds it, and auto keeps the line.
+    let getup = viewsync_io_free_motion(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/motions/getup_faceup.csv"
+    ));
+    for seed in [2, 10] {
+        let c = synthesize(&SynthOptions {
+            affine: true,
+            continuous_rate: true,
+            ..SynthOptions::new(
+                Source::Motion {
+                    motion: getup.clone(),
+                    points: Vec::new(),
+                },
+                seed,
+                1.0,
+            )
+        })
+        .unwrap();
+        let (o, r) = c.affine.unwrap();
+        let common = [24.0, 25.0, 30.0, 50.0, 60.0]
+            .iter()
+            .flat_map(|a| [24.0, 25.0, 30.0, 50.0, 60.0].map(|b| b / a))
+            .any(|q| (r / q - 1.0).abs() < 0.01);
+        assert!(!common, "seed {seed}: rate {r} is a common ratio");
+        let out = Aligner::new(AlignOptions::default()).align(&c.a, &c.b, None).unwrap();
+        assert_eq!(
+            out.time_model(),
+            viewsync_pipeline::TimeModel::Affine,
+            "seed {seed}: {}",
+            out.summary()
+        );
+        let (eo, er) = out.line.unwrap();
+        let mid = c.truth.frame_a[c.truth.frame_a.len() / 2] as f64;
+        assert!((er / r - 1.0).abs() < 0.003, "seed {seed}: rate {er} for {r}");
+        assert!(
+            ((eo + er * mid) - (o + r * mid)).abs() < 0.25,
+            "seed {seed}: offset {eo} for {o}"
+        );
+    }
+}
+
+#[test]
+fn anchors_on_one_plane_are_said_and_held_at_a_low_confidence() {
+    // The joints5 case's anchors replaced by points of the floor (one plane of the scene), 1 px
+    // of noise: the geometry they give is degenerate, which is detected (not only when exact).
+    let c = case(
+        &["head", "left_wrist", "right_wrist", "left_ankle", "right_ankle"],
+        3,
+        1.0,
+    );
+    let m = motion();
+    let floor: Vec<[f64; 3]> = (0..12)
+        .map(|k| {
+            let p = m.xyz[k];
+            let (dx, dy) = ((k % 4) as f64 * 0.6 - 0.9, (k / 4) as f64 * 0.7 - 0.7);
+            [p[0] + dx, p[1] + dy, c.scene.floor_z]
+        })
+        .collect();
+    let jitter = |k: usize, d: usize| 0.7 * (((k * 7 + d * 3) % 5) as f64 - 2.0) / 2.0;
+    let view = |v: usize| -> Vec<[f64; 2]> {
+        floor
+            .iter()
+            .enumerate()
+            .map(|(k, x)| {
+                let p = c.scene.cameras[v].project(*x);
+                [p[0] + jitter(k, 2 * v), p[1] + jitter(k, 2 * v + 1)]
+            })
+            .collect()
+    };
+    let planar = viewsync_types::Anchors::new(view(0), view(1)).unwrap();
+    let aligner = Aligner::new(AlignOptions::default());
+    let out = aligner.align(&c.a, &c.b, Some(&planar)).unwrap();
+    assert!(
+        out.warnings().iter().any(|w| w.starts_with("anchors on one plane")),
+        "{:?}",
+        out.warnings()
+    );
+    assert!(out.confidence() <= viewsync_pipeline::COPLANAR_CONFIDENCE);
+    // The case's own anchors (through the whole scene's depth) are not.
+    let out = aligner.align(&c.a, &c.b, Some(&c.anchors)).unwrap();
+    assert!(
+        !out.warnings().iter().any(|w| w.starts_with("anchors on one plane")),
+        "{:?}",
+        out.warnings()
+    );
+}

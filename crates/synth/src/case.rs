@@ -103,6 +103,9 @@ pub struct SynthOptions {
     /// recordings overlap partially (B starts after A, A stops before B, each by a random
     /// [`AFFINE_CUT`] fraction of the clip). Goes with neither a pause nor an excerpt.
     pub affine: bool,
+    /// With `affine`: the rate drawn continuously (log-uniform in [`AFFINE_RATES`]: a phone's
+    /// real average rate, a slowed clip) instead of a ratio of common frame rates.
+    pub continuous_rate: bool,
 }
 
 /// Frame rates an affine case's cameras run at (each drawn from these).
@@ -134,6 +137,7 @@ impl SynthOptions {
             focal_scale: 1.0,
             deviation: None,
             affine: false,
+            continuous_rate: false,
         }
     }
 }
@@ -500,11 +504,15 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     // An affine case: B starts `b0` clip frames in, at `rate` frames per A frame; A stops
     // at `a_last`. Otherwise the warp.
     let (n_b, h, b_times, affine, a_last) = if opts.affine {
-        let rate = loop {
-            let fa = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
-            let fb = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
-            if (AFFINE_RATES.0..=AFFINE_RATES.1).contains(&(fb / fa)) {
-                break fb / fa * (1.0 + rng.gen_range(-AFFINE_DRIFT..AFFINE_DRIFT));
+        let rate = if opts.continuous_rate {
+            rng.gen_range(AFFINE_RATES.0.ln()..AFFINE_RATES.1.ln()).exp()
+        } else {
+            loop {
+                let fa = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
+                let fb = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
+                if (AFFINE_RATES.0..=AFFINE_RATES.1).contains(&(fb / fa)) {
+                    break fb / fa * (1.0 + rng.gen_range(-AFFINE_DRIFT..AFFINE_DRIFT));
+                }
             }
         };
         let b0 = rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1) * full;
@@ -683,6 +691,7 @@ mod tests {
         for seed in 0..6 {
             let opts = SynthOptions {
                 affine: true,
+                continuous_rate: false,
                 ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, seed, 0.0)
             };
             let c = synthesize(&opts).unwrap();
@@ -707,6 +716,7 @@ mod tests {
         }
         let bad = SynthOptions {
             affine: true,
+            continuous_rate: false,
             pause: true,
             ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, 1, 0.0)
         };
@@ -727,6 +737,7 @@ mod tests {
             focal_scale: 1.0,
             deviation: None,
             affine: false,
+            continuous_rate: false,
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

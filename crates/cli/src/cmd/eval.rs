@@ -11,8 +11,10 @@ use viewsync_synth::NoiseUnits;
 pub struct EvalArgs {
     /// Case families: curve, mocap-joint (one joint, anchors), joints5 (head, wrists, ankles,
     /// anchors), joints18-noanchors (all 18 joints, no anchors), excerpt, glitches; also affine
-    /// (18 joints, no anchors, cameras of one event: affine time, partial overlap) and real
-    /// (the demo's footage, --real).
+    /// (18 joints, no anchors, cameras of one event: affine time, partial overlap), rates (the
+    /// same, rates drawn continuously in 0.8–1.25 on even seeds), occlusion (affine cases where
+    /// one view misses the body or the legs for 10–60 frames, starts late or ends early) and
+    /// real (the demo's footage, --real).
     #[arg(
         long,
         value_delimiter = ',',

@@ -70,6 +70,10 @@ pub struct SynthArgs {
     /// earlier); gt.csv lists the frames of A inside the overlap.
     #[arg(long, conflicts_with_all = ["pause", "excerpt"])]
     affine: bool,
+    /// With --affine: B's rate drawn continuously in 0.8–1.25 (a phone's real average rate, a
+    /// slowed clip) instead of a ratio of common frame rates.
+    #[arg(long, requires = "affine")]
+    continuous_rate: bool,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -123,6 +127,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         focal_scale: args.telephoto,
         deviation: None,
         affine: args.affine,
+        continuous_rate: args.continuous_rate,
     })?;
     if args.video && case.scene.points > viewsync_synth::scene::PALETTE.len() {
         bail!(

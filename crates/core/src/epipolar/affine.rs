@@ -9,7 +9,8 @@
 //! `b^p(t)` is Catmull–Rom interpolated, so `o` and `r` are continuous. The search is coarse to
 //! fine: every integer offset at a set of candidate rates (the nominal one, 1, and the ratios of
 //! common frame rates), F fitted robustly at each; then Nelder–Mead on `(o, r)` from the best,
-//! with F refitted at every step. Two unknowns against thousands of residuals: the offset comes
+//! the rate free within [`FREE_RATE_REACH`] of the candidate and kept only when it fits clearly
+//! better (a BIC), with F refitted at every step. Two unknowns against thousands of residuals: the offset comes
 //! out to a small fraction of a frame. Its standard error comes from the curvature of `J`.
 //!
 //! Two truncations `τ`, in robust noise scales: 3 where the frame rate is chosen (a wrong rate
@@ -420,10 +421,21 @@ fn rms_spread(s: &Sequence) -> f64 {
         .sqrt()
 }
 
-/// The free rate stays within this fraction of the candidate frame rate's: clocks drift by
-/// parts per million and nominal rates (29.97 against 30) by 0.1 %; more is a wrong candidate,
-/// and a short clip's free rate otherwise fits the pose noise (50 fps cases: 1–4 % off).
+/// A clock's drift: clocks drift by parts per million and nominal rates (29.97 against 30) by
+/// 0.1 %. The fine search's first step in the rate, and the standard error of a rate held at its
+/// candidate (the free search would have moved it further).
 pub const MAX_DRIFT: f64 = 0.005;
+
+/// The free rate of the fine search is sought within this fraction of the coarse candidate's:
+/// any rate between the common frame-rate ratios (a phone's average 29.83 fps, a clip slowed to
+/// 0.87) is within reach of its nearest candidate (the widest gap, 25/24 to 30/25, is 15 %),
+/// while the candidate stays the prior the evidence must overcome ([`RATE_BIC_FACTOR`]).
+pub const FREE_RATE_REACH: f64 = 0.10;
+
+/// A free rate found in the outer tenth of [`FREE_RATE_REACH`] is the search pushing at its
+/// bound, not an optimum: kept at the candidate (real 50 fps cuts of 50 frames went there,
+/// fitting the pose noise, docs/eval.md "The rate, continuous").
+const FREE_RATE_INSIDE: f64 = 0.9;
 
 /// Another candidate frame rate must beat rate 1 by this many times the BIC's `ln N`.
 const CANDIDATE_BIC_FACTOR: f64 = 1.0;
@@ -757,8 +769,9 @@ pub fn search_affine_time<'s>(
     let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
     let mut f_cur = f0;
     let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| fine_objective(&problem, scale, x, f_init);
-    let rate_step = MAX_DRIFT * t0.rate / 2.0;
-    let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= MAX_DRIFT;
+    let reach = FREE_RATE_REACH;
+    let rate_step = reach.min(2.0 * MAX_DRIFT) * t0.rate / 2.0;
+    let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= reach;
     let mut f_fixed = f_cur;
     let (o_fixed, j_fixed) = bracketed(
         |o| objective([o, t0.rate], &mut f_fixed),
@@ -783,7 +796,8 @@ pub fn search_affine_time<'s>(
     // odd frame rate) fits clearly better: a BIC for one more parameter.
     let overlap0 = t0.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
     let n_eff0 = (overlap0 / CORRELATED_FRAMES).max(2.0);
-    let free_wins = j_free < j_fixed && n_eff0 * (j_fixed / j_free).ln() > RATE_BIC_FACTOR * n_eff0.ln();
+    let inside = (x[1] / t0.rate - 1.0).abs() <= FREE_RATE_INSIDE * reach;
+    let free_wins = inside && j_free < j_fixed && n_eff0 * (j_fixed / j_free).ln() > RATE_BIC_FACTOR * n_eff0.ln();
     let time = if free_wins {
         AffineTime {
             offset: x[0],
