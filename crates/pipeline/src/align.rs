@@ -503,6 +503,7 @@ impl Aligner {
                 if let (Some(an), CameraModel::Perspective) = (anchors, opts.camera) {
                     coplanar_anchors(an, &mut g);
                 }
+                few_frames(&sub, &mut g);
                 (al, None, Some(g), Some(sub))
             }
             _ => {
@@ -590,6 +591,22 @@ fn coplanar_anchors(an: &Anchors, g: &mut Geometry) {
             100.0 * r
         ));
         g.confidence = g.confidence.min(COPLANAR_CONFIDENCE);
+    }
+}
+
+/// Below this many frames of A timed, a result's evidence is thin whatever its residuals: the
+/// confidence is scaled by the fraction, and a warning says so (a view seen for 5 frames was
+/// timed at confidence 1.0).
+pub const FEW_FRAMES: usize = 20;
+
+/// [`FEW_FRAMES`]' warning and scaled confidence, from the sub-frame times of A's frames.
+fn few_frames(times: &[f64], g: &mut Geometry) {
+    let k = times.iter().filter(|t| t.is_finite()).count();
+    if k < FEW_FRAMES {
+        g.warnings.push(format!(
+            "few frames: {k} frames of A are timed (at least {FEW_FRAMES} give a timing to rely on)"
+        ));
+        g.confidence *= k as f64 / FEW_FRAMES as f64;
     }
 }
 

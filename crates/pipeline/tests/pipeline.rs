@@ -726,3 +726,47 @@ fn anchors_on_one_plane_are_said_and_held_at_a_low_confidence() {
         out.warnings()
     );
 }
+
+#[test]
+fn a_generated_camera_of_another_performance_is_left_out_of_the_sync() {
+    // Three generated cameras of one dance (A views of three cases: the clip's own timing) and
+    // a fourth filming another performance (a jump): its pairs contradict the others', so the
+    // sync names it and times the three without it.
+    let jump = viewsync_io_free_motion(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/motions/jump.csv"));
+    let other = synthesize(&SynthOptions::new(
+        Source::Motion {
+            motion: jump,
+            points: Vec::new(),
+        },
+        7,
+        1.0,
+    ))
+    .unwrap();
+    let mut tracks: Vec<(String, Track)> = (0..3)
+        .map(|s| (format!("dance{s}"), case(&[], 50 + s, 1.0).a))
+        .collect();
+    tracks.insert(1, ("jump".to_string(), other.a));
+    let r = sync(
+        &tracks,
+        0,
+        &HashMap::new(),
+        &Aligner::new(AlignOptions::default()),
+        &Silent,
+    )
+    .unwrap();
+    let names: Vec<&str> = r.misfits.iter().map(|m| r.names[m.sequence].as_str()).collect();
+    assert_eq!(names, ["jump"], "{:?}", r.consistency);
+    assert!(r.to_reference.iter().all(|(s, _, _)| *s != 1));
+    assert!(r.median_consistency() < 1.0, "{}", r.median_consistency());
+    // The same cameras without it: nothing left out.
+    tracks.remove(1);
+    let r = sync(
+        &tracks,
+        0,
+        &HashMap::new(),
+        &Aligner::new(AlignOptions::default()),
+        &Silent,
+    )
+    .unwrap();
+    assert!(r.misfits.is_empty(), "{:?}", r.consistency);
+}

@@ -117,6 +117,13 @@ fn a_view_that_sees_the_subject_for_five_frames_is_aligned_on_them() {
         "{:?}",
         out.mapping
     );
+    // Five frames are little evidence, whatever the residuals: said, and weighed.
+    assert!(
+        out.warnings().iter().any(|w| w.starts_with("few frames: 5 frames")),
+        "{:?}",
+        out.warnings()
+    );
+    assert!(out.confidence() <= 0.25 + 1e-12, "{}", out.confidence());
 }
 
 #[test]
