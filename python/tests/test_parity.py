@@ -102,3 +102,52 @@ def test_a_video_reads_as_the_cli_reads_it(cli, tmp_path):
         np.testing.assert_allclose(got.xy, want.xy, atol=1e-3, equal_nan=True)
     with pytest.raises(viewsync.InputError, match="person"):
         viewsync.read_track(clip, person=7)
+
+
+def gapped(src, dst, frames):
+    """`src` with every point missing at `frames` (x, y left empty)."""
+    lines = pathlib.Path(src).read_text().splitlines()
+    out = [lines[0]]
+    for l in lines[1:]:
+        v = l.split(",")
+        if int(v[0]) in frames:
+            v[2] = v[3] = ""
+        out.append(",".join(v))
+    pathlib.Path(dst).write_text("\n".join(out) + "\n")
+
+
+def test_a_long_gap_is_a_missing_observation_in_both(cli, cams, tmp_path):
+    """30 frames without the performer: the default method aligns (the same path in both, the
+    gap reported); a method that needs complete frames refuses it in both, naming max_gap."""
+    b = tmp_path / "cam02.csv"
+    gapped(cams[1], b, range(40, 70))
+    p, rep = tmp_path / "p.csv", tmp_path / "r.json"
+    run(cli, "align", cams[0], b, "-o", p, "--report", rep)
+    report = json.loads(rep.read_text())
+    assert report["frames_unobserved"] == {"a": [], "b": [[40, 69]]}
+    got = viewsync.align(viewsync.read_track(cams[0]), viewsync.read_track(b))
+    np.testing.assert_array_equal(got.path, read_path(p))
+    assert got.report["frames_unobserved"] == report["frames_unobserved"]
+    r = run(cli, "align", cams[0], b, "--method", "euclidean", "-o", tmp_path / "q.csv", ok=False)
+    assert r.returncode == 2 and "--max-gap" in r.stderr
+    with pytest.raises(viewsync.InputError, match="max_gap|missing for 30 frames|no point has a value"):
+        viewsync.align(viewsync.read_track(cams[0]), viewsync.read_track(b), method="euclidean")
+
+
+def test_an_inconsistent_sync_names_the_camera_in_both(cli, cams, tmp_path):
+    """A camera of another performance (cam04 played backwards): exit 3 and its name on the
+    command line, `inconsistent` in Python."""
+    lines = cams[3].read_text().splitlines()
+    rows = [l.split(",") for l in lines[1:]]
+    last = max(int(r[0]) for r in rows)
+    order = {}
+    for r in rows:
+        order.setdefault(r[1], len(order))
+    rows = sorted(([str(last - int(r[0]))] + r[1:] for r in rows), key=lambda r: (int(r[0]), order[r[1]]))
+    other = tmp_path / "other.csv"
+    other.write_text(lines[0] + "\n" + "\n".join(",".join(r) for r in rows) + "\n")
+    r = run(cli, "sync", cams[0], cams[1], cams[2], other, "-o", tmp_path / "out", ok=False)
+    assert r.returncode == 3 and "'other' does not fit" in r.stdout, r.stdout + r.stderr
+    ts = [viewsync.read_track(c) for c in [cams[0], cams[1], cams[2], other]]
+    got = viewsync.sync(ts, names=["cam01", "cam02", "cam03", "other"])
+    assert got["inconsistent"] == ["other"]
