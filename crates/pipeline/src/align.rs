@@ -815,11 +815,20 @@ fn run_working(
             // included: there its fit is no evidence against the affine fit's partial overlap.
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px
                 || consistency_ratio(rf.scale_px, noise) > AUTO_INCONSISTENT;
+            // A warp whose residuals are far above the tracks' own noise fits the points'
+            // systematic errors: fitting better is evidence of a change of tempo only when it
+            // also leaves the line by more than AUTO_WARP_FRAMES (real cameras of one event: a
+            // warp 30 % better within a frame or two of the right line, issue 33).
+            let tempo = |scale: f64, times: &[f64]| {
+                consistency_ratio(scale, noise) <= AUTO_INCONSISTENT
+                    || viewsync_core::stats::median(&departures(&fit, times)).is_some_and(|d| d > AUTO_WARP_FRAMES)
+                    || times_rate(times).is_some_and(|r| (r / fit.time.rate - 1.0).abs() > AUTO_WARP_RATE)
+            };
             if span(&fit, n, m) == (0, n - 1, 0, m - 1) || !partial_evident {
                 let partial = span(&fit, n, m) != (0, n - 1, 0, m - 1);
                 let why = if partial {
                     Some("the affine overlap is partial, but a warp over both whole tracks fits better by more than 3 %: the full overlap is kept")
-                } else if clearly(fit.scale_px, rf.scale_px) {
+                } else if clearly(fit.scale_px, rf.scale_px) && tempo(rf.scale_px, &tf) {
                     Some(CLEARLY)
                 } else if departs(&fit, &tf, rf.scale_px) {
                     Some(DEPARTS)
@@ -829,7 +838,7 @@ fn run_working(
                 (Some((rf, tf)), why)
             } else {
                 let crop = warp_on_overlap(&a_px, &b_px, anchors, &params, &fit)?;
-                let why = if clearly(fit.scale_px, crop.0.scale_px) {
+                let why = if clearly(fit.scale_px, crop.0.scale_px) && tempo(crop.0.scale_px, &crop.1) {
                     Some(CLEARLY)
                 } else if departs(&fit, &crop.1, crop.0.scale_px) {
                     Some(DEPARTS)
@@ -975,6 +984,32 @@ fn rms_departure(fit: &AffineFit, warp_times: &[f64]) -> f64 {
 fn departs(fit: &AffineFit, warp_times: &[f64], warp_scale: f64) -> bool {
     warp_scale <= fit.scale_px
         && viewsync_core::stats::median(&departures(fit, warp_times)).is_some_and(|d| d > AUTO_WARP_FRAMES)
+}
+
+/// A warp whose line's rate differs from the affine fit's by more than this fraction says the
+/// affine fit's rate candidate may be wrong (a 50 fps camera timed at rate 1: 17 %), whatever
+/// its residuals; cameras of one event timed right sit within a few % (real late start: 4.5 %).
+pub const AUTO_WARP_RATE: f64 = 0.10;
+
+/// The slope of the least-squares line through a per-A-frame time table (`NaN` = untimed).
+fn times_rate(times: &[f64]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = times
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.is_finite())
+        .map(|(i, &t)| (i as f64, t))
+        .collect();
+    let k = pts.len() as f64;
+    if k < 2.0 {
+        return None;
+    }
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / k,
+        pts.iter().map(|p| p.1).sum::<f64>() / k,
+    );
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
 }
 
 /// B's frame → A's (fractional) time, `None` outside the overlap.

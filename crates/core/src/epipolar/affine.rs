@@ -429,7 +429,7 @@ pub const MAX_DRIFT: f64 = 0.005;
 /// The free rate of the fine search is sought within this fraction of the coarse candidate's:
 /// any rate between the common frame-rate ratios (a phone's average 29.83 fps, a clip slowed to
 /// 0.87) is within reach of its nearest candidate (the widest gap, 25/24 to 30/25, is 15 %),
-/// while the candidate stays the prior the evidence must overcome ([`RATE_BIC_FACTOR`]).
+/// while the candidate stays the prior the evidence must overcome (a BIC, `RATE_BIC_FACTOR`).
 pub const FREE_RATE_REACH: f64 = 0.10;
 
 /// A free rate found in the outer tenth of [`FREE_RATE_REACH`] is the search pushing at its
