@@ -816,11 +816,13 @@ fn run_working(
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px
                 || consistency_ratio(rf.scale_px, noise) > AUTO_INCONSISTENT;
             // A warp whose residuals are far above the tracks' own noise fits the points'
-            // systematic errors: fitting better is evidence of a change of tempo only when it
-            // also leaves the line by more than AUTO_WARP_FRAMES (real cameras of one event: a
-            // warp 30 % better within a frame or two of the right line, issue 33).
+            // systematic errors: fitting better (by less than AUTO_SYSTEMATIC_MAX) is evidence
+            // of a change of tempo only when it also leaves the line by more than
+            // AUTO_WARP_FRAMES or its rate by AUTO_WARP_RATE (real cameras of one event: a warp
+            // 30 % better within a frame or two of the right line, issue 33).
             let tempo = |scale: f64, times: &[f64]| {
                 consistency_ratio(scale, noise) <= AUTO_INCONSISTENT
+                    || fit.scale_px > AUTO_SYSTEMATIC_MAX * scale
                     || viewsync_core::stats::median(&departures(&fit, times)).is_some_and(|d| d > AUTO_WARP_FRAMES)
                     || times_rate(times).is_some_and(|r| (r / fit.time.rate - 1.0).abs() > AUTO_WARP_RATE)
             };
@@ -985,6 +987,11 @@ fn departs(fit: &AffineFit, warp_times: &[f64], warp_scale: f64) -> bool {
     warp_scale <= fit.scale_px
         && viewsync_core::stats::median(&departures(fit, warp_times)).is_some_and(|d| d > AUTO_WARP_FRAMES)
 }
+
+/// A line whose residual scale is more than this many times a warp's is not the right line
+/// with the points' systematic errors (those cost the line 1.3 times the warp's on real
+/// footage): a generated warp's telephoto case, noise-free, 7.5 times.
+pub const AUTO_SYSTEMATIC_MAX: f64 = 2.0;
 
 /// A warp whose line's rate differs from the affine fit's by more than this fraction says the
 /// affine fit's rate candidate may be wrong (a 50 fps camera timed at rate 1: 17 %), whatever
