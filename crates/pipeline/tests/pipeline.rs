@@ -727,6 +727,18 @@ fn anchors_on_one_plane_are_said_and_held_at_a_low_confidence() {
     );
 }
 
+/// `tracks` synced onto the first with the default method.
+fn sync_default(tracks: &[(String, Track)]) -> viewsync_pipeline::sync::SyncResult {
+    sync(
+        tracks,
+        0,
+        &HashMap::new(),
+        &Aligner::new(AlignOptions::default()),
+        &Silent,
+    )
+    .unwrap()
+}
+
 #[test]
 fn a_generated_camera_of_another_performance_is_left_out_of_the_sync() {
     // Three generated cameras of one dance (A views of three cases: the clip's own timing) and
@@ -746,27 +758,13 @@ fn a_generated_camera_of_another_performance_is_left_out_of_the_sync() {
         .map(|s| (format!("dance{s}"), case(&[], 50 + s, 1.0).a))
         .collect();
     tracks.insert(1, ("jump".to_string(), other.a));
-    let r = sync(
-        &tracks,
-        0,
-        &HashMap::new(),
-        &Aligner::new(AlignOptions::default()),
-        &Silent,
-    )
-    .unwrap();
+    let r = sync_default(&tracks);
     let names: Vec<&str> = r.misfits.iter().map(|m| r.names[m.sequence].as_str()).collect();
     assert_eq!(names, ["jump"], "{:?}", r.consistency);
     assert!(r.to_reference.iter().all(|(s, _, _)| *s != 1));
     assert!(r.median_consistency() < 1.0, "{}", r.median_consistency());
     // The same cameras without it: nothing left out.
     tracks.remove(1);
-    let r = sync(
-        &tracks,
-        0,
-        &HashMap::new(),
-        &Aligner::new(AlignOptions::default()),
-        &Silent,
-    )
-    .unwrap();
+    let r = sync_default(&tracks);
     assert!(r.misfits.is_empty(), "{:?}", r.consistency);
 }
