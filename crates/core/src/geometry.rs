@@ -222,21 +222,13 @@ pub fn homography_residual(a: &[[f64; 2]], b: &[[f64; 2]]) -> Option<f64> {
         b.iter().map(|&p| nb.apply(p)).collect(),
     );
     // DLT: two rows per pair, h (row-major H) the null vector of their moment matrix.
-    let mut m = nalgebra::DMatrix::<f64>::zeros(9, 9);
+    let mut m = Matrix9::zeros();
     for (p, q) in qa.iter().zip(&qb) {
         let (x, y, u, v) = (p[0], p[1], q[0], q[1]);
-        for r in [
-            [x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y, -u],
-            [0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y, -v],
-        ] {
-            for i in 0..9 {
-                for j in 0..9 {
-                    m[(i, j)] += r[i] * r[j];
-                }
-            }
-        }
+        add_outer(&mut m, &[x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y, -u], 1.0);
+        add_outer(&mut m, &[0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y, -v], 1.0);
     }
-    let h = smallest_eigenvector(&m);
+    let h = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, m.as_slice()));
     let h = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     // Transfer error in B's normalised units (RMS distance √2 from the centroid).
     let mut sum = 0.0;

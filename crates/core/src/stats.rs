@@ -24,6 +24,29 @@ fn sorted(v: &[f64]) -> Vec<f64> {
     s
 }
 
+/// The least-squares line `y = offset + slope · x` through the points, `(offset, slope)`;
+/// `None` with fewer than two points or all at one `x`.
+///
+/// ```
+/// use viewsync_core::stats::line_fit;
+/// assert_eq!(line_fit(&[0.0, 1.0, 2.0], &[1.0, 3.0, 5.0]), Some((1.0, 2.0)));
+/// assert_eq!(line_fit(&[1.0, 1.0], &[0.0, 2.0]), None);
+/// ```
+pub fn line_fit(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
+    let k = xs.len().min(ys.len());
+    if k < 2 {
+        return None;
+    }
+    let (xs, ys) = (&xs[..k], &ys[..k]);
+    let (mx, my) = (xs.iter().sum::<f64>() / k as f64, ys.iter().sum::<f64>() / k as f64);
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    let sxy: f64 = xs.iter().zip(ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    (sxx > 0.0).then(|| {
+        let slope = sxy / sxx;
+        (my - slope * mx, slope)
+    })
+}
+
 /// The median: the middle value, or the mean of the two middle values of an even count.
 pub fn median(v: &[f64]) -> Option<f64> {
     let s = sorted(v);

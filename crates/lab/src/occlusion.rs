@@ -47,8 +47,8 @@ fn mix(seed: u64, k: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// True for the points a legs cut removes.
-fn is_leg(name: &str) -> bool {
+/// True for the points a legs cut removes (hips, knees, ankles, feet).
+pub fn is_leg(name: &str) -> bool {
     ["hip", "knee", "ankle", "foot", "heel", "toe"]
         .iter()
         .any(|p| name.contains(p))
@@ -73,26 +73,23 @@ pub fn cut_of(seed: u64, len: usize) -> (Cut, bool, usize, usize) {
     (cut, in_b, start, frames)
 }
 
-/// `track` with the cut applied at frame indices `start..start + frames`.
-fn apply(track: &Track, cut: Cut, start: usize, frames: usize) -> Track {
-    let np = track.points.len();
-    let mut coords = track.coords.clone();
-    for f in start..(start + frames).min(track.len()) {
+/// `t` with the points `pick` selects missing at frame indices `lo..=hi` (clamped to the track).
+pub fn blanked(t: &Track, (lo, hi): (usize, usize), pick: impl Fn(&str) -> bool) -> Track {
+    let mut t = t.clone();
+    let np = t.points.len();
+    for f in lo..=hi.min(t.len().saturating_sub(1)) {
         for p in 0..np {
-            if cut != Cut::Legs || is_leg(&track.points[p]) {
-                coords[f * np + p] = [f64::NAN; 2];
+            if pick(&t.points[p]) {
+                t.coords[f * np + p] = [f64::NAN; 2];
             }
         }
     }
-    let mut t = Track::new(
-        track.frames.clone(),
-        track.points.clone(),
-        coords,
-        track.confidence.clone(),
-    )
-    .expect("the same shape");
-    t.fps = track.fps;
     t
+}
+
+/// `track` with the cut applied at frame indices `start..start + frames`.
+fn apply(track: &Track, cut: Cut, start: usize, frames: usize) -> Track {
+    blanked(track, (start, start + frames - 1), |p| cut != Cut::Legs || is_leg(p))
 }
 
 /// True where a frame (index) of `track` has some value.

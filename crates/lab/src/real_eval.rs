@@ -4,6 +4,7 @@
 //! `frame_b = frame_a ∓ k` on an overlap of n − 2k frames), and one camera resampled to 50 fps
 //! (keep 5 frames of 6: rate 5/6), also cut. Errors are measured against that truth; the truth itself is
 //! known to about ±1 frame (the dataset's README).
+use crate::occlusion::{blanked, is_leg};
 use crate::LabError;
 use serde::Serialize;
 use std::path::Path;
@@ -42,20 +43,6 @@ pub const OCCLUDED_BODY: (usize, usize) = (35, 64);
 pub const OCCLUDED_LEGS: (usize, usize) = (30, 69);
 /// B's first frames without any keypoint in the `late` group.
 pub const LATE_FRAMES: usize = 30;
-
-/// `t` with the points `pick` selects missing at frame indices `lo..=hi`.
-fn blanked(t: &Track, (lo, hi): (usize, usize), pick: impl Fn(&str) -> bool) -> Track {
-    let mut t = t.clone();
-    let np = t.points.len();
-    for f in lo..=hi.min(t.len().saturating_sub(1)) {
-        for p in 0..np {
-            if pick(&t.points[p]) {
-                t.coords[f * np + p] = [f64::NAN; 2];
-            }
-        }
-    }
-    t
-}
 
 /// The demo's frame rate, and the resampled camera's.
 const DEMO_FPS: (f64, f64) = (60.0, 50.0);
@@ -168,7 +155,6 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                 ));
             }
             // B loses the performer (the body, or the legs) for a while, or sees them late.
-            let legs = |p: &str| ["hip", "knee", "ankle", "heel", "foot"].iter().any(|l| p.contains(l));
             let (bl, bh) = OCCLUDED_BODY;
             if bh + 10 < n {
                 jobs.push((
@@ -187,7 +173,7 @@ pub fn run(dir: &Path, par: Par, progress: &(dyn Fn(usize, usize) + Sync)) -> Re
                     format!("{pair} legs{}", OCCLUDED_LEGS.1 - OCCLUDED_LEGS.0 + 1),
                     Group::Occluded,
                     a0.clone(),
-                    blanked(&b0, OCCLUDED_LEGS, legs),
+                    blanked(&b0, OCCLUDED_LEGS, is_leg),
                     0.0,
                     1.0,
                     (0..n).map(|i| (i, i as f64)).collect(),

@@ -93,21 +93,8 @@ pub const LOW_CONFIDENCE: f64 = 0.5;
 
 /// The least-squares line `frame_b = offset + rate · frame_a` through a mapping.
 fn mapping_line(m: &Mapping) -> Option<(f64, f64)> {
-    let k = m.frame_a.len();
-    if k < 2 {
-        return None;
-    }
     let xs: Vec<f64> = m.frame_a.iter().map(|&v| v as f64).collect();
-    let (mx, my) = (
-        xs.iter().sum::<f64>() / k as f64,
-        m.frame_b.iter().sum::<f64>() / k as f64,
-    );
-    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-    let sxy: f64 = xs.iter().zip(&m.frame_b).map(|(x, y)| (x - mx) * (y - my)).sum();
-    (sxx > 0.0).then(|| {
-        let rate = sxy / sxx;
-        (my - rate * mx, rate)
-    })
+    viewsync_core::stats::line_fit(&xs, &m.frame_b)
 }
 
 /// The affine fit's own line in frame numbers, `None` for a warp. The mapping is clamped to B's
@@ -1000,23 +987,13 @@ pub const AUTO_WARP_RATE: f64 = 0.10;
 
 /// The slope of the least-squares line through a per-A-frame time table (`NaN` = untimed).
 fn times_rate(times: &[f64]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = times
+    let (xs, ys): (Vec<f64>, Vec<f64>) = times
         .iter()
         .enumerate()
         .filter(|(_, t)| t.is_finite())
         .map(|(i, &t)| (i as f64, t))
-        .collect();
-    let k = pts.len() as f64;
-    if k < 2.0 {
-        return None;
-    }
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / k,
-        pts.iter().map(|p| p.1).sum::<f64>() / k,
-    );
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    (sxx > 0.0).then(|| sxy / sxx)
+        .unzip();
+    viewsync_core::stats::line_fit(&xs, &ys).map(|(_, rate)| rate)
 }
 
 /// B's frame → A's (fractional) time, `None` outside the overlap.

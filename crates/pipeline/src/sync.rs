@@ -271,13 +271,18 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
 }
 
 impl SyncResult {
+    /// True when sequence `s` was left out of the timeline ([`Misfit`]).
+    pub fn is_misfit(&self, s: usize) -> bool {
+        self.misfits.iter().any(|m| m.sequence == s)
+    }
+
     /// The median over triples of their median consistency error (frames), the triples with a
     /// misfit left out; 0 with no triple.
     pub fn median_consistency(&self) -> f64 {
         let v: Vec<f64> = self
             .consistency
             .iter()
-            .filter(|t| !t.indices.iter().any(|&i| self.misfits.iter().any(|m| m.sequence == i)))
+            .filter(|t| !t.indices.iter().any(|&i| self.is_misfit(i)))
             .map(|t| t.median_error)
             .collect();
         upper_median(&v).unwrap_or(0.0)
@@ -447,7 +452,7 @@ pub fn timeline(
     reference: usize,
     pairs: &[(usize, usize, PairTiming)],
 ) -> Result<Timeline, Error> {
-    let full = timeline_of(tracks, reference, pairs)?;
+    let full = timeline_of(tracks, reference, pairs, true)?;
     let n = tracks.len();
     let misfits = find_misfits(n, &full.consistency, pairs);
     if misfits.is_empty() {
@@ -461,7 +466,8 @@ pub fn timeline(
         .iter()
         .filter_map(|(a, b, t)| Some((at(*a)?, at(*b)?, t.clone())))
         .collect();
-    let sub = timeline_of(&sub_tracks, at(new_reference).expect("kept"), &sub_pairs)?;
+    // The others' triples are among the full set's: not computed again.
+    let sub = timeline_of(&sub_tracks, at(new_reference).expect("kept"), &sub_pairs, false)?;
     let offsets = sub.offsets.map(|o| {
         let missing = SeqOffset {
             offset: f64::NAN,
@@ -490,11 +496,13 @@ pub fn timeline(
     })
 }
 
-/// [`timeline`] over every sequence given, none left out.
+/// [`timeline`] over every sequence given, none left out; the triples' consistency only when
+/// `triples`.
 fn timeline_of(
     tracks: &[(String, Track)],
     reference: usize,
     pairs: &[(usize, usize, PairTiming)],
+    triples: bool,
 ) -> Result<Timeline, Error> {
     let n = tracks.len();
     if reference >= n {
@@ -552,7 +560,7 @@ fn timeline_of(
         to_reference.extend(t.frames.iter().zip(times).map(|(&f, r)| (s, f, r)));
     }
     let mut consistency = Vec::new();
-    for a in 0..n {
+    for a in (0..n).filter(|_| triples) {
         for b in a + 1..n {
             for c in b + 1..n {
                 let ab = map(a, b);

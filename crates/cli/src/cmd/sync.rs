@@ -212,11 +212,10 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             })
             .collect();
         write_consistency(&output.join("consistency.csv"), &triples)?;
-        let misfit = |s: usize| r.misfits.iter().any(|m| m.sequence == s);
         if let Some(o) = &r.offsets {
             let mut text = String::from("name,offset_frames,rate,confidence\n");
             let mut order: Vec<usize> = vec![r.reference];
-            order.extend((0..r.names.len()).filter(|&s| s != r.reference && !misfit(s)));
+            order.extend((0..r.names.len()).filter(|&s| s != r.reference && !r.is_misfit(s)));
             for s in order {
                 let q = o.sequences[s];
                 text.push_str(&format!(
@@ -307,7 +306,7 @@ fn render_videos(
     let ref_frames = &tracks[reference].1.frames;
     let mut videos = Vec::new();
     for (s, (name, track)) in tracks.iter().enumerate() {
-        if s == reference || r.misfits.iter().any(|m| m.sequence == s) {
+        if s == reference || r.is_misfit(s) {
             continue;
         }
         let p = dir.join(format!("{name}.csv"));
