@@ -252,6 +252,100 @@ fn read_track(
     Ok(from_track(&l.track))
 }
 
+/// Every person of an input, each a track (`viewsync sync` reads several-person inputs so): a
+/// video's people as `pose --all-people` follows them (ranked, the one who moves most first), a
+/// multi-person OpenPose or COCO file's people linked across frames, a track file's one.
+#[pyfunction]
+#[pyo3(signature = (path, format = None, max_gap = None))]
+fn read_people(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    format: Option<&str>,
+    max_gap: Option<usize>,
+) -> PyResult<Vec<TrackOut>> {
+    let gaps = gaps_of(max_gap);
+    if format.is_none() && viewsync_io::pose::is_video(&path) {
+        use viewsync_vision::pose::{estimate_all, PoseParams};
+        let all = run(py, |c| estimate_all(&path, &PoseParams::default(), c))?.map_err(vision_err)?;
+        return all
+            .into_iter()
+            .map(|o| {
+                let mut track = o.track;
+                viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)
+                    .map_err(|e| err("input", e.to_string()))?;
+                Ok(from_track(&track))
+            })
+            .collect();
+    }
+    let format = match format {
+        None => None,
+        Some(f) => Some(
+            f.parse::<viewsync_io::pose::PoseFormat>()
+                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))?,
+        ),
+    };
+    let opts = viewsync_io::pose::PoseOptions {
+        track: viewsync_io::track::TrackOptions { gaps },
+        ..Default::default()
+    };
+    let people = viewsync_io::pose::load_people(&path, format, &opts).map_err(|e| err("input", e.to_string()))?;
+    Ok(people.iter().map(|l| from_track(&l.track)).collect())
+}
+
+/// Who is who across cameras (`viewsync sync` with several people): `cameras[c]` the tracks of
+/// camera c's people, `overrides[c]` a person asked for. JSON: `hub`, `performer`, `motion`,
+/// and per camera `chosen`, `identity`, `forced`, `unmatched`, `close`, and the kept and
+/// runner-up matchings' `score` and per-person `slots`.
+#[pyfunction]
+#[pyo3(signature = (cameras, names, overrides, threads = None))]
+fn identify(
+    py: Python<'_>,
+    cameras: Vec<Vec<TrackParts<'_>>>,
+    names: Vec<String>,
+    overrides: Vec<Option<usize>>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use viewsync_pipeline::people::{identify, Candidates};
+    if names.len() != cameras.len() || overrides.len() != cameras.len() {
+        return Err(err("input", "one name and one override (or None) per camera"));
+    }
+    let al = aligner("epipolar", None, None, false, threads)?;
+    let cams: Vec<Candidates> = cameras
+        .iter()
+        .zip(&names)
+        .map(|(people, n)| {
+            Ok(Candidates {
+                name: n.clone(),
+                people: people
+                    .iter()
+                    .map(|p| to_track(p, gaps_for(&al.options().method), n))
+                    .collect::<PyResult<_>>()?,
+            })
+        })
+        .collect::<PyResult<_>>()?;
+    let ids = run(py, |c| identify(&cams, &overrides, &al, c))?.map_err(pipeline_err)?;
+    let matching = |m: &Option<viewsync_pipeline::people::MatchingScore>| {
+        m.as_ref()
+            .map(|m| serde_json::json!({"matching": m.matching, "score": m.score, "slots": m.slots}))
+    };
+    let json = serde_json::json!({
+        "hub": ids.hub,
+        "performer": ids.performer,
+        "motion": ids.motion,
+        "cameras": ids.cameras.iter().zip(&names).map(|(ch, n)| serde_json::json!({
+            "name": n,
+            "chosen": ch.chosen,
+            "identity": ch.identity,
+            "forced": ch.forced,
+            "unmatched": ch.unmatched,
+            "close": ch.is_close(),
+            "best": matching(&ch.best),
+            "runner_up": matching(&ch.runner_up),
+        })).collect::<Vec<_>>(),
+    });
+    Ok(json.to_string())
+}
+
 /// Writes a track CSV (long form), atomically.
 #[pyfunction]
 fn write_track(parts: TrackParts<'_>, path: std::path::PathBuf) -> PyResult<()> {
@@ -537,6 +631,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NativeError", m.py().get_type::<NativeError>())?;
     m.add_function(wrap_pyfunction!(make_track, m)?)?;
     m.add_function(wrap_pyfunction!(read_track, m)?)?;
+    m.add_function(wrap_pyfunction!(read_people, m)?)?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(write_track, m)?)?;
     m.add_function(wrap_pyfunction!(read_anchors, m)?)?;
     m.add_function(wrap_pyfunction!(align, m)?)?;

@@ -151,3 +151,67 @@ def test_an_inconsistent_sync_names_the_camera_in_both(cli, cams, tmp_path):
     ts = [viewsync.read_track(c) for c in [cams[0], cams[1], cams[2], other]]
     got = viewsync.sync(ts, names=["cam01", "cam02", "cam03", "other"])
     assert got["inconsistent"] == ["other"]
+
+
+BODY_25 = ["nose", "neck", "right_shoulder", "right_elbow", "right_wrist", "left_shoulder", "left_elbow",
+           "left_wrist", "mid_hip", "right_hip", "right_knee", "right_ankle", "left_hip", "left_knee",
+           "left_ankle", "right_eye", "left_eye", "right_ear", "left_ear", "left_big_toe", "left_small_toe",
+           "left_heel", "right_big_toe", "right_small_toe", "right_heel"]
+
+
+def two_people_openpose(cli, d, seed, swap):
+    """A generated view of two people (the dance, and the same dance 20 frames later 1.3 m to the
+    side) as an OpenPose folder with both in every frame; `swap(frame)` lists the second first."""
+    rows = [l.split(",") for l in (ROOT / "data/motions/dance_a.csv").read_text().splitlines()[1:]]
+    by = {}
+    for r in rows:
+        by.setdefault(int(r[0]), []).append(r)
+    last = max(by)
+    out = ["frame,point,X,Y,Z"]
+    for f in range(70):
+        out += ["%d,%s#0,%s,%s,%s" % (f, r[1], r[2], r[3], r[4]) for r in by[f]]
+        out += ["%d,%s#1,%f,%f,%s" % (f, r[1], float(r[2]) + 1.3, float(r[3]) + 0.4, r[4]) for r in by[min(f + 20, last)]]
+    (d / "two.csv").write_text("\n".join(out) + "\n")
+    v = d / ("v%d" % seed)
+    run(cli, "synth", "--motion", d / "two.csv", "--seed", seed, "--noise", "1", "-o", v)
+    pts = {}
+    for l in (v / "A.csv").read_text().splitlines()[1:]:
+        f, p, x, y = l.split(",")[:4]
+        pts.setdefault(int(f), {})[p] = (float(x), float(y))
+    op = d / ("op%d" % seed)
+    op.mkdir()
+    for f, ps in pts.items():
+        def person(k):
+            kp = []
+            for n in BODY_25:
+                xy = ps.get("%s#%d" % (n, k))
+                kp += [xy[0], xy[1], 0.9] if xy else [0, 0, 0]
+            return {"person_id": [-1], "pose_keypoints_2d": kp}
+        people = [person(1), person(0)] if swap(f) else [person(0), person(1)]
+        (op / ("video_%012d_keypoints.json" % f)).write_text(json.dumps({"version": 1.3, "people": people}))
+    return op
+
+
+def test_two_people_are_told_apart_alike_in_both(cli, tmp_path):
+    """Two OpenPose folders with two people each, listed in another order in the second (and
+    changing order from frame to frame): `align` on the command line and `read_people` +
+    `identify` + `align` in Python follow the same person and give the same path."""
+    a = two_people_openpose(cli, tmp_path, 40, lambda f: False)
+    b = two_people_openpose(cli, tmp_path, 41, lambda f: (f * 7 + 3) % 5 < 2)
+    r = run(cli, "align", a, b, "-o", tmp_path / "p.csv")
+    assert "people: op41: person" in r.stderr, r.stderr
+    cams = [viewsync.read_people(a), viewsync.read_people(b)]
+    assert [len(c) for c in cams] == [2, 2]
+    ids = viewsync.identify(cams, names=["op40", "op41"])
+    chosen = int(r.stderr.split("people: op41: person ")[1].split(" ")[0])
+    assert ids["cameras"][1]["chosen"] == chosen
+    assert not ids["cameras"][1]["close"]
+    best, runner = ids["cameras"][1]["best"]["score"], ids["cameras"][1]["runner_up"]["score"]
+    assert runner > 3 * best, (best, runner)
+    got = viewsync.align(ids["tracks"][0], ids["tracks"][1])
+    np.testing.assert_array_equal(got.path, read_path(tmp_path / "p.csv"))
+    # Synchronous views of one event: the diagonal, whoever is followed (the other would be
+    # 20 frames off).
+    assert abs(got.offset) <= 1.0, got.report
+    with pytest.raises(viewsync.InputError):
+        viewsync.identify(cams, names=["op40", "op41"], person={"cam9": 1})

@@ -223,6 +223,186 @@ impl InputArgs {
 }
 
 impl InputArgs {
+    /// Every person of an input, each a track: a video's people as `pose --all-people` finds
+    /// them, a multi-person pose file's people linked across frames, a track file's one.
+    pub fn load_candidates(&self, path: &Path, gaps: Gaps) -> Result<Vec<viewsync_types::Track>> {
+        if self.format.is_none() && is_video(path) {
+            let all = crate::cmd::pose::run_pose_all(path, &self.pose)?;
+            let mut out = Vec::with_capacity(all.len());
+            for o in all {
+                let mut track = o.track;
+                let filled = viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)?;
+                note_filled(path, &filled);
+                out.push(track);
+            }
+            return Ok(out);
+        }
+        let format = match &self.format {
+            None => None,
+            Some(f) => Some(f.parse::<PoseFormat>().map_err(|e| flag_name("--format", &e))?),
+        };
+        let opts = PoseOptions {
+            track: TrackOptions { gaps },
+            ..PoseOptions::default()
+        };
+        let people = viewsync_io::pose::load_people(path, format, &opts)?;
+        Ok(people
+            .into_iter()
+            .map(|l| {
+                note_filled(path, &l.filled);
+                l.track
+            })
+            .collect())
+    }
+
+    /// The inputs' tracks (`names` their cameras), the same person followed in every one:
+    /// where an input holds several people, each camera's candidates are matched by the
+    /// geometry ([`viewsync_pipeline::people::identify`]) and the choice is printed per camera
+    /// with its evidence; `--person` overrides it (one K for all, or NAME=K per camera).
+    pub fn load_same_person(
+        &self,
+        paths: &[std::path::PathBuf],
+        names: &[String],
+        gaps: Gaps,
+        par: Par,
+    ) -> Result<Vec<viewsync_types::Track>> {
+        use crate::cmd::pose::PersonSpec;
+        use viewsync_pipeline::people::{identify, Candidates};
+        use viewsync_vision::pose::PersonChoice;
+        let spec = self.pose.spec()?;
+        let overrides: Vec<Option<usize>> = match &spec {
+            PersonSpec::All(PersonChoice::Auto) => vec![None; paths.len()],
+            PersonSpec::All(PersonChoice::Rank(k)) => vec![Some(*k); paths.len()],
+            PersonSpec::PerCamera(list) => {
+                for (n, _) in list {
+                    if !names.contains(n) {
+                        bail!(
+                            "--person {n}=…: no input is named '{n}' (names are file stems: {})",
+                            names.join(", ")
+                        );
+                    }
+                }
+                names
+                    .iter()
+                    .map(|n| list.iter().find(|(m, _)| m == n).map(|(_, k)| *k))
+                    .collect()
+            }
+        };
+        let mut cameras = Vec::with_capacity(paths.len());
+        for (p, n) in paths.iter().zip(names) {
+            let people = self.load_candidates(p, gaps)?;
+            cameras.push(Candidates {
+                name: n.clone(),
+                people,
+            });
+        }
+        let single = cameras.iter().all(|c| c.people.len() == 1);
+        if single && overrides.iter().all(|o| o.is_none_or(|k| k == 0)) {
+            return self.keep(
+                paths,
+                cameras
+                    .into_iter()
+                    .map(|c| c.people.into_iter().next().expect("one"))
+                    .collect(),
+            );
+        }
+        let aligner = Aligner::new(AlignOptions::default()).with_par(par);
+        let bar = crate::progress::Progress::new(Some("{bar:40} {pos}/{len} who is who {elapsed}"));
+        let ids = identify(&cameras, &overrides, &aligner, &bar);
+        bar.finish();
+        let ids = ids?;
+        let hub = &cameras[ids.hub].name;
+        let mut chosen = Vec::with_capacity(cameras.len());
+        for (c, (cam, ch)) in cameras.iter().zip(&ids.cameras).enumerate() {
+            let k = ch.chosen.expect("identify chooses in every camera");
+            if ch.unmatched {
+                eprintln!(
+                    "viewsync: warning: people: {}: none of its {} people is matched to the one followed elsewhere; person {k} (the one who moves most) is followed",
+                    cam.name,
+                    cam.people.len()
+                );
+            }
+            let fit = |m: &viewsync_pipeline::people::MatchingScore| {
+                let who: Vec<String> = m
+                    .matching
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, id)| id.map(|id| format!("{i}→{id}")))
+                    .collect();
+                format!(
+                    "{} (epipolar distance {:.2} per person: {})",
+                    who.join(" "),
+                    m.score,
+                    m.slots.iter().map(|d| format!("{d:.2}")).collect::<Vec<_>>().join(", ")
+                )
+            };
+            let evidence = if ch.forced {
+                "as asked".to_string()
+            } else if c == ids.hub {
+                format!("its people name the identities ({} found)", cam.people.len())
+            } else {
+                match (&ch.best, &ch.runner_up) {
+                    (Some(b), Some(r)) => format!(
+                        "people matched to {hub}'s by one geometry: {}; runner-up {}",
+                        fit(b),
+                        fit(r)
+                    ),
+                    (Some(b), None) => format!("people matched to {hub}'s by one geometry: {}", fit(b)),
+                    _ => "one person on both sides".to_string(),
+                }
+            };
+            eprintln!(
+                "viewsync: people: {}: person {k} of {} (identity {}){}: {evidence}",
+                cam.name,
+                cam.people.len(),
+                ch.identity
+                    .get(k)
+                    .copied()
+                    .flatten()
+                    .map_or("-".into(), |i| i.to_string()),
+                if ch.identity.get(k).copied().flatten() == Some(ids.performer) {
+                    ""
+                } else {
+                    " (not the identity followed elsewhere)"
+                }
+            );
+            if ch.is_close() && !ch.forced {
+                eprintln!(
+                    "viewsync: warning: people: {}: the choice was close (the runner-up matching fits within {:.0} % as well); --person {}=K chooses",
+                    cam.name,
+                    100.0 * viewsync_pipeline::people::CLOSE_MARGIN,
+                    cam.name
+                );
+            }
+            chosen.push(cam.people[k].clone());
+        }
+        self.keep(paths, chosen)
+    }
+
+    /// `--keep-tracks`: the tracks found in the videos among `paths`, as DIR/NAME.csv.
+    fn keep(
+        &self,
+        paths: &[std::path::PathBuf],
+        tracks: Vec<viewsync_types::Track>,
+    ) -> Result<Vec<viewsync_types::Track>> {
+        if let Some(dir) = &self.keep_tracks {
+            if !dir.is_dir() {
+                bail!("--keep-tracks {}: not a folder", dir.display());
+            }
+            for (p, t) in paths.iter().zip(&tracks) {
+                if self.format.is_none() && is_video(p) {
+                    let stem = p
+                        .file_stem()
+                        .map_or("track".into(), |s| s.to_string_lossy().into_owned());
+                    let file = dir.join(format!("{stem}.csv"));
+                    refuse_overwrite(&file, &[p])?;
+                    viewsync_io::track::write_track(&file, t)?;
+                }
+            }
+        }
+        Ok(tracks)
+    }
+
     /// Keypoints from a video (as `viewsync pose` finds them), gaps as when the track CSV is
     /// read, kept under `--keep-tracks` when asked.
     fn load_video(&self, path: &Path, gaps: Gaps) -> Result<LoadedTrack> {

@@ -1630,3 +1630,139 @@ fn a_track_is_read_from_standard_input_as_dash() {
         assert_eq!(back.lines().count(), 4, "{back}");
     }
 }
+
+/// Two people per frame as OpenPose folders, from generated views of a two-person motion:
+/// `view_csv`'s points `<name>#0` (the dancer) and `<name>#1` (the same dance 20 frames later,
+/// 1.3 m to the side). `order(frame)` lists the people in each frame's file.
+fn to_openpose_two(view_csv: &Path, dir: &Path, order: &dyn Fn(i64) -> [usize; 2]) {
+    use viewsync_io::pose::BODY_25;
+    std::fs::create_dir_all(dir).unwrap();
+    let text = std::fs::read_to_string(view_csv).unwrap();
+    let mut frames: std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> = Default::default();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        frames
+            .entry(f[0].parse().unwrap())
+            .or_default()
+            .insert(f[1].to_string(), (f[2].parse().unwrap(), f[3].parse().unwrap()));
+    }
+    for (frame, pts) in frames {
+        let person = |k: usize| {
+            let kp: Vec<String> = BODY_25
+                .iter()
+                .map(|n| match pts.get(&format!("{n}#{k}")) {
+                    Some((x, y)) if x.is_finite() => format!("{x},{y},0.9"),
+                    _ => "0,0,0".to_string(),
+                })
+                .collect();
+            format!(r#"{{"person_id":[-1],"pose_keypoints_2d":[{}]}}"#, kp.join(","))
+        };
+        let [p, q] = order(frame);
+        let json = format!(r#"{{"version":1.3,"people":[{},{}]}}"#, person(p), person(q));
+        std::fs::write(dir.join(format!("video_{frame:012}_keypoints.json")), json).unwrap();
+    }
+}
+
+#[test]
+fn sync_follows_the_same_person_in_every_camera_whatever_their_order() {
+    // Three cameras of one event (truth: offset 0) with two people doing the same dance 20
+    // frames apart: a camera that followed the other one would be 20 frames off. Camera 1
+    // lists the second person first; camera 2 lists them in a different order on every frame.
+    let d = tmp();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    let text = std::fs::read_to_string(&motion).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let last: i64 = rows.iter().map(|r| r[0].parse::<i64>().unwrap()).max().unwrap();
+    let frames = 70i64;
+    let mut both = String::from("frame,point,X,Y,Z\n");
+    for f in 0..frames {
+        for r in rows.iter().filter(|r| r[0].parse::<i64>().unwrap() == f) {
+            both.push_str(&format!("{f},{}#0,{},{},{}\n", r[1], r[2], r[3], r[4]));
+        }
+        let g = (f + 20).min(last);
+        for r in rows.iter().filter(|r| r[0].parse::<i64>().unwrap() == g) {
+            let x: f64 = r[2].parse().unwrap();
+            let y: f64 = r[3].parse().unwrap();
+            both.push_str(&format!("{f},{}#1,{},{},{}\n", r[1], x + 1.3, y + 0.4, r[4]));
+        }
+    }
+    let mpath = d.path().join("two.csv");
+    std::fs::write(&mpath, both).unwrap();
+    let mut cams = Vec::new();
+    for c in 0..3 {
+        let v = d.path().join(format!("v{c}"));
+        synth(
+            &v,
+            &["--motion", s(&mpath), "--seed", &(40 + c).to_string(), "--noise", "1"],
+        );
+        let op = d.path().join(format!("op{c}"));
+        let order = move |f: i64| match c {
+            0 => [0, 1],
+            1 => [1, 0],
+            _ => {
+                if (f * 7 + 3) % 5 < 2 {
+                    [1, 0]
+                } else {
+                    [0, 1]
+                }
+            }
+        };
+        to_openpose_two(&v.join("A.csv"), &op, &order);
+        cams.push(op);
+    }
+    let offsets = |out: &Path| -> Vec<(String, f64)> {
+        std::fs::read_to_string(out.join("offsets.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].to_string(), f[1].parse().unwrap())
+            })
+            .collect()
+    };
+    let out = d.path().join("out");
+    let r = run_ok(&["sync", s(&cams[0]), s(&cams[1]), s(&cams[2]), "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("viewsync: people: op1: person"), "{err}");
+    let o = offsets(&out);
+    assert_eq!(o.len(), 3, "{o:?}");
+    assert!(
+        o.iter().all(|(_, v)| v.abs() <= 1.0),
+        "the same person everywhere: {o:?}\n{err}"
+    );
+    // Which one op1 followed, and the other one asked for: every camera follows them.
+    let chosen = |err: &str, cam: &str| -> usize {
+        let at = err.find(&format!("people: {cam}: person ")).unwrap() + format!("people: {cam}: person ").len();
+        err[at..].split(' ').next().unwrap().parse().unwrap()
+    };
+    let k = chosen(&err, "op1");
+    let out2 = d.path().join("out2");
+    let other = format!("op1={}", 1 - k);
+    let r = run_ok(&[
+        "sync",
+        s(&cams[0]),
+        s(&cams[1]),
+        s(&cams[2]),
+        "--person",
+        &other,
+        "-o",
+        s(&out2),
+    ]);
+    let err2 = String::from_utf8_lossy(&r.stderr);
+    assert!(err2.contains("as asked"), "{err2}");
+    assert_ne!(
+        chosen(&err2, "op0"),
+        chosen(&err, "op0"),
+        "op0 follows the other person too: {err2}"
+    );
+    let o = offsets(&out2);
+    assert!(o.iter().all(|(_, v)| v.abs() <= 1.0), "{o:?}\n{err2}");
+    // A camera name that is not an input is refused.
+    let out3 = d.path().join("out3");
+    expect_bad(
+        &["sync", s(&cams[0]), s(&cams[1]), "--person", "cam9=1", "-o", s(&out3)],
+        &out3,
+        &["no input is named 'cam9'"],
+    );
+}

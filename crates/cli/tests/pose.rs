@@ -124,6 +124,40 @@ fn another_person_can_be_chosen_and_all_landmarks_written() {
     let r = run(&["pose", s(&clip), "-o", s(&out), "--person", "9"]);
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("--person 9"));
+    // Every person followed, each in a file of their own: the performer first (the one who
+    // moves most for their size), the same track as `pose` writes by default.
+    let all = dir.path().join("all");
+    std::fs::create_dir(&all).unwrap();
+    let chosen = dir.path().join("chosen.csv");
+    let r = run(&["pose", s(&clip), "-o", s(&chosen), "--all-people", s(&all)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (p0, p1) = (all.join("cam02_first10_p0.csv"), all.join("cam02_first10_p1.csv"));
+    assert!(!all.join("cam02_first10_p2.csv").exists());
+    assert_eq!(std::fs::read(&p0).unwrap(), std::fs::read(&chosen).unwrap());
+    let performer = visible(&p0);
+    let nose = performer[&(0, "nose".to_string())];
+    assert!((nose.0 - 539.2).abs() < 5.0, "{nose:?}");
+    let bystander = visible(&p1);
+    assert!(!bystander.is_empty());
+    for ((f, p), (x, _)) in &bystander {
+        if let Some((px, _)) = performer.get(&(*f, p.clone())) {
+            assert!(
+                (x - px).abs() > 100.0,
+                "frame {f} {p}: the bystander's keypoint is not the performer's"
+            );
+        }
+    }
+    // A folder that does not exist is refused.
+    let r = run(&[
+        "pose",
+        s(&clip),
+        "-o",
+        s(&chosen),
+        "--all-people",
+        s(&dir.path().join("none")),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("not a folder"));
 }
 
 #[test]

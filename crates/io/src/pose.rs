@@ -276,8 +276,11 @@ fn openpose_frame(name: &str) -> Option<i64> {
     digits.chars().rev().collect::<String>().parse().ok()
 }
 
-/// Reads an OpenPose output folder (`*_keypoints.json`, one per frame).
-pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+/// Every person of every frame of an OpenPose output folder: the folder's name, the frame
+/// numbers, the keypoint model's names, and per frame the people's flat `[x, y, c, …]` lists.
+type Frames = (String, Vec<i64>, &'static [&'static str], Vec<Vec<Vec<f64>>>);
+
+fn openpose_frames(dir: &Path) -> Result<Frames, IoError> {
     let dname = dir.display().to_string();
     let mut files: Vec<(i64, std::path::PathBuf)> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(|e| IoError::io(dir, e))? {
@@ -307,7 +310,7 @@ pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoEr
             ),
         ));
     }
-    let mut names: Option<&[&str]> = None;
+    let mut names: Option<&'static [&'static str]> = None;
     let mut per_frame = Vec::with_capacity(files.len());
     for (_, p) in &files {
         let file = p.display().to_string();
@@ -316,45 +319,51 @@ pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoEr
             .get("people")
             .and_then(|x| x.as_array())
             .ok_or_else(|| IoError::file(&file, "no \"people\" list"))?;
-        let Some(person) = people.get(opts.person) else {
-            per_frame.push(None);
-            continue;
-        };
-        let kp = numbers(
-            &file,
-            person.get("pose_keypoints_2d").unwrap_or(&Value::Null),
-            "pose_keypoints_2d",
-        )?;
-        let model: &[&str] = match kp.len() {
-            75 => &BODY_25,
-            54 => &COCO_18,
-            k => {
-                return Err(IoError::file(
-                    &file,
-                    format!("pose_keypoints_2d has {k} numbers: expected 75 (BODY_25) or 54 (COCO-18)"),
-                ));
+        let mut here = Vec::with_capacity(people.len());
+        for person in people {
+            let kp = numbers(
+                &file,
+                person.get("pose_keypoints_2d").unwrap_or(&Value::Null),
+                "pose_keypoints_2d",
+            )?;
+            let model: &'static [&'static str] = match kp.len() {
+                75 => &BODY_25,
+                54 => &COCO_18,
+                k => {
+                    return Err(IoError::file(
+                        &file,
+                        format!("pose_keypoints_2d has {k} numbers: expected 75 (BODY_25) or 54 (COCO-18)"),
+                    ));
+                }
+            };
+            if names.is_some_and(|n| n.len() != model.len()) {
+                return Err(IoError::file(&file, "the keypoint model changes between frames"));
             }
-        };
-        if names.is_some_and(|n| n.len() != model.len()) {
-            return Err(IoError::file(&file, "the keypoint model changes between frames"));
+            names = Some(model);
+            here.push(kp);
         }
-        names = Some(model);
-        per_frame.push(Some(kp));
+        per_frame.push(here);
     }
-    let names = names.ok_or_else(|| IoError::file(&dname, format!("person {} appears in no frame", opts.person)))?;
-    track_from_frames(
-        &dname,
-        files.iter().map(|f| f.0).collect(),
-        names,
-        per_frame,
-        opts,
-        true,
-    )
+    let names = names.ok_or_else(|| IoError::file(&dname, "nobody appears in any frame"))?;
+    Ok((dname, files.iter().map(|f| f.0).collect(), names, per_frame))
 }
 
-/// Reads COCO keypoint JSON: a results list `[{"image_id", "keypoints", "score"}, …]` or a
-/// dataset `{"images": […], "annotations": […]}`; frames are image ids in increasing order.
-pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+/// Reads an OpenPose output folder (`*_keypoints.json`, one per frame): the person listed
+/// `opts.person`-th in each frame.
+pub fn load_openpose(dir: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    let (dname, frames, names, people) = openpose_frames(dir)?;
+    if people.iter().all(|p| p.len() <= opts.person) {
+        return Err(IoError::file(
+            &dname,
+            format!("person {} appears in no frame", opts.person),
+        ));
+    }
+    let per_frame = people.into_iter().map(|p| p.into_iter().nth(opts.person)).collect();
+    track_from_frames(&dname, frames, names, per_frame, opts, true)
+}
+
+/// Every person of every image of a COCO keypoint JSON file (see [`load_coco`]).
+fn coco_frames(path: &Path) -> Result<Frames, IoError> {
     let file = path.display().to_string();
     let v = read_json(path)?;
     let anns: &Vec<Value> = match &v {
@@ -438,9 +447,25 @@ pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError
     }
     images.sort();
     images.dedup();
+    let per_frame = images
+        .iter()
+        .map(|id| {
+            by_image
+                .get(id)
+                .map_or_else(Vec::new, |people| people.iter().map(|p| p.1.clone()).collect())
+        })
+        .collect();
+    Ok((file, images, &COCO_17, per_frame))
+}
+
+/// Reads COCO keypoint JSON: a results list `[{"image_id", "keypoints", "score"}, …]` or a
+/// dataset `{"images": […], "annotations": […]}`; frames are image ids in increasing order.
+/// The person listed `opts.person`-th in each image.
+pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
+    let (file, images, names, people) = coco_frames(path)?;
     // A person index no image has that many people for is the user's mistake, not an
     // estimator that found no keypoint.
-    let most = by_image.values().map(|people| people.len()).max().unwrap_or(0);
+    let most = people.iter().map(|p| p.len()).max().unwrap_or(0);
     if opts.person >= most {
         return Err(IoError::file(
             &file,
@@ -450,16 +475,8 @@ pub fn load_coco(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, IoError
             ),
         ));
     }
-    let per_frame = images
-        .iter()
-        .map(|id| {
-            by_image
-                .get(id)
-                .and_then(|people| people.get(opts.person))
-                .map(|p| p.1.clone())
-        })
-        .collect();
-    track_from_frames(&file, images, &COCO_17, per_frame, opts, false)
+    let per_frame = people.into_iter().map(|p| p.into_iter().nth(opts.person)).collect();
+    track_from_frames(&file, images, names, per_frame, opts, false)
 }
 
 /// Reads a DeepLabCut CSV (header rows `scorer`, `bodyparts`, `coords`, then one row per frame:
@@ -608,6 +625,129 @@ pub fn load_deeplabcut(path: &Path, opts: &PoseOptions) -> Result<LoadedTrack, I
     track_from_frames(&file, frames, &refs, per_frame, opts, true)
 }
 
+/// Two detections on consecutive frames are one person when their keypoints are within this
+/// many body heights (median over the keypoints both have).
+pub const LINK_HEIGHTS: f64 = 0.5;
+/// A person not seen for more than this many frames is not linked again (a new one starts).
+pub const LINK_MAX_GAP: usize = 30;
+/// A person seen on fewer than this fraction of the frames (or 5 frames) is not a candidate: a
+/// false detection, someone passing.
+pub const MIN_PRESENCE: f64 = 0.1;
+
+/// Median distance between two flat `[x, y, c, …]` lists' keypoints seen in both (confidence at
+/// least `min_c`), in the first one's heights; `None` with fewer than three shared.
+fn keypoint_distance(a: &[f64], b: &[f64], min_c: f64) -> Option<f64> {
+    let seen = |v: &[f64], p: usize| v[3 * p + 2] >= min_c && v[3 * p].is_finite() && v[3 * p + 1].is_finite();
+    let np = a.len() / 3;
+    let pts: Vec<usize> = (0..np).filter(|&p| seen(a, p)).collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &p in &pts {
+        for d in 0..2 {
+            lo[d] = lo[d].min(a[3 * p + d]);
+            hi[d] = hi[d].max(a[3 * p + d]);
+        }
+    }
+    let h = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
+    let mut d: Vec<f64> = pts
+        .iter()
+        .filter(|&&p| seen(b, p))
+        .map(|&p| (a[3 * p] - b[3 * p]).hypot(a[3 * p + 1] - b[3 * p + 1]) / h)
+        .collect();
+    if d.len() < 3 {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// The people of a multi-person file linked across frames: each frame's detections matched
+/// greedily, nearest first, to the people of the frames before ([`LINK_HEIGHTS`],
+/// [`LINK_MAX_GAP`]); per person, the flat list of each frame (`None` where not seen).
+fn link_people(people: &[Vec<Vec<f64>>], min_c: f64) -> Vec<Vec<Option<usize>>> {
+    // Per identity: the detection index on each frame.
+    let mut ids: Vec<Vec<Option<usize>>> = Vec::new();
+    let mut last: Vec<(usize, usize)> = Vec::new(); // (frame, detection) last seen
+    for (f, dets) in people.iter().enumerate() {
+        let mut cand: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, &(lf, ld)) in last.iter().enumerate() {
+            if f - lf > LINK_MAX_GAP {
+                continue;
+            }
+            for (d, kp) in dets.iter().enumerate() {
+                if let Some(dist) = keypoint_distance(&people[lf][ld], kp, min_c) {
+                    if dist < LINK_HEIGHTS * (f - lf) as f64 {
+                        cand.push((dist, i, d));
+                    }
+                }
+            }
+        }
+        cand.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let (mut used_i, mut used_d) = (vec![false; ids.len()], vec![false; dets.len()]);
+        for (_, i, d) in cand {
+            if !used_i[i] && !used_d[d] {
+                used_i[i] = true;
+                used_d[d] = true;
+                ids[i][f] = Some(d);
+                last[i] = (f, d);
+            }
+        }
+        for d in 0..dets.len() {
+            if !used_d[d] {
+                let mut v = vec![None; people.len()];
+                v[f] = Some(d);
+                ids.push(v);
+                last.push((f, d));
+            }
+        }
+    }
+    ids
+}
+
+/// Every person of an input, each as a track of their own: for OpenPose folders and COCO files,
+/// the detections linked across frames into people (a file's person index is only the order of
+/// one frame's list), the ones seen on at least [`MIN_PRESENCE`] of the frames, most frames
+/// first; for the single-person formats, the one track.
+pub fn load_people(path: &Path, format: Option<PoseFormat>, opts: &PoseOptions) -> Result<Vec<LoadedTrack>, IoError> {
+    let format = format.unwrap_or_else(|| PoseFormat::detect(path));
+    let (file, frames, names, people) = match format {
+        PoseFormat::OpenPose => openpose_frames(path)?,
+        PoseFormat::Coco => coco_frames(path)?,
+        PoseFormat::Track | PoseFormat::DeepLabCut => return Ok(vec![load_any(path, Some(format), opts)?]),
+    };
+    let numbered = format == PoseFormat::OpenPose;
+    // One person per frame at most: the file's person, as it is read alone (nothing to link,
+    // and a glitch that jumps is not a second person).
+    if people.iter().all(|p| p.len() <= 1) {
+        let per_frame = people.into_iter().map(|p| p.into_iter().next()).collect();
+        return Ok(vec![track_from_frames(
+            &file, frames, names, per_frame, opts, numbered,
+        )?]);
+    }
+    let ids = link_people(&people, opts.min_confidence);
+    let need = ((MIN_PRESENCE * frames.len() as f64).ceil() as usize)
+        .max(5)
+        .min(frames.len());
+    let mut kept: Vec<(usize, Vec<Option<usize>>)> = ids
+        .into_iter()
+        .map(|v| (v.iter().filter(|d| d.is_some()).count(), v))
+        .filter(|(k, _)| *k >= need)
+        .collect();
+    kept.sort_by_key(|k| std::cmp::Reverse(k.0));
+    if kept.is_empty() {
+        return Err(IoError::file(&file, format!("nobody is seen on {need} frames or more")));
+    }
+    kept.into_iter()
+        .map(|(_, v)| {
+            let per_frame = v
+                .iter()
+                .enumerate()
+                .map(|(f, d)| d.map(|d| people[f][d].clone()))
+                .collect();
+            track_from_frames(&file, frames.clone(), names, per_frame, opts, numbered)
+        })
+        .collect()
+}
+
 /// Reads any supported input as a track.
 pub fn load_any(path: &Path, format: Option<PoseFormat>, opts: &PoseOptions) -> Result<LoadedTrack, IoError> {
     match format.unwrap_or_else(|| PoseFormat::detect(path)) {
@@ -668,6 +808,60 @@ mod tests {
             r#"{{"version":1.3,"people":[{{"person_id":[-1],"pose_keypoints_2d":[{}],"face_keypoints_2d":[]}}]}}"#,
             kp.join(",")
         )
+    }
+
+    /// One BODY_25 person's keypoint list at `(x, y)` (a 3-px-wide figure of 19 points).
+    fn person_at(x: f64, y: f64) -> String {
+        let kp: Vec<String> = (0..25)
+            .flat_map(|k| {
+                let c = if k >= 19 { 0.0 } else { 0.9 };
+                [format!("{}", x + k as f64 * 3.0), format!("{}", y + k as f64 * 10.0), format!("{c}")]
+            })
+            .collect();
+        format!(r#"{{"person_id":[-1],"pose_keypoints_2d":[{}]}}"#, kp.join(","))
+    }
+
+    #[test]
+    fn the_people_of_a_multi_person_folder_are_linked_across_frames() {
+        // Two people walking apart, listed in a different order on odd frames; a third person
+        // seen on one frame only is not a candidate.
+        let d = tempfile::tempdir().unwrap();
+        for f in 0..20 {
+            let (a, b) = (person_at(100.0 + f as f64, 100.0), person_at(600.0 - f as f64, 120.0));
+            let people = match (f % 2, f) {
+                (_, 7) => format!("{a},{b},{}", person_at(1500.0, 900.0)),
+                (0, _) => format!("{a},{b}"),
+                _ => format!("{b},{a}"),
+            };
+            write(
+                d.path(),
+                &format!("v_{f:012}_keypoints.json"),
+                &format!(r#"{{"version":1.3,"people":[{people}]}}"#),
+            );
+        }
+        let people = load_people(d.path(), None, &PoseOptions::default()).unwrap();
+        assert_eq!(people.len(), 2);
+        let nose = |t: &Track, f: usize| t.at(f, t.point_index("nose").unwrap());
+        let (p, q) = if nose(&people[0].track, 0)[0] < 300.0 {
+            (&people[0].track, &people[1].track)
+        } else {
+            (&people[1].track, &people[0].track)
+        };
+        for f in 0..20 {
+            assert_eq!(nose(p, f), [100.0 + f as f64, 100.0], "frame {f}");
+            assert_eq!(nose(q, f), [600.0 - f as f64, 120.0], "frame {f}");
+        }
+        // Read alone, person 0 is whoever each frame lists first.
+        let first = load_openpose(d.path(), &PoseOptions::default()).unwrap().track;
+        assert_eq!(nose(&first, 1), [599.0, 120.0]);
+        // A single-person file is its one track, as read alone.
+        let one = tempfile::tempdir().unwrap();
+        for f in 0..4 {
+            write(one.path(), &format!("clip_{f:012}_keypoints.json"), &body25(f as f64, 0.8));
+        }
+        let people = load_people(one.path(), None, &PoseOptions::default()).unwrap();
+        assert_eq!(people.len(), 1);
+        assert_eq!(people[0].track, load_openpose(one.path(), &PoseOptions::default()).unwrap().track);
     }
 
     #[test]

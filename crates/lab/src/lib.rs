@@ -38,6 +38,7 @@ pub mod coach_eval;
 pub mod error;
 pub mod eval;
 pub mod occlusion;
+pub mod people_eval;
 pub mod real_eval;
 pub mod recognize_eval;
 pub mod score;

@@ -2,10 +2,13 @@
 //! synthesize a two-view case, render both views as H.264 videos, decode and track every marker
 //! with mean shift, align the tracks, and score the tracker against the true projected
 //! positions and the alignment against the true time warp.
-use crate::score::score_spanning_path;
+use crate::score::score_path;
 use crate::LabError as AppError;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use viewsync_io::anchors::write_anchors;
+use viewsync_io::path::{write_alignment, write_ground_truth};
+use viewsync_io::track::write_track;
 use viewsync_io::video::VideoWriter;
 use viewsync_pipeline::{align, AlignOptions};
 use viewsync_synth::scene::{background, render_frame, MARKER_RADIUS_PX};
@@ -130,13 +133,21 @@ pub fn quantile(v: &mut [f64], q: f64) -> f64 {
     viewsync_core::stats::quantile(v, q).unwrap_or(f64::NAN)
 }
 
-/// Runs one case in `dir` (which receives A.mp4 and B.mp4).
+/// Runs one case in `dir`, which receives what a user would rerun it from: the videos (A.mp4,
+/// B.mp4), the tracks (A.csv, B.csv), the anchors, the ground truth (gt.csv) and the alignment
+/// (path.csv). A path that does not span the truth's frames is scored as the wrong answer it is
+/// (the frames it lacks against its nearest ones), not refused.
 pub fn run_case(opts: &SynthOptions, dir: &Path, align_opts: &AlignOptions) -> Result<VideoCaseResult, AppError> {
     let case = synthesize(opts)?;
     let tc = track_case(&case, dir)?;
     let [ta, tb] = &tc.tracked;
+    write_track(&dir.join("A.csv"), &ta.track)?;
+    write_track(&dir.join("B.csv"), &tb.track)?;
+    write_anchors(&dir.join("anchors.csv"), &case.anchors)?;
+    write_ground_truth(&dir.join("gt.csv"), &case.truth)?;
     let out = align(&ta.track, &tb.track, Some(&case.anchors), align_opts)?;
-    let score = score_spanning_path(&out.rows, &case.truth)?;
+    write_alignment(&dir.join("path.csv"), &out.rows)?;
+    let score = score_path(&out.rows, &case.truth)?;
     let total = (case.scene.clean[0].len() + case.scene.clean[1].len()) as f64;
     let mut errs = tc.errors;
     Ok(VideoCaseResult {

@@ -588,10 +588,20 @@ pub const FEW_FRAMES: usize = 20;
 
 /// [`FEW_FRAMES`]' warning and scaled confidence, from the sub-frame times of A's frames.
 fn few_frames(times: &[f64], g: &mut Geometry) {
-    let k = times.iter().filter(|t| t.is_finite()).count();
+    let timed: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
+    // The frames of B they span count too: 25 frames of A against 18 of B rest on 18.
+    let (lo, hi) = timed
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &t| (l.min(t), h.max(t)));
+    let of_b = if timed.is_empty() {
+        0
+    } else {
+        (hi - lo).round() as usize + 1
+    };
+    let k = timed.len().min(of_b);
     if k < FEW_FRAMES {
         g.warnings.push(format!(
-            "few frames: {k} frames of A are timed (at least {FEW_FRAMES} give a timing to rely on)"
+            "few frames: {k} frames are timed (at least {FEW_FRAMES} give a timing to rely on)"
         ));
         g.confidence *= k as f64 / FEW_FRAMES as f64;
     }
@@ -799,9 +809,13 @@ fn run_working(
             };
             // Residuals far above the tracks' own noise are systematic errors of the points,
             // which a free warp over the whole tracks partly fits, ends forced to match
-            // included: there its fit is no evidence against the affine fit's partial overlap.
+            // included: there its fit is no evidence against the affine fit's partial overlap,
+            // unless it fits far better than systematic errors explain (AUTO_SYSTEMATIC_MAX):
+            // then the affine overlap is the line's, not the data's (a generated non-linear
+            // warp, rate 1.43, fitted by a line at rate 1 over a third of the frames, issue 33).
             let partial_evident = rf.scale_px > (1.0 + AUTO_PARTIAL_MARGIN) * fit.scale_px
-                || consistency_ratio(rf.scale_px, noise) > AUTO_INCONSISTENT;
+                || (consistency_ratio(rf.scale_px, noise) > AUTO_INCONSISTENT
+                    && fit.scale_px <= AUTO_SYSTEMATIC_MAX * rf.scale_px);
             // A warp whose residuals are far above the tracks' own noise fits the points'
             // systematic errors: fitting better (by less than AUTO_SYSTEMATIC_MAX) is evidence
             // of a change of tempo only when it also leaves the line by more than
@@ -877,7 +891,16 @@ fn run_working(
             }
         }
         let mut warnings = Vec::new();
-        let short = (fit.overlap.1 - fit.overlap.0 + 1) as f64 / n.min(m) as f64;
+        // The overlap of the answer given: the affine fit's, or the warp's (both whole tracks,
+        // or the crop it was run on), never the rejected fit's.
+        let overlap_a = match (&warp, use_warp) {
+            (Some((_, t)), true) => {
+                let inside: Vec<usize> = (0..n).filter(|&i| t.get(i).is_some_and(|x| x.is_finite())).collect();
+                inside.first().zip(inside.last()).map_or(0, |(a, b)| b - a + 1)
+            }
+            _ => (fit.overlap.1 - fit.overlap.0 + 1) as usize,
+        };
+        let short = overlap_a as f64 / n.min(m) as f64;
         if short < SHORT_OVERLAP {
             warnings.push(format!("overlap short: {:.0} % of the shorter track", 100.0 * short));
         }
@@ -1104,7 +1127,10 @@ pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
         ),
         ("legs", &["hip", "knee", "ankle", "heel", "foot_index", "foot", "toe"]),
     ];
-    let mut groups: Vec<Vec<(usize, usize)>> = vec![Vec::new(); PARTS.len() + 1];
+    // Several people side by side (`<point>@<person>`, crate::people): a group per person.
+    // (part, person) → its pairs.
+    type Keyed<'a> = ((usize, &'a str), Vec<(usize, usize)>);
+    let mut keyed: Vec<Keyed> = Vec::new();
     for (l, name) in points.iter().enumerate() {
         let Some(rest) = name.strip_prefix("left_") else {
             continue;
@@ -1112,14 +1138,18 @@ pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
         let Some(r) = points.iter().position(|q| q.strip_prefix("right_") == Some(rest)) else {
             continue;
         };
+        let (part, person) = rest.split_once('@').unwrap_or((rest, ""));
         let g = PARTS
             .iter()
-            .position(|(_, parts)| parts.contains(&rest))
+            .position(|(_, parts)| parts.contains(&part))
             .unwrap_or(PARTS.len());
-        groups[g].push((l, r));
+        match keyed.iter_mut().find(|(k, _)| *k == (g, person)) {
+            Some((_, pairs)) => pairs.push((l, r)),
+            None => keyed.push(((g, person), vec![(l, r)])),
+        }
     }
-    groups.retain(|g| !g.is_empty());
-    groups
+    keyed.sort_by(|x, y| x.0.cmp(&y.0));
+    keyed.into_iter().map(|(_, g)| g).collect()
 }
 
 /// The warp's result as the pipeline reports it. `strayed`: when `auto` kept the warp only for

@@ -39,6 +39,7 @@ pub mod align;
 pub mod coach;
 pub mod error;
 pub mod options;
+pub mod people;
 pub mod prepare;
 pub mod recognize;
 pub mod sync;

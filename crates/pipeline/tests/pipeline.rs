@@ -768,3 +768,121 @@ fn a_generated_camera_of_another_performance_is_left_out_of_the_sync() {
     let r = sync_default(&tracks);
     assert!(r.misfits.is_empty(), "{:?}", r.consistency);
 }
+
+/// Two people in three generated cameras of one event (the clip's own timing in each: truth
+/// offset 0): the dance, and a jump 1.2 m to the side. Each camera's people as candidates,
+/// listed in the order `orders[c]` (0 = the dancer). Returns the candidates.
+fn two_people(orders: &[[usize; 2]]) -> Vec<viewsync_pipeline::people::Candidates> {
+    let dance = motion();
+    let jump = viewsync_io_free_motion(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/motions/jump.csv"));
+    // Ten joints and 70 frames: enough for the geometry, quick in a test.
+    let keep: Vec<usize> = [
+        "head",
+        "neck",
+        "left_wrist",
+        "right_wrist",
+        "left_elbow",
+        "right_elbow",
+        "left_knee",
+        "right_knee",
+        "left_ankle",
+        "right_ankle",
+    ]
+    .iter()
+    .map(|n| dance.points.iter().position(|p| p == n).unwrap())
+    .collect();
+    let point_names: Vec<String> = keep.iter().map(|&p| dance.points[p].clone()).collect();
+    let np = keep.len();
+    let n = 70.min(dance.n_frames);
+    let mut xyz = Vec::with_capacity(n * 2 * np);
+    for f in 0..n {
+        xyz.extend(keep.iter().map(|&p| dance.at(f, p)));
+        xyz.extend(keep.iter().map(|&p| {
+            let x = jump.at(f.min(jump.n_frames - 1), p);
+            [x[0] + 1.2, x[1] + 0.3, x[2]]
+        }));
+    }
+    let names: Vec<String> = (0..2)
+        .flat_map(|k| point_names.iter().map(move |p| format!("{p}#{k}")))
+        .collect();
+    let both = Motion {
+        n_frames: n,
+        points: names,
+        xyz,
+    };
+    orders
+        .iter()
+        .enumerate()
+        .map(|(c, order)| {
+            let source = Source::Motion {
+                motion: both.clone(),
+                points: Vec::new(),
+            };
+            let t = synthesize(&SynthOptions::new(source, 300 + c as u64, 1.0)).unwrap().a;
+            let person = |k: usize| {
+                let mut s = t.select_points(&(k * np..(k + 1) * np).collect::<Vec<_>>());
+                s.points = point_names.clone();
+                s
+            };
+            viewsync_pipeline::people::Candidates {
+                name: format!("cam{c}"),
+                people: order.iter().map(|&k| person(k)).collect(),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn shuffled_people_are_matched_across_cameras_by_the_geometry() {
+    use viewsync_pipeline::people::{identify, performer_tracks};
+    // Camera 1 lists the jumper first.
+    let orders = [[0, 1], [1, 0], [0, 1]];
+    let cams = two_people(&orders);
+    let aligner = Aligner::new(AlignOptions::default());
+    let ids = identify(&cams, &[], &aligner, &Silent).unwrap();
+    // Whoever is followed, it is the same person in every camera.
+    let followed: Vec<usize> = ids
+        .cameras
+        .iter()
+        .zip(&orders)
+        .map(|(ch, order)| order[ch.chosen.expect("every camera sees both")])
+        .collect();
+    assert!(followed.iter().all(|&p| p == followed[0]), "{followed:?}");
+    // Every camera's matching pairs the dancer with the dancer, the jumper with the jumper.
+    for (c, ch) in ids.cameras.iter().enumerate() {
+        let hub_order = orders[ids.hub];
+        for (k, id) in ch.identity.iter().enumerate() {
+            assert_eq!(orders[c][k], hub_order[id.unwrap()], "camera {c}: {:?}", ch.identity);
+        }
+        if c != ids.hub {
+            let (b, r) = (ch.best.as_ref().unwrap(), ch.runner_up.as_ref().unwrap());
+            assert!(
+                r.score > 3.0 * b.score,
+                "the wrong matching fits far worse: {b:?} {r:?}"
+            );
+            assert!(!ch.is_close());
+        }
+    }
+    // The chosen tracks synchronise (truth: offset 0 everywhere).
+    let tracks: Vec<(String, Track)> = performer_tracks(&cams, &ids)
+        .into_iter()
+        .zip(&cams)
+        .map(|(t, c)| (c.name.clone(), t.unwrap().clone()))
+        .collect();
+    let r = sync_default(&tracks);
+    assert!(r.misfits.is_empty());
+    for (_, f, t) in &r.to_reference {
+        assert!((*f as f64 - t).abs() <= 1.0, "frame {f} mapped to {t}");
+    }
+    // An override picks the other person in camera 2, and every camera follows them.
+    let other = 1 - orders[2][ids.cameras[2].chosen.unwrap()];
+    let k2 = orders[2].iter().position(|&p| p == other).unwrap();
+    let forced = identify(&cams, &[None, None, Some(k2)], &aligner, &Silent).unwrap();
+    for (c, ch) in forced.cameras.iter().enumerate() {
+        assert_eq!(orders[c][ch.chosen.unwrap()], other, "camera {c}");
+    }
+    assert!(forced.cameras[2].forced);
+    // A person asked for that a camera does not have is refused by kind.
+    let e = identify(&cams, &[Some(5)], &aligner, &Silent).unwrap_err();
+    assert!(matches!(e, Error::Options { option: "person", .. }), "{e}");
+}

@@ -34,6 +34,8 @@ __all__ = [
     "Track",
     "Alignment",
     "read_track",
+    "read_people",
+    "identify",
     "align",
     "sync",
     "timeline",
@@ -254,6 +256,40 @@ def read_track(path: Union[str, PathLike], format: Optional[str] = None, person:
     (what the command line does for the methods that need complete frames). :func:`align` and
     :func:`sync` fill what their method needs, as the command line does."""
     return Track._from_parts(_call(_native.read_track, str(path), format, person, max_gap))
+
+
+def read_people(path: Union[str, PathLike], format: Optional[str] = None, max_gap: Optional[int] = None) -> List[Track]:
+    """Every person of an input, each a :class:`Track`: a video's people followed through the
+    clip (the one who moves most for their size first; needs the pose runtime), a multi-person
+    OpenPose folder's or COCO file's people linked across frames, a track file's one."""
+    return [Track._from_parts(p) for p in _call(_native.read_people, str(path), format, max_gap)]
+
+
+def identify(cameras, names: Optional[Sequence[str]] = None, person=None, threads: Optional[int] = None) -> Dict[str, Any]:
+    """Who is who across cameras (as ``viewsync sync`` does with several people): ``cameras`` a
+    list per camera of its people's tracks (as :func:`read_people` gives them). Each camera's
+    people are matched to those of the camera that sees the most by one geometry; the person
+    followed is the one who moves most. ``person``: an int for every camera, or ``{name: k}``.
+    Returns a dict with ``hub``, ``performer``, ``motion`` and per camera ``chosen`` (the index
+    followed), ``identity``, ``close`` (the runner-up fits nearly as well), ``forced``,
+    ``unmatched``, ``best`` and ``runner_up`` matchings (``score``, per-person ``slots``), and
+    ``tracks``: each camera's track of the person followed, ready for :func:`sync`."""
+    cams = [[_track(t) for t in people] for people in cameras]
+    if names is None:
+        names = ["cam%d" % (k + 1) for k in range(len(cams))]
+    names = list(names)
+    if person is None:
+        overrides = [None] * len(cams)
+    elif isinstance(person, int):
+        overrides = [person] * len(cams)
+    else:
+        unknown = [n for n in person if n not in names]
+        if unknown:
+            raise InputError("person: no camera is named %s (cameras: %s)" % (", ".join(map(repr, unknown)), ", ".join(names)))
+        overrides = [person.get(n) for n in names]
+    out = json.loads(_call(_native.identify, [[t._parts() for t in people] for people in cams], names, overrides, threads))
+    out["tracks"] = [cams[c][cam["chosen"]] for c, cam in enumerate(out["cameras"])]
+    return out
 
 
 def _track(t) -> Track:

@@ -71,14 +71,25 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
     .collect();
     crate::args::refuse_outputs(&outputs, &inputs)?;
     let aligner = args.tuning.aligner(args.method.as_deref(), threads)?;
-    let mut la = args
-        .input
-        .load(&args.a, args.input.gaps_for(&aligner.options().method))?;
-    let mut lb = args
-        .input
-        .load(&args.b, args.input.gaps_for(&aligner.options().method))?;
+    // Several people in an input: the same one on both sides, by the geometry.
+    let stem = |p: &std::path::Path| {
+        p.file_stem()
+            .map_or("track".into(), |s| s.to_string_lossy().into_owned())
+    };
+    let mut names = vec![stem(&args.a), stem(&args.b)];
+    if names[0] == names[1] {
+        names = vec!["a".into(), "b".into()];
+    }
+    let mut tracks = args.input.load_same_person(
+        &[args.a.clone(), args.b.clone()],
+        &names,
+        args.input.gaps_for(&aligner.options().method),
+        aligner.par(),
+    )?;
+    let mut lb_track = tracks.pop().expect("two tracks");
+    let mut la_track = tracks.pop().expect("two tracks");
     args.fps
-        .apply(&mut [&mut la.track, &mut lb.track], &[&args.a, &args.b])?;
+        .apply(&mut [&mut la_track, &mut lb_track], &[&args.a, &args.b])?;
     let anchors = args
         .anchors
         .as_deref()
@@ -86,7 +97,7 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
         .transpose()?;
     let truth = args.truth.as_deref().map(load_ground_truth).transpose()?;
     let out = aligner
-        .align(&la.track, &lb.track, anchors.as_ref())
+        .align(&la_track, &lb_track, anchors.as_ref())
         .with_context(|| format!("{}, {}", args.a.display(), args.b.display()))?;
     // Everything is computed before anything is written.
     write_alignment(&args.output, &out.rows)?;
@@ -94,7 +105,7 @@ pub fn run(args: AlignArgs, threads: Option<usize>) -> Result<ExitCode> {
         write_mapping(m, &out.mapping)?;
     }
     if let Some(p) = &args.plot {
-        draw_alignment_plot(p, &la.track, &lb.track, anchors.as_ref(), &out, truth.as_ref())?;
+        draw_alignment_plot(p, &la_track, &lb_track, anchors.as_ref(), &out, truth.as_ref())?;
     }
     if let Some(r) = &args.report {
         viewsync_io::atomic::write_bytes(r, serde_json::to_string_pretty(&out.report())?.as_bytes())?;

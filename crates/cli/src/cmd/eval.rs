@@ -13,8 +13,9 @@ pub struct EvalArgs {
     /// anchors), joints18-noanchors (all 18 joints, no anchors), excerpt, glitches; also affine
     /// (18 joints, no anchors, cameras of one event: affine time, partial overlap), rates (the
     /// same, rates drawn continuously in 0.8–1.25 on even seeds), occlusion (affine cases where
-    /// one view misses the body or the legs for 10–60 frames, starts late or ends early) and
-    /// real (the demo's footage, --real).
+    /// one view misses the body or the legs for 10–60 frames, starts late or ends early),
+    /// people (two people in four cameras, each camera listing them in its own order: the
+    /// same one must be followed in all) and real (the demo's footage, --real).
     #[arg(
         long,
         value_delimiter = ',',
@@ -71,6 +72,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
         if real {
             outputs.push((beside.as_path(), crate::args::Kind::Data));
         }
+        let people = j.with_extension("people.json");
+        if args.suite.iter().any(|s| s == "people") {
+            outputs.push((people.as_path(), crate::args::Kind::Data));
+        }
         crate::args::refuse_outputs(&outputs, &[&args.real, &args.motions])?;
     }
     if real {
@@ -95,13 +100,43 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
     }
+    if args.suite.iter().any(|s| s == "people") {
+        let clips = viewsync_lab::eval::load_clips(&args.motions)?;
+        let aligner = viewsync_pipeline::Aligner::new(viewsync_pipeline::AlignOptions::default())
+            .with_par(crate::args::par(threads));
+        let noises = args.noise.clone().unwrap_or_else(|| vec![1.0, 2.0]);
+        let mut all = Vec::new();
+        for &noise in &noises {
+            let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} people cases {elapsed}"));
+            let t0 = std::time::Instant::now();
+            let cases = viewsync_lab::people_eval::run(&clips, args.seeds, noise, &aligner, &|k, n| bar.set(k, n))?;
+            bar.finish();
+            outln!("{}", viewsync_lab::people_eval::table(&cases, noise));
+            eprintln!(
+                "viewsync: eval: {} people cases at {noise} px in {:.1} s",
+                cases.len(),
+                t0.elapsed().as_secs_f64()
+            );
+            all.push((noise, cases));
+        }
+        if let Some(j) = &args.json {
+            viewsync_io::atomic::write_bytes(
+                &j.with_extension("people.json"),
+                serde_json::to_string_pretty(&all)?.as_bytes(),
+            )?;
+        }
+        args.suite.retain(|s| s != "people");
+        if args.suite.is_empty() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
     let suites: Vec<Suite> = args
         .suite
         .iter()
         .map(|s| {
             Suite::parse(s).with_context(|| {
                 format!(
-                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches or real"
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches, affine, rates, occlusion, people or real"
                 )
             })
         })

@@ -91,18 +91,25 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             args.tracks.len()
         );
     }
-    let mut tracks = Vec::new();
+    let mut names: Vec<String> = Vec::new();
     for p in &args.tracks {
-        let l = args.input.load(p, args.input.gaps_for(&aligner.options().method))?;
         let name = p
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_else(|| p.display().to_string());
-        if tracks.iter().any(|(n, _): &(String, _)| n == &name) {
+        if names.contains(&name) {
             bail!("{}: two tracks are named '{name}' (names are file stems)", p.display());
         }
-        tracks.push((name, l.track));
+        names.push(name);
     }
+    // Several people in a camera: the same one in every camera, by the geometry.
+    let loaded = args.input.load_same_person(
+        &args.tracks,
+        &names,
+        args.input.gaps_for(&aligner.options().method),
+        aligner.par(),
+    )?;
+    let mut tracks: Vec<(String, viewsync_types::Track)> = names.into_iter().zip(loaded).collect();
     let reference = match &args.reference {
         None => 0,
         Some(r) => match tracks.iter().position(|(n, _)| n == r) {

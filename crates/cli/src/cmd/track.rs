@@ -29,7 +29,8 @@ pub struct TrackArgs {
     /// Subtract this static point's motion from the others (a moving camera); it is not written.
     #[arg(long, value_name = "NAME")]
     pub stabilize: Option<String>,
-    /// Output track CSV (frame,point,x,y,confidence).
+    /// Output track CSV (frame,point,x,y,confidence); with --evaluate, a folder that keeps each
+    /// case's videos, tracks, anchors, ground truth and alignment (OUT/<clip>_<seed>/).
     #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
     pub output: Option<PathBuf>,
     /// Measure the whole video pipeline instead: render cases of these motion clips (comma-
@@ -124,7 +125,8 @@ fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
     if args.seeds == 0 {
         bail!("--seeds must be at least 1");
     }
-    let dir = tempfile::tempdir().context("temporary folder")?;
+    // With -o, each case's files stay in OUT/<clip>_<seed>/ (to rerun a case by hand).
+    let temp = tempfile::tempdir().context("temporary folder")?;
     outln!("| clip | seed | frames A/B | tracker median px | p95 px | lost % | ≤1 frame % | decode+track fps |");
     outln!("|---|---|---|---|---|---|---|---|");
     let (mut med, mut within, mut fps, mut all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -147,10 +149,16 @@ fn evaluate(args: &TrackArgs) -> Result<ExitCode> {
                 seed,
                 args.anchor_noise,
             );
-            let r = run_case(&opts, dir.path(), &viewsync_pipeline::AlignOptions::default())?;
+            let stem = clip.file_stem().unwrap_or_default().to_string_lossy();
+            let dir = match &args.output {
+                Some(out) => out.join(format!("{stem}_{seed}")),
+                None => temp.path().join(format!("{stem}_{seed}")),
+            };
+            std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+            let r = run_case(&opts, &dir, &viewsync_pipeline::AlignOptions::default())?;
             outln!(
                 "| {} | {seed} | {}/{} | {:.2} | {:.2} | {:.1} | {:.1} | {:.0} |",
-                clip.file_stem().unwrap_or_default().to_string_lossy(),
+                stem,
                 r.frames.0,
                 r.frames.1,
                 r.tracker_median_px,

@@ -85,10 +85,13 @@ pub fn repair_swaps(
 const AFFINE_TAU_SCALES_REPAIR: f64 = 6.0;
 
 /// Repairs label swaps within one track by temporal continuity: frame by frame, every
-/// combination of the `groups` is tried against the previous (repaired) positions of the
-/// points, and the labels that move least are kept when they beat the labels as given by
-/// [`SWAP_GAIN`] and the given labels jump by more than `min_jump_px` on average. Returns the
-/// repaired track and the frames changed.
+/// combination of the `groups` is tried against where the points were (their previous repaired
+/// positions) and against where they were going (a constant-velocity prediction from the two
+/// frames before). The labels that move least are kept when they beat the labels as given by
+/// [`SWAP_GAIN`] against both, and the given labels jump by more than `min_jump_px` on average:
+/// two limbs that cross in the image at speed come closer to the other's last position, but not
+/// to the other's predicted one (a generated dance's wrists, issue 33), while a swap is a jump
+/// against both. Returns the repaired track and the frames changed.
 pub fn repair_swaps_continuity(
     s: &Sequence,
     groups: &[Vec<(usize, usize)>],
@@ -101,14 +104,24 @@ pub fn repair_swaps_continuity(
         return (s.clone(), changed);
     }
     let involved: Vec<usize> = groups.iter().flatten().flat_map(|&(l, r)| [l, r]).collect();
+    // Per point: its last repaired position, and the one before it when both are from the two
+    // frames just before (a velocity over a gap is not one).
     let mut last: Vec<[f64; 2]> = coords[..np].to_vec();
+    let mut seen: Vec<Option<usize>> = (0..np).map(|p| last[p][0].is_finite().then_some(0)).collect();
+    let mut before: Vec<Option<[f64; 2]>> = vec![None; np];
     for j in 1..s.len() {
         let frame = coords[j * np..(j + 1) * np].to_vec();
-        let cost = |perm: &[usize]| -> (f64, usize) {
+        let predicted: Vec<[f64; 2]> = (0..np)
+            .map(|p| match (before[p], seen[p]) {
+                (Some(b), Some(k)) if k + 1 == j => [2.0 * last[p][0] - b[0], 2.0 * last[p][1] - b[1]],
+                _ => last[p],
+            })
+            .collect();
+        let cost = |to: &[[f64; 2]], perm: &[usize]| -> (f64, usize) {
             let mut c = 0.0;
             let mut k = 0;
             for &p in &involved {
-                let (x, y) = (last[p], frame[perm[p]]);
+                let (x, y) = (to[p], frame[perm[p]]);
                 if x[0].is_finite() && y[0].is_finite() {
                     c += (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2);
                     k += 1;
@@ -117,13 +130,14 @@ pub fn repair_swaps_continuity(
             (c, k)
         };
         let identity: Vec<usize> = (0..np).collect();
-        let (base, k) = cost(&identity);
+        let (base, k) = cost(&last, &identity);
+        let (base_ahead, _) = cost(&predicted, &identity);
         let mut best = (base, identity.clone());
         if k > 0 && base > (min_jump_px * min_jump_px) * k as f64 {
             for mask in 1u32..(1 << groups.len()) {
                 let perm = swapped(&identity, groups, mask);
-                let (c, kk) = cost(&perm);
-                if kk == k && c < best.0 {
+                let (c, kk) = cost(&last, &perm);
+                if kk == k && c < best.0 && cost(&predicted, &perm).0 < (1.0 - SWAP_GAIN) * base_ahead {
                     best = (c, perm);
                 }
             }
@@ -137,7 +151,9 @@ pub fn repair_swaps_continuity(
         coords[j * np..(j + 1) * np].copy_from_slice(&fixed);
         for p in 0..np {
             if fixed[p][0].is_finite() {
+                before[p] = (seen[p] == Some(j - 1)).then_some(last[p]);
                 last[p] = fixed[p];
+                seen[p] = Some(j);
             }
         }
     }

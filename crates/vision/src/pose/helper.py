@@ -6,8 +6,8 @@
 #
 #   discover VIDEO K1,K2,...      people on the key frames: the whole frame, then tiles (small
 #                                 people in the background are missed on the whole frame);
-#                                 then one `track ...` line is read from standard input and run
-#                                 (one start of the runtime for both steps)
+#                                 then `track ...` lines are read from standard input and run in
+#                                 turn, one per person followed (one start of the runtime)
 #   track VIDEO EVERY full        the whole frame in video mode (the detector runs only when the
 #                                 landmark tracker loses the person)
 #   track VIDEO EVERY crop BOXES  a square crop that follows one person (BOXES: "frame x0 y0 x1
@@ -221,9 +221,12 @@ def main(argv):
     if len(argv) >= 3 and argv[0] == "discover":
         keys = [int(x) for x in argv[2].split(",") if x]
         discover(argv[1], keys)
-        line = sys.stdin.readline().split()
-        if len(line) >= 3 and line[0] == "track":
-            track(argv[1], max(1, int(line[1])), line[2], line[3] if len(line) > 3 else None)
+        # Then one person after the other, as many `track` lines as are sent (each ends with
+        # `done`), until the input closes.
+        for raw in sys.stdin:
+            line = raw.split()
+            if len(line) >= 3 and line[0] == "track":
+                track(argv[1], max(1, int(line[1])), line[2], line[3] if len(line) > 3 else None)
     elif len(argv) >= 4 and argv[0] == "track":
         track(argv[1], max(1, int(argv[2])), argv[3], argv[4] if len(argv) > 4 else None)
     elif len(argv) >= 1 and argv[0] == "check":

@@ -12,15 +12,19 @@
 //! 1. **Who is there** ([`people`]): key frames are searched on the whole frame and, one in
 //!    four (the first among them), on half-overlapping tiles (people far in the background are
 //!    too small for the detector on the whole frame), each person found painted out before the
-//!    next search. Detections are
-//!    linked across key frames and ranked by how many key frames each person is present and
-//!    moving on ([`people::people`]); the first is the default.
-//! 2. **Following one person**: when the chosen person is the one the whole-frame tracker finds
-//!    by itself, the whole frame is tracked in video mode (the detector runs only when the
-//!    tracker loses the person); otherwise a square crop follows the chosen person.
-//! 3. **Checking**: a frame whose landmarks are not where the chosen person is (the tracker
-//!    jumped to someone else) is written as missing, as is every landmark whose visibility is
-//!    below [`PoseParams::min_visibility`]: nothing is invented.
+//!    next search. Detections are linked across key frames into people ([`people::people`]).
+//! 2. **Following each person** (at most [`MAX_FOLLOWED`]): when a person is the one the
+//!    whole-frame tracker finds by itself, the whole frame is tracked in video mode (the
+//!    detector runs only when the tracker loses them); otherwise a square crop follows them, the
+//!    others painted out.
+//! 3. **Checking**: a frame whose landmarks are not where the person is (the tracker jumped to
+//!    someone else) is written as missing, as is every landmark whose visibility is below
+//!    [`PoseParams::min_visibility`]; where two followers landed on one person (one passing in
+//!    front of the other), the one whose path does not lead there loses the frame
+//!    ([`people::separate`]): nothing is invented, nobody is written under another's name.
+//! 4. **Ranking**: the person who moves most relative to their own body size over the clip
+//!    first ([`viewsync_pipeline::people::motion`]), not the one the detector prefers (a still,
+//!    high-contrast bystander).
 //!
 //! The runtime is a Python environment with `mediapipe` installed (`scripts/setup.sh` makes
 //! one under `~/.local/share/viewsync/pose`); [`runtime`] finds it.
@@ -94,7 +98,7 @@ pub const RUNTIME_ENV: &str = "VIEWSYNC_POSE_PYTHON";
 /// Whom to follow when several people are in view.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PersonChoice {
-    /// The person present and moving on most key frames.
+    /// The person who moves most relative to their own body size over the clip.
     #[default]
     Auto,
     /// The K-th of the ranking (0 = the automatic choice).
@@ -133,9 +137,9 @@ impl Default for PoseParams {
 pub struct PoseOutput {
     /// The keypoints (pixels; confidence = MediaPipe's visibility).
     pub track: Track,
-    /// Everyone found on the key frames, ranked.
+    /// Everyone followed, ranked (the one who moves most first).
     pub people: Vec<PersonSummary>,
-    /// The index into `people` followed.
+    /// The index into `people` of this output's person.
     pub chosen: usize,
     /// Frames processed.
     pub frames: usize,
@@ -156,6 +160,11 @@ pub struct PoseOutput {
 /// One person of the ranking, for a summary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PersonSummary {
+    /// How much they move relative to their body size over the clip (the ranking's key:
+    /// [`viewsync_pipeline::people::motion`]).
+    pub motion: f64,
+    /// Frames where they were found.
+    pub frames_with_person: usize,
     /// Key frames present.
     pub present: usize,
     /// Key frames present and moving.
@@ -266,14 +275,16 @@ impl Helper {
         }
     }
 
-    /// Sends the next command (the helper reads one line after its first step).
+    /// Sends the next command (after its first step the helper reads one line per person).
     fn send(&mut self, line: &str) -> Result<(), VisionError> {
         use std::io::Write;
-        let mut w = self
+        let w = self
             .stdin
-            .take()
+            .as_mut()
             .ok_or_else(|| VisionError::PoseRuntime("the pose runtime's input is closed".into()))?;
-        writeln!(w, "{line}").map_err(|e| VisionError::PoseRuntime(format!("writing to the pose runtime: {e}")))?;
+        writeln!(w, "{line}")
+            .and_then(|_| w.flush())
+            .map_err(|e| VisionError::PoseRuntime(format!("writing to the pose runtime: {e}")))?;
         Ok(())
     }
 
@@ -324,15 +335,60 @@ fn video_error(video: &Path, e: VisionError) -> VisionError {
     }
 }
 
-/// Body keypoints of one person through a video. Errors name the video.
+/// Body keypoints of one person through a video: the one [`PoseParams::person`] names in the
+/// ranking of [`estimate_all`]. Errors name the video.
 pub fn estimate(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<PoseOutput, VisionError> {
-    estimate_inner(video, params, progress).map_err(|e| match e {
+    let mut all = estimate_people(video, params, progress, false)?;
+    Ok(all.remove(0))
+}
+
+/// Body keypoints of every person found in a video (at most [`MAX_FOLLOWED`], the ones present
+/// and moving on most key frames), each followed through the clip with a track of their own,
+/// ranked by how much they move relative to their own body size over the clip
+/// ([`viewsync_pipeline::people::motion`]): the performer first. `PoseOutput::chosen` is each
+/// one's rank. Where two people's keypoints coincide (one passes in front of the other and both
+/// followers landed on the same person), the one whose own path does not lead there has the
+/// frame missing: nobody's keypoints are written under another's name. Errors name the video.
+pub fn estimate_all(
+    video: &Path,
+    params: &PoseParams,
+    progress: &dyn Progress,
+) -> Result<Vec<PoseOutput>, VisionError> {
+    estimate_people(video, params, progress, true)
+}
+
+fn estimate_people(
+    video: &Path,
+    params: &PoseParams,
+    progress: &dyn Progress,
+    all: bool,
+) -> Result<Vec<PoseOutput>, VisionError> {
+    estimate_inner(video, params, progress, all).map_err(|e| match e {
         e @ (VisionError::Cancelled | VisionError::Io(_)) => e,
         e => video_error(video, e),
     })
 }
 
-fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<PoseOutput, VisionError> {
+/// One frame's result for one person: the frame and its 33 landmarks, if found.
+type Landmarks = (usize, Option<Vec<[f64; 3]>>);
+
+/// At most this many people are followed through a clip (each costs a pass over it).
+pub const MAX_FOLLOWED: usize = 4;
+
+/// A person followed on fewer than this fraction of the frames (or 5 frames) is not a
+/// candidate.
+pub const MIN_PRESENCE: f64 = 0.1;
+
+/// Two followers whose keypoints are within this many body heights of each other (median over
+/// the keypoints both have) are on the same person.
+const SAME_PERSON_HEIGHTS: f64 = 0.1;
+
+fn estimate_inner(
+    video: &Path,
+    params: &PoseParams,
+    progress: &dyn Progress,
+    all: bool,
+) -> Result<Vec<PoseOutput>, VisionError> {
     if params.every == 0 {
         return Err(VisionError::options("every", "must be at least 1"));
     }
@@ -400,140 +456,218 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
             keys.len()
         )));
     }
-    let chosen = match params.person {
-        PersonChoice::Auto => 0,
-        PersonChoice::Rank(k) if k < ranked.len() => k,
-        PersonChoice::Rank(k) => {
-            h.kill();
-            return Err(VisionError::options(
-                "person",
-                format!(
-                    "{k}: {} {} found (choose 0..={})",
-                    ranked.len(),
-                    if ranked.len() == 1 { "person" } else { "people" },
-                    ranked.len() - 1
-                ),
-            ));
-        }
-    };
-    let person = &ranked[chosen];
-    // 2. Follow the person: the whole frame when the tracker would find them by itself (the
-    // whole-frame detection on every key frame where there was one).
-    let whole_frame = person.whole_frame
-        && (0..dets.len())
-            .filter(|&i| dets[i].whole_frame)
-            .all(|i| person.detections.contains(&i));
-    let boxes_file;
-    let mut command = format!("track {}", params.every);
-    if whole_frame {
-        command.push_str(" full");
-    } else {
-        boxes_file =
-            tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
-        let mut s = String::new();
-        for (f, b) in person.boxes(&dets) {
-            s.push_str(&format!("{f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
-        }
-        // The others, painted out of the crop: the detector takes the most prominent person.
-        for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != chosen) {
-            for (f, b) in other.boxes(&dets) {
-                s.push_str(&format!("mask {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
-            }
-        }
-        std::fs::write(boxes_file.path(), s).map_err(|e| viewsync_io::IoError::io(boxes_file.path(), e))?;
-        command.push_str(" crop ");
-        command.push_str(boxes_file.path().to_str().expect("temporary paths are UTF-8"));
-    }
+    // 2. Follow each person (the ones ranked first on the key frames), one pass each.
+    let followed: Vec<usize> = (0..ranked.len().min(MAX_FOLLOWED)).collect();
+    let frames_each = n_hint.div_ceil(params.every);
+    let total_work = (keys.len() * 10 + frames_each * followed.len()) as u64;
     let discover_seconds = clock.elapsed().as_secs_f64();
-    h.send(&command)?;
-    let mut frames: Vec<(usize, Option<Vec<[f64; 3]>>)> = Vec::new();
-    while let Some(line) = h.next(progress)? {
-        let v: Vec<&str> = line.split_whitespace().collect();
-        match v.first().copied() {
-            Some("f") if v.len() >= 3 => {
-                let Ok(k) = v[1].parse::<usize>() else { continue };
-                let lms = parse_landmarks(&v[2..]);
-                frames.push((k, lms));
-                progress.set(
-                    (keys.len() * 10 + frames.len()) as u64,
-                    total_work.max((keys.len() * 10 + frames.len()) as u64),
-                );
+    // Per person: tracked on the whole frame, and each frame's landmarks.
+    let mut passes: Vec<(bool, Vec<Landmarks>)> = Vec::new();
+    for &pi in &followed {
+        let person = &ranked[pi];
+        // The whole frame when the tracker would find this person by itself (the whole-frame
+        // detection on every key frame where there was one); otherwise a crop follows them.
+        let whole_frame = person.whole_frame
+            && (0..dets.len())
+                .filter(|&i| dets[i].whole_frame)
+                .all(|i| person.detections.contains(&i));
+        let boxes_file;
+        let mut command = format!("track {}", params.every);
+        if whole_frame {
+            command.push_str(" full");
+        } else {
+            boxes_file =
+                tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
+            let mut s = String::new();
+            for (f, b) in person.boxes(&dets) {
+                s.push_str(&format!("{f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
             }
-            _ => {}
+            // The others, painted out of the crop: the detector takes the most prominent person.
+            for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != pi) {
+                for (f, b) in other.boxes(&dets) {
+                    s.push_str(&format!("mask {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+                }
+            }
+            std::fs::write(boxes_file.path(), s).map_err(|e| viewsync_io::IoError::io(boxes_file.path(), e))?;
+            command.push_str(" crop ");
+            command.push_str(boxes_file.path().to_str().expect("temporary paths are UTF-8"));
         }
+        h.send(&command)?;
+        let mut frames: Vec<Landmarks> = Vec::new();
+        let before = (keys.len() * 10 + frames_each * passes.len()) as u64;
+        while let Some(line) = h.next(progress)? {
+            let v: Vec<&str> = line.split_whitespace().collect();
+            match v.first().copied() {
+                Some("f") if v.len() >= 3 => {
+                    let Ok(k) = v[1].parse::<usize>() else { continue };
+                    let lms = parse_landmarks(&v[2..]);
+                    frames.push((k, lms));
+                    progress.set(
+                        before + frames.len() as u64,
+                        total_work.max(before + frames.len() as u64),
+                    );
+                }
+                Some("done") => break,
+                _ => {}
+            }
+        }
+        if let Some(e) = h.last_error.take() {
+            h.kill();
+            return Err(VisionError::PoseRuntime(e));
+        }
+        if frames.is_empty() {
+            h.kill();
+            return Err(VisionError::Input("no frame could be decoded".into()));
+        }
+        passes.push((whole_frame, frames));
     }
     h.finish()?;
     let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
-    if frames.is_empty() {
-        return Err(VisionError::Input("no frame could be decoded".into()));
-    }
-    // 3. Check and write: landmarks away from the chosen person's path are someone else.
+    // 3. Check: landmarks away from the person's own path are someone else's; where two
+    // followers landed on the same person, the one whose path does not lead there loses it.
+    let mut kept: Vec<Vec<Option<Vec<[f64; 3]>>>> = passes
+        .iter()
+        .zip(&followed)
+        .map(|((_, frames), &pi)| {
+            frames
+                .iter()
+                .map(|(k, lms)| {
+                    lms.clone().filter(|l| {
+                        ranked[pi]
+                            .box_at(&dets, *k)
+                            .is_none_or(|b| people::box_distance(&b, &people::bbox(l)) < people::LINK_HEIGHTS)
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let frame_numbers: Vec<Vec<usize>> = passes.iter().map(|(_, f)| f.iter().map(|x| x.0).collect()).collect();
+    let paths: Vec<Vec<Option<[f64; 4]>>> = followed
+        .iter()
+        .zip(&frame_numbers)
+        .map(|(&pi, fr)| fr.iter().map(|&k| ranked[pi].box_at(&dets, k)).collect())
+        .collect();
+    people::separate(&mut kept, &paths, SAME_PERSON_HEIGHTS);
+    // 4. Write each person's track.
     let names: Vec<usize> = if params.all_landmarks {
         (0..33).collect()
     } else {
         COCO17.to_vec()
     };
     let np = names.len();
-    let mut coords = Vec::with_capacity(frames.len() * np);
-    let mut conf = Vec::with_capacity(frames.len() * np);
-    let mut with_person = 0;
-    for (k, lms) in &frames {
-        let ok = lms.as_ref().filter(|l| {
-            person
-                .box_at(&dets, *k)
-                .is_none_or(|b| people::box_distance(&b, &people::bbox(l)) < people::LINK_HEIGHTS)
-        });
-        match ok {
-            Some(l) => {
-                with_person += 1;
-                for &i in &names {
-                    let [x, y, vis] = l[i];
-                    let keep = vis >= params.min_visibility && x.is_finite() && y.is_finite();
-                    coords.push(if keep { [x, y] } else { [f64::NAN; 2] });
-                    conf.push(vis.clamp(0.0, 1.0));
+    let mut outs: Vec<(f64, PoseOutput)> = Vec::new();
+    for slot in 0..followed.len() {
+        let (whole_frame, frames) = &passes[slot];
+        let mut coords = Vec::with_capacity(frames.len() * np);
+        let mut conf = Vec::with_capacity(frames.len() * np);
+        let mut with_person = 0;
+        for lms in &kept[slot] {
+            match lms {
+                Some(l) => {
+                    with_person += 1;
+                    for &i in &names {
+                        let [x, y, vis] = l[i];
+                        let keep = vis >= params.min_visibility && x.is_finite() && y.is_finite();
+                        coords.push(if keep { [x, y] } else { [f64::NAN; 2] });
+                        conf.push(vis.clamp(0.0, 1.0));
+                    }
+                }
+                None => {
+                    coords.extend(std::iter::repeat_n([f64::NAN; 2], np));
+                    conf.extend(std::iter::repeat_n(0.0, np));
                 }
             }
-            None => {
-                coords.extend(std::iter::repeat_n([f64::NAN; 2], np));
-                conf.extend(std::iter::repeat_n(0.0, np));
-            }
         }
+        let mut track = Track::new(
+            frames.iter().map(|(k, _)| *k as i64).collect(),
+            names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
+            coords,
+            Some(conf),
+        )?;
+        // The container's frame rate times the track against another video's (a stream without
+        // one leaves it unknown).
+        if info.fps_known {
+            track.fps = Some(fps);
+        }
+        let motion = viewsync_pipeline::people::motion(&track);
+        outs.push((
+            motion,
+            PoseOutput {
+                track,
+                people: Vec::new(),
+                chosen: slot,
+                frames: frames.len(),
+                frames_with_person: with_person,
+                fps,
+                size: (w, hgt),
+                whole_frame: *whole_frame,
+                discover_seconds,
+                track_seconds,
+            },
+        ));
     }
-    if with_person == 0 {
-        return Err(VisionError::Target("nobody found: no person on any frame".into()));
-    }
-    let mut track = Track::new(
-        frames.iter().map(|(k, _)| *k as i64).collect(),
-        names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
-        coords,
-        Some(conf),
-    )?;
-    // The container's frame rate times the track against another video's (a stream without
-    // one leaves it unknown).
-    if info.fps_known {
-        track.fps = Some(fps);
-    }
-    let summaries = ranked
+    // Someone followed on too few frames is not a candidate (a figure the detector saw once,
+    // that the tracker never finds): the first of the ranking always stays.
+    let need = ((MIN_PRESENCE * frames_each as f64).ceil() as usize)
+        .max(5)
+        .min(frames_each);
+    let best = outs.iter().map(|o| o.1.frames_with_person).max().unwrap_or(0);
+    outs.retain(|o| o.1.frames_with_person >= need || o.1.frames_with_person == best);
+    // The ranking: the one who moves most relative to their body first.
+    let order: Vec<usize> = {
+        let mut o: Vec<usize> = (0..outs.len()).collect();
+        o.sort_by(|&x, &y| {
+            (outs[y].1.frames_with_person > 0)
+                .cmp(&(outs[x].1.frames_with_person > 0))
+                .then(outs[y].0.total_cmp(&outs[x].0))
+                .then(x.cmp(&y))
+        });
+        o
+    };
+    let summaries: Vec<PersonSummary> = order
         .iter()
-        .map(|p| PersonSummary {
-            present: p.present,
-            active: p.active,
-            keyframes: keys.len(),
-            first_box: p.boxes(&dets).first().map_or([f64::NAN; 4], |b| b.1),
+        .map(|&i| {
+            let p = &ranked[followed[outs[i].1.chosen]];
+            PersonSummary {
+                present: p.present,
+                active: p.active,
+                keyframes: keys.len(),
+                first_box: p.boxes(&dets).first().map_or([f64::NAN; 4], |b| b.1),
+                motion: outs[i].0,
+                frames_with_person: outs[i].1.frames_with_person,
+            }
         })
         .collect();
-    Ok(PoseOutput {
-        track,
-        people: summaries,
-        chosen,
-        frames: frames.len(),
-        frames_with_person: with_person,
-        fps,
-        size: (w, hgt),
-        whole_frame,
-        discover_seconds,
-        track_seconds,
-    })
+    let mut ranked_out: Vec<PoseOutput> = Vec::with_capacity(order.len());
+    let mut by_slot: Vec<Option<PoseOutput>> = outs.into_iter().map(|(_, o)| Some(o)).collect();
+    for (rank, &slot) in order.iter().enumerate() {
+        let mut o = by_slot[slot].take().expect("each slot once");
+        o.chosen = rank;
+        o.people = summaries.clone();
+        ranked_out.push(o);
+    }
+    if ranked_out[0].frames_with_person == 0 {
+        return Err(VisionError::Target("nobody found: no person on any frame".into()));
+    }
+    if all {
+        return Ok(ranked_out);
+    }
+    let chosen = match params.person {
+        PersonChoice::Auto => 0,
+        PersonChoice::Rank(k) if k < ranked_out.len() => k,
+        PersonChoice::Rank(k) => {
+            return Err(VisionError::options(
+                "person",
+                format!(
+                    "{k}: {} {} found (choose 0..={})",
+                    ranked_out.len(),
+                    if ranked_out.len() == 1 { "person" } else { "people" },
+                    ranked_out.len() - 1
+                ),
+            ));
+        }
+    };
+    Ok(vec![ranked_out.swap_remove(chosen)])
 }
 
 #[cfg(test)]

@@ -189,6 +189,65 @@ pub fn people(dets: &[Detection]) -> Vec<Person> {
     out
 }
 
+/// Two followers whose paths are within this many heights of each other's distance to a
+/// shared set of landmarks cannot say whose they are: both lose the frame.
+const AMBIGUOUS_HEIGHTS: f64 = 0.1;
+
+/// Median distance between the landmarks two results share (visible in both), in the first's
+/// heights; `None` when they share fewer than three.
+fn coincidence(a: &[[f64; 3]], b: &[[f64; 3]]) -> Option<f64> {
+    let h = height(&bbox(a));
+    let mut d: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .filter(|(p, q)| p[2] >= BOX_VISIBILITY && q[2] >= BOX_VISIBILITY)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]) / h)
+        .collect();
+    if d.len() < 3 {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// People who pass in front of each other: where two followers' landmarks coincide on a frame
+/// (median distance below `same_heights` body heights), both landed on one person. The one
+/// whose own path (`paths[person][frame]`, the box between key frames) lies farther from those
+/// landmarks loses the frame (`None`: missing, never someone else's keypoints); when neither
+/// path is clearly nearer, both lose it. `kept[person][frame]`: each follower's landmarks, the
+/// frames in the same order for everyone.
+pub fn separate(kept: &mut [Vec<Option<Vec<[f64; 3]>>>], paths: &[Vec<Option<[f64; 4]>>], same_heights: f64) {
+    let n = kept.len();
+    let frames = kept.iter().map(|k| k.len()).min().unwrap_or(0);
+    for f in 0..frames {
+        for i in 0..n {
+            for j in i + 1..n {
+                let (Some(a), Some(b)) = (&kept[i][f], &kept[j][f]) else {
+                    continue;
+                };
+                if coincidence(a, b).is_none_or(|d| d >= same_heights) {
+                    continue;
+                }
+                let off = |k: usize, l: &[[f64; 3]]| {
+                    paths
+                        .get(k)
+                        .and_then(|p| p.get(f).copied().flatten())
+                        .map_or(f64::INFINITY, |b| box_distance(&b, &bbox(l)))
+                };
+                let (di, dj) = (off(i, a), off(j, b));
+                if (di - dj).abs() <= AMBIGUOUS_HEIGHTS || (di.is_infinite() && dj.is_infinite()) {
+                    kept[i][f] = None;
+                    kept[j][f] = None;
+                } else if di > dj {
+                    kept[i][f] = None;
+                } else {
+                    kept[j][f] = None;
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,5 +323,32 @@ mod tests {
     #[test]
     fn no_detections_no_people() {
         assert!(people(&[]).is_empty());
+    }
+
+    #[test]
+    fn a_crossing_leaves_the_frame_to_the_person_whose_path_leads_there() {
+        // Two followers; on frame 1 both landed on person A (at x = 0), whose path is there;
+        // person B's path is at x = 500.
+        let a = figure(0, 0.0, 0.0, 300.0, 0.0, true).landmarks;
+        let b = figure(0, 500.0, 0.0, 300.0, 0.0, true).landmarks;
+        let mut kept = vec![
+            vec![Some(a.clone()), Some(a.clone()), Some(a.clone())],
+            vec![Some(b.clone()), Some(a.clone()), Some(b.clone())],
+        ];
+        let pa = Some(bbox(&a));
+        let pb = Some(bbox(&b));
+        let paths = vec![vec![pa; 3], vec![pb; 3]];
+        separate(&mut kept, &paths, 0.1);
+        assert!(kept[0].iter().all(|f| f.is_some()), "A keeps every frame");
+        assert!(
+            kept[1][1].is_none(),
+            "B's follower on A is missing, not A's keypoints under B's name"
+        );
+        assert!(kept[1][0].is_some() && kept[1][2].is_some());
+        // Where neither path leads (both far), both lose it.
+        let mut kept = vec![vec![Some(a.clone())], vec![Some(a.clone())]];
+        let far = Some(bbox(&figure(0, 2000.0, 0.0, 300.0, 0.0, true).landmarks));
+        separate(&mut kept, &[vec![far], vec![far]], 0.1);
+        assert!(kept[0][0].is_none() && kept[1][0].is_none());
     }
 }

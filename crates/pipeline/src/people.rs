@@ -1,0 +1,553 @@
+//! Who is who across cameras: when a camera sees several people, the same person is followed
+//! in every camera, chosen by the geometry.
+//!
+//! Two views of one person satisfy one epipolar geometry and one time line; two different
+//! people do not. A single pair of tracks cannot always tell: a second person doing the same
+//! movement somewhere else is, to one camera pair, the same person seen by another camera. But
+//! the people of one camera pair share the pair's geometry: matched right, every person of A
+//! and their counterpart in B fit **one** F and one time line; matched wrong, they need two.
+//! So each camera's candidates are matched to the hub camera's (the one that sees the most
+//! people) by aligning them jointly — every matched person's points side by side in one track —
+//! and the matching whose joint alignment fits best is kept ([`identify`]). The performer is
+//! then the identity that moves most relative to its own body size ([`motion`]), in the median
+//! over the cameras that see it; [`performer_tracks`] gives each camera's track of it.
+use crate::align::{AlignOutput, Aligner};
+use crate::error::Error;
+use crate::Progress;
+use viewsync_types::Track;
+
+/// A runner-up matching whose joint fit score ([`MatchingScore::score`]) is within this fraction
+/// of the best's makes the choice close (said in a warning).
+pub const CLOSE_MARGIN: f64 = 0.15;
+/// At most this many candidates per camera take part in the matching (the ones that move most):
+/// the matchings grow factorially.
+pub const MAX_CANDIDATES: usize = 4;
+/// A frame's body height is the extent of its points; frames with fewer points than this say
+/// nothing of the person's motion.
+const MIN_MOTION_POINTS: usize = 3;
+
+/// One camera's people: its name and a track per candidate (same point names, frames on the
+/// camera's own numbering).
+#[derive(Debug, Clone)]
+pub struct Candidates {
+    /// The camera's name.
+    pub name: String,
+    /// One track per person found.
+    pub people: Vec<Track>,
+}
+
+/// How well one matching of a camera's candidates to the hub's fits.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct MatchingScore {
+    /// For each of the camera's candidates, the hub candidate (identity) it is matched to.
+    pub matching: Vec<Option<usize>>,
+    /// The mean over the people matched of their median epipolar distance under the joint
+    /// alignment (the tracks' units): lower fits better.
+    pub score: f64,
+    /// Each matched person's median epipolar distance (slot order: the hub's identities
+    /// matched).
+    pub slots: Vec<f64>,
+    /// The joint alignment's residual scale (the tracks' units).
+    pub residual: f64,
+    /// The joint alignment's inlier ratio.
+    pub inlier_ratio: f64,
+    /// The joint alignment's confidence.
+    pub confidence: f64,
+}
+
+/// What [`identify`] decided for one camera.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct CameraChoice {
+    /// The candidate followed: the performer in this camera (or, when none of its people is
+    /// matched to the performer, its own most moving one: [`CameraChoice::unmatched`]).
+    pub chosen: Option<usize>,
+    /// None of the camera's people is matched to the performer.
+    pub unmatched: bool,
+    /// Candidate `k` → identity (an index among the hub's candidates).
+    pub identity: Vec<Option<usize>>,
+    /// The kept matching's fit (`None` for the hub, and where there was nothing to choose).
+    pub best: Option<MatchingScore>,
+    /// The best of the other matchings, when there was one.
+    pub runner_up: Option<MatchingScore>,
+    /// The choice was asked for (an override), not found.
+    pub forced: bool,
+}
+
+impl CameraChoice {
+    /// The runner-up fits nearly as well as the kept matching ([`CLOSE_MARGIN`]).
+    pub fn is_close(&self) -> bool {
+        match (&self.best, &self.runner_up) {
+            (Some(b), Some(r)) => r.score <= (1.0 + CLOSE_MARGIN) * b.score,
+            _ => false,
+        }
+    }
+}
+
+/// Who is who across the cameras, from [`identify`].
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Identities {
+    /// The camera whose candidates name the identities (the one that sees the most people).
+    pub hub: usize,
+    /// The identity followed: the one that moves most, or the one an override names.
+    pub performer: usize,
+    /// Each identity's motion ([`motion`]), the median over the cameras that see it.
+    pub motion: Vec<f64>,
+    /// Per camera, in the input order.
+    pub cameras: Vec<CameraChoice>,
+}
+
+/// Motion is measured over this many frames: an estimator's jitter does not add up over a lag
+/// (a jittery half-person at the edge of the demo's cam01 moved as much as the performer frame
+/// by frame), movement does.
+pub const MOTION_LAG: usize = 5;
+
+/// How much a person moves relative to their own body size: over the clip, the sum of the
+/// median displacement of their points between frames [`MOTION_LAG`] apart, divided by the lag
+/// and by the body height (the extent of the points) — about the body heights travelled, each
+/// limb counted. A bystander's gestures and an estimator's jitter add little; walking,
+/// dancing and lifting add a lot. Frames the person is not seen add nothing.
+pub fn motion(track: &Track) -> f64 {
+    let np = track.points.len();
+    let lag = MOTION_LAG;
+    let mut total = 0.0;
+    for f in 0..track.len().saturating_sub(lag) {
+        if track.frames[f + lag] != track.frames[f] + lag as i64 {
+            continue;
+        }
+        let (now, later) = (
+            &track.coords[f * np..(f + 1) * np],
+            &track.coords[(f + lag) * np..(f + lag + 1) * np],
+        );
+        let seen: Vec<[f64; 2]> = now
+            .iter()
+            .copied()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .collect();
+        if seen.len() < MIN_MOTION_POINTS {
+            continue;
+        }
+        let (lo, hi) = seen
+            .iter()
+            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+                ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+            });
+        let height = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if height <= 0.0 {
+            continue;
+        }
+        let d: Vec<f64> = now
+            .iter()
+            .zip(later)
+            .filter(|(p, q)| p[0].is_finite() && q[0].is_finite() && p[1].is_finite() && q[1].is_finite())
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]) / height)
+            .collect();
+        if d.len() >= MIN_MOTION_POINTS {
+            total += viewsync_core::stats::median(&d).unwrap_or(0.0) / lag as f64;
+        }
+    }
+    total
+}
+
+/// The people of one camera side by side in one track: person `slots[s]`'s points named
+/// `<point>@<s>`, on the union of their frames (a person not seen at a frame: missing).
+/// Empty slots (`None`) are left out.
+pub fn joint_track(people: &[Track], slots: &[Option<usize>]) -> Result<Track, Error> {
+    let used: Vec<(usize, &Track)> = slots
+        .iter()
+        .enumerate()
+        .filter_map(|(s, k)| k.map(|k| (s, &people[k])))
+        .collect();
+    let mut frames: Vec<i64> = used.iter().flat_map(|(_, t)| t.frames.iter().copied()).collect();
+    frames.sort_unstable();
+    frames.dedup();
+    let names: Vec<String> = used
+        .iter()
+        .flat_map(|(s, t)| t.points.iter().map(move |p| format!("{p}@{s}")))
+        .collect();
+    let np = names.len();
+    let mut coords = vec![[f64::NAN; 2]; frames.len() * np];
+    let mut offset = 0;
+    for (_, t) in &used {
+        let tp = t.points.len();
+        for (f, &frame) in t.frames.iter().enumerate() {
+            let row = frames.binary_search(&frame).expect("a frame of the union");
+            for p in 0..tp {
+                coords[row * np + offset + p] = t.coords[f * tp + p];
+            }
+        }
+        offset += tp;
+    }
+    let fps = used.iter().find_map(|(_, t)| t.fps);
+    let mut track = Track::new(frames, names, coords, None)?;
+    track.fps = fps;
+    Ok(track)
+}
+
+/// Every one-to-one matching of `n` candidates to `m` identities that matches as many as it
+/// can (`min(n, m)`): candidate `k` → `Some(identity)` or `None`.
+fn matchings(n: usize, m: usize) -> Vec<Vec<Option<usize>>> {
+    fn go(
+        k: usize,
+        n: usize,
+        m: usize,
+        left: usize,
+        cur: &mut Vec<Option<usize>>,
+        used: &mut Vec<bool>,
+        out: &mut Vec<Vec<Option<usize>>>,
+    ) {
+        if k == n {
+            if left == 0 {
+                out.push(cur.clone());
+            }
+            return;
+        }
+        // Leave this candidate out only when the others can still fill the matching.
+        if n - k > left {
+            cur.push(None);
+            go(k + 1, n, m, left, cur, used, out);
+            cur.pop();
+        }
+        if left > 0 {
+            for i in 0..m {
+                if !used[i] {
+                    used[i] = true;
+                    cur.push(Some(i));
+                    go(k + 1, n, m, left - 1, cur, used, out);
+                    cur.pop();
+                    used[i] = false;
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    go(0, n, m, n.min(m), &mut Vec::new(), &mut vec![false; m], &mut out);
+    out
+}
+
+/// Each slot's median epipolar distance (Sampson, the tracks' units) under the joint
+/// alignment's geometry and timing, over every frame of A it maps and every point of the slot
+/// both views have: a robust scale over all the points would hide one person matched wrong
+/// behind another matched right.
+fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
+    let slots = a
+        .points
+        .iter()
+        .filter_map(|p| p.rsplit_once('@').and_then(|(_, s)| s.parse::<usize>().ok()))
+        .max()
+        .map_or(0, |s| s + 1);
+    let Some(g) = &out.geometry else {
+        return vec![f64::INFINITY; slots];
+    };
+    let np = a.points.len();
+    let slot_of: Vec<Option<usize>> = a
+        .points
+        .iter()
+        .map(|p| p.rsplit_once('@').and_then(|(_, s)| s.parse::<usize>().ok()))
+        .collect();
+    let b_index: Vec<usize> = a
+        .points
+        .iter()
+        .map(|p| b.point_index(p).unwrap_or(usize::MAX))
+        .collect();
+    let present: Vec<bool> = (0..slots).map(|s| slot_of.contains(&Some(s))).collect();
+    let mut per: Vec<Vec<f64>> = vec![Vec::new(); slots];
+    let b0 = b.frames.first().copied().unwrap_or(0);
+    for (&fa, &tb) in out.mapping.frame_a.iter().zip(&out.mapping.frame_b) {
+        let (Ok(i), true) = (a.frames.binary_search(&fa), tb.is_finite()) else {
+            continue;
+        };
+        let u = tb - b0 as f64;
+        let j0 = u.floor();
+        if j0 < 0.0 || j0 as usize + 1 > b.len() {
+            continue;
+        }
+        let j0 = j0 as usize;
+        let j1 = (j0 + 1).min(b.len() - 1);
+        let w = u - j0 as f64;
+        for p in 0..np {
+            let (Some(s), q) = (slot_of[p], b_index[p]) else {
+                continue;
+            };
+            if q == usize::MAX {
+                continue;
+            }
+            let x = a.coords[i * np + p];
+            let (y0, y1) = (b.at(j0, q), b.at(j1, q));
+            let y = [y0[0] + w * (y1[0] - y0[0]), y0[1] + w * (y1[1] - y0[1])];
+            if x[0].is_finite() && x[1].is_finite() && y[0].is_finite() && y[1].is_finite() {
+                per[s].push(viewsync_core::geometry::sampson(&g.f, x, y).abs());
+            }
+        }
+    }
+    // Slots left empty in this matching (an identity without a counterpart) are not people
+    // matched.
+    per.iter()
+        .zip(&present)
+        .filter(|(_, &here)| here)
+        .map(|(v, _)| viewsync_core::stats::median(v).unwrap_or(f64::INFINITY))
+        .collect()
+}
+
+fn score_of(matching: Vec<Option<usize>>, a: &Track, b: &Track, out: &AlignOutput) -> MatchingScore {
+    let (residual, inlier_ratio) = match &out.geometry {
+        Some(g) => (g.scale_px, g.inlier_ratio),
+        None => (f64::INFINITY, 0.0),
+    };
+    let slots = slot_residuals(a, b, out);
+    // The mean over the people matched: every wrong pair raises it.
+    let score = if slots.is_empty() {
+        f64::INFINITY
+    } else {
+        slots.iter().sum::<f64>() / slots.len() as f64
+    };
+    MatchingScore {
+        matching,
+        score,
+        slots,
+        residual,
+        inlier_ratio,
+        confidence: out.confidence(),
+    }
+}
+
+/// Who is who: each camera's candidates matched to the hub camera's by their joint alignment
+/// (module docs), and the performer chosen. `overrides[c] = Some(k)` makes camera `c` follow
+/// its candidate `k` (and, unless another override says otherwise, names the performer).
+/// Candidates beyond [`MAX_CANDIDATES`] per camera (the ones that move least) are not matched.
+/// `progress` counts the joint alignments and may cancel between them.
+pub fn identify(
+    cameras: &[Candidates],
+    overrides: &[Option<usize>],
+    aligner: &Aligner,
+    progress: &dyn Progress,
+) -> Result<Identities, Error> {
+    if cameras.is_empty() {
+        return Err(Error::TooFew("no camera to choose people in".into()));
+    }
+    for c in cameras {
+        if c.people.is_empty() {
+            return Err(Error::TooFew(format!("camera '{}': nobody found", c.name)));
+        }
+    }
+    for (c, o) in overrides.iter().enumerate() {
+        if let (Some(k), Some(cam)) = (o, cameras.get(c)) {
+            if *k >= cam.people.len() {
+                return Err(Error::options(
+                    "person",
+                    format!(
+                        "camera '{}': person {k} asked for, {} found (0..={})",
+                        cam.name,
+                        cam.people.len(),
+                        cam.people.len() - 1
+                    ),
+                ));
+            }
+        }
+    }
+    let moves: Vec<Vec<f64>> = cameras.iter().map(|c| c.people.iter().map(motion).collect()).collect();
+    // The candidates matched: the ones that move most, and any asked for.
+    let considered: Vec<Vec<usize>> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| {
+            let mut order: Vec<usize> = (0..cam.people.len()).collect();
+            order.sort_by(|&x, &y| moves[c][y].total_cmp(&moves[c][x]));
+            order.truncate(MAX_CANDIDATES);
+            if let Some(Some(k)) = overrides.get(c) {
+                if !order.contains(k) {
+                    order.pop();
+                    order.push(*k);
+                }
+            }
+            order.sort_unstable();
+            order
+        })
+        .collect();
+    let hub = (0..cameras.len())
+        .max_by(|&x, &y| considered[x].len().cmp(&considered[y].len()).then(y.cmp(&x)))
+        .expect("at least one camera");
+    let hub_people: Vec<usize> = considered[hub].clone();
+    let m = hub_people.len();
+    let jobs: usize = (0..cameras.len())
+        .filter(|&c| c != hub && (m > 1 || considered[c].len() > 1))
+        .map(|c| matchings(considered[c].len(), m).len())
+        .sum();
+    let mut done = 0u64;
+    let mut choices: Vec<CameraChoice> = Vec::with_capacity(cameras.len());
+    for c in 0..cameras.len() {
+        let cand = &considered[c];
+        let mut identity = vec![None; cameras[c].people.len()];
+        if c == hub {
+            for (slot, &k) in hub_people.iter().enumerate() {
+                identity[k] = Some(slot);
+            }
+            choices.push(CameraChoice {
+                chosen: None,
+                identity,
+                best: None,
+                runner_up: None,
+                forced: false,
+                unmatched: false,
+            });
+            continue;
+        }
+        if m == 1 && cand.len() == 1 {
+            identity[cand[0]] = Some(0);
+            choices.push(CameraChoice {
+                chosen: None,
+                identity,
+                best: None,
+                runner_up: None,
+                forced: false,
+                unmatched: false,
+            });
+            continue;
+        }
+        let hub_joint_all: Vec<Option<usize>> = hub_people.iter().map(|&k| Some(k)).collect();
+        let mut scored: Vec<MatchingScore> = Vec::new();
+        for mt in matchings(cand.len(), m) {
+            if progress.cancelled() {
+                return Err(Error::Cancelled);
+            }
+            // Slot s of both joint tracks: hub identity s and the candidate matched to it.
+            let mut slots_c: Vec<Option<usize>> = vec![None; m];
+            for (i, id) in mt.iter().enumerate() {
+                if let Some(s) = id {
+                    slots_c[*s] = Some(cand[i]);
+                }
+            }
+            let slots_h: Vec<Option<usize>> = (0..m).map(|s| slots_c[s].and(hub_joint_all[s])).collect();
+            let a = joint_track(&cameras[hub].people, &slots_h)?;
+            let b = joint_track(&cameras[c].people, &slots_c)?;
+            let out = aligner.align_with(&a, &b, None, progress).map_err(|e| match e {
+                Error::Cancelled => Error::Cancelled,
+                e => Error::Pair {
+                    a: cameras[hub].name.clone(),
+                    b: cameras[c].name.clone(),
+                    source: Box::new(e),
+                },
+            })?;
+            // Candidate k of the camera (by its own index) → identity.
+            let mut full = vec![None; cameras[c].people.len()];
+            for (i, id) in mt.iter().enumerate() {
+                full[cand[i]] = *id;
+            }
+            scored.push(score_of(full, &a, &b, &out));
+            done += 1;
+            progress.set(done, jobs as u64);
+        }
+        scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+        let best = scored.remove(0);
+        let runner_up = (!scored.is_empty()).then(|| scored.remove(0));
+        choices.push(CameraChoice {
+            chosen: None,
+            identity: best.matching.clone(),
+            best: Some(best),
+            runner_up,
+            forced: false,
+            unmatched: false,
+        });
+    }
+    // Each identity's motion: the median over the cameras that see it.
+    let motion: Vec<f64> = (0..m)
+        .map(|s| {
+            let v: Vec<f64> = choices
+                .iter()
+                .enumerate()
+                .filter_map(|(c, ch)| ch.identity.iter().position(|&id| id == Some(s)).map(|k| moves[c][k]))
+                .collect();
+            viewsync_core::stats::median(&v).unwrap_or(0.0)
+        })
+        .collect();
+    // The performer: named by the first override whose candidate has an identity, else the
+    // identity that moves most.
+    let asked = overrides
+        .iter()
+        .enumerate()
+        .find_map(|(c, o)| o.and_then(|k| choices.get(c).and_then(|ch| ch.identity[k])));
+    let performer = asked.unwrap_or_else(|| (0..m).max_by(|&x, &y| motion[x].total_cmp(&motion[y])).unwrap_or(0));
+    for (c, ch) in choices.iter_mut().enumerate() {
+        match overrides.get(c).copied().flatten() {
+            Some(k) => {
+                ch.chosen = Some(k);
+                ch.forced = true;
+            }
+            None => {
+                ch.chosen = ch.identity.iter().position(|&id| id == Some(performer));
+                // A camera none of whose people is matched to the performer follows the one
+                // who moves most there, said (`unmatched`): the sync's consistency checks it.
+                if ch.chosen.is_none() {
+                    ch.unmatched = true;
+                    ch.chosen = (0..moves[c].len()).max_by(|&x, &y| moves[c][x].total_cmp(&moves[c][y]));
+                }
+            }
+        }
+    }
+    Ok(Identities {
+        hub,
+        performer,
+        motion,
+        cameras: choices,
+    })
+}
+
+/// Each camera's track of the person followed ([`CameraChoice::chosen`]).
+pub fn performer_tracks<'a>(cameras: &'a [Candidates], ids: &Identities) -> Vec<Option<&'a Track>> {
+    cameras
+        .iter()
+        .zip(&ids.cameras)
+        .map(|(cam, ch)| ch.chosen.map(|k| &cam.people[k]))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matchings_fill_as_many_as_they_can() {
+        assert_eq!(matchings(1, 1), vec![vec![Some(0)]]);
+        assert_eq!(matchings(2, 2).len(), 2);
+        // One candidate against two identities: either.
+        assert_eq!(matchings(1, 2), vec![vec![Some(0)], vec![Some(1)]]);
+        // Two candidates against one identity: one of them left out.
+        assert_eq!(matchings(2, 1), vec![vec![None, Some(0)], vec![Some(0), None]]);
+        assert_eq!(matchings(3, 3).len(), 6);
+        assert_eq!(matchings(3, 2).len(), 6);
+    }
+
+    fn walker(dx: f64, amp: f64) -> Track {
+        let n = 20;
+        let names: Vec<String> = ["a", "b", "c", "d"].iter().map(|s| s.to_string()).collect();
+        let coords = (0..n)
+            .flat_map(|f| {
+                let w = amp * (f as f64 * 0.5).sin();
+                [[dx, 0.0], [dx + 10.0, 0.0], [dx + w, 100.0], [dx + 10.0 - w, 100.0]]
+            })
+            .collect();
+        Track::new((0..n as i64).collect(), names, coords, None).unwrap()
+    }
+
+    #[test]
+    fn the_one_who_moves_has_more_motion_than_one_who_stands() {
+        assert!(motion(&walker(0.0, 30.0)) > 5.0 * motion(&walker(200.0, 1.0)));
+        assert_eq!(motion(&walker(0.0, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn a_joint_track_puts_people_side_by_side_on_the_union_of_frames() {
+        let a = walker(0.0, 10.0);
+        let b = walker(50.0, 10.0).frames_between(5, 9);
+        let j = joint_track(&[a.clone(), b], &[Some(1), Some(0)]).unwrap();
+        assert_eq!(j.points[0], "a@0");
+        assert_eq!(j.points[4], "a@1");
+        assert_eq!(j.len(), 20);
+        // Slot 0 holds person 1, seen on frames 5..=9 only.
+        assert!(j.at(0, 0)[0].is_nan());
+        assert_eq!(j.at(5, 0), [50.0, 0.0]);
+        assert_eq!(j.at(0, 4), a.at(0, 0));
+    }
+}
