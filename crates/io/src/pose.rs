@@ -815,7 +815,11 @@ mod tests {
         let kp: Vec<String> = (0..25)
             .flat_map(|k| {
                 let c = if k >= 19 { 0.0 } else { 0.9 };
-                [format!("{}", x + k as f64 * 3.0), format!("{}", y + k as f64 * 10.0), format!("{c}")]
+                [
+                    format!("{}", x + k as f64 * 3.0),
+                    format!("{}", y + k as f64 * 10.0),
+                    format!("{c}"),
+                ]
             })
             .collect();
         format!(r#"{{"person_id":[-1],"pose_keypoints_2d":[{}]}}"#, kp.join(","))
@@ -857,11 +861,18 @@ mod tests {
         // A single-person file is its one track, as read alone.
         let one = tempfile::tempdir().unwrap();
         for f in 0..4 {
-            write(one.path(), &format!("clip_{f:012}_keypoints.json"), &body25(f as f64, 0.8));
+            write(
+                one.path(),
+                &format!("clip_{f:012}_keypoints.json"),
+                &body25(f as f64, 0.8),
+            );
         }
         let people = load_people(one.path(), None, &PoseOptions::default()).unwrap();
         assert_eq!(people.len(), 1);
-        assert_eq!(people[0].track, load_openpose(one.path(), &PoseOptions::default()).unwrap().track);
+        assert_eq!(
+            people[0].track,
+            load_openpose(one.path(), &PoseOptions::default()).unwrap().track
+        );
     }
 
     #[test]

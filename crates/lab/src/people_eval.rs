@@ -143,6 +143,18 @@ pub fn run(
 
 /// One case of [`run`].
 pub fn run_case(clips: &[(String, Motion)], seed: u64, noise: f64, aligner: &Aligner) -> Result<PeopleCase, AppError> {
+    run_case_with(clips, seed, noise, aligner, None)
+}
+
+/// [`run_case`], with `follow = Some(p)`: person `p` (0 = the performer) followed in every
+/// camera instead of the choice (what the timing would be with the other person).
+pub fn run_case_with(
+    clips: &[(String, Motion)],
+    seed: u64,
+    noise: f64,
+    aligner: &Aligner,
+    follow: Option<usize>,
+) -> Result<PeopleCase, AppError> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x9e0_91e ^ seed);
     let (name, motion) = &clips[seed as usize % clips.len()];
     let same = seed % 2 == 1;
@@ -218,7 +230,11 @@ pub fn run_case(clips: &[(String, Motion)], seed: u64, noise: f64, aligner: &Ali
             people,
         });
     }
-    let ids = identify(&cameras, &[], aligner, &Silent)?;
+    let overrides: Vec<Option<usize>> = match follow {
+        Some(p) => truth_of.iter().map(|t| t.iter().position(|&q| q == p)).collect(),
+        None => Vec::new(),
+    };
+    let ids = identify(&cameras, &overrides, aligner, &Silent)?;
     let followed: Vec<usize> = ids
         .cameras
         .iter()

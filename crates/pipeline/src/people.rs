@@ -99,54 +99,69 @@ pub struct Identities {
     pub cameras: Vec<CameraChoice>,
 }
 
-/// Motion is measured over this many frames: an estimator's jitter does not add up over a lag
-/// (a jittery half-person at the edge of the demo's cam01 moved as much as the performer frame
-/// by frame), movement does.
+/// Motion is measured over this many frames against one frame: movement grows with the lag,
+/// an estimator's jitter does not (a jittery half-person at the edge of the demo's cam01 moved
+/// as much as the performer frame by frame).
 pub const MOTION_LAG: usize = 5;
 
-/// How much a person moves relative to their own body size: over the clip, the sum of the
-/// median displacement of their points between frames [`MOTION_LAG`] apart, divided by the lag
-/// and by the body height (the extent of the points) — about the body heights travelled, each
-/// limb counted. A bystander's gestures and an estimator's jitter add little; walking,
-/// dancing and lifting add a lot. Frames the person is not seen add nothing.
+/// How much a person moves relative to their own body size: over the clip, the sum of their
+/// limbs' speed about the body's centre, in body heights (the extent of the points) per frame,
+/// with the estimator's jitter taken out. Per frame `f`, `d(k)` is the median displacement of
+/// the points (about the centre, the median point) from `f` to `f + k`, over the height; a
+/// jitter of σ adds `2σ²` to `d(k)²` whatever the lag, a speed `v` adds `(v·k)²`, so
+/// `v = √((d(L)² − d(1)²) / (L² − 1))` with `L` = [`MOTION_LAG`]. A bystander's jitter and
+/// gestures add little (a small person's jitter is large for their size: the demo's cam02
+/// bystander "moved" three times the performer frame by frame over ten frames), and so does
+/// being carried along (walking by); dancing, lifting, jumping add a lot. Frames the person is
+/// not seen add nothing.
 pub fn motion(track: &Track) -> f64 {
     let np = track.points.len();
     let lag = MOTION_LAG;
+    // The median displacement about the centre from row f to row g, over f's height.
+    let disp = |f: usize, g: usize| -> Option<f64> {
+        let (now, later) = (&track.coords[f * np..(f + 1) * np], &track.coords[g * np..(g + 1) * np]);
+        let both: Vec<([f64; 2], [f64; 2])> = now
+            .iter()
+            .zip(later)
+            .filter(|(p, q)| p[0].is_finite() && q[0].is_finite() && p[1].is_finite() && q[1].is_finite())
+            .map(|(p, q)| (*p, *q))
+            .collect();
+        if both.len() < MIN_MOTION_POINTS {
+            return None;
+        }
+        let (lo, hi) = both
+            .iter()
+            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), (p, _)| {
+                ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+            });
+        let height = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if height <= 0.0 {
+            return None;
+        }
+        let centre = |pick: &dyn Fn(&([f64; 2], [f64; 2])) -> f64| {
+            let v: Vec<f64> = both.iter().map(pick).collect();
+            viewsync_core::stats::median(&v).unwrap_or(0.0)
+        };
+        let (c0, c1) = (
+            [centre(&|b| b.0[0]), centre(&|b| b.0[1])],
+            [centre(&|b| b.1[0]), centre(&|b| b.1[1])],
+        );
+        let d: Vec<f64> = both
+            .iter()
+            .map(|(p, q)| ((q[0] - c1[0]) - (p[0] - c0[0])).hypot((q[1] - c1[1]) - (p[1] - c0[1])) / height)
+            .collect();
+        viewsync_core::stats::median(&d)
+    };
     let mut total = 0.0;
     for f in 0..track.len().saturating_sub(lag) {
         if track.frames[f + lag] != track.frames[f] + lag as i64 {
             continue;
         }
-        let (now, later) = (
-            &track.coords[f * np..(f + 1) * np],
-            &track.coords[(f + lag) * np..(f + lag + 1) * np],
-        );
-        let seen: Vec<[f64; 2]> = now
-            .iter()
-            .copied()
-            .filter(|p| p[0].is_finite() && p[1].is_finite())
-            .collect();
-        if seen.len() < MIN_MOTION_POINTS {
+        let (Some(d1), Some(dl)) = (disp(f, f + 1), disp(f, f + lag)) else {
             continue;
-        }
-        let (lo, hi) = seen
-            .iter()
-            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
-                ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-            });
-        let height = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-        if height <= 0.0 {
-            continue;
-        }
-        let d: Vec<f64> = now
-            .iter()
-            .zip(later)
-            .filter(|(p, q)| p[0].is_finite() && q[0].is_finite() && p[1].is_finite() && q[1].is_finite())
-            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]) / height)
-            .collect();
-        if d.len() >= MIN_MOTION_POINTS {
-            total += viewsync_core::stats::median(&d).unwrap_or(0.0) / lag as f64;
-        }
+        };
+        let l2 = (lag * lag) as f64;
+        total += ((dl * dl - d1 * d1).max(0.0) / (l2 - 1.0)).sqrt();
     }
     total
 }
@@ -468,7 +483,16 @@ pub fn identify(
         .iter()
         .enumerate()
         .find_map(|(c, o)| o.and_then(|k| choices.get(c).and_then(|ch| ch.identity[k])));
-    let performer = asked.unwrap_or_else(|| (0..m).max_by(|&x, &y| motion[x].total_cmp(&motion[y])).unwrap_or(0));
+    // Seen by the most cameras first (one the hub alone sees cannot be followed everywhere),
+    // then the one who moves most.
+    let seen_by: Vec<usize> = (0..m)
+        .map(|s| choices.iter().filter(|ch| ch.identity.contains(&Some(s))).count())
+        .collect();
+    let performer = asked.unwrap_or_else(|| {
+        (0..m)
+            .max_by(|&x, &y| seen_by[x].cmp(&seen_by[y]).then(motion[x].total_cmp(&motion[y])))
+            .unwrap_or(0)
+    });
     for (c, ch) in choices.iter_mut().enumerate() {
         match overrides.get(c).copied().flatten() {
             Some(k) => {
@@ -535,6 +559,13 @@ mod tests {
     fn the_one_who_moves_has_more_motion_than_one_who_stands() {
         assert!(motion(&walker(0.0, 30.0)) > 5.0 * motion(&walker(200.0, 1.0)));
         assert_eq!(motion(&walker(0.0, 0.0)), 0.0);
+        // Carried along without moving a limb: no motion of their own.
+        let mut carried = walker(0.0, 0.0);
+        let np = carried.points.len();
+        for (k, c) in carried.coords.iter_mut().enumerate() {
+            c[0] += 25.0 * (k / np) as f64;
+        }
+        assert!(motion(&carried) < 1e-9, "{}", motion(&carried));
     }
 
     #[test]

@@ -375,6 +375,14 @@ type Landmarks = (usize, Option<Vec<[f64; 3]>>);
 /// At most this many people are followed through a clip (each costs a pass over it).
 pub const MAX_FOLLOWED: usize = 4;
 
+/// The person who moves most comes first when they move at least this much (body heights over
+/// the clip, `people::motion`) ...
+const MOTION_FLOOR: f64 = 0.2;
+/// ... and this many times anyone else: the demo's performers 2.5–10 times their bystanders over
+/// 100 frames; over cam02's first ten frames the bystander's correlated jitter "moved" 2.7
+/// times the performer, both below the floor.
+const MOTION_CLEAR: f64 = 1.5;
+
 /// A person followed on fewer than this fraction of the frames (or 5 frames) is not a
 /// candidate.
 pub const MIN_PRESENCE: f64 = 0.1;
@@ -613,15 +621,22 @@ fn estimate_inner(
         .min(frames_each);
     let best = outs.iter().map(|o| o.1.frames_with_person).max().unwrap_or(0);
     outs.retain(|o| o.1.frames_with_person >= need || o.1.frames_with_person == best);
-    // The ranking: the one who moves most relative to their body first.
+    // The ranking: the one who clearly moves most relative to their body first (by
+    // `MOTION_CLEAR`, and at least `MOTION_FLOOR`); the others, and everyone when nobody
+    // clearly moves most (a short clip, jitter correlated in time), in the key-frame ranking's
+    // order (present and moving on most key frames, then the whole-frame tracker's, then the
+    // largest).
     let order: Vec<usize> = {
         let mut o: Vec<usize> = (0..outs.len()).collect();
-        o.sort_by(|&x, &y| {
-            (outs[y].1.frames_with_person > 0)
-                .cmp(&(outs[x].1.frames_with_person > 0))
-                .then(outs[y].0.total_cmp(&outs[x].0))
-                .then(x.cmp(&y))
-        });
+        let best = (0..outs.len()).max_by(|&x, &y| outs[x].0.total_cmp(&outs[y].0));
+        if let Some(b) = best {
+            let clear =
+                outs[b].0 >= MOTION_FLOOR && (0..outs.len()).all(|i| i == b || outs[b].0 >= MOTION_CLEAR * outs[i].0);
+            if clear {
+                o.retain(|&i| i != b);
+                o.insert(0, b);
+            }
+        }
         o
     };
     let summaries: Vec<PersonSummary> = order
