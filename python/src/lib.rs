@@ -208,6 +208,16 @@ fn make_track(parts: TrackParts<'_>, max_gap: Option<usize>) -> PyResult<TrackOu
     Ok(from_track(&to_track(&parts, gaps_of(max_gap), "track")?))
 }
 
+/// A pose-file format by name (`None`: detected from the path).
+fn pose_format(format: Option<&str>) -> PyResult<Option<viewsync_io::pose::PoseFormat>> {
+    format
+        .map(|f| {
+            f.parse::<viewsync_io::pose::PoseFormat>()
+                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))
+        })
+        .transpose()
+}
+
 /// A track read from a file in any format the command line reads.
 #[pyfunction]
 #[pyo3(signature = (path, format = None, person = 0, max_gap = None))]
@@ -236,13 +246,7 @@ fn read_track(
             .map_err(|e| err("input", e.to_string()))?;
         return Ok(from_track(&track));
     }
-    let format = match format {
-        None => None,
-        Some(f) => Some(
-            f.parse::<viewsync_io::pose::PoseFormat>()
-                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))?,
-        ),
-    };
+    let format = pose_format(format)?;
     let opts = viewsync_io::pose::PoseOptions {
         person,
         track: viewsync_io::track::TrackOptions { gaps },
@@ -277,13 +281,7 @@ fn read_people(
             })
             .collect();
     }
-    let format = match format {
-        None => None,
-        Some(f) => Some(
-            f.parse::<viewsync_io::pose::PoseFormat>()
-                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))?,
-        ),
-    };
+    let format = pose_format(format)?;
     let opts = viewsync_io::pose::PoseOptions {
         track: viewsync_io::track::TrackOptions { gaps },
         ..Default::default()

@@ -567,10 +567,8 @@ fn subsequence_locates_an_excerpt() {
     );
 }
 
-/// Writes a track as an OpenPose `--write_json` folder (BODY_25), one file per frame.
-fn to_openpose(track_csv: &Path, dir: &Path) {
-    use viewsync_io::pose::BODY_25;
-    std::fs::create_dir_all(dir).unwrap();
+/// A track CSV's values, frame → point → (x, y).
+fn points_by_frame(track_csv: &Path) -> std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> {
     let text = std::fs::read_to_string(track_csv).unwrap();
     let mut frames: std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> = Default::default();
     for line in text.lines().skip(1) {
@@ -580,7 +578,14 @@ fn to_openpose(track_csv: &Path, dir: &Path) {
             .or_default()
             .insert(f[1].to_string(), (f[2].parse().unwrap(), f[3].parse().unwrap()));
     }
-    for (frame, pts) in frames {
+    frames
+}
+
+/// Writes a track as an OpenPose `--write_json` folder (BODY_25), one file per frame.
+fn to_openpose(track_csv: &Path, dir: &Path) {
+    use viewsync_io::pose::BODY_25;
+    std::fs::create_dir_all(dir).unwrap();
+    for (frame, pts) in points_by_frame(track_csv) {
         let kp: Vec<String> = BODY_25
             .iter()
             .map(|n| match pts.get(*n) {
@@ -1637,16 +1642,7 @@ fn a_track_is_read_from_standard_input_as_dash() {
 fn to_openpose_two(view_csv: &Path, dir: &Path, order: &dyn Fn(i64) -> [usize; 2]) {
     use viewsync_io::pose::BODY_25;
     std::fs::create_dir_all(dir).unwrap();
-    let text = std::fs::read_to_string(view_csv).unwrap();
-    let mut frames: std::collections::BTreeMap<i64, std::collections::HashMap<String, (f64, f64)>> = Default::default();
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        frames
-            .entry(f[0].parse().unwrap())
-            .or_default()
-            .insert(f[1].to_string(), (f[2].parse().unwrap(), f[3].parse().unwrap()));
-    }
-    for (frame, pts) in frames {
+    for (frame, pts) in points_by_frame(view_csv) {
         let person = |k: usize| {
             let kp: Vec<String> = BODY_25
                 .iter()

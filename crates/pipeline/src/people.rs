@@ -76,6 +76,18 @@ pub struct CameraChoice {
 }
 
 impl CameraChoice {
+    /// A camera whose identities needed no matching (the hub, or one person against one).
+    fn given(identity: Vec<Option<usize>>) -> Self {
+        Self {
+            chosen: None,
+            identity,
+            best: None,
+            runner_up: None,
+            forced: false,
+            unmatched: false,
+        }
+    }
+
     /// The runner-up fits nearly as well as the kept matching ([`CLOSE_MARGIN`]).
     pub fn is_close(&self) -> bool {
         match (&self.best, &self.runner_up) {
@@ -138,14 +150,16 @@ pub fn motion(track: &Track) -> f64 {
         if height <= 0.0 {
             return None;
         }
-        let centre = |pick: &dyn Fn(&([f64; 2], [f64; 2])) -> f64| {
-            let v: Vec<f64> = both.iter().map(pick).collect();
-            viewsync_core::stats::median(&v).unwrap_or(0.0)
-        };
-        let (c0, c1) = (
-            [centre(&|b| b.0[0]), centre(&|b| b.0[1])],
-            [centre(&|b| b.1[0]), centre(&|b| b.1[1])],
-        );
+        // The centre of each frame: the median point, coordinate by coordinate.
+        let med = |v: Vec<f64>| viewsync_core::stats::median(&v).unwrap_or(0.0);
+        let c0 = [
+            med(both.iter().map(|b| b.0[0]).collect()),
+            med(both.iter().map(|b| b.0[1]).collect()),
+        ];
+        let c1 = [
+            med(both.iter().map(|b| b.1[0]).collect()),
+            med(both.iter().map(|b| b.1[1]).collect()),
+        ];
         let d: Vec<f64> = both
             .iter()
             .map(|(p, q)| ((q[0] - c1[0]) - (p[0] - c0[0])).hypot((q[1] - c1[1]) - (p[1] - c0[1])) / height)
@@ -399,26 +413,12 @@ pub fn identify(
             for (slot, &k) in hub_people.iter().enumerate() {
                 identity[k] = Some(slot);
             }
-            choices.push(CameraChoice {
-                chosen: None,
-                identity,
-                best: None,
-                runner_up: None,
-                forced: false,
-                unmatched: false,
-            });
+            choices.push(CameraChoice::given(identity));
             continue;
         }
         if m == 1 && cand.len() == 1 {
             identity[cand[0]] = Some(0);
-            choices.push(CameraChoice {
-                chosen: None,
-                identity,
-                best: None,
-                runner_up: None,
-                forced: false,
-                unmatched: false,
-            });
+            choices.push(CameraChoice::given(identity));
             continue;
         }
         let hub_joint_all: Vec<Option<usize>> = hub_people.iter().map(|&k| Some(k)).collect();
