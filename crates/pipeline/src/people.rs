@@ -261,27 +261,23 @@ fn matchings(n: usize, m: usize) -> Vec<Vec<Option<usize>>> {
 /// both views have: a robust scale over all the points would hide one person matched wrong
 /// behind another matched right.
 fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
-    let slots = a
-        .points
-        .iter()
-        .filter_map(|p| p.rsplit_once('@').and_then(|(_, s)| s.parse::<usize>().ok()))
-        .max()
-        .map_or(0, |s| s + 1);
-    let Some(g) = &out.geometry else {
-        return vec![f64::INFINITY; slots];
-    };
-    let np = a.points.len();
+    // Each point's slot (`<point>@<slot>`), and the slots this matching fills.
     let slot_of: Vec<Option<usize>> = a
         .points
         .iter()
         .map(|p| p.rsplit_once('@').and_then(|(_, s)| s.parse::<usize>().ok()))
         .collect();
+    let slots = slot_of.iter().flatten().max().map_or(0, |s| s + 1);
+    let present: Vec<bool> = (0..slots).map(|s| slot_of.contains(&Some(s))).collect();
+    let Some(g) = &out.geometry else {
+        return vec![f64::INFINITY; present.iter().filter(|&&p| p).count()];
+    };
+    let np = a.points.len();
     let b_index: Vec<usize> = a
         .points
         .iter()
         .map(|p| b.point_index(p).unwrap_or(usize::MAX))
         .collect();
-    let present: Vec<bool> = (0..slots).map(|s| slot_of.contains(&Some(s))).collect();
     let mut per: Vec<Vec<f64>> = vec![Vec::new(); slots];
     let b0 = b.frames.first().copied().unwrap_or(0);
     for (&fa, &tb) in out.mapping.frame_a.iter().zip(&out.mapping.frame_b) {
