@@ -302,8 +302,8 @@ fn identify(
     names: Vec<String>,
     overrides: Vec<Option<usize>>,
     threads: Option<usize>,
-) -> PyResult<String> {
-    use viewsync_pipeline::people::{identify, Candidates};
+) -> PyResult<(String, Option<Vec<TrackOut>>)> {
+    use viewsync_pipeline::people::{identify, timing_tracks, Candidates};
     if names.len() != cameras.len() || overrides.len() != cameras.len() {
         return Err(err("input", "one name and one override (or None) per camera"));
     }
@@ -322,6 +322,7 @@ fn identify(
         })
         .collect::<PyResult<_>>()?;
     let ids = run(py, |c| identify(&cams, &overrides, &al, c))?.map_err(pipeline_err)?;
+    let shared = timing_tracks(&cams, &ids).map_err(pipeline_err)?;
     let matching = |m: &Option<viewsync_pipeline::people::MatchingScore>| {
         m.as_ref()
             .map(|m| serde_json::json!({"matching": m.matching, "score": m.score, "slots": m.slots}))
@@ -340,8 +341,12 @@ fn identify(
             "best": matching(&ch.best),
             "runner_up": matching(&ch.runner_up),
         })).collect::<Vec<_>>(),
+        "timing_identities": shared.as_ref().map(|t| t.identities.clone()),
     });
-    Ok(json.to_string())
+    Ok((
+        json.to_string(),
+        shared.map(|t| t.tracks.iter().map(from_track).collect()),
+    ))
 }
 
 /// Writes a track CSV (long form), atomically.

@@ -208,7 +208,11 @@ def test_two_people_are_told_apart_alike_in_both(cli, tmp_path):
     assert not ids["cameras"][1]["close"]
     best, runner = ids["cameras"][1]["best"]["score"], ids["cameras"][1]["runner_up"]["score"]
     assert runner > 3 * best, (best, runner)
-    got = viewsync.align(ids["tracks"][0], ids["tracks"][1])
+    # Both people are matched in both: both time the pair, in both front ends.
+    assert "the timing uses the 2 people" in r.stderr, r.stderr
+    assert ids["timing_identities"] == [0, 1]
+    assert all(t.names[0].endswith("@0") for t in ids["timing"])
+    got = viewsync.align(ids["timing"][0], ids["timing"][1])
     np.testing.assert_array_equal(got.path, read_path(tmp_path / "p.csv"))
     # Synchronous views of one event: the diagonal, whoever is followed (the other would be
     # 20 frames off).

@@ -376,7 +376,21 @@ impl InputArgs {
             }
             chosen.push(cam.people[k].clone());
         }
-        self.keep(paths, chosen)
+        let chosen = self.keep(paths, chosen)?;
+        // The default method times on every person matched in several cameras (missing where
+        // a camera does not see them); the methods that need complete frames, on the one followed.
+        if gaps != Gaps::Keep {
+            return Ok(chosen);
+        }
+        let Some(shared) = viewsync_pipeline::people::timing_tracks(&cameras, &ids)? else {
+            return Ok(chosen);
+        };
+        eprintln!(
+            "viewsync: people: the timing uses the {} people matched in several cameras (identities {}), not the one followed alone",
+            shared.identities.len(),
+            shared.identities.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+        );
+        Ok(shared.tracks)
     }
 
     /// `--keep-tracks`: the tracks found in the videos among `paths`, as DIR/NAME.csv.

@@ -39,6 +39,7 @@ pub mod error;
 pub mod eval;
 pub mod occlusion;
 pub mod people_eval;
+pub mod people_real;
 pub mod real_eval;
 pub mod recognize_eval;
 pub mod score;

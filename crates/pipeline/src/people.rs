@@ -10,7 +10,9 @@
 //! people) by aligning them jointly — every matched person's points side by side in one track —
 //! and the matching whose joint alignment fits best is kept ([`identify`]). The performer is
 //! then the identity that moves most relative to its own body size ([`motion`]), in the median
-//! over the cameras that see it; [`performer_tracks`] gives each camera's track of it.
+//! over the cameras that see it; [`performer_tracks`] gives each camera's track of it, and
+//! [`timing_tracks`] every person matched in several cameras side by side: all of them are
+//! filmed under the cameras' geometry on their clocks, so all of them time the cameras.
 use crate::align::{AlignOutput, Aligner};
 use crate::error::Error;
 use crate::Progress;
@@ -521,6 +523,90 @@ pub fn performer_tracks<'a>(cameras: &'a [Candidates], ids: &Identities) -> Vec<
         .zip(&ids.cameras)
         .map(|(cam, ch)| ch.chosen.map(|k| &cam.people[k]))
         .collect()
+}
+
+/// Another identity's points join a camera's timing track ([`timing_tracks`]) when that camera's
+/// fit puts them within this factor of the performer's epipolar distance: matched as well as
+/// the performer, so seen under the same geometry and time line.
+pub const SHARED_FIT: f64 = 2.0;
+
+/// What [`timing_tracks`] gives: each camera's people matched in several cameras, side by side.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct SharedTiming {
+    /// Per camera (input order): its trusted people's points, `<point>@<identity>`, on the
+    /// union of their frames (a person a camera does not see at a frame: missing).
+    pub tracks: Vec<Track>,
+    /// The identities in the tracks (each seen by at least two cameras), the performer's among
+    /// them.
+    pub identities: Vec<usize>,
+}
+
+/// Each camera's tracks for the timing when more than the performer can time it: beside the
+/// performer's points, those of every other identity matched as well as the performer in a
+/// camera ([`SHARED_FIT`]) and in at least one other. Everyone seen by two cameras is filmed
+/// under the same geometry on the same clock, so every matched person is evidence for the
+/// timing (measured: a second person beside the performer, 2 px, frames within 1 frame 94.1 →
+/// 100.0 %, docs/eval.md). `None` where only the performer is matched, a choice was forced, or
+/// a camera is unmatched (identities not trusted): then each camera's followed person alone
+/// ([`performer_tracks`]) times it.
+pub fn timing_tracks(cameras: &[Candidates], ids: &Identities) -> Result<Option<SharedTiming>, Error> {
+    if ids
+        .cameras
+        .iter()
+        .any(|c| c.forced || c.unmatched || c.chosen.is_none())
+    {
+        return Ok(None);
+    }
+    let m = ids.motion.len();
+    // trusted[c][s]: camera c's candidate for identity s, when its fit is trusted.
+    let mut trusted: Vec<Vec<Option<usize>>> = Vec::with_capacity(cameras.len());
+    for ch in &ids.cameras {
+        let mut row = vec![None; m];
+        let of = |s: usize| ch.identity.iter().position(|&id| id == Some(s));
+        if let Some(b) = &ch.best {
+            // `slots` follow the identities this matching fills, in identity order.
+            let filled: Vec<usize> = (0..m).filter(|&s| of(s).is_some()).collect();
+            let at = |s: usize| {
+                filled
+                    .iter()
+                    .position(|&x| x == s)
+                    .and_then(|i| b.slots.get(i).copied())
+            };
+            if let Some(rp) = at(ids.performer) {
+                for &s in &filled {
+                    if at(s).is_some_and(|r| r.is_finite() && r <= SHARED_FIT * rp) {
+                        row[s] = of(s);
+                    }
+                }
+            }
+        }
+        // The performer's is the one followed, trusted or not (the hub's, one against one).
+        row[ids.performer] = ch.chosen;
+        trusted.push(row);
+    }
+    // The hub's people name the identities: each joins where another camera trusts it.
+    let mut identities = vec![ids.performer];
+    for s in (0..m).filter(|&s| s != ids.performer) {
+        if (0..cameras.len()).any(|c| c != ids.hub && trusted[c][s].is_some()) {
+            trusted[ids.hub][s] = ids.cameras[ids.hub].identity.iter().position(|&id| id == Some(s));
+            identities.push(s);
+        } else {
+            for row in trusted.iter_mut() {
+                row[s] = None;
+            }
+        }
+    }
+    if identities.len() < 2 {
+        return Ok(None);
+    }
+    identities.sort_unstable();
+    let tracks = cameras
+        .iter()
+        .zip(&trusted)
+        .map(|(cam, row)| joint_track(&cam.people, row))
+        .collect::<Result<_, _>>()?;
+    Ok(Some(SharedTiming { tracks, identities }))
 }
 
 #[cfg(test)]

@@ -834,7 +834,7 @@ fn two_people(orders: &[[usize; 2]]) -> Vec<viewsync_pipeline::people::Candidate
 
 #[test]
 fn shuffled_people_are_matched_across_cameras_by_the_geometry() {
-    use viewsync_pipeline::people::{identify, performer_tracks};
+    use viewsync_pipeline::people::{identify, performer_tracks, timing_tracks};
     // Camera 1 lists the jumper first.
     let orders = [[0, 1], [1, 0], [0, 1]];
     let cams = two_people(&orders);
@@ -874,6 +874,27 @@ fn shuffled_people_are_matched_across_cameras_by_the_geometry() {
     for (_, f, t) in &r.to_reference {
         assert!((*f as f64 - t).abs() <= 1.0, "frame {f} mapped to {t}");
     }
+    // Both people are matched in every camera: both time the cameras, each under one name
+    // whatever index a camera gives them.
+    let timing = timing_tracks(&cams, &ids)
+        .unwrap()
+        .expect("both people matched everywhere");
+    assert_eq!(timing.identities, vec![0, 1]);
+    for (c, t) in timing.tracks.iter().enumerate() {
+        assert_eq!(t.points.len(), 2 * cams[c].people[0].points.len(), "camera {c}");
+        for (k, id) in ids.cameras[c].identity.iter().enumerate() {
+            let p = t
+                .point_index(&format!("{}@{}", cams[c].people[k].points[0], id.unwrap()))
+                .unwrap();
+            assert_eq!(t.at(3, p), cams[c].people[k].at(3, 0), "camera {c}, person {k}");
+        }
+    }
+    let joint: Vec<(String, Track)> = cams.iter().map(|c| c.name.clone()).zip(timing.tracks).collect();
+    let r = sync_default(&joint);
+    assert!(r.misfits.is_empty());
+    for (_, f, t) in &r.to_reference {
+        assert!((*f as f64 - t).abs() <= 1.0, "frame {f} mapped to {t}");
+    }
     // An override picks the other person in camera 2, and every camera follows them.
     let other = 1 - orders[2][ids.cameras[2].chosen.unwrap()];
     let k2 = orders[2].iter().position(|&p| p == other).unwrap();
@@ -882,6 +903,8 @@ fn shuffled_people_are_matched_across_cameras_by_the_geometry() {
         assert_eq!(orders[c][ch.chosen.unwrap()], other, "camera {c}");
     }
     assert!(forced.cameras[2].forced);
+    // Identities forced are not trusted for the timing: each camera's followed person alone.
+    assert!(timing_tracks(&cams, &forced).unwrap().is_none());
     // A person asked for that a camera does not have is refused by kind.
     let e = identify(&cams, &[Some(5)], &aligner, &Silent).unwrap_err();
     assert!(matches!(e, Error::Options { option: "person", .. }), "{e}");

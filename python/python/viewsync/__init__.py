@@ -273,7 +273,10 @@ def identify(cameras, names: Optional[Sequence[str]] = None, person=None, thread
     Returns a dict with ``hub``, ``performer``, ``motion`` and per camera ``chosen`` (the index
     followed), ``identity``, ``close`` (the runner-up fits nearly as well), ``forced``,
     ``unmatched``, ``best`` and ``runner_up`` matchings (``score``, per-person ``slots``), and
-    ``tracks``: each camera's track of the person followed, ready for :func:`sync`."""
+    ``tracks``: each camera's track of the person followed, and ``timing``: the tracks
+    ``viewsync sync`` times the cameras on (every person matched in several cameras side by
+    side, ``<point>@<identity>``, or the same as ``tracks`` when only the performer is matched),
+    both ready for :func:`sync`."""
     cams = [[_track(t) for t in people] for people in cameras]
     if names is None:
         names = ["cam%d" % (k + 1) for k in range(len(cams))]
@@ -287,8 +290,10 @@ def identify(cameras, names: Optional[Sequence[str]] = None, person=None, thread
         if unknown:
             raise InputError("person: no camera is named %s (cameras: %s)" % (", ".join(map(repr, unknown)), ", ".join(names)))
         overrides = [person.get(n) for n in names]
-    out = json.loads(_call(_native.identify, [[t._parts() for t in people] for people in cams], names, overrides, threads))
+    text, timing = _call(_native.identify, [[t._parts() for t in people] for people in cams], names, overrides, threads)
+    out = json.loads(text)
     out["tracks"] = [cams[c][cam["chosen"]] for c, cam in enumerate(out["cameras"])]
+    out["timing"] = out["tracks"] if timing is None else [Track._from_parts(p) for p in timing]
     return out
 
 

@@ -15,7 +15,9 @@ pub struct EvalArgs {
     /// same, rates drawn continuously in 0.8–1.25 on even seeds), occlusion (affine cases where
     /// one view misses the body or the legs for 10–60 frames, starts late or ends early),
     /// people (two people in four cameras, each camera listing them in its own order: the
-    /// same one must be followed in all) and real (the demo's footage, --real).
+    /// same one must be followed in all), people-real (the demo's cameras, --real, with another
+    /// camera's performer pasted into one or two as a second person) and real (the demo's
+    /// footage, --real).
     #[arg(
         long,
         value_delimiter = ',',
@@ -76,6 +78,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
         if args.suite.iter().any(|s| s == "people") {
             outputs.push((people.as_path(), crate::args::Kind::Data));
         }
+        let people_real = j.with_extension("people-real.json");
+        if args.suite.iter().any(|s| s == "people-real") {
+            outputs.push((people_real.as_path(), crate::args::Kind::Data));
+        }
         crate::args::refuse_outputs(&outputs, &[&args.real, &args.motions])?;
     }
     if real {
@@ -96,6 +102,30 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             )?;
         }
         args.suite.retain(|s| s != "real");
+        if args.suite.is_empty() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
+    if args.suite.iter().any(|s| s == "people-real") {
+        let aligner = viewsync_pipeline::Aligner::new(viewsync_pipeline::AlignOptions::default())
+            .with_par(crate::args::par(threads));
+        let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} people-real cases {elapsed}"));
+        let t0 = std::time::Instant::now();
+        let cases = viewsync_lab::people_real::run(&args.real, &aligner, &|k, n| bar.set(k, n))?;
+        bar.finish();
+        outln!("{}", viewsync_lab::people_real::table(&cases));
+        eprintln!(
+            "viewsync: eval: {} people-real cases in {:.1} s",
+            cases.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        if let Some(j) = &args.json {
+            viewsync_io::atomic::write_bytes(
+                &j.with_extension("people-real.json"),
+                serde_json::to_string_pretty(&cases)?.as_bytes(),
+            )?;
+        }
+        args.suite.retain(|s| s != "people-real");
         if args.suite.is_empty() {
             return Ok(ExitCode::SUCCESS);
         }
@@ -136,7 +166,7 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
         .map(|s| {
             Suite::parse(s).with_context(|| {
                 format!(
-                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches, affine, rates, occlusion, people or real"
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches, affine, rates, occlusion, people, people-real or real"
                 )
             })
         })
