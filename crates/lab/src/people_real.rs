@@ -1,13 +1,12 @@
 //! `viewsync eval --suite people-real`: the demo's real footage with a second person pasted in.
 //!
 //! The Pose2Sim demo's four synchronous cameras (raw MediaPipe keypoints of the performer; true
-//! offset 0 within ±1 frame) with a decoy added to one or two cameras: another camera's
+//! offset 0 within ±1 frame) with a decoy added to one camera: another camera's
 //! performer, scaled to this camera's performer and standing beside them
 //! ([`DECOY_SIDE`] body widths), doing the movement [`SHIFTS`] frames later (0: in step, the
 //! hardest, since to one camera pair a second person in step anywhere is the performer seen
-//! by another camera). Where two cameras get a decoy, both come from the same source camera
-//! with the same shift: one "person", consistent between those two cameras by a homography but
-//! not under the performer's geometry. Each camera lists its people in its own order. Scored:
+//! by another camera). One camera gets the decoy (two copies of one camera's image in two
+//! others would be one image twice, not a person), listed first or second. Scored:
 //! whether every camera follows the real performer, then `sync`'s frames within 1 frame of the
 //! truth (as `viewsync sync` times them: [`timing_tracks`], else the followed tracks).
 use crate::LabError;
@@ -20,14 +19,14 @@ use viewsync_pipeline::{Aligner, Silent};
 use viewsync_types::Track;
 
 /// The decoy does the source camera's movement this many frames later.
-pub const SHIFTS: [usize; 2] = [0, 20];
+pub const SHIFTS: [usize; 3] = [0, 10, 25];
 /// The decoy's centre stands this many of the performer's body widths beside the performer's.
 pub const DECOY_SIDE: f64 = 1.5;
 
 /// One case's figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct PeopleRealCase {
-    /// `decoy in cam02 from cam03 +20` (or `in cam02,cam04`).
+    /// `decoy in cam02 from cam03 +10`.
     pub case: String,
     /// Every camera followed the real performer.
     pub performer_everywhere: bool,
@@ -127,14 +126,6 @@ pub fn run(dir: &Path, aligner: &Aligner, progress: &dyn Fn(usize, usize)) -> Re
         for c in 0..k {
             for d in (0..k).filter(|&d| d != c) {
                 jobs.push((vec![c], d, shift));
-            }
-        }
-        for d in 0..k {
-            let others: Vec<usize> = (0..k).filter(|&c| c != d).collect();
-            for x in 0..others.len() {
-                for y in x + 1..others.len() {
-                    jobs.push((vec![others[x], others[y]], d, shift));
-                }
             }
         }
     }
@@ -260,7 +251,7 @@ pub fn table(cases: &[PeopleRealCase]) -> String {
     let med = viewsync_core::stats::median(&w).unwrap_or(f64::NAN);
     let good = w.iter().filter(|&&x| x >= 95.0).count();
     s.push_str(&format!(
-        "\npeople-real (the demo's cameras, a decoy pasted into one or two): the performer in every camera in {ok} of {} cases ({:.1} %); then frames within 1 frame, median over cameras {med:.1} % ({good} of {} cameras ≥ 95 %); cases with a camera named inconsistent: {}\n",
+        "\npeople-real (the demo's cameras, a decoy pasted into one): the performer in every camera in {ok} of {} cases ({:.1} %); then frames within 1 frame, median over cameras {med:.1} % ({good} of {} cameras ≥ 95 %); cases with a camera named inconsistent: {}\n",
         cases.len(),
         100.0 * ok as f64 / cases.len().max(1) as f64,
         w.len(),

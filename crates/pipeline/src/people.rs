@@ -48,7 +48,8 @@ pub struct MatchingScore {
     /// alignment (the tracks' units): lower fits better.
     pub score: f64,
     /// Each matched person's median epipolar distance (slot order: the hub's identities
-    /// matched).
+    /// matched); infinite where there is no evidence (no frames in common, or tracks one
+    /// homography of each other: [`PLANAR_FRACTION`]).
     pub slots: Vec<f64>,
     /// The joint alignment's residual scale (the tracks' units).
     pub residual: f64,
@@ -281,6 +282,9 @@ fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
         .map(|p| b.point_index(p).unwrap_or(usize::MAX))
         .collect();
     let mut per: Vec<Vec<f64>> = vec![Vec::new(); slots];
+    // Each slot's correspondences (A's points, B's), for the homography test.
+    type Points = Vec<[f64; 2]>;
+    let mut pairs: Vec<(Points, Points)> = vec![(Vec::new(), Vec::new()); slots];
     let b0 = b.frames.first().copied().unwrap_or(0);
     for (&fa, &tb) in out.mapping.frame_a.iter().zip(&out.mapping.frame_b) {
         let (Ok(i), true) = (a.frames.binary_search(&fa), tb.is_finite()) else {
@@ -306,17 +310,33 @@ fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
             let y = [y0[0] + w * (y1[0] - y0[0]), y0[1] + w * (y1[1] - y0[1])];
             if x[0].is_finite() && x[1].is_finite() && y[0].is_finite() && y[1].is_finite() {
                 per[s].push(viewsync_core::geometry::sampson(&g.f, x, y).abs());
+                pairs[s].0.push(x);
+                pairs[s].1.push(y);
             }
         }
     }
     // Slots left empty in this matching (an identity without a counterpart) are not people
-    // matched.
+    // matched. A slot whose two tracks are one homography of each other is one image copied
+    // (or two cameras with one centre): any F fits it, so its fit is no evidence (infinite).
     per.iter()
+        .zip(&pairs)
         .zip(&present)
         .filter(|(_, &here)| here)
-        .map(|(v, _)| viewsync_core::stats::median(v).unwrap_or(f64::INFINITY))
+        .map(|((v, (x, y)), _)| {
+            let planar = viewsync_core::geometry::homography_residual(x, y).is_some_and(|h| h < PLANAR_FRACTION);
+            if planar {
+                f64::INFINITY
+            } else {
+                viewsync_core::stats::median(v).unwrap_or(f64::INFINITY)
+            }
+        })
         .collect()
 }
+
+/// A slot whose tracks one homography maps onto each other within this fraction of their
+/// spread is not two views of a body (measured on the demo: true camera pairs 0.30–1.39, a
+/// camera's performer pasted into another camera's view against its source 10⁻¹⁵–0.002).
+pub const PLANAR_FRACTION: f64 = 0.01;
 
 fn score_of(matching: Vec<Option<usize>>, a: &Track, b: &Track, out: &AlignOutput) -> MatchingScore {
     let (residual, inlier_ratio) = match &out.geometry {
@@ -324,11 +344,13 @@ fn score_of(matching: Vec<Option<usize>>, a: &Track, b: &Track, out: &AlignOutpu
         None => (f64::INFINITY, 0.0),
     };
     let slots = slot_residuals(a, b, out);
-    // The mean over the people matched: every wrong pair raises it.
-    let score = if slots.is_empty() {
+    // The mean over the people matched with evidence (a finite fit): every wrong pair raises
+    // it; a matching without any evidence does not fit.
+    let finite: Vec<f64> = slots.iter().copied().filter(|d| d.is_finite()).collect();
+    let score = if finite.is_empty() {
         f64::INFINITY
     } else {
-        slots.iter().sum::<f64>() / slots.len() as f64
+        finite.iter().sum::<f64>() / finite.len() as f64
     };
     MatchingScore {
         matching,
@@ -404,6 +426,8 @@ pub fn identify(
         .sum();
     let mut done = 0u64;
     let mut choices: Vec<CameraChoice> = Vec::with_capacity(cameras.len());
+    // Cameras that see one person against a hub that sees several: every matching scored.
+    let mut single: Vec<(usize, Vec<MatchingScore>)> = Vec::new();
     for c in 0..cameras.len() {
         let cand = &considered[c];
         let mut identity = vec![None; cameras[c].people.len()];
@@ -453,6 +477,9 @@ pub fn identify(
             progress.set(done, jobs as u64);
         }
         scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+        if cand.len() == 1 {
+            single.push((c, scored.clone()));
+        }
         let best = scored.remove(0);
         let runner_up = (!scored.is_empty()).then(|| scored.remove(0));
         choices.push(CameraChoice {
@@ -464,6 +491,7 @@ pub fn identify(
             unmatched: false,
         });
     }
+    agree_on_one(&mut choices, &single, m);
     // Each identity's motion: the median over the cameras that see it.
     let motion: Vec<f64> = (0..m)
         .map(|s| {
@@ -514,6 +542,57 @@ pub fn identify(
         motion,
         cameras: choices,
     })
+}
+
+/// A camera that sees one person matched to one of the hub's by a fit within this factor of
+/// its best joins the identity the one-person cameras agree on.
+pub const CONSENSUS_FIT: f64 = 2.0;
+
+/// The cameras that see one person each (`single`: their matchings, best first) most likely see
+/// the same one, the performer; but one camera pair cannot tell a second person doing the same
+/// movement from the performer (to the pair, another person is the performer seen by another
+/// camera). So they agree: the identity whose fits, each relative to its camera's best, sum
+/// lowest is taken by every one of them whose fit to it is within [`CONSENSUS_FIT`] of its
+/// best (measured on the demo with another camera's performer pasted into one camera: each
+/// camera on its own followed the copy in 32 of 48 cases).
+fn agree_on_one(choices: &mut [CameraChoice], single: &[(usize, Vec<MatchingScore>)], m: usize) {
+    if single.len() < 2 || m < 2 {
+        return;
+    }
+    let score_for = |scored: &[MatchingScore], s: usize| {
+        scored
+            .iter()
+            .find(|x| x.matching.contains(&Some(s)))
+            .map_or(f64::INFINITY, |x| x.score)
+    };
+    let total = |s: usize| -> f64 {
+        single
+            .iter()
+            .filter(|(_, scored)| scored[0].score.is_finite())
+            .map(|(_, scored)| score_for(scored, s) / scored[0].score)
+            .sum()
+    };
+    let Some(agreed) = (0..m)
+        .filter(|&s| total(s).is_finite())
+        .min_by(|&x, &y| total(x).total_cmp(&total(y)))
+    else {
+        return;
+    };
+    for (c, scored) in single {
+        let best = &scored[0];
+        if best.matching.contains(&Some(agreed)) || !best.score.is_finite() {
+            continue;
+        }
+        let Some(k) = scored.iter().position(|x| x.matching.contains(&Some(agreed))) else {
+            continue;
+        };
+        if scored[k].score <= CONSENSUS_FIT * best.score {
+            let ch = &mut choices[*c];
+            ch.identity = scored[k].matching.clone();
+            ch.runner_up = Some(best.clone());
+            ch.best = Some(scored[k].clone());
+        }
+    }
 }
 
 /// Each camera's track of the person followed ([`CameraChoice::chosen`]).

@@ -909,3 +909,51 @@ fn shuffled_people_are_matched_across_cameras_by_the_geometry() {
     let e = identify(&cams, &[Some(5)], &aligner, &Silent).unwrap_err();
     assert!(matches!(e, Error::Options { option: "person", .. }), "{e}");
 }
+
+#[test]
+fn a_copy_of_another_cameras_view_is_not_followed() {
+    use viewsync_pipeline::people::{identify, Candidates};
+    // Four cameras of the dancer; camera 0 also holds camera 1's image of the dancer pasted in,
+    // smaller and 10 frames later. To any one camera pair the copy is the dancer seen by
+    // another camera (camera 1, late); against camera 1 it is one homography (no evidence).
+    let full = two_people(&[[0, 1], [0, 1], [0, 1], [0, 1]]);
+    let source = &full[1].people[0];
+    let np = source.points.len();
+    let n = source.len();
+    let coords: Vec<[f64; 2]> = (0..n)
+        .flat_map(|f| {
+            (0..np).map(move |p| {
+                if f + 10 < n {
+                    let x = source.at(f + 10, p);
+                    [0.8 * x[0] + 300.0, 0.8 * x[1] + 20.0]
+                } else {
+                    [f64::NAN; 2]
+                }
+            })
+        })
+        .collect();
+    let copy = Track::new(source.frames.clone(), source.points.clone(), coords, None).unwrap();
+    let cams: Vec<Candidates> = full
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| Candidates {
+            name: cam.name.clone(),
+            people: if c == 0 {
+                vec![copy.clone(), cam.people[0].clone()]
+            } else {
+                vec![cam.people[0].clone()]
+            },
+        })
+        .collect();
+    let ids = identify(&cams, &[], &Aligner::new(AlignOptions::default()), &Silent).unwrap();
+    let chosen: Vec<Option<usize>> = ids.cameras.iter().map(|c| c.chosen).collect();
+    assert_eq!(chosen, vec![Some(1), Some(0), Some(0), Some(0)], "{ids:?}");
+    // Camera 1 against the copy: no evidence at all.
+    let c1 = &ids.cameras[1];
+    let copy_fit = [&c1.best, &c1.runner_up]
+        .into_iter()
+        .flatten()
+        .find(|m| m.matching == vec![Some(ids.cameras[0].identity[0].unwrap())])
+        .unwrap();
+    assert!(copy_fit.score.is_infinite(), "{copy_fit:?}");
+}

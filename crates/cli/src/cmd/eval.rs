@@ -16,7 +16,7 @@ pub struct EvalArgs {
     /// one view misses the body or the legs for 10–60 frames, starts late or ends early),
     /// people (two people in four cameras, each camera listing them in its own order: the
     /// same one must be followed in all), people-real (the demo's cameras, --real, with another
-    /// camera's performer pasted into one or two as a second person) and real (the demo's
+    /// camera's performer pasted into one as a second person) and real (the demo's
     /// footage, --real).
     #[arg(
         long,
