@@ -848,6 +848,23 @@ fn run_working(
                 } else {
                     None
                 };
+                // The warp chosen (on the affine overlap, as the decision) then covers the
+                // overlap it finds itself, where that fits about as well and plausibly: the
+                // affine overlap is the line's, and a warp that departs from the line has its
+                // own ends.
+                let affine = span(&fit, n, m);
+                let crop = match (why, overlap_shape(affine, n, m)) {
+                    (Some(_), Some(shape)) => match warp_own_overlap(&a_px, &b_px, anchors, &params, affine, shape) {
+                        Ok(own)
+                            if own.0.scale_px <= (1.0 + OWN_OVERLAP_MARGIN) * crop.0.scale_px
+                                && plausible_own(&own.1, &fit, e.min_overlap * n.min(m) as f64) =>
+                        {
+                            own
+                        }
+                        _ => crop,
+                    },
+                    _ => crop,
+                };
                 (Some(crop), why)
             }
         } else {
@@ -1064,6 +1081,24 @@ pub const AUTO_PARTIAL_MARGIN: f64 = -0.03;
 /// A warp whose residual scale is above this many times the tracks' own noise (generated cases
 /// 0.4–0.6, real pose tracks 2–5) does not decide the overlap: see `run_working`.
 const AUTO_INCONSISTENT: f64 = CONSISTENCY_HALF;
+/// The warp on the overlap it finds itself is kept unless its residual scale exceeds the warp's
+/// on the affine overlap by more than this fraction: the longer span's ends fit a little worse
+/// even when they are right (+0.2–9 % on generated excerpts whose ends it found within a frame,
+/// docs/eval.md), a wrong one far worse (30×).
+const OWN_OVERLAP_MARGIN: f64 = 0.15;
+/// ... and unless its line's rate leaves the affine fit's by more than this fraction (a demo
+/// camera starting late: an excerpt search that matched B to a few frames of A, rate 4.4, at
+/// a residual scale within the margin).
+const OWN_OVERLAP_RATE: f64 = 0.25;
+
+/// The warp on its own overlap (`times`: A's frames in B, `NaN` outside) spans at least
+/// `min_frames` of A at a rate within [`OWN_OVERLAP_RATE`] of the affine fit's.
+fn plausible_own(times: &[f64], fit: &AffineFit, min_frames: f64) -> bool {
+    let inside = times.iter().filter(|t| t.is_finite()).count();
+    inside as f64 >= min_frames.max(2.0)
+        && times_rate(times).is_some_and(|r| (r / fit.time.rate - 1.0).abs() <= OWN_OVERLAP_RATE)
+}
+
 /// An overlap shorter than this fraction of the shorter track gets a warning.
 const SHORT_OVERLAP: f64 = 0.5;
 /// A rate doubt ([`AffineFit::rate_doubt`]) above this is said in a warning.
@@ -1082,8 +1117,106 @@ fn warp_on_overlap(
     params: &EpipolarParams,
     fit: &AffineFit,
 ) -> Result<(viewsync_core::epipolar::Refined, Vec<f64>), Error> {
+    warp_on_span(a, b, anchors, params, span(fit, a.len(), b.len()))
+}
+
+/// Which ends of a partial affine overlap `(a0, a1, b0, b1)` are free: the tracks' ends that
+/// lie outside it (beyond [`NEAR_FULL_FRAMES`] of the track's end).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    /// B whole inside A: A's start and end are free.
+    BInA,
+    /// A whole inside B: B's start and end are free.
+    AInB,
+    /// A starts first, B ends last: A's start and B's end are free.
+    AFirst,
+    /// B starts first, A ends last: B's start and A's end are free.
+    BFirst,
+}
+
+fn overlap_shape((a0, a1, b0, b1): (usize, usize, usize, usize), n: usize, m: usize) -> Option<Shape> {
+    let near = |k: usize, len: usize| (k as f64) <= NEAR_FULL_FRAMES.max(NEAR_FULL_FRACTION * len as f64);
+    let (a_start, a_end) = (near(a0, n), near(n - 1 - a1, n));
+    let (b_start, b_end) = (near(b0, m), near(m - 1 - b1, m));
+    match (a_start && a_end, b_start && b_end) {
+        (false, true) => Some(Shape::BInA),
+        (true, false) => Some(Shape::AInB),
+        _ if !a_start && a_end && b_start && !b_end => Some(Shape::AFirst),
+        _ if a_start && !a_end && !b_start && b_end => Some(Shape::BFirst),
+        _ => None,
+    }
+}
+
+/// The free warp on the overlap it finds itself. One track inside the other: an excerpt search
+/// over both whole tracks locates the excerpt's ends. Staggered tracks (each starts or ends
+/// outside the other): two excerpt searches, each on one track whole and the other cut
+/// [`OWN_OVERLAP_INSET`] inside the affine overlap's end there (so that it lies inside the
+/// first), find the two free ends. Then the warp with fixed ends runs on that span (the excerpt
+/// search keeps DTW's path, without the warp's prior on tempo).
+fn warp_own_overlap(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    params: &EpipolarParams,
+    affine: (usize, usize, usize, usize),
+    shape: Shape,
+) -> Result<(viewsync_core::epipolar::Refined, Vec<f64>), Error> {
     let (n, m) = (a.len(), b.len());
-    let (a0, a1, b0, b1) = span(fit, n, m);
+    let (a0, a1, b0, b1) = affine;
+    // A path's first and last cells.
+    type PathEnds = ((usize, usize), (usize, usize));
+    let ends_of = |x: &Sequence, y: &Sequence, ends: Ends| -> Result<PathEnds, Error> {
+        let search = EpipolarParams { ends, ..params.clone() };
+        let (_, r) = align_epipolar(x, y, anchors, &search)?;
+        let p = &r.alignment.path;
+        Ok((p[0], p[p.len() - 1]))
+    };
+    let inset = |len: usize| (OWN_OVERLAP_INSET * len as f64).ceil().max(NEAR_FULL_FRAMES) as usize;
+    let found = match shape {
+        Shape::BInA => {
+            let (first, last) = ends_of(a, b, Ends::BExcerpt)?;
+            (first.0, last.0, 0, m - 1)
+        }
+        Shape::AInB => {
+            let (first, last) = ends_of(a, b, Ends::AExcerpt)?;
+            (0, n - 1, first.1, last.1)
+        }
+        Shape::AFirst => {
+            // B's head (cut short of the affine end) inside A: where in A it starts.
+            let k = inset(b1 - b0 + 1);
+            let (first, _) = ends_of(a, &b.slice(0, b1.saturating_sub(k).max(1)), Ends::BExcerpt)?;
+            // A's tail (cut past the affine start) inside B: where in B it ends.
+            let k = inset(a1 - a0 + 1);
+            let (_, last) = ends_of(&a.slice((a0 + k).min(n - 2), n - 1), b, Ends::AExcerpt)?;
+            (first.0, n - 1, 0, last.1)
+        }
+        Shape::BFirst => {
+            let k = inset(a1 - a0 + 1);
+            let (first, _) = ends_of(&a.slice(0, a1.saturating_sub(k).max(1)), b, Ends::AExcerpt)?;
+            let k = inset(b1 - b0 + 1);
+            let lo = (b0 + k).min(m - 2);
+            let (_, last) = ends_of(a, &b.slice(lo, m - 1), Ends::BExcerpt)?;
+            (0, last.0, first.1, m - 1)
+        }
+    };
+    warp_on_span(a, b, anchors, params, found)
+}
+
+/// The staggered case's excerpt searches cut the other track this fraction of the affine
+/// overlap inside its end there, so that what they look for lies inside (an affine end a few
+/// frames too far out would force frames outside the overlap to match).
+const OWN_OVERLAP_INSET: f64 = 0.1;
+
+/// The free warp on the span `(a0, a1, b0, b1)` of both tracks (cropped to it): the refinement
+/// and its per-A-frame times (indices of the whole tracks, `NaN` outside).
+fn warp_on_span(
+    a: &Sequence,
+    b: &Sequence,
+    anchors: &[([f64; 2], [f64; 2])],
+    params: &EpipolarParams,
+    (a0, a1, b0, b1): (usize, usize, usize, usize),
+) -> Result<(viewsync_core::epipolar::Refined, Vec<f64>), Error> {
+    let (n, m) = (a.len(), b.len());
     let (ca, cb) = (a.slice(a0, a1), b.slice(b0, b1.max(b0 + 1).min(m - 1)));
     let (_, r) = align_epipolar(&ca, &cb, anchors, params)?;
     let mut times = vec![f64::NAN; n];

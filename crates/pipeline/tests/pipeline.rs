@@ -957,3 +957,38 @@ fn a_copy_of_another_cameras_view_is_not_followed() {
         .unwrap();
     assert!(copy_fit.score.is_infinite(), "{copy_fit:?}");
 }
+
+#[test]
+fn a_warp_on_a_partial_overlap_covers_the_overlap_it_finds_itself() {
+    // B shows half of A's kick through a non-linear warp (no anchors): `auto` takes the partial
+    // overlap and the warp; the affine fit's overlap is the line's, and the warp on it matched
+    // 78 % of the frames within 1 frame (its ends cut short). On its own overlap: all of them.
+    let kick = viewsync_io_free_motion(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/motions/kick.csv"));
+    let mut opts = SynthOptions::new(
+        Source::Motion {
+            motion: kick,
+            points: Vec::new(),
+        },
+        3,
+        1.0,
+    );
+    opts.excerpt = Some(0.5);
+    let c = synthesize(&opts).unwrap();
+    let out = Aligner::new(AlignOptions::default()).align(&c.a, &c.b, None).unwrap();
+    let w = within_1(&out, &c);
+    assert!(w >= 95.0, "{w:.1} % within 1 frame: {}", out.summary());
+    // The mapping's ends are the truth's, within 2 frames.
+    let inside: Vec<i64> = out
+        .mapping
+        .frame_a
+        .iter()
+        .zip(&out.mapping.frame_b)
+        .filter(|(_, b)| b.is_finite())
+        .map(|(a, _)| *a)
+        .collect();
+    let (t0, t1) = (c.truth.frame_a[0], *c.truth.frame_a.last().unwrap());
+    assert!(
+        (inside[0] - t0).abs() <= 2 && (inside[inside.len() - 1] - t1).abs() <= 2,
+        "{inside:?} vs {t0}..{t1}"
+    );
+}
