@@ -49,7 +49,7 @@ pub struct MatchingScore {
     pub score: f64,
     /// Each matched person's median epipolar distance (slot order: the hub's identities
     /// matched); infinite where there is no evidence (no frames in common, or tracks one
-    /// homography of each other: [`PLANAR_FRACTION`]).
+    /// homography of each other but not the same view: [`PLANAR_FRACTION`]).
     pub slots: Vec<f64>,
     /// The joint alignment's residual scale (the tracks' units).
     pub residual: f64,
@@ -324,7 +324,8 @@ fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
         .filter(|(_, &here)| here)
         .map(|((v, (x, y)), _)| {
             let planar = viewsync_core::geometry::homography_residual(x, y).is_some_and(|h| h < PLANAR_FRACTION);
-            if planar {
+            // The same view twice (a video against its own keypoints) is the same person.
+            if planar && !same_view(x, y) {
                 f64::INFINITY
             } else {
                 viewsync_core::stats::median(v).unwrap_or(f64::INFINITY)
@@ -332,6 +333,27 @@ fn slot_residuals(a: &Track, b: &Track, out: &AlignOutput) -> Vec<f64> {
         })
         .collect()
 }
+
+/// The points of both tracks coincide: median distance within [`SAME_VIEW_FRACTION`] of their
+/// spread (one camera's view against itself, not a copy moved elsewhere).
+fn same_view(x: &[[f64; 2]], y: &[[f64; 2]]) -> bool {
+    let d: Vec<f64> = x
+        .iter()
+        .zip(y)
+        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+        .collect();
+    let spread = |v: &[[f64; 2]], k: usize| {
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[k]), hi.max(p[k]))
+        });
+        hi - lo
+    };
+    let extent = spread(x, 0).max(spread(x, 1));
+    viewsync_core::stats::median(&d).is_some_and(|m| m <= SAME_VIEW_FRACTION * extent)
+}
+
+/// See [`same_view`]: a pose estimator run twice on one video differs by well under a pixel.
+const SAME_VIEW_FRACTION: f64 = 0.02;
 
 /// A slot whose tracks one homography maps onto each other within this fraction of their
 /// spread is not two views of a body (measured on the demo: true camera pairs 0.30–1.39, a
