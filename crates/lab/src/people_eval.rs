@@ -15,7 +15,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashMap;
-use viewsync_pipeline::people::{identify, performer_tracks, timing_tracks, Candidates};
+use viewsync_pipeline::people::{identify, tracks_to_time, Candidates};
 use viewsync_pipeline::sync::{invert, sync};
 use viewsync_pipeline::{Aligner, Silent};
 use viewsync_synth::{synthesize, Source, SynthOptions};
@@ -244,14 +244,7 @@ pub fn run_case_with(
     let same_person = followed.iter().all(|&p| p == followed[0] && p != usize::MAX);
     let close = ids.cameras.iter().filter(|c| c.is_close()).count();
     // Timed as `sync` times them: every person matched in several cameras, else the one followed.
-    let tracks: Vec<(String, Track)> = match timing_tracks(&cameras, &ids)? {
-        Some(shared) => cameras.iter().map(|c| c.name.clone()).zip(shared.tracks).collect(),
-        None => performer_tracks(&cameras, &ids)
-            .into_iter()
-            .enumerate()
-            .filter_map(|(c, t)| t.map(|t| (cameras[c].name.clone(), t.clone())))
-            .collect(),
-    };
+    let (tracks, _) = tracks_to_time(&cameras, &ids)?;
     let r = sync(&tracks, 0, &HashMap::new(), aligner, &Silent)?;
     let mut within_1 = Vec::new();
     for s in 1..tracks.len() {

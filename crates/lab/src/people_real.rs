@@ -13,7 +13,7 @@ use crate::LabError;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::Path;
-use viewsync_pipeline::people::{identify, performer_tracks, timing_tracks, Candidates};
+use viewsync_pipeline::people::{identify, tracks_to_time, Candidates};
 use viewsync_pipeline::sync::sync;
 use viewsync_pipeline::{Aligner, Silent};
 use viewsync_types::Track;
@@ -176,20 +176,7 @@ fn run_case(
         .zip(&performer_at)
         .map(|(ch, &p)| ch.chosen == Some(p))
         .collect();
-    let (tracks, timing_people): (Vec<(String, Track)>, usize) = match timing_tracks(&cameras, &ids)? {
-        Some(shared) => (
-            cameras.iter().map(|c| c.name.clone()).zip(shared.tracks).collect(),
-            shared.identities.len(),
-        ),
-        None => (
-            performer_tracks(&cameras, &ids)
-                .into_iter()
-                .zip(&cameras)
-                .filter_map(|(t, c)| t.map(|t| (c.name.clone(), t.clone())))
-                .collect(),
-            1,
-        ),
-    };
+    let (tracks, timing_people) = tracks_to_time(&cameras, &ids)?;
     let r = sync(&tracks, 0, &HashMap::new(), aligner, &Silent)?;
     let within_1: Vec<f64> = (1..tracks.len())
         .map(|s| {

@@ -566,6 +566,26 @@ pub fn identify(
     })
 }
 
+/// The named tracks `sync` times the cameras on: [`timing_tracks`] where more than the performer
+/// is matched, else each camera's followed person ([`performer_tracks`]); and the number of
+/// identities in them.
+pub fn tracks_to_time(cameras: &[Candidates], ids: &Identities) -> Result<(Vec<(String, Track)>, usize), Error> {
+    Ok(match timing_tracks(cameras, ids)? {
+        Some(shared) => (
+            cameras.iter().map(|c| c.name.clone()).zip(shared.tracks).collect(),
+            shared.identities.len(),
+        ),
+        None => (
+            performer_tracks(cameras, ids)
+                .into_iter()
+                .zip(cameras)
+                .filter_map(|(t, c)| t.map(|t| (c.name.clone(), t.clone())))
+                .collect(),
+            1,
+        ),
+    })
+}
+
 /// A camera that sees one person matched to one of the hub's by a fit within this factor of
 /// its best joins the identity the one-person cameras agree on.
 pub const CONSENSUS_FIT: f64 = 2.0;
