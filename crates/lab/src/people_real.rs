@@ -8,7 +8,7 @@
 //! by another camera). One camera gets the decoy (two copies of one camera's image in two
 //! others would be one image twice, not a person), listed first or second. Scored:
 //! whether every camera follows the real performer, then `sync`'s frames within 1 frame of the
-//! truth (as `viewsync sync` times them: [`timing_tracks`], else the followed tracks).
+//! truth (as `viewsync sync` times them: [`tracks_to_time`]).
 use crate::LabError;
 use serde::Serialize;
 use std::collections::HashMap;
