@@ -424,13 +424,7 @@ fn sync(
         viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
     })?
     .map_err(pipeline_err)?;
-    let t = viewsync_pipeline::sync::Timeline {
-        to_reference: r.to_reference.clone(),
-        consistency: r.consistency.clone(),
-        offsets: r.offsets.clone(),
-        misfits: r.misfits.clone(),
-        reference: r.reference,
-    };
+    let t = r.timeline();
     let mut json = timeline_json(&r.names, &t);
     json["pairs"] = r
         .pairs
@@ -493,12 +487,7 @@ fn timeline(
         timings.push((
             a,
             b,
-            viewsync_pipeline::sync::PairTiming {
-                time_model,
-                line,
-                confidence,
-                mapping,
-            },
+            viewsync_pipeline::sync::PairTiming::new(time_model, line, confidence, mapping),
         ));
     }
     let t = viewsync_pipeline::sync::timeline(&ts, reference, &timings).map_err(pipeline_err)?;
@@ -572,11 +561,7 @@ fn recognize(
     };
     let al = recognition_aligner(&base, given).map_err(pipeline_err)?;
     let lib = Library::new(lib);
-    let params = RankParams {
-        top: top.max(1),
-        prune: !exhaustive,
-        ..RankParams::default()
-    };
+    let params = RankParams::default().with_top(top.max(1)).with_prune(!exhaustive);
     let r = run(py, |c| rank_with(&q, &lib, &al, &params, c))?.map_err(pipeline_err)?;
     Ok((
         r.ranked,

@@ -624,11 +624,10 @@ impl Tuning {
                 let d = m.dtw_mut().context("a DTW method")?;
                 if let Some(levels) = pyramid {
                     let radius = self.pyramid_radius.unwrap_or(DEFAULT_PYRAMID_RADIUS);
-                    d.search = Search::Pyramid(Pyramid {
-                        levels,
-                        radius,
-                        seed: self.pyramid_seed,
-                    });
+                    let mut p = Pyramid::new(levels);
+                    p.radius = radius;
+                    p.seed = self.pyramid_seed;
+                    d.search = Search::Pyramid(p);
                 } else if let Some(r) = self.band {
                     d.search = Search::Band(r);
                 }

@@ -68,6 +68,15 @@ pub enum CoreError {
     /// The caller asked the work to stop.
     #[error("cancelled")]
     Cancelled,
+    /// A track's coordinates have no measurable scale (every point at one place, or values too
+    /// large or too far from the origin to compute with).
+    #[error("track {track}: {source}")]
+    Units {
+        /// Which track ("A" or "B").
+        track: &'static str,
+        /// Why.
+        source: crate::units::UnitsError,
+    },
     /// A problem too large for the chosen method.
     #[error("problem too large: {0}")]
     TooLarge(String),

@@ -27,6 +27,8 @@
 //!   [`epipolar::align_epipolar`].
 //! * [`seq`]: the sequences every cost reads (points per frame, confidences as weights).
 //! * [`small`]: small fixed-size linear algebra the kernels share.
+//! * [`optim`]: the derivative-free minimisers the methods share (golden section, a grid then
+//!   golden section, Nelder–Mead).
 //! * [`stats`]: order statistics (median, upper median, quantile) with one policy for `NaN` and
 //!   empty input.
 //! * [`units`]: each view's units taken out (working pixels), so the default method's pixel
@@ -54,6 +56,7 @@ pub mod epipolar;
 pub mod error;
 pub mod geometry;
 pub mod linear;
+pub mod optim;
 pub mod par;
 pub mod progress;
 pub mod pyramid;

@@ -75,9 +75,30 @@ pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
     Some(s[k])
 }
 
+/// The error function (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7).
+pub fn erf(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let y = 1.0
+        - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t + 0.254_829_592)
+            * t
+            * (-x * x).exp();
+    y.copysign(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn erf_matches_known_values() {
+        // erf(0) = 0, odd, erf(1) = 0.8427007929, erf(2) = 0.9953222650, → 1.
+        assert!(erf(0.0).abs() < 1e-8);
+        for (x, v) in [(0.5, 0.520_499_877_8), (1.0, 0.842_700_792_9), (2.0, 0.995_322_265_0)] {
+            assert!((erf(x) - v).abs() < 1.5e-7, "erf({x}) = {}", erf(x));
+            assert_eq!(erf(-x), -erf(x));
+        }
+        assert!((erf(6.0) - 1.0).abs() < 1e-7);
+    }
 
     #[test]
     fn policy() {

@@ -413,10 +413,7 @@ pub fn run_apps(
         let mut reference = Vec::new();
         for q in &picked {
             let t = Instant::now();
-            let params = RankParams {
-                prune: false,
-                ..RankParams::default()
-            };
+            let params = RankParams::default().with_prune(false);
             let full = rank_with(&q.track, &library, &aligner, &params, &Silent)?;
             full_s += t.elapsed().as_secs_f64();
             reference.push(full.ranked);
@@ -425,10 +422,7 @@ pub fn run_apps(
             let (mut fast_s, mut same, mut right, mut aligned) = (0.0, 0, 0, 0);
             for (q, full) in picked.iter().zip(&reference) {
                 let t = Instant::now();
-                let params = RankParams {
-                    top,
-                    ..RankParams::default()
-                };
+                let params = RankParams::default().with_top(top);
                 let fast = rank_with(&q.track, &library, &aligner, &params, &Silent)?;
                 fast_s += t.elapsed().as_secs_f64();
                 let tf = top_labels(&fast.ranked, library.entries(), top);

@@ -82,12 +82,10 @@ pub fn evaluate(
                     .entries()
                     .iter()
                     .position(|e| e.name == q.name && e.label == q.label);
-                let params = RankParams {
-                    top: 1,
-                    prune,
-                    exclude,
-                    ..RankParams::default()
-                };
+                let params = RankParams::default()
+                    .with_top(1)
+                    .with_prune(prune)
+                    .with_exclude(exclude);
                 let r = rank_with(&q.track, library, aligner, &params, &Silent)?;
                 progress(
                     done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,

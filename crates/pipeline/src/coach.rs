@@ -53,6 +53,7 @@ pub const HYSTERESIS: f64 = 0.5;
 
 /// A speed segment (trainee frames, inclusive).
 #[derive(Debug, Clone, Serialize, PartialEq)]
+#[non_exhaustive]
 pub struct SpeedSegment {
     /// First trainee frame.
     pub start: i64,
@@ -65,6 +66,7 @@ pub struct SpeedSegment {
 
 /// A deviation segment.
 #[derive(Debug, Clone, Serialize, PartialEq)]
+#[non_exhaustive]
 pub struct Deviation {
     /// First trainee frame.
     pub start: i64,
@@ -78,6 +80,7 @@ pub struct Deviation {
 
 /// The report (`report.json`).
 #[derive(Debug, Clone, Serialize)]
+#[non_exhaustive]
 pub struct Report {
     /// Trainee pauses.
     pub pauses: Vec<SpeedSegment>,
@@ -100,6 +103,7 @@ pub struct Report {
 
 /// Everything needed to draw the report.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Analysis {
     /// The report.
     pub report: Report,

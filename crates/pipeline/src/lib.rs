@@ -46,10 +46,12 @@ pub mod sync;
 
 pub use align::{
     align, check_anchors, cost_matrix, AlignOutput, AlignReport, Aligner, AlignerBuilder, Excerpt, FramesUnobserved,
-    Geometry, COPLANAR_CONFIDENCE,
+    Geometry, TimeChoice, TimeFit, Verdict, Warning, COPLANAR_CONFIDENCE,
 };
 pub use error::Error;
 pub use options::{AlignOptions, Dtw, Epipolar, LabelError, Linear, Method, Pyramid, Rank, Search, TimeModel, Warp};
+pub use viewsync_core::dtw::Alignment;
 pub use viewsync_core::geometry::CameraModel;
 pub use viewsync_core::par::Par;
 pub use viewsync_core::progress::{Cancel, FnProgress, Progress, Silent};
+pub use viewsync_types::{Anchors, Mapping, PathRow, Track};

@@ -28,6 +28,7 @@ pub const DEFAULT_PYRAMID_RADIUS: usize = 2;
 
 /// The temporal pyramid of sec. 2.3: coarse-to-fine DTW.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Pyramid {
     /// Levels, at least 2 (1 level is no pyramid).
     pub levels: usize,
@@ -62,6 +63,7 @@ pub enum Search {
 
 /// The DTW settings of the path-search methods (`rank`, `euclidean`, `fmatrix`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct Dtw {
     /// Which cells are searched.
     pub search: Search,
@@ -71,6 +73,7 @@ pub struct Dtw {
 
 /// The paper's rank constraint (σ₉ of the observation matrix, eq. 5; eq. 6 when accumulating).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Rank {
     /// Hartley-normalise each view (off reproduces the paper literally).
     pub normalize: bool,
@@ -92,6 +95,7 @@ impl Default for Rank {
 
 /// The best linear warp `a·i + b` under the rank cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Linear {
     /// Hartley-normalise each view.
     pub normalize: bool,
@@ -103,53 +107,13 @@ impl Default for Linear {
     }
 }
 
-/// How the default method finds its warp on noisy tracks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Warp {
-    /// A smooth warp under a prior on changes of tempo (measured better).
-    #[default]
-    Smooth,
-    /// DTW's path as it is (the `+dtw` label).
-    Dtw,
-}
-
-/// How B's time depends on A's.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum TimeModel {
-    /// Chosen by the evidence: `affine` unless a free warp explains the data clearly better.
-    #[default]
-    Auto,
-    /// `t_b = offset + rate · t_a`: cameras filming one event (a constant offset, and a rate for
-    /// other frame rates or clock drift), with open ends (partial overlap).
-    Affine,
-    /// A free monotone warp (different performances: the paper's case).
-    Warp,
-}
-
-// `--time`, `time=`, labels and reports.
-viewsync_types::choice_names!(
-    TimeModel,
-    "time model",
-    "auto, affine or warp",
-    [
-        ("auto", TimeModel::Auto),
-        ("affine", TimeModel::Affine),
-        ("warp", TimeModel::Warp)
-    ]
-);
-
-// `--warp`.
-viewsync_types::choice_names!(
-    Warp,
-    "warp",
-    "smooth or dtw",
-    [("smooth", Warp::Smooth), ("dtw", Warp::Dtw)]
-);
+pub use viewsync_core::epipolar::{TimeModel, Warp};
 
 /// The default method: DTW on a robust sub-frame epipolar cost with the geometry re-estimated
 /// from the path, a temporal prior, a smooth warp and sub-frame timing; works without anchors
 /// when frames have several points.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Epipolar {
     /// The temporal prior `κ`: penalty `κ c²` per non-diagonal step (`c` the noise scale).
     pub prior: f64,
@@ -295,6 +259,7 @@ impl Method {
 
 /// How to align: the method and what applies to every method.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
 pub struct AlignOptions {
     /// The method and its parameters.
     pub method: Method,

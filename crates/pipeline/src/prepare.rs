@@ -6,6 +6,7 @@ use viewsync_core::seq::Sequence;
 use viewsync_types::{Anchors, Track};
 
 /// The paired, normalised problem.
+#[non_exhaustive]
 pub struct Prepared {
     /// A (points shared with B, in A's order), normalised.
     pub a: Sequence,

@@ -97,6 +97,7 @@ pub fn distance(query: &Track, item: &Track, aligner: &Aligner) -> Result<f64, E
 
 /// A library entry that could not be compared with the query, and why.
 #[derive(Debug)]
+#[non_exhaustive]
 pub struct Skipped {
     /// The entry's index in the library.
     pub entry: usize,
@@ -106,6 +107,7 @@ pub struct Skipped {
 
 /// The library ranked against a query.
 #[derive(Debug)]
+#[non_exhaustive]
 pub struct Ranking {
     /// `(entry index, distance)`, nearest first.
     pub ranked: Vec<(usize, f64)>,
@@ -121,10 +123,7 @@ pub struct Ranking {
 /// full (the exhaustive reference of [`rank_with`], on the same points), in parallel with the
 /// aligner's threads; `progress` counts entries and may cancel between them.
 pub fn rank(query: &Track, library: &[Entry], aligner: &Aligner, progress: &dyn Progress) -> Result<Ranking, Error> {
-    let params = RankParams {
-        prune: false,
-        ..RankParams::default()
-    };
+    let params = RankParams::default().with_prune(false);
     rank_with(query, &Library::new(library.to_vec()), aligner, &params, progress)
 }
 
@@ -266,6 +265,7 @@ impl Library {
 
 /// How a library is ranked against a query.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct RankParams {
     /// Labels that must come out as the exhaustive search's (their order and distances).
     pub top: usize,
@@ -281,6 +281,32 @@ pub struct RankParams {
     /// default: all of them. Six measured worse: a 24-frame entry of another action explained
     /// a 148-frame query better than its own).
     pub points: usize,
+}
+
+impl RankParams {
+    /// [`RankParams::top`] set.
+    pub fn with_top(mut self, top: usize) -> Self {
+        self.top = top;
+        self
+    }
+
+    /// [`RankParams::prune`] set.
+    pub fn with_prune(mut self, prune: bool) -> Self {
+        self.prune = prune;
+        self
+    }
+
+    /// [`RankParams::exclude`] set.
+    pub fn with_exclude(mut self, exclude: Option<usize>) -> Self {
+        self.exclude = exclude;
+        self
+    }
+
+    /// [`RankParams::points`] set.
+    pub fn with_points(mut self, points: usize) -> Self {
+        self.points = points;
+        self
+    }
 }
 
 impl Default for RankParams {

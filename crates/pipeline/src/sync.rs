@@ -14,6 +14,7 @@ use viewsync_types::{Anchors, Mapping, Track};
 
 /// One consistency check.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Triple {
     /// Sequence names.
     pub names: [String; 3],
@@ -31,6 +32,7 @@ pub struct Triple {
 
 /// The result of a sync.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct SyncResult {
     /// Sequence names, in input order.
     pub names: Vec<String>,
@@ -47,6 +49,19 @@ pub struct SyncResult {
     /// The sequences that do not fit the others (see [`Misfit`]); empty when every triple is
     /// consistent. `reference`, `to_reference` and `offsets` then hold only the others.
     pub misfits: Vec<Misfit>,
+}
+
+impl SyncResult {
+    /// The timeline part of the result (what [`timeline`] gives from the pairs' timings).
+    pub fn timeline(&self) -> Timeline {
+        Timeline {
+            to_reference: self.to_reference.clone(),
+            consistency: self.consistency.clone(),
+            offsets: self.offsets.clone(),
+            misfits: self.misfits.clone(),
+            reference: self.reference,
+        }
+    }
 }
 
 /// A triple whose median consistency error exceeds this (frames of its last sequence) is
@@ -122,6 +137,7 @@ fn find_misfits(n: usize, consistency: &[Triple], pairs: &[(usize, usize, PairTi
 
 /// One sequence on the reference's timeline: `reference_frame = offset + rate · frame`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SeqOffset {
     /// Offset, reference frames.
     pub offset: f64,
@@ -133,6 +149,7 @@ pub struct SeqOffset {
 
 /// The joint solution over the graph of pairs.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Offsets {
     /// Per sequence, in input order.
     pub sequences: Vec<SeqOffset>,
@@ -403,6 +420,7 @@ pub fn sync(
 
 /// What the timeline needs of one pair's alignment (A = the pair's first sequence).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct PairTiming {
     /// Affine or warp.
     pub time_model: TimeModel,
@@ -415,6 +433,16 @@ pub struct PairTiming {
 }
 
 impl PairTiming {
+    /// A pair's timing given by its parts (an alignment made elsewhere, e.g. on a cluster).
+    pub fn new(time_model: TimeModel, line: Option<(f64, f64)>, confidence: f64, mapping: Mapping) -> Self {
+        Self {
+            time_model,
+            line,
+            confidence,
+            mapping,
+        }
+    }
+
     /// The timing of an alignment.
     pub fn of(out: &AlignOutput) -> Self {
         Self {
@@ -428,6 +456,7 @@ impl PairTiming {
 
 /// Every sequence on the reference's timeline, and the consistency of the triples.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Timeline {
     /// `(sequence, frame, reference frame)` for every frame of every sequence.
     pub to_reference: Vec<(usize, i64, f64)>,

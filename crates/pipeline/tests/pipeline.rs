@@ -5,6 +5,7 @@ use viewsync_core::CoreError;
 use viewsync_pipeline::coach::coach;
 use viewsync_pipeline::recognize::{rank, rank_with, recognition_options, top_labels, Entry, Library, RankParams};
 use viewsync_pipeline::sync::sync;
+use viewsync_pipeline::Warning;
 use viewsync_pipeline::{align, AlignOptions, Aligner, Cancel, Error, Method, Par, Silent};
 use viewsync_synth::{synthesize, Source, SynthCase, SynthOptions, CURVE_FRAMES};
 use viewsync_types::{Motion, Track};
@@ -160,10 +161,8 @@ fn failures_are_typed() {
         "{e:?}"
     );
     // Stabilising on a point the track does not have.
-    let o = AlignOptions {
-        stabilize: Some("pole".into()),
-        ..AlignOptions::default()
-    };
+    let mut o = AlignOptions::default();
+    o.stabilize = Some("pole".into());
     let e = align(&c.a, &c.b, Some(&c.anchors), &o).unwrap_err();
     assert!(
         matches!(
@@ -296,10 +295,7 @@ fn pruned_recognition_keeps_the_exhaustive_top_labels() {
     for (label, q) in &queries {
         let all = rank(q, &entries, &aligner, &Silent).unwrap();
         for top in [1, 2] {
-            let params = RankParams {
-                top,
-                ..RankParams::default()
-            };
+            let params = RankParams::default().with_top(top);
             let fast = rank_with(q, &library, &aligner, &params, &Silent).unwrap();
             assert_eq!(
                 fast.ranked.len() + fast.pruned.len() + fast.skipped.len(),
@@ -316,11 +312,7 @@ fn pruned_recognition_keeps_the_exhaustive_top_labels() {
     }
     assert!(pruned_total > 0, "nothing pruned");
     // Leaving an entry out removes it from the ranking.
-    let params = RankParams {
-        top: 1,
-        exclude: Some(0),
-        ..RankParams::default()
-    };
+    let params = RankParams::default().with_top(1).with_exclude(Some(0));
     let r = rank_with(&entries[0].track, &library, &aligner, &params, &Silent).unwrap();
     assert!(r.ranked.iter().chain(&r.pruned).all(|&(k, _)| k != 0));
     assert_eq!(entries[r.ranked[0].0].label, "dance_a");
@@ -713,7 +705,9 @@ fn anchors_on_one_plane_are_said_and_held_at_a_low_confidence() {
     let aligner = Aligner::new(AlignOptions::default());
     let out = aligner.align(&c.a, &c.b, Some(&planar)).unwrap();
     assert!(
-        out.warnings().iter().any(|w| w.starts_with("anchors on one plane")),
+        out.warnings()
+            .iter()
+            .any(|w| matches!(w, Warning::CoplanarAnchors { .. })),
         "{:?}",
         out.warnings()
     );
@@ -721,7 +715,9 @@ fn anchors_on_one_plane_are_said_and_held_at_a_low_confidence() {
     // The case's own anchors (through the whole scene's depth) are not.
     let out = aligner.align(&c.a, &c.b, Some(&c.anchors)).unwrap();
     assert!(
-        !out.warnings().iter().any(|w| w.starts_with("anchors on one plane")),
+        !out.warnings()
+            .iter()
+            .any(|w| matches!(w, Warning::CoplanarAnchors { .. })),
         "{:?}",
         out.warnings()
     );

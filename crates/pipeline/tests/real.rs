@@ -2,6 +2,7 @@
 //! MediaPipe keypoints, copied into the repository's `data/real/pose2sim_demo`): partial
 //! overlap, label swaps, no overlap.
 use std::path::PathBuf;
+use viewsync_pipeline::Warning;
 use viewsync_pipeline::{AlignOptions, Aligner, Epipolar, Method, TimeModel};
 use viewsync_types::Track;
 
@@ -99,10 +100,8 @@ fn a_view_that_sees_the_subject_for_five_frames_is_aligned_on_them() {
     for f in 5..b.len() {
         b.coords[f * np..(f + 1) * np].fill([f64::NAN; 2]);
     }
-    let e = Epipolar {
-        time: TimeModel::Affine,
-        ..Epipolar::default()
-    };
+    let mut e = Epipolar::default();
+    e.time = TimeModel::Affine;
     let out = Aligner::new(AlignOptions::with_method(Method::Epipolar(e)))
         .align(&a, &b, None)
         .unwrap();
@@ -119,7 +118,7 @@ fn a_view_that_sees_the_subject_for_five_frames_is_aligned_on_them() {
     );
     // Five frames are little evidence, whatever the residuals: said, and weighed.
     assert!(
-        out.warnings().iter().any(|w| w.starts_with("few frames: 5 frames")),
+        out.warnings().contains(&Warning::FewFrames { timed: 5 }),
         "{:?}",
         out.warnings()
     );
@@ -164,7 +163,7 @@ fn a_low_confidence_names_its_cause() {
         let w = out.warnings();
         assert!(!w.is_empty(), "{x}-{y} cut {k}: no warning");
         assert!(
-            w.iter().all(|s| !s.starts_with("low confidence")),
+            w.iter().all(|s| !matches!(s, Warning::LowConfidence { .. })),
             "{x}-{y} cut {k}: a warning without a cause: {w:?}"
         );
     }
@@ -204,7 +203,9 @@ fn frame_rates_given_settle_the_rate_a_short_clip_leaves_open() {
     if (r / (5.0 / 6.0) - 1.0).abs() > 0.01 {
         assert!(open.confidence() < 0.8, "rate {r} at confidence {}", open.confidence());
         assert!(
-            open.warnings().iter().any(|w| w.starts_with("frame rate uncertain")),
+            open.warnings()
+                .iter()
+                .any(|w| matches!(w, Warning::RateUncertain { .. })),
             "rate {r}, offset {o}: {:?}",
             open.warnings()
         );
@@ -247,7 +248,9 @@ fn a_warp_kept_on_thin_evidence_has_a_low_confidence() {
     );
     if out.time_model() == TimeModel::Warp && right < 30 {
         assert!(
-            out.warnings().iter().any(|w| w.starts_with("time model uncertain")),
+            out.warnings()
+                .iter()
+                .any(|w| matches!(w, Warning::TimeModelUncertain { .. })),
             "{:?}",
             out.warnings()
         );

@@ -196,11 +196,7 @@ pub fn run(args: RecognizeArgs, threads: Option<usize>) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let top_k = args.top.max(1);
-    let params = RankParams {
-        top: top_k,
-        prune,
-        ..RankParams::default()
-    };
+    let params = RankParams::default().with_top(top_k).with_prune(prune);
     if let Some(qdir) = &args.queries {
         if args.query.is_some() {
             bail!("--query and --queries: give one query, or a folder of them");

@@ -76,6 +76,18 @@ pub enum Ends {
     AExcerpt,
 }
 
+impl Ends {
+    /// The ends of an excerpt search between `n` frames of A and `m` of B: the shorter sequence
+    /// is the excerpt.
+    pub fn excerpt(n: usize, m: usize) -> Ends {
+        if m <= n {
+            Ends::BExcerpt
+        } else {
+            Ends::AExcerpt
+        }
+    }
+}
+
 /// DTW options: where to look and how steps are weighted.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DtwOptions {

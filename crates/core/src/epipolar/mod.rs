@@ -66,6 +66,8 @@ pub const GLITCH_MARGIN_PX: f64 = 3.0;
 
 mod affine;
 pub use affine::*;
+mod auto;
+pub use auto::*;
 mod align;
 pub use repair::*;
 mod repair;

@@ -175,3 +175,39 @@ fn swapped(identity: &[usize], groups: &[Vec<(usize, usize)>], mask: u32) -> Vec
     }
     perm
 }
+
+/// The left/right pairs of point names, grouped by body part (face, arms, legs, the rest):
+/// pose estimators swap whole sides or single limbs.
+pub fn swap_groups(points: &[String]) -> Vec<Vec<(usize, usize)>> {
+    const PARTS: [(&str, &[&str]); 3] = [
+        ("face", &["eye", "ear", "mouth", "eye_inner", "eye_outer"]),
+        (
+            "arms",
+            &["shoulder", "elbow", "wrist", "pinky", "index", "thumb", "hand"],
+        ),
+        ("legs", &["hip", "knee", "ankle", "heel", "foot_index", "foot", "toe"]),
+    ];
+    // Several people side by side (`<point>@<person>`, crate::people): a group per person.
+    // (part, person) → its pairs.
+    type Keyed<'a> = ((usize, &'a str), Vec<(usize, usize)>);
+    let mut keyed: Vec<Keyed> = Vec::new();
+    for (l, name) in points.iter().enumerate() {
+        let Some(rest) = name.strip_prefix("left_") else {
+            continue;
+        };
+        let Some(r) = points.iter().position(|q| q.strip_prefix("right_") == Some(rest)) else {
+            continue;
+        };
+        let (part, person) = rest.split_once('@').unwrap_or((rest, ""));
+        let g = PARTS
+            .iter()
+            .position(|(_, parts)| parts.contains(&part))
+            .unwrap_or(PARTS.len());
+        match keyed.iter_mut().find(|(k, _)| *k == (g, person)) {
+            Some((_, pairs)) => pairs.push((l, r)),
+            None => keyed.push(((g, person), vec![(l, r)])),
+        }
+    }
+    keyed.sort_by(|x, y| x.0.cmp(&y.0));
+    keyed.into_iter().map(|(_, g)| g).collect()
+}

@@ -1,0 +1,413 @@
+//! Cameras that film one event: B's time is an affine function of A's, `t_b = offset + rate·i`,
+//! estimated jointly with the epipolar geometry from every point of every overlapping frame,
+//! with open ends on both sequences (one may start first and the other end last).
+//!
+//! ```text
+//! J(o, r) = min_F  (1/N) Σ_{i, p : 0 ≤ o + r·i ≤ m−1}  min(d_S(a_i^p, b^p(o + r·i); F)², τ²)
+//! ```
+//!
+//! `b^p(t)` is Catmull–Rom interpolated, so `o` and `r` are continuous. The search is coarse to
+//! fine: every integer offset at a set of candidate rates (the nominal one, 1, and the ratios of
+//! common frame rates), F fitted robustly at each; then Nelder–Mead on `(o, r)` from the best,
+//! the rate free within [`FREE_RATE_REACH`] of the candidate and kept only when it fits clearly
+//! better (a BIC), with F refitted at every step. Two unknowns against thousands of residuals: the offset comes
+//! out to a small fraction of a frame. Its standard error comes from the curvature of `J`.
+//!
+//! Two truncations `τ`, in robust noise scales: 3 where the frame rate is chosen (a wrong rate
+//! must not win by fitting a few frames' gross errors), 10 where the offset is fitted. At a
+//! timing a frame off, the fastest points' residuals are many noise scales: truncated at 3 they
+//! stop counting, and the offset rests on the slow points, whose shift of time F absorbs as a
+//! shift of camera B (real footage: cut offsets 35 → 42 of 48 within 1 frame, docs/eval.md).
+#[allow(unused_imports)]
+use super::*;
+use crate::optim::{bracketed, nelder_mead};
+
+mod problem;
+pub use problem::cluster_weights;
+pub use problem::CLUSTER_OF_SPREAD;
+use problem::*;
+mod diagnose;
+use diagnose::*;
+pub use diagnose::{FREE_RATE_REACH, MAX_DRIFT};
+#[cfg(test)]
+mod tests;
+
+/// An affine time map from A's frame indices to B's (fractional) frame indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AffineTime {
+    /// B's time at A's frame 0.
+    pub offset: f64,
+    /// B frames per A frame.
+    pub rate: f64,
+}
+
+impl AffineTime {
+    /// B's time of A's frame `i`.
+    pub fn at(&self, i: f64) -> f64 {
+        self.offset + self.rate * i
+    }
+
+    /// A's frames `(first, last)` whose time lies inside B's `0..=m−1`, if any.
+    pub fn overlap(&self, n: usize, m: usize) -> Option<(usize, usize)> {
+        let top = (m.max(1) - 1) as f64 + 1e-9;
+        let inside = |i: usize| {
+            let t = self.at(i as f64);
+            (-1e-9..=top).contains(&t)
+        };
+        let first = (0..n).find(|&i| inside(i))?;
+        let last = (0..n).rev().find(|&i| inside(i))?;
+        Some((first, last))
+    }
+}
+
+/// Frame rates whose ratios are candidate rates of the coarse search.
+pub const COMMON_FPS: [f64; 9] = [23.976, 24.0, 25.0, 29.97, 30.0, 48.0, 50.0, 59.94, 60.0];
+/// Candidate rates are kept within this factor of 1 (beyond, one clip is not the same event).
+pub const MAX_RATE: f64 = 2.5;
+/// The default minimum overlap, as a fraction of the shorter sequence: a corner match of a few
+/// frames must not win.
+pub const DEFAULT_MIN_OVERLAP: f64 = 1.0 / 3.0;
+/// The coarse search keeps at most this many point pairs per candidate (frames are strided).
+const COARSE_MAX_PAIRS: usize = 1500;
+/// Truncation of the objective that chooses the frame rate, in robust noise scales.
+const AFFINE_TAU_SCALES: f64 = 3.0;
+/// Truncation of the objective that fits the offset, in robust noise scales: wide enough that
+/// the residuals a timing error of a frame or two gives the fastest points still count.
+const WIDE_TAU_SCALES: f64 = 10.0;
+/// The fine search looks this many frames either side of the coarse offset.
+const FINE_OFFSET_REACH: f64 = 3.0;
+/// Steps (frames) of the offset's curvature, each tried while the last gave none.
+const CURVATURE_STEPS: [f64; 3] = [0.25, 0.5, 1.0];
+/// The coarse search's scale: this fraction of the points' spread in the image, at least.
+const COARSE_SCALE_OF_SPREAD: f64 = 0.01;
+/// Nelder–Mead evaluations of the fine search.
+const FINE_EVALUATIONS: usize = 80;
+/// Frames (of A) per independent observation when turning the objective's curvature into a
+/// standard error: pose errors are correlated over neighbouring frames and across the points
+/// of one frame.
+const CORRELATED_FRAMES: f64 = 3.0;
+
+/// Settings of the affine fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AffineParams {
+    /// The overlap must cover at least this fraction of the shorter sequence.
+    pub min_overlap: f64,
+    /// The camera model.
+    pub model: CameraModel,
+    /// Candidate rates for the coarse search (empty: the nominal rate from the lengths, 1, and
+    /// the ratios of [`COMMON_FPS`]).
+    pub rates: Vec<f64>,
+    /// Threads.
+    pub par: Par,
+}
+
+impl Default for AffineParams {
+    fn default() -> Self {
+        Self {
+            min_overlap: DEFAULT_MIN_OVERLAP,
+            model: CameraModel::Perspective,
+            rates: Vec::new(),
+            par: Par::Seq,
+        }
+    }
+}
+
+/// The affine fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AffineFit {
+    /// The time map.
+    pub time: AffineTime,
+    /// The fundamental matrix (pixels, `ãᵀ F b̃ = 0`).
+    pub f: Matrix3<f64>,
+    /// A's first and last frame index inside the overlap.
+    pub overlap: (usize, usize),
+    /// Robust residual scale, px (1.4826 · median Sampson distance).
+    pub scale_px: f64,
+    /// Fraction of the pairs within 3 scales of their epipolar lines.
+    pub inlier_ratio: f64,
+    /// Point pairs used.
+    pub pairs: usize,
+    /// The objective at the optimum (mean truncated squared Sampson distance, px²).
+    pub objective: f64,
+    /// Standard error of the offset, frames of B: from the objective's curvature, or half the
+    /// difference of the offsets the two halves of the overlap give, whichever is larger.
+    pub offset_se: f64,
+    /// Standard error of the rate, from the objective's curvature about the overlap's middle;
+    /// at most [`MAX_DRIFT`] · rate when the rate is held at a candidate.
+    pub rate_se: f64,
+    /// The best objective among offsets at least 3 frames from the optimum, over the optimum's
+    /// (≥ 1; near 1 means another timing explains the data about as well: ambiguous): the
+    /// larger of the coarse search's ratio and that of its best far candidate refined on every
+    /// frame.
+    pub ambiguity_ratio: f64,
+    /// The probability that another candidate frame rate is the right one, when the rate was
+    /// chosen among candidates other than 1 (48 against 50 fps): `1 / (1 + e^Λ)`,
+    /// `Λ = (N_eff/2)·ln(J₂/J₁)` the log-likelihood ratio of the runner-up's wide objective
+    /// `J₂` against the chosen one's; counted only when the two rates' timings part by more
+    /// than a frame over the overlap. 0 when the rates were given, or rate 1 was chosen (the
+    /// same frame rate, the prior).
+    pub rate_doubt: f64,
+}
+
+/// The same as [`search_affine_time`] followed by [`AffineSearch::diagnose`].
+pub fn fit_affine_time(a: &Sequence, b: &Sequence, params: &AffineParams) -> Result<AffineFit, CoreError> {
+    Ok(search_affine_time(a, b, params)?.diagnose())
+}
+
+/// The affine fit's search, before the diagnostics: the timing, F and residuals, and what the
+/// diagnostics need. A caller that may discard the fit (a first round before a repair, a warp
+/// chosen instead) reads [`AffineSearch::fit`] and calls [`AffineSearch::diagnose`] only for
+/// the fit it keeps: the diagnostics cost a few dozen refits of F.
+#[derive(Debug, Clone)]
+pub struct AffineSearch<'s> {
+    a: &'s Sequence,
+    b: &'s Sequence,
+    weights: Vec<f64>,
+    model: CameraModel,
+    min_frames: f64,
+    cands: Vec<AffineTime>,
+    scored: Vec<Option<(f64, f64, Matrix3<f64>)>>,
+    scale: f64,
+    free_wins: bool,
+    fit: AffineFit,
+}
+
+/// The fine objective: the wide objective at `x = (offset, rate)` at the noise scale `scale`,
+/// F refitted from `f_init` (which it updates); infinite where the overlap is too short.
+fn fine_objective(problem: &Problem, scale: f64, x: [f64; 2], f_init: &mut Matrix3<f64>) -> f64 {
+    let t = AffineTime {
+        offset: x[0],
+        rate: x[1],
+    };
+    match t.overlap(problem.a.len(), problem.b.len()) {
+        Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= problem.min_frames => {
+            match problem.evaluate(t, 1, scale, Some(*f_init)) {
+                Some(s) => {
+                    *f_init = s.f;
+                    s.wide
+                }
+                None => f64::INFINITY,
+            }
+        }
+        _ => f64::INFINITY,
+    }
+}
+
+/// The affine fit's search: the coarse search over integer offsets and candidate rates, the
+/// choice of the rate, and the fine search of `(offset, rate)`; see [`AffineSearch`].
+pub fn search_affine_time<'s>(
+    a: &'s Sequence,
+    b: &'s Sequence,
+    params: &AffineParams,
+) -> Result<AffineSearch<'s>, CoreError> {
+    let (n, m) = (a.len(), b.len());
+    if n < 2 || m < 2 {
+        return Err(CoreError::EmptySequence(if n < 2 { "A" } else { "B" }));
+    }
+    let model = params.model;
+    let noise = (0.5 * (track_noise(a).powi(2) + track_noise(b).powi(2))).sqrt();
+    let coarse_scale = (COARSE_SCALE_OF_SPREAD * rms_spread(a).min(rms_spread(b)))
+        .max(2.0 * noise)
+        .max(MIN_SCALE_PX);
+    let stride = (n * a.n_points()).div_ceil(COARSE_MAX_PAIRS).max(1);
+    let shorter = n.min(m) as f64;
+    let min_frames = (params.min_overlap * shorter).ceil().max(2.0);
+    let (wa, wb) = (cluster_weights(a), cluster_weights(b));
+    let weights: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| (x + y) / 2.0).collect();
+    let problem = Problem {
+        a,
+        b,
+        weights: &weights,
+        model,
+        min_frames,
+    };
+    // Coarse: every integer offset at every candidate rate with enough overlap.
+    let mut cands: Vec<AffineTime> = Vec::new();
+    for r in candidate_rates(n, m, &params.rates) {
+        let lo = -(r * (n - 1) as f64).floor() as i64;
+        for o in lo..=(m as i64 - 1) {
+            let t = AffineTime {
+                offset: o as f64,
+                rate: r,
+            };
+            if let Some((f0, f1)) = t.overlap(n, m) {
+                let len_a = (f1 - f0 + 1) as f64;
+                if len_a >= min_frames && len_a * r >= min_frames.min(shorter) - 1.0 {
+                    cands.push(t);
+                }
+            }
+        }
+    }
+    // Each candidate's robust objective, wide objective and F.
+    let scored: Vec<Option<(f64, f64, Matrix3<f64>)>> = params.par.install(|| {
+        use rayon::prelude::*;
+        cands
+            .par_iter()
+            .map(|&t| {
+                problem
+                    .evaluate(t, stride, coarse_scale, None)
+                    .map(|s| (s.robust, s.wide, s.f))
+            })
+            .collect()
+    });
+    let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
+    for (t, s) in cands.iter().zip(&scored) {
+        if let Some((j, _, f)) = s {
+            if best.as_ref().is_none_or(|b| *j < b.0) {
+                best = Some((*j, *t, *f));
+            }
+        }
+    }
+    let Some((_, mut t0, mut f0)) = best else {
+        return Err(CoreError::NoOverlap {
+            min_frames: min_frames as usize,
+        });
+    };
+    // Rate 1 (the same frame rate) unless another rate fits clearly better: the best few rates
+    // of the coarse search, each at its best sub-frame offset on every frame, and a BIC for
+    // the choice (neighbouring candidates, 24/29.97 against 50/60, differ by a few frames over a
+    // short clip: the strided coarse objective cannot tell them apart).
+    let mut per_rate: Vec<(f64, AffineTime, Matrix3<f64>)> = Vec::new();
+    for (t, s) in cands.iter().zip(&scored) {
+        if let Some((j, _, f)) = s {
+            match per_rate.iter_mut().find(|x| x.1.rate == t.rate) {
+                Some(x) if *j < x.0 => *x = (*j, *t, *f),
+                Some(_) => {}
+                None => per_rate.push((*j, *t, *f)),
+            }
+        }
+    }
+    per_rate.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let same = per_rate.iter().find(|x| x.1.rate == 1.0).copied();
+    let others: Vec<_> = per_rate
+        .iter()
+        .filter(|x| x.1.rate != 1.0)
+        .take(RATE_FINALISTS)
+        .copied()
+        .collect();
+    let mut rate_doubt = 0.0;
+    if let (Some((_, t1, f1)), true) = (same, !others.is_empty() && t0.rate != 1.0 || others.len() > 1) {
+        // (A candidate that `evaluate` accepts has at least `min_frames` frames of overlap.)
+        // Each finalist at its best offset under the robust objective: (robust, wide there,
+        // the timing, its F).
+        let refine_offset = |t: AffineTime, f: Matrix3<f64>| -> (f64, f64, AffineTime, Matrix3<f64>) {
+            let (o, j, fc) = problem.offset_at_rate(t, 1.0, coarse_scale, f, |s| s.robust);
+            let t = AffineTime {
+                offset: o,
+                rate: t.rate,
+            };
+            let wide = problem
+                .evaluate(t, 1, coarse_scale, Some(fc))
+                .map_or(f64::INFINITY, |s| s.wide);
+            (j, wide, t, fc)
+        };
+        let (j1, _, r1, g1) = refine_offset(t1, f1);
+        // Among the other rates the wide objective chooses: the robust one saturates on close
+        // rates (48 against 50 fps on real footage, docs/eval.md).
+        let mut refined: Vec<_> = others.iter().map(|&(_, t, f)| refine_offset(t, f)).collect();
+        refined.sort_by(|x, y| x.1.total_cmp(&y.1));
+        let (jb, wb, rb, gb) = refined[0];
+        let len = rb.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
+        let n_eff = (len / CORRELATED_FRAMES).max(2.0);
+        if !(jb < j1 && n_eff * (j1 / jb).ln() > CANDIDATE_BIC_FACTOR * n_eff.ln()) {
+            t0 = r1;
+            f0 = g1;
+        } else {
+            t0 = rb;
+            f0 = gb;
+            // The runner-up among the other rates, when its timing parts from the chosen one's
+            // by more than a frame at the overlap's ends.
+            for &(j2, w2, r2, _) in &refined[1..] {
+                let parts = (r2.rate - rb.rate).abs() * len > 1.0;
+                if !parts {
+                    continue;
+                }
+                for (x2, x1) in [(w2, wb), (j2, jb)] {
+                    if x2.is_finite() && x1 > 0.0 {
+                        let llr = 0.5 * n_eff * (x2 / x1).ln().max(0.0);
+                        rate_doubt = f64::max(rate_doubt, 1.0 / (1.0 + llr.exp()));
+                    }
+                }
+            }
+        }
+    }
+    // The noise scale at the coarse optimum, then the fine search at that scale.
+    let d0 = problem
+        .evaluate(t0, 1, coarse_scale, Some(f0))
+        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?
+        .d;
+    let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
+    let mut f_cur = f0;
+    let objective = |x: [f64; 2], f_init: &mut Matrix3<f64>| fine_objective(&problem, scale, x, f_init);
+    let reach = FREE_RATE_REACH;
+    let rate_step = reach.min(2.0 * MAX_DRIFT) * t0.rate / 2.0;
+    let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= reach;
+    let mut f_fixed = f_cur;
+    let (o_fixed, j_fixed) = bracketed(
+        |o| objective([o, t0.rate], &mut f_fixed),
+        t0.offset - FINE_OFFSET_REACH,
+        t0.offset + FINE_OFFSET_REACH,
+        OFFSET_GRID_STEP,
+        FINE_OFFSET_ITERATIONS,
+    );
+    let (x, j_free) = nelder_mead(
+        |x| {
+            if drift_ok(x[1]) {
+                objective(x, &mut f_cur)
+            } else {
+                f64::INFINITY
+            }
+        },
+        [o_fixed, t0.rate],
+        [0.5, rate_step],
+        FINE_EVALUATIONS,
+    );
+    // The candidate rate (frame rates are what they say) unless a free rate (clock drift, an
+    // odd frame rate) fits clearly better: a BIC for one more parameter.
+    let overlap0 = t0.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
+    let n_eff0 = (overlap0 / CORRELATED_FRAMES).max(2.0);
+    let inside = (x[1] / t0.rate - 1.0).abs() <= FREE_RATE_INSIDE * reach;
+    let free_wins = inside && j_free < j_fixed && n_eff0 * (j_fixed / j_free).ln() > RATE_BIC_FACTOR * n_eff0.ln();
+    let time = if free_wins {
+        AffineTime {
+            offset: x[0],
+            rate: x[1],
+        }
+    } else {
+        f_cur = f_fixed;
+        AffineTime {
+            offset: o_fixed,
+            rate: t0.rate,
+        }
+    };
+    let Scored { wide: j, f, d, .. } = problem
+        .evaluate(time, 1, scale, Some(f_cur))
+        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
+    let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
+    let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
+    let fit = AffineFit {
+        time,
+        f,
+        overlap,
+        scale_px: (1.4826 * crate::stats::upper_median(&d).unwrap_or(scale)).max(MIN_SCALE_PX),
+        inlier_ratio: inliers as f64 / d.len().max(1) as f64,
+        pairs: d.len(),
+        objective: j,
+        offset_se: f64::NAN,
+        rate_se: f64::NAN,
+        ambiguity_ratio: f64::NAN,
+        rate_doubt,
+    };
+    Ok(AffineSearch {
+        a,
+        b,
+        weights,
+        model,
+        min_frames,
+        cands,
+        scored,
+        scale,
+        free_wins,
+        fit,
+    })
+}

@@ -1,0 +1,143 @@
+//! The affine search on generated views.
+use super::*;
+use crate::optim::golden;
+
+/// Two views of 12 points on a moving body, 60 frames.
+fn views() -> (Sequence, Sequence) {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for f in 0..60 {
+        for p in 0..12 {
+            let (u, s) = (p as f64, f as f64 * 0.1);
+            let x = nalgebra::Vector3::new(
+                (u * 2.3 + s).sin() + 0.3 * s,
+                (u * 1.7 + 0.5 + 0.7 * s).cos(),
+                6.0 + (u * 0.9 + 0.4 * s).sin(),
+            );
+            let (pa, pb) = crate::epipolar::tests::two_views(x);
+            a.push(pa);
+            b.push(pb);
+        }
+    }
+    (Sequence::new(12, a, None).unwrap(), Sequence::new(12, b, None).unwrap())
+}
+
+/// The search's problem on two sequences, as `fit_affine_time` builds it.
+fn problem<'a>(a: &'a Sequence, b: &'a Sequence, weights: &'a [f64]) -> Problem<'a> {
+    Problem {
+        a,
+        b,
+        weights,
+        model: CameraModel::Perspective,
+        min_frames: 10.0,
+    }
+}
+
+/// `Σ w·d²` and `Σ w` of the pairs of one timing under a fixed F.
+fn sums(problem: &Problem, f: &Matrix3<f64>, offset: f64) -> (f64, f64) {
+    let (pairs, w, _) = problem.pairs(AffineTime { offset, rate: 1.0 }, 1);
+    let e = pairs
+        .iter()
+        .zip(&w)
+        .map(|(&(x, y), w)| w * sampson(f, x, y).powi(2))
+        .sum();
+    (e, w.iter().sum())
+}
+
+#[test]
+fn a_search_diagnosed_is_the_fit() {
+    // B three frames behind A: the search alone finds the timing; the diagnostics are
+    // left unset until asked for, and then equal the whole fit's.
+    let (a, b) = views();
+    let b = b.slice(3, b.len() - 1);
+    let params = AffineParams::default();
+    let search = search_affine_time(&a, &b, &params).unwrap();
+    let light = search.fit().clone();
+    assert!((light.time.offset + 3.0).abs() < 0.05 && (light.time.rate - 1.0).abs() < 1e-3);
+    assert!(light.offset_se.is_nan() && light.rate_se.is_nan() && light.ambiguity_ratio.is_nan());
+    let full = search.diagnose();
+    assert_eq!(full, fit_affine_time(&a, &b, &params).unwrap());
+    assert_eq!(
+        (full.time, full.f, full.objective),
+        (light.time, light.f, light.objective)
+    );
+    assert!(full.offset_se.is_finite() && full.rate_se.is_finite() && full.ambiguity_ratio >= 1.0);
+}
+
+#[test]
+fn the_objective_is_continuous_across_whole_frames() {
+    let (a, mut b) = views();
+    // A missing sample in B: the pairs that need it must fade out, not drop.
+    let np = b.n_points();
+    let mut coords = b.coords().to_vec();
+    coords[20 * np + 3] = [f64::NAN; 2];
+    coords[33 * np + 7] = [f64::NAN; 2];
+    b = Sequence::new(np, coords, None).unwrap();
+    let weights = vec![1.0; np];
+    let problem = problem(&a, &b, &weights);
+    // A geometry slightly off, so that every pair has a residual.
+    let pairs: Vec<Pair> = (0..60)
+        .flat_map(|i| (0..np).map(move |p| (i, p)))
+        .filter_map(|(i, p)| {
+            let (x, y) = (a.frame(i)[p], b.frame(i)[p]);
+            y[0].is_finite().then_some((x, [y[0] + 0.7 * (p as f64).sin(), y[1]]))
+        })
+        .collect();
+    let f = CameraModel::Perspective.fit(&pairs, &vec![1.0; pairs.len()]);
+    for k in [-3.0, 0.0, 2.0, 5.0] {
+        let eps = 1e-7;
+        let (lo, hi) = (sums(&problem, &f, k - eps), sums(&problem, &f, k + eps));
+        assert!((lo.1 - hi.1).abs() < 1e-4, "weight jumps at {k}: {} vs {}", lo.1, hi.1);
+        assert!(
+            (lo.0 - hi.0).abs() < 1e-4 * lo.0.max(1.0),
+            "objective jumps at {k}: {} vs {}",
+            lo.0,
+            hi.0
+        );
+    }
+}
+
+#[test]
+fn the_wide_objective_orders_timings_the_robust_one_saturates_on() {
+    // Truth 0, no noise, F refitted at each timing. At a noise scale small against the
+    // residuals a timing error gives, the robust objective saturates: a timing 2 frames off
+    // scores about as a timing 1 frame off. The wide one still tells them apart.
+    let (a, b) = views();
+    let weights = vec![1.0; a.n_points()];
+    let problem = problem(&a, &b, &weights);
+    let at = |o: f64, scale: f64| {
+        problem
+            .evaluate(AffineTime { offset: o, rate: 1.0 }, 1, scale, None)
+            .unwrap()
+    };
+    let d1 = at(1.0, 1.0).d;
+    let scale = crate::stats::median(&d1).unwrap() / 6.0;
+    let (one, two) = (at(1.0, scale), at(2.0, scale));
+    assert!(one.robust <= one.wide && two.robust <= two.wide);
+    // (Measured: robust +6 %, wide +21 %.)
+    let rise = |x: f64, y: f64| y / x - 1.0;
+    let (r, w) = (rise(one.robust, two.robust), rise(one.wide, two.wide));
+    assert!(
+        w > 0.1 && w > 2.0 * r,
+        "rise from 1 to 2 frames off: robust {r}, wide {w}"
+    );
+}
+
+#[test]
+fn the_bracketed_search_finds_the_deeper_of_two_basins() {
+    // A shallow basin near the start of the interval and a deep one near its end: golden
+    // section's first probes favour the shallow one.
+    let f = |x: f64| -(-(x + 1.0).powi(2) / 0.02).exp() - 2.0 * (-(x - 1.3).powi(2) / 0.01).exp();
+    let (x, v) = bracketed(f, -1.5, 1.5, OFFSET_GRID_STEP, 30);
+    assert!((x - 1.3).abs() < 1e-3, "{x}");
+    // The reference: a fine scan.
+    let best = (0..=30000)
+        .map(|i| -1.5 + 3.0 * i as f64 / 30000.0)
+        .map(f)
+        .fold(f64::INFINITY, f64::min);
+    assert!(v <= best + 1e-6, "{v} > {best}");
+    let (g, _) = golden(f, -1.5, 1.5, 30);
+    assert!(
+        (g - 1.3).abs() > 0.1,
+        "the case no longer needs the grid: golden alone found {g}"
+    );
+}

@@ -1,0 +1,408 @@
+//! `align`: B's frames matched to A's, by the chosen method.
+//!
+//! Points are paired by name (every point present in both tracks); a moving camera is
+//! stabilised; each view is Hartley-normalised; the method's local cost is built and DTW
+//! (optionally inside a band, or coarse-to-fine over the temporal pyramid) finds the path. The
+//! default method (`epipolar`) lives whole in `viewsync_core::epipolar`; this module only
+//! hands it the paired sequences and turns its indices back into the tracks' frame numbers.
+use crate::options::TimeModel;
+use crate::prepare::{prepare, preprocess};
+use crate::{AlignOptions, Error, Method};
+use std::borrow::Cow;
+use viewsync_core::dtw::{Alignment, Ends};
+use viewsync_core::epipolar::{align_default, DefaultOutput, DefaultParams};
+use viewsync_core::geometry::CameraModel;
+use viewsync_core::linear::LinearWarp;
+use viewsync_core::par::Par;
+use viewsync_core::progress::{Progress, Silent};
+use viewsync_core::CoreError;
+use viewsync_types::{Anchors, Mapping, PathRow, Track};
+
+mod excerpt;
+pub use excerpt::{locate_excerpt, Excerpt};
+mod report;
+pub use report::{AlignReport, FramesUnobserved};
+mod search;
+pub use search::{align_prepared, cost_matrix, excerpt_ends, rank_cost, MAX_COST_MATRIX_CELLS};
+pub use viewsync_core::epipolar::{
+    swap_groups, Geometry, TimeChoice, TimeFit, Verdict, Warning, Working, COPLANAR_CONFIDENCE, FEW_FRAMES,
+    LOW_CONFIDENCE,
+};
+
+/// The result of an alignment.
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub struct AlignOutput {
+    /// Options used.
+    pub options: AlignOptions,
+    /// The path in frame indices, with local costs and total.
+    pub alignment: Alignment,
+    /// The path in the tracks' frame numbers.
+    pub rows: Vec<PathRow>,
+    /// Points used (shared by both tracks).
+    pub points: Vec<String>,
+    /// Frames of A and B.
+    pub shape: (usize, usize),
+    /// The linear warp, for `linear`.
+    pub linear: Option<LinearWarp>,
+    /// The per-frame mapping A → B: sub-frame for `epipolar`, else the mean B frame over the
+    /// path's cells of each A frame.
+    pub mapping: Mapping,
+    /// The estimated geometry, for `epipolar`.
+    pub geometry: Option<Geometry>,
+    /// With `subsequence`: where the excerpt lies in the longer sequence.
+    pub excerpt: Option<Excerpt>,
+    /// `frame_b = offset + rate · frame_a` in the tracks' frame numbers: the affine fit, or for a
+    /// warp the least-squares line through the mapping.
+    pub line: Option<(f64, f64)>,
+    /// First and last frame of A, and of B, on the path: the overlap.
+    pub overlap: ((i64, i64), (i64, i64)),
+    /// A's and B's frame rates (frames per second), where the tracks know them. When both are
+    /// known the affine time model's rate is their ratio (up to a clock drift).
+    pub fps: [Option<f64>; 2],
+    /// A's and B's runs of frames (first and last frame number) inside the aligned span where
+    /// none of the points used has a value: their timing comes from the time model, not from
+    /// observations.
+    pub unobserved: [Vec<(i64, i64)>; 2],
+}
+
+impl AlignOutput {
+    /// The time model used (`affine` or `warp`; the path-search methods are warps).
+    pub fn time_model(&self) -> TimeModel {
+        self.geometry
+            .as_ref()
+            .and_then(|g| g.time.as_ref())
+            .map_or(TimeModel::Warp, |t| t.model)
+    }
+
+    /// The confidence in 0..1 (0 for methods that do not estimate one).
+    pub fn confidence(&self) -> f64 {
+        self.geometry.as_ref().map_or(0.0, |g| g.confidence)
+    }
+
+    /// Warnings (empty when the result looks trustworthy); `Display` words each.
+    pub fn warnings(&self) -> Vec<Warning> {
+        self.geometry.as_ref().map_or(Vec::new(), |g| g.all_warnings())
+    }
+}
+
+/// The least-squares line `frame_b = offset + rate · frame_a` through a mapping.
+fn mapping_line(m: &Mapping) -> Option<(f64, f64)> {
+    let xs: Vec<f64> = m.frame_a.iter().map(|&v| v as f64).collect();
+    viewsync_core::stats::line_fit(&xs, &m.frame_b)
+}
+
+/// The affine fit's own line in frame numbers, `None` for a warp. The mapping is clamped to B's
+/// frames where a near-full overlap is widened to the whole tracks, so a line through it is
+/// pulled towards the clamped ends (a fit at −1.0001 frames read as −0.96).
+fn affine_line(geometry: Option<&Geometry>, a_frames: &[i64], b_frames: &[i64]) -> Option<(f64, f64)> {
+    let t = geometry?.time.as_ref()?;
+    if t.model != TimeModel::Affine || !t.offset.is_finite() || !t.rate.is_finite() {
+        return None;
+    }
+    let m = Mapping {
+        frame_a: a_frames.to_vec(),
+        frame_b: (0..a_frames.len())
+            .map(|i| frame_at(b_frames, t.offset + t.rate * i as f64))
+            .collect(),
+    };
+    mapping_line(&m)
+}
+
+/// Checks anchors for the camera model: enough of them (8 perspective, 4 affine), not
+/// degenerate (collinear, repeated points).
+pub fn check_anchors(anchors: &Anchors, camera: CameraModel) -> Result<(), Error> {
+    use viewsync_core::geometry::{validate_anchors, validate_anchors_affine};
+    match camera {
+        CameraModel::Perspective => validate_anchors(&anchors.a, &anchors.b),
+        CameraModel::Affine => validate_anchors_affine(&anchors.a, &anchors.b),
+    }?;
+    Ok(())
+}
+
+/// Aligns B to A with `opts`, on the caller's thread.
+///
+/// ```
+/// use viewsync_pipeline::{align, AlignOptions};
+/// use viewsync_types::Track;
+/// // One point moving along a parabola, seen twice; `rank` without anchors needs 9 points,
+/// // so this uses the Euclidean baseline on identical tracks.
+/// let xy: Vec<[f64; 2]> = (0..20).map(|i| [i as f64, (i * i) as f64 / 10.0]).collect();
+/// let t = Track::new((0..20).collect(), vec!["p".into()], xy, None).unwrap();
+/// let out = align(&t, &t, None, &"euclidean".parse().unwrap()).unwrap();
+/// assert!(out.alignment.path.iter().all(|&(i, j)| i == j));
+/// ```
+pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOptions) -> Result<AlignOutput, Error> {
+    Aligner::new(opts.clone()).align(a, b, anchors)
+}
+
+/// An alignment job: options, parallelism and progress, built once and run on many pairs.
+///
+/// ```
+/// use viewsync_pipeline::{Aligner, Method};
+/// use viewsync_core::par::Par;
+/// let aligner = Aligner::builder().method(Method::from_name("rank").unwrap()).par(Par::rayon(2)).build().unwrap();
+/// assert_eq!(aligner.options().to_string(), "rank");
+/// ```
+#[derive(Debug, Clone)]
+pub struct Aligner {
+    options: AlignOptions,
+    par: Par,
+}
+
+/// Builds an [`Aligner`] (options as they grow, checked at [`build`](AlignerBuilder::build)).
+#[derive(Debug, Clone, Default)]
+pub struct AlignerBuilder {
+    options: AlignOptions,
+    par: Par,
+}
+
+impl AlignerBuilder {
+    /// The method and its parameters.
+    pub fn method(mut self, m: Method) -> Self {
+        self.options.method = m;
+        self
+    }
+
+    /// All options at once.
+    pub fn options(mut self, o: AlignOptions) -> Self {
+        self.options = o;
+        self
+    }
+
+    /// Partial overlap: the shorter track is an excerpt of the longer.
+    pub fn subsequence(mut self, yes: bool) -> Self {
+        self.options.subsequence = yes;
+        self
+    }
+
+    /// Moving camera: coordinates relative to this static point.
+    pub fn stabilize(mut self, point: Option<String>) -> Self {
+        self.options.stabilize = point;
+        self
+    }
+
+    /// The camera model.
+    pub fn camera(mut self, c: CameraModel) -> Self {
+        self.options.camera = c;
+        self
+    }
+
+    /// The threads to use.
+    pub fn par(mut self, par: Par) -> Self {
+        self.par = par;
+        self
+    }
+
+    /// The aligner, its options validated.
+    pub fn build(self) -> Result<Aligner, Error> {
+        self.options.validate()?;
+        Ok(Aligner {
+            options: self.options,
+            par: self.par,
+        })
+    }
+}
+
+impl Aligner {
+    /// An aligner with these options on the caller's thread (validated when it runs).
+    pub fn new(options: AlignOptions) -> Self {
+        Self { options, par: Par::Seq }
+    }
+
+    /// A builder, from the defaults.
+    pub fn builder() -> AlignerBuilder {
+        AlignerBuilder::default()
+    }
+
+    /// The options.
+    pub fn options(&self) -> &AlignOptions {
+        &self.options
+    }
+
+    /// The threads it uses.
+    pub fn par(&self) -> Par {
+        self.par
+    }
+
+    /// The same options with other threads.
+    pub fn with_par(mut self, par: Par) -> Self {
+        self.par = par;
+        self
+    }
+
+    /// Aligns B to A.
+    pub fn align(&self, a: &Track, b: &Track, anchors: Option<&Anchors>) -> Result<AlignOutput, Error> {
+        self.align_with(a, b, anchors, &Silent)
+    }
+
+    /// Aligns B to A, reporting to `progress` (and stopping when it cancels).
+    pub fn align_with(
+        &self,
+        a: &Track,
+        b: &Track,
+        anchors: Option<&Anchors>,
+        progress: &dyn Progress,
+    ) -> Result<AlignOutput, Error> {
+        let opts = &self.options;
+        opts.validate()?;
+        if progress.cancelled() {
+            return Err(Error::Cancelled);
+        }
+        if let Some(an) = anchors {
+            check_anchors(an, opts.camera)?;
+        }
+        let (a, b) = (observed(a, "A", &opts.method)?, observed(b, "B", &opts.method)?);
+        let (a, b) = (a.as_ref(), b.as_ref());
+        if opts.stabilize.is_some() {
+            let (sa, sb, an) = preprocess(a, b, anchors, opts)?;
+            let inner = Aligner {
+                options: AlignOptions {
+                    stabilize: None,
+                    ..opts.clone()
+                },
+                par: self.par,
+            };
+            let mut out = inner.align_with(&sa, &sb, an.as_ref(), progress)?;
+            out.options = opts.clone();
+            return Ok(out);
+        }
+        let prep = prepare(a, b, anchors, opts.method.normalize())?;
+        let (alignment, linear, geometry, sub) = match &opts.method {
+            Method::Epipolar(e) => {
+                let mut p = DefaultParams::default();
+                p.prior = e.prior;
+                p.warp = e.warp;
+                p.band = e.band;
+                p.time = e.time;
+                p.min_overlap = e.min_overlap;
+                p.iterations = e.iterations;
+                p.starts = e.starts;
+                p.subsequence = opts.subsequence;
+                p.camera = opts.camera;
+                p.rate = prep.rate;
+                p.par = self.par;
+                let (an_a, an_b) = prep
+                    .anchors_px
+                    .as_ref()
+                    .map_or((&[][..], &[][..]), |an| (&an.a[..], &an.b[..]));
+                let DefaultOutput {
+                    alignment,
+                    geometry,
+                    times,
+                    ..
+                } = align_default(&prep.a_px, &prep.b_px, an_a, an_b, &prep.points, &p).map_err(|e| match e {
+                    CoreError::Units { track, source } => Error::Units { track, source },
+                    other => Error::Core(other),
+                })?;
+                (alignment, None, Some(geometry), Some(times))
+            }
+            _ => {
+                let (al, lin) = align_prepared(&prep, opts, self.par)?;
+                (al, lin, None, None)
+            }
+        };
+        if progress.cancelled() {
+            return Err(Error::Cancelled);
+        }
+        let rows = alignment
+            .path
+            .iter()
+            .zip(&alignment.costs)
+            .map(|(&(i, j), &c)| PathRow {
+                frame_a: a.frames[i],
+                frame_b: b.frames[j],
+                cost: c,
+            })
+            .collect::<Vec<_>>();
+        let mapping = match sub {
+            Some(times) => Mapping {
+                frame_a: (0..a.len())
+                    .filter(|&i| times[i].is_finite())
+                    .map(|i| a.frames[i])
+                    .collect(),
+                frame_b: times
+                    .iter()
+                    .filter(|t| t.is_finite())
+                    .map(|t| frame_at(&b.frames, *t))
+                    .collect(),
+            },
+            None => Mapping::from_rows(&rows),
+        };
+        let shared = |t: &Track| -> Vec<usize> { prep.points.iter().filter_map(|p| t.point_index(p)).collect() };
+        let unobserved = [a.unobserved_runs(&shared(a)), b.unobserved_runs(&shared(b))];
+        let overlap = (
+            (
+                rows.first().map_or(0, |r| r.frame_a),
+                rows.last().map_or(0, |r| r.frame_a),
+            ),
+            (
+                rows.first().map_or(0, |r| r.frame_b),
+                rows.last().map_or(0, |r| r.frame_b),
+            ),
+        );
+        Ok(AlignOutput {
+            options: opts.clone(),
+            alignment,
+            rows,
+            points: prep.points,
+            shape: (a.len(), b.len()),
+            excerpt: if opts.subsequence {
+                let b_in_a = Ends::excerpt(a.len(), b.len()) == Ends::BExcerpt;
+                locate_excerpt(&mapping, b.frames[0] as f64, b.frames[b.len() - 1] as f64, b_in_a)
+            } else {
+                None
+            },
+            linear,
+            line: affine_line(geometry.as_ref(), &a.frames, &b.frames).or_else(|| mapping_line(&mapping)),
+            overlap,
+            mapping,
+            geometry,
+            fps: [a.fps, b.fps],
+            unobserved,
+        })
+    }
+}
+
+/// The part of a track the method aligns. The default method: from the first to the last
+/// frame where some point is seen (empty frames before and after are not part of the
+/// recording's motion; inside, a frame without values is a missing observation). The methods
+/// that need complete frames: the track as it is, refused when a frame has no value at all
+/// (gaps are filled when the track is read, up to `max_gap`).
+fn observed<'t>(track: &'t Track, which: &'static str, method: &Method) -> Result<Cow<'t, Track>, Error> {
+    let np = track.points.len();
+    let Some((lo, hi)) = track.span() else {
+        return Err(Error::Options {
+            option: "tracks",
+            message: format!("track {which} has no value at any frame"),
+        });
+    };
+    if !method.needs_complete_frames() {
+        return Ok(if (lo, hi) == (0, track.len() - 1) {
+            Cow::Borrowed(track)
+        } else {
+            Cow::Owned(track.frames_between(lo, hi))
+        });
+    }
+    let all: Vec<usize> = (0..np).collect();
+    if let Some(&(f0, f1)) = track.unobserved_runs(&all).first() {
+        return Err(Error::Options {
+            option: "max_gap",
+            message: format!(
+                "method {} needs every frame observed: track {which} has no value at frames {f0}..={f1} (fill the gaps when reading the track, or use the default method)",
+                method.name()
+            ),
+        });
+    }
+    Ok(Cow::Borrowed(track))
+}
+
+/// The frame number at fractional index `t` (frame numbers may not start at 0 or be contiguous).
+fn frame_at(frames: &[i64], t: f64) -> f64 {
+    let k = (t.floor() as usize).min(frames.len().saturating_sub(2));
+    if frames.len() < 2 {
+        return frames.first().copied().unwrap_or(0) as f64;
+    }
+    let u = t - k as f64;
+    frames[k] as f64 + u * (frames[k + 1] - frames[k]) as f64
+}
