@@ -109,7 +109,7 @@ pub fn moment_matrix(pairs: &[([f64; 2], [f64; 2])]) -> Matrix9 {
 
 /// How far (in median spreads of the anchors about their median) one anchor may lie: beyond,
 /// it is a typo or an overflow, not a point of the scene.
-pub const ANCHOR_OUT_OF_SCALE: f64 = 1e6;
+pub(crate) const ANCHOR_OUT_OF_SCALE: f64 = 1e6;
 
 /// Checks that anchors can define epipolar geometry: at least 8, no repeated point, not all on
 /// one line in either view, and an observation matrix of rank ≥ 8 (which also rejects, e.g.,
@@ -426,7 +426,7 @@ pub fn fit_affine_weighted(pairs: &[Pair], weights: &[f64]) -> Matrix3<f64> {
 }
 
 /// Iterations of [`fit_fundamental_robust`]: the Sampson reweighting converges in a handful.
-pub const IRLS_ITERATIONS: usize = 8;
+pub(crate) const IRLS_ITERATIONS: usize = 8;
 
 /// Robust fundamental matrix by iteratively reweighted least squares.
 ///

@@ -5,16 +5,16 @@ use crate::CoreError;
 
 /// Slopes searched: log-spaced over [nominal/`SLOPE_RANGE`, nominal·`SLOPE_RANGE`]; the
 /// synthetic warps (and real tempo changes) stay within 2× of the average rate.
-pub const SLOPE_RANGE: f64 = 2.0;
+pub(crate) const SLOPE_RANGE: f64 = 2.0;
 /// Number of slopes in the search.
-pub const SLOPE_STEPS: usize = 121;
+pub(crate) const SLOPE_STEPS: usize = 121;
 /// Offset step, in frames of B.
-pub const OFFSET_STEP: f64 = 0.5;
+pub(crate) const OFFSET_STEP: f64 = 0.5;
 /// At least this fraction of A's frames must land inside B, or a warp would be judged on the
 /// few frames it keeps.
-pub const MIN_OVERLAP: f64 = 0.5;
+pub(crate) const MIN_OVERLAP: f64 = 0.5;
 /// The search evaluates the dense cost matrix; refuse larger problems.
-pub const MAX_CELLS: usize = 50_000_000;
+pub(crate) const MAX_CELLS: usize = 50_000_000;
 
 /// The best linear warp.
 #[derive(Debug, Clone, Copy, PartialEq)]

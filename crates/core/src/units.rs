@@ -41,7 +41,7 @@ pub const WORKING_SPREAD_PX: f64 = 50.0;
 /// Below this spread relative to the distance of the view from the origin, the coordinates'
 /// differences are lost to rounding (an f64 holds about 16 digits; this keeps 6 of them for the
 /// motion).
-pub const MIN_RELATIVE_SPREAD: f64 = 1e-10;
+pub(crate) const MIN_RELATIVE_SPREAD: f64 = 1e-10;
 
 /// Why a view's units cannot be taken out.
 #[derive(Debug, Error, Clone, PartialEq)]

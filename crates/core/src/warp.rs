@@ -90,7 +90,7 @@ pub struct Warp {
 
 /// Largest number of DP states (grid times × slopes, summed over A's frames): 4 bytes of
 /// back-pointer each, so 250 million is 1 GB. Beyond it, give a band.
-pub const MAX_STATES: usize = 250_000_000;
+pub(crate) const MAX_STATES: usize = 250_000_000;
 
 /// The smooth warp of A (`n` frames) onto B (`m` frames) under `data(i, t)` (the cost of A's
 /// frame `i` at time `t` of B) and `prior`; see the module docs. `band[i] = (lo, hi)` restricts

@@ -8,7 +8,7 @@ use super::*;
 pub const MAX_BACKPOINTER_CELLS: usize = 1 << 31;
 
 /// Sub-problems of [`dtw_linear_memory`] at most this many cells are solved directly.
-pub const LINEAR_MEMORY_BASE_CELLS: usize = 1 << 20;
+pub(crate) const LINEAR_MEMORY_BASE_CELLS: usize = 1 << 20;
 
 /// The cost of the sub-rectangle `[r0, r1] × [c0, c1]` of `cost`, as a problem of its own.
 pub(super) struct Sub<'c, C: ?Sized> {

@@ -5,7 +5,7 @@ use crate::par::Par;
 
 /// Rows whose costs [`dtw_parallel`] evaluates at once: enough work per task to keep the
 /// threads busy, and a bounded buffer (rows × window width) whatever the problem size.
-pub const PARALLEL_BLOCK_ROWS: usize = 64;
+pub(crate) const PARALLEL_BLOCK_ROWS: usize = 64;
 
 /// [`dtw`] with the local costs of each block of rows evaluated in parallel (rayon's pool; set
 /// its size with `RAYON_NUM_THREADS` or a global pool). The recursion itself is sequential; the

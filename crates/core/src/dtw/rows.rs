@@ -5,7 +5,7 @@ use super::*;
 /// Rows whose recursions [`dtw`] interleaves: each row's cells depend on their left neighbour,
 /// a chain of dependent additions and comparisons that leaves the processor idle between
 /// steps; four rows offset by one cell each are four independent chains.
-pub const INTERLEAVE: usize = 4;
+pub(crate) const INTERLEAVE: usize = 4;
 
 /// The recursion over [`INTERLEAVE`] consecutive full rows (`0..m` each) below `prev`
 /// (offset by one: `prev[j + 1]` is column `j`, `prev[0]` = ∞), wavefront-skewed so that row

@@ -5,21 +5,21 @@ use super::*;
 
 /// With fewer points per frame than this, anchors are required: F needs correspondences from
 /// somewhere, and 5 points over a few dozen frames give enough to start from a guessed warp.
-pub const MIN_POINTS_ANCHOR_FREE: usize = 5;
+pub(crate) const MIN_POINTS_ANCHOR_FREE: usize = 5;
 /// Slopes (relative to the uniform warp) of the candidate starting warps without anchors.
 pub const START_SLOPES: [f64; 3] = [1.0, 0.8, 1.25];
 /// Scale (px) of the robust fit of F to a guessed warp: wide, since the guess may be frames off.
 pub(super) const START_SCALE_PX: f64 = 10.0;
 /// Truncation (px) of the objective that compares refinements from different starts.
-pub const OBJECTIVE_TAU_PX: f64 = 6.0;
+pub(crate) const OBJECTIVE_TAU_PX: f64 = 6.0;
 
 /// Half-window (frames) of the Savitzky–Golay smoothing of noisy tracks: 9 frames
 /// keep cubic motion and a third of a 30 fps second, and measured best of 7, 9 and 11 frames on
 /// the `joints5` and `joints18-noanchors` suites.
-pub const SMOOTHING_HALF_WINDOW: usize = 4;
+pub(crate) const SMOOTHING_HALF_WINDOW: usize = 4;
 
 /// Below this tracker noise (px) smoothing the tracks would only blur real motion.
-pub const SMOOTH_MIN_NOISE_PX: f64 = 0.3;
+pub(crate) const SMOOTH_MIN_NOISE_PX: f64 = 0.3;
 
 /// The noise (as a fraction of the measured σ) a single smoothed point is aligned with: the
 /// smoother keeps about half of white noise's σ, but what is left is correlated over the window,
@@ -150,7 +150,7 @@ pub(super) fn guessed_starts(a: &Sequence, b: &Sequence, excerpt: bool, model: C
 /// Frames of A whose alignment gives a long anchor-free input its starting geometry (with
 /// fixed ends, the first frames of both tracks show the same motion): 18 points over 300
 /// frames pin F, and its grid stays whole.
-pub const HEAD_FRAMES: usize = 300;
+pub(crate) const HEAD_FRAMES: usize = 300;
 
 /// The starting F of a long input without anchors: the first [`HEAD_FRAMES`] frames of A
 /// aligned, on the whole grid from the guessed uniform warps, with B's frames up to twice as

@@ -23,25 +23,25 @@ use super::*;
 /// Grids above this many cells are aligned coarse to fine (500 × 500 frames): the eval
 /// suites' cases (up to about 230 × 340) stay on the whole grid; at 1,000 frames the whole
 /// grid's geometry search already takes 10–20 s and the window loses nothing (docs/eval.md).
-pub const LONG_CELLS: usize = 250_000;
+pub(crate) const LONG_CELLS: usize = 250_000;
 /// The top of the pyramid has at most this many cells: one full-grid DTW there is well under a
 /// second.
-pub const LONG_TOP_CELLS: usize = 500_000;
+pub(crate) const LONG_TOP_CELLS: usize = 500_000;
 /// Radius (frames of the finer level) of the window around a coarser level's path: the coarser
 /// path is off by a frame or two of its own level, i.e. up to four of the finer.
-pub const LONG_RADIUS: usize = 6;
+pub(crate) const LONG_RADIUS: usize = 6;
 /// Radius (frames) of the window around the pyramid's path that the refinement searches:
 /// the warp's own band ([`WARP_BAND_FRAMES`]) plus room for F to move the path.
-pub const LONG_BAND: usize = 16;
+pub(crate) const LONG_BAND: usize = 16;
 
 /// Subdivisions of a frame in the smooth warp of a long input: a quarter frame is well inside
 /// the frame the accuracy is counted in, and the warp's time is linear in them.
-pub const LONG_WARP_SUBDIVISIONS: usize = 4;
+pub(crate) const LONG_WARP_SUBDIVISIONS: usize = 4;
 
 /// Half-width (frames of B) of the smooth warp's band around a long input's path: its DTW path
 /// has been searched and windowed already, and the warp's time and memory (its back-pointers)
 /// are linear in the band.
-pub const LONG_WARP_BAND_FRAMES: f64 = 6.0;
+pub(crate) const LONG_WARP_BAND_FRAMES: f64 = 6.0;
 
 /// Each pair of frames averaged (a point missing in one frame of the pair takes the other's
 /// value; missing in both stays missing). The last frame of an odd length stands alone.
@@ -76,7 +76,7 @@ pub fn halve(s: &Sequence) -> Sequence {
 
 /// Alternations of path and geometry at most on a long input: F has converged by then
 /// (measured in docs/eval.md), and each one is a DTW and a sub-frame mapping over every frame.
-pub const LONG_MAX_ITERATIONS: usize = 4;
+pub(crate) const LONG_MAX_ITERATIONS: usize = 4;
 
 /// The pyramid follows at most this many points (the most moving ones): its whole-grid top
 /// costs in proportion to the points, and a handful of moving points time a motion as well as

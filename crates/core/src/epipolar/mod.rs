@@ -39,13 +39,13 @@ fn dtw(cost: &impl LocalCost, opts: &DtwOptions, par: Par) -> Result<Alignment, 
 }
 
 /// Scale (px) of the first iteration: generous, since the initial F may be poor.
-pub const INITIAL_SCALE_PX: f64 = 4.0;
+pub(crate) const INITIAL_SCALE_PX: f64 = 4.0;
 /// Floor of the noise scale: below a fifth of a pixel the residuals are rounding and
 /// interpolation, not noise, and a tighter scale only makes the fit brittle.
-pub const MIN_SCALE_PX: f64 = 0.05;
+pub(crate) const MIN_SCALE_PX: f64 = 0.05;
 /// Floor of the noise estimate used to weigh per-frame times against the smoothness prior: with
 /// exact data the residuals are interpolation error, a few hundredths of a pixel.
-pub const MIN_NOISE_PX: f64 = 0.05;
+pub(crate) const MIN_NOISE_PX: f64 = 0.05;
 /// Truncation of the local cost, in noise scales.
 pub const TAU_SCALES: f64 = 3.0;
 /// Default temporal prior `κ` in `λ = κ c²` (measured on generated cases; see the README).
@@ -57,12 +57,12 @@ pub const MAX_ITERATIONS: usize = 12;
 /// clicked by hand, and precise tracks (a good tracker, 0.3 px) with 1 px anchors made the
 /// anchors' eight-point F, unsearched, misalign 90 % of a crawl's frames (measured with
 /// `viewsync track --evaluate`). Eight anchors fix F exactly, so their noise cannot be measured.
-pub const ANCHOR_NOISE_FLOOR_PX: f64 = 0.5;
+pub(crate) const ANCHOR_NOISE_FLOOR_PX: f64 = 0.5;
 
 /// Glitch threshold of [`reject_glitches`]: this many noise σ, plus [`GLITCH_MARGIN_PX`].
-pub const GLITCH_SCALES: f64 = 6.0;
+pub(crate) const GLITCH_SCALES: f64 = 6.0;
 /// Allowance (px) for the running median's lag at sharp turns of the motion.
-pub const GLITCH_MARGIN_PX: f64 = 3.0;
+pub(crate) const GLITCH_MARGIN_PX: f64 = 3.0;
 
 mod affine;
 pub use affine::*;

@@ -8,7 +8,7 @@ pub const SWAP_GAIN: f64 = 0.5;
 /// ... and the frame's residual (truncated squared distances summed over the swappable
 /// points) is at least this many squared noise scales per point: frames that already fit are
 /// left alone.
-pub const SWAP_MIN_SCALES2: f64 = 4.0;
+pub(crate) const SWAP_MIN_SCALES2: f64 = 4.0;
 
 /// Repairs label swaps in B's frames against A: for each frame `j` of B with an A time
 /// `a_time(j)` (fractional, `None` outside the overlap), every combination of the `groups`

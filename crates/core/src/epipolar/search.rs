@@ -4,7 +4,7 @@ use super::*;
 
 /// Starting spread of the search, in units of the measured tracker noise: anchors are taken to
 /// be about as noisy as the tracks, and the search should reach a little beyond.
-pub const SEARCH_SIGMA_SCALES: f64 = 1.5;
+pub(crate) const SEARCH_SIGMA_SCALES: f64 = 1.5;
 
 /// A small deterministic generator (SplitMix64) for the search: the core has no `rand`
 /// dependency, and results must be reproducible.
@@ -47,9 +47,9 @@ pub(super) fn joint_objective(
 }
 
 /// Rounds of the cross-entropy search.
-pub const SEARCH_ROUNDS: usize = 20;
+pub(crate) const SEARCH_ROUNDS: usize = 20;
 /// Hypotheses per round.
-pub const SEARCH_POPULATION: usize = 48;
+pub(crate) const SEARCH_POPULATION: usize = 48;
 /// Hypotheses kept to refit the sampling distribution each round.
 pub const SEARCH_ELITE: usize = 8;
 

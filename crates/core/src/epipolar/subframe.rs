@@ -181,7 +181,7 @@ pub fn subframe_estimates(
 /// Weight of the smoothness term of [`smooth_mapping`] (per frame², against inverse variances
 /// of the per-frame times): enough to carry a slow stretch (a foot in stance) on its neighbours,
 /// small enough to keep the corners of a real pause within a frame or two.
-pub const SMOOTHING: f64 = 10.0;
+pub(crate) const SMOOTHING: f64 = 10.0;
 
 /// The sub-frame mapping: per-frame estimates ([`subframe_estimates`]) fused by a Whittaker
 /// smoother, `min Σ w_i (t_i − t̂_i)² + λ Σ (t_{i+1} − 2t_i + t_{i−1})²` with `w_i` the

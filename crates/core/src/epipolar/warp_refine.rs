@@ -23,10 +23,10 @@ pub const WARP_ANCHOR_WEIGHT: f64 = 10.0;
 /// Back-pointers [`warp_refine`] keeps at most before it halves the warp's grid (4 bytes
 /// each: 128 MB). With the default band, the default sixteenth-frame grid fits about 1600
 /// frames of A, an eighth about 6400.
-pub const WARP_STATE_BUDGET: usize = 32_000_000;
+pub(crate) const WARP_STATE_BUDGET: usize = 32_000_000;
 /// The coarsest grid [`warp_refine`] halves to (quarter frames), then
 /// [`crate::warp::MAX_STATES`] decides.
-pub const WARP_MIN_SUBDIVISIONS: usize = 4;
+pub(crate) const WARP_MIN_SUBDIVISIONS: usize = 4;
 
 /// A warp with its refitted geometry.
 #[derive(Debug, Clone)]
@@ -228,15 +228,15 @@ pub(super) fn band_around(times: &[f64], m: usize, half: f64) -> Vec<(f64, f64)>
 }
 
 /// Rounds of [`warp_refine`]'s search.
-pub const WARP_SEARCH_ROUNDS: usize = 10;
+pub(crate) const WARP_SEARCH_ROUNDS: usize = 10;
 /// Hypotheses per round of the search.
-pub const WARP_SEARCH_POPULATION: usize = 16;
+pub(crate) const WARP_SEARCH_POPULATION: usize = 16;
 /// Hypotheses kept to refit the sampling distribution.
-pub const WARP_SEARCH_ELITE: usize = 4;
+pub(crate) const WARP_SEARCH_ELITE: usize = 4;
 /// Starting spread of the anchors' offsets, in anchor noise σ. Measured (40 seeds, one point at
 /// 1 px): 0.25–0.5 gain 4–5 points of mean on the curve and 2–3 on a mocap joint; 1.5 gains half
 /// as much and 2.5 nothing — the better F is near, and a wide spread mostly pays the anchor term.
-pub const WARP_SEARCH_SPREAD: f64 = 0.35;
+pub(crate) const WARP_SEARCH_SPREAD: f64 = 0.35;
 /// Half-width (frames) of the band around the current warp the search's warps stay in: a
 /// small change of F moves the warp a little.
 pub const WARP_SEARCH_BAND_FRAMES: f64 = 6.0;

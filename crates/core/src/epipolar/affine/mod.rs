@@ -63,7 +63,7 @@ impl AffineTime {
 /// Frame rates whose ratios are candidate rates of the coarse search.
 pub const COMMON_FPS: [f64; 9] = [23.976, 24.0, 25.0, 29.97, 30.0, 48.0, 50.0, 59.94, 60.0];
 /// Candidate rates are kept within this factor of 1 (beyond, one clip is not the same event).
-pub const MAX_RATE: f64 = 2.5;
+pub(crate) const MAX_RATE: f64 = 2.5;
 /// The default minimum overlap, as a fraction of the shorter sequence: a corner match of a few
 /// frames must not win.
 pub const DEFAULT_MIN_OVERLAP: f64 = 1.0 / 3.0;
