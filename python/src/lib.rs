@@ -1,98 +1,30 @@
-//! The native half of the `viewsync` Python package: thin functions over `viewsync-pipeline`
-//! that take and give plain values (lists, bytes of little-endian `f64`, JSON text). The
-//! Python half (`python/viewsync/`) turns them into numpy arrays, pandas frames, classes and
-//! exceptions. Every call releases the GIL while it works and can be interrupted with Ctrl-C
-//! (the work is cancelled at its next check).
-use pyo3::exceptions::PyException;
+//! The native half of the `viewsync` Python package: pyo3 classes holding the Rust values
+//! (`Track`, `Alignment`, `SyncResult`, `CoachReport`, `Ranking`, with numpy arrays) and the
+//! functions over `viewsync-pipeline` that the command line runs, with its defaults, checks and
+//! messages; one Python exception class per kind of error, chosen here (`errors`). The Python
+//! half (`python/viewsync/`) re-exports them with `viewsync.dask`. Every call releases the GIL
+//! while it works and can be interrupted with Ctrl-C (the work is cancelled at its next check).
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::PyTuple;
 use std::collections::HashMap;
+use std::path::Path;
 use std::str::FromStr;
 use viewsync_io::track::Gaps;
-use viewsync_pipeline::{AlignOptions, Aligner, Cancel, Method, Par, TimeModel};
-use viewsync_types::{Anchors, Track};
+use viewsync_pipeline::{AlignOptions, Aligner, Anchors, Cancel, Method, Par, TimeModel, Track};
 
-pyo3::create_exception!(
-    _native,
-    NativeError,
-    PyException,
-    "An error of the library: args are (kind, message)."
-);
+mod errors;
+mod results;
+mod track;
 
-/// A track as it crosses the boundary: frames, point names, coordinates `(x, y)` per frame and
-/// point as little-endian f64 bytes, optional confidences likewise, the frame rate if known.
-type TrackParts<'py> = (
-    Vec<i64>,
-    Vec<String>,
-    Bound<'py, PyBytes>,
-    Option<Bound<'py, PyBytes>>,
-    Option<f64>,
-);
-/// Anchors as they cross the boundary: the points in A and in B.
-type AnchorParts = (Vec<[f64; 2]>, Vec<[f64; 2]>);
-/// A track going back to Python (as [`TrackParts`]).
-type TrackOut = (Vec<i64>, Vec<String>, Vec<u8>, Option<Vec<u8>>, Option<f64>);
-
-fn f64s(b: &[u8]) -> PyResult<Vec<f64>> {
-    if !b.len().is_multiple_of(8) {
-        return Err(err(
-            "input",
-            "coordinate bytes are not a whole number of float64 values",
-        ));
-    }
-    Ok(b.chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-        .collect())
-}
-
-fn bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
-    v.into_iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn err(kind: &str, message: impl Into<String>) -> PyErr {
-    NativeError::new_err((kind.to_string(), message.into()))
-}
-
-/// The kind of a pipeline error, for the Python exception class.
-fn pipeline_kind(e: &viewsync_pipeline::Error) -> &'static str {
-    use viewsync_core::error::CoreError;
-    use viewsync_pipeline::Error as E;
-    match e {
-        E::Cancelled | E::Core(CoreError::Cancelled) => "cancelled",
-        E::Core(CoreError::NoOverlap { .. }) => "no_overlap",
-        E::Core(CoreError::TooFewAnchors { .. } | CoreError::DegenerateAnchors(_)) => "geometry",
-        E::Core(CoreError::InvalidOption(_) | CoreError::InvalidWindow(_) | CoreError::TooLarge(_)) => "input",
-        E::Core(_) => "geometry",
-        E::Pair { source, .. } => pipeline_kind(source),
-        _ => "input",
-    }
-}
-
-fn pipeline_err(e: viewsync_pipeline::Error) -> PyErr {
-    err(pipeline_kind(&e), e.to_string())
-}
-
-fn vision_err(e: viewsync_vision::VisionError) -> PyErr {
-    use viewsync_vision::VisionError as V;
-    fn kind(e: &V) -> &'static str {
-        match e {
-            V::Video { source, .. } | V::Point { source, .. } => kind(source),
-            V::Cancelled => "cancelled",
-            V::Io(_) | V::Types(_) | V::Options { .. } | V::Input(_) => "input",
-            V::Pipeline(p) => pipeline_kind(p),
-            _ => "pose",
-        }
-    }
-    err(kind(&e), e.to_string())
-}
+use errors::{err, io_err, pipeline_err, vision_err, Kind};
+use results::{to_py, PyAlignment, PyCoachReport, PyRanking, PySyncResult};
+use track::{gaps_of, path_arg, track_arg, PyTrack};
 
 /// What the command line reads a track with for `method`: gaps kept for the default method,
 /// filled up to its default `--max-gap` for the methods that need complete frames.
-fn gaps_for(method: &viewsync_pipeline::Method) -> Gaps {
+fn gaps_for(method: &Method) -> Gaps {
     if method.needs_complete_frames() {
-        Gaps::Fill {
-            max_gap: viewsync_io::track::DEFAULT_MAX_GAP,
-        }
+        FILLED
     } else {
         Gaps::Keep
     }
@@ -103,36 +35,6 @@ fn gaps_for(method: &viewsync_pipeline::Method) -> Gaps {
 const FILLED: Gaps = Gaps::Fill {
     max_gap: viewsync_io::track::DEFAULT_MAX_GAP,
 };
-
-/// `max_gap` as Python gives it: `None` keeps missing values (the default method's reading),
-/// a number fills runs up to it.
-fn gaps_of(max_gap: Option<usize>) -> Gaps {
-    max_gap.map_or(Gaps::Keep, |max_gap| Gaps::Fill { max_gap })
-}
-
-fn to_track(p: &TrackParts<'_>, gaps: Gaps, what: &str) -> PyResult<Track> {
-    let (frames, names, coords, conf, fps) = p;
-    let c = f64s(coords.as_bytes())?;
-    let coords: Vec<[f64; 2]> = c.chunks_exact(2).map(|v| [v[0], v[1]]).collect();
-    let conf = conf.as_ref().map(|b| f64s(b.as_bytes())).transpose()?;
-    let mut t =
-        Track::new(frames.clone(), names.clone(), coords, conf).map_err(|e| err("input", format!("{what}: {e}")))?;
-    if let Some(fps) = fps {
-        t = t.with_fps(*fps).map_err(|e| err("input", format!("{what}: {e}")))?;
-    }
-    viewsync_io::track::apply_gaps(&mut t, what, gaps).map_err(|e| err("input", e.to_string()))?;
-    Ok(t)
-}
-
-fn from_track(t: &Track) -> TrackOut {
-    (
-        t.frames.clone(),
-        t.points.clone(),
-        bytes(t.coords.iter().flat_map(|c| [c[0], c[1]])),
-        t.confidence.as_ref().map(|c| bytes(c.iter().copied())),
-        t.fps,
-    )
-}
 
 /// Runs `work` off the GIL on a scoped thread; Ctrl-C (a pending signal) cancels it.
 fn run<T: Send>(py: Python<'_>, work: impl FnOnce(&Cancel) -> T + Send) -> PyResult<T> {
@@ -151,7 +53,9 @@ fn run<T: Send>(py: Python<'_>, work: impl FnOnce(&Cancel) -> T + Send) -> PyRes
             match got {
                 Ok(v) => return Ok(v),
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(err("internal", "the work stopped without a result"))
+                    return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                        "the work stopped without a result",
+                    ))
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(e) = py.check_signals() {
@@ -175,20 +79,20 @@ fn aligner(
     subsequence: bool,
     threads: Option<usize>,
 ) -> PyResult<Aligner> {
-    let mut o = AlignOptions::from_str(method).map_err(|e| err("input", format!("method '{method}': {e}")))?;
+    let mut o = AlignOptions::from_str(method).map_err(|e| err(Kind::Input, format!("method '{method}': {e}")))?;
     match &mut o.method {
         Method::Epipolar(e) => {
             if let Some(t) = time {
                 e.time = t
                     .parse::<TimeModel>()
-                    .map_err(|e| err("input", format!("time '{t}': use {}", e.expected)))?;
+                    .map_err(|e| err(Kind::Input, format!("time '{t}': use {}", e.expected)))?;
             }
             if let Some(f) = min_overlap {
                 e.min_overlap = f;
             }
         }
         _ if time.is_some_and(|t| t != "auto") || min_overlap.is_some() => {
-            return Err(err("input", "time and min_overlap apply to method epipolar"));
+            return Err(err(Kind::Input, "time and min_overlap apply to method epipolar"));
         }
         _ => {}
     }
@@ -200,38 +104,20 @@ fn aligner(
         .map_err(pipeline_err)
 }
 
-/// A track from its parts: checked; gaps kept (`max_gap` None) or runs of at most `max_gap`
-/// frames filled, as when a track CSV is read.
-#[pyfunction]
-#[pyo3(signature = (parts, max_gap = None))]
-fn make_track(parts: TrackParts<'_>, max_gap: Option<usize>) -> PyResult<TrackOut> {
-    Ok(from_track(&to_track(&parts, gaps_of(max_gap), "track")?))
-}
-
 /// A pose-file format by name (`None`: detected from the path).
 fn pose_format(format: Option<&str>) -> PyResult<Option<viewsync_io::pose::PoseFormat>> {
     format
         .map(|f| {
             f.parse::<viewsync_io::pose::PoseFormat>()
-                .map_err(|e| err("input", format!("format '{f}': use {}", e.expected)))
+                .map_err(|e| err(Kind::Input, format!("format '{f}': use {}", e.expected)))
         })
         .transpose()
 }
 
-/// A track read from a file in any format the command line reads.
-#[pyfunction]
-#[pyo3(signature = (path, format = None, person = 0, max_gap = None))]
-fn read_track(
-    py: Python<'_>,
-    path: std::path::PathBuf,
-    format: Option<&str>,
-    person: usize,
-    max_gap: Option<usize>,
-) -> PyResult<TrackOut> {
-    let gaps = gaps_of(max_gap);
-    // A video stands in for its keypoints, as on the command line: the person asked for (0, the
-    // one doing the movement), gaps kept or filled up to `max_gap`.
-    if format.is_none() && viewsync_io::pose::is_video(&path) {
+/// A track read as the command line reads an input: a video's keypoints (the person asked
+/// for, 0 the one doing the movement) or a file in any format, gaps kept or filled.
+fn read(py: Python<'_>, path: &Path, format: Option<&str>, person: usize, gaps: Gaps) -> PyResult<Track> {
+    if format.is_none() && viewsync_io::pose::is_video(path) {
         use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
         let params = PoseParams {
             person: if person == 0 {
@@ -241,10 +127,9 @@ fn read_track(
             },
             ..PoseParams::default()
         };
-        let mut track = run(py, |c| estimate(&path, &params, c))?.map_err(vision_err)?.track;
-        viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)
-            .map_err(|e| err("input", e.to_string()))?;
-        return Ok(from_track(&track));
+        let mut track = run(py, |c| estimate(path, &params, c))?.map_err(vision_err)?.track;
+        viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps).map_err(io_err)?;
+        return Ok(track);
     }
     let format = pose_format(format)?;
     let opts = viewsync_io::pose::PoseOptions {
@@ -252,13 +137,33 @@ fn read_track(
         track: viewsync_io::track::TrackOptions { gaps },
         ..Default::default()
     };
-    let l = viewsync_io::pose::load_any(&path, format, &opts).map_err(|e| err("input", e.to_string()))?;
-    Ok(from_track(&l.track))
+    Ok(viewsync_io::pose::load_any(path, format, &opts).map_err(io_err)?.track)
 }
 
-/// Every person of an input, each a track (`viewsync sync` reads several-person inputs so): a
-/// video's people as `pose --all-people` follows them (ranked, the one who moves most first), a
-/// multi-person OpenPose or COCO file's people linked across frames, a track file's one.
+/// Reads a track in any format the command line reads: track CSV (long or wide), an OpenPose
+/// JSON folder, COCO keypoint JSON, a DeepLabCut CSV (``format`` detected from the path), or a
+/// video (its body keypoints, as :func:`pose` finds them: the ``person`` asked for, 0 the one
+/// doing the movement). Missing values stay missing, and skipped frame numbers become missing
+/// frames; ``max_gap`` a number fills runs of at most that many frames and refuses longer ones
+/// (what the command line does for the methods that need complete frames). :func:`align` and
+/// :func:`sync` fill what their method needs, as the command line does.
+#[pyfunction]
+#[pyo3(signature = (path, format = None, person = 0, max_gap = None))]
+fn read_track(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    format: Option<&str>,
+    person: usize,
+    max_gap: Option<usize>,
+) -> PyResult<PyTrack> {
+    Ok(PyTrack {
+        inner: read(py, &path, format, person, gaps_of(max_gap))?,
+    })
+}
+
+/// Every person of an input, each a :class:`Track`: a video's people followed through the
+/// clip (the one who moves most for their size first; needs the pose runtime), a multi-person
+/// OpenPose folder's or COCO file's people linked across frames, a track file's one.
 #[pyfunction]
 #[pyo3(signature = (path, format = None, max_gap = None))]
 fn read_people(
@@ -266,7 +171,7 @@ fn read_people(
     path: std::path::PathBuf,
     format: Option<&str>,
     max_gap: Option<usize>,
-) -> PyResult<Vec<TrackOut>> {
+) -> PyResult<Vec<PyTrack>> {
     let gaps = gaps_of(max_gap);
     if format.is_none() && viewsync_io::pose::is_video(&path) {
         use viewsync_vision::pose::{estimate_all, PoseParams};
@@ -275,9 +180,8 @@ fn read_people(
             .into_iter()
             .map(|o| {
                 let mut track = o.track;
-                viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)
-                    .map_err(|e| err("input", e.to_string()))?;
-                Ok(from_track(&track))
+                viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps).map_err(io_err)?;
+                Ok(PyTrack { inner: track })
             })
             .collect();
     }
@@ -286,27 +190,75 @@ fn read_people(
         track: viewsync_io::track::TrackOptions { gaps },
         ..Default::default()
     };
-    let people = viewsync_io::pose::load_people(&path, format, &opts).map_err(|e| err("input", e.to_string()))?;
-    Ok(people.iter().map(|l| from_track(&l.track)).collect())
+    let people = viewsync_io::pose::load_people(&path, format, &opts).map_err(io_err)?;
+    Ok(people.into_iter().map(|l| PyTrack { inner: l.track }).collect())
 }
 
-/// Who is who across cameras (`viewsync sync` with several people): `cameras[c]` the tracks of
-/// camera c's people, `overrides[c]` a person asked for. JSON: `hub`, `performer`, `motion`,
-/// and per camera `chosen`, `identity`, `forced`, `unmatched`, `close`, and the kept and
-/// runner-up matchings' `score` and per-person `slots`.
+/// The names `sync` gives its inputs: a path's file stem, else ``seq<k>`` (from 1).
 #[pyfunction]
-#[pyo3(signature = (cameras, names, overrides, threads = None))]
+fn default_names(items: Vec<Bound<'_, PyAny>>) -> Vec<String> {
+    items
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            path_arg(t)
+                .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .unwrap_or_else(|| format!("seq{}", k + 1))
+        })
+        .collect()
+}
+
+/// Who is who across cameras (as ``viewsync sync`` does with several people): ``cameras`` a
+/// list per camera of its people's tracks (as :func:`read_people` gives them). Each camera's
+/// people are matched to those of the camera that sees the most by one geometry; the person
+/// followed is the one who moves most. ``person``: an int for every camera, or ``{name: k}``.
+/// Returns a dict with ``hub``, ``performer``, ``motion`` and per camera ``chosen`` (the index
+/// followed), ``identity``, ``close`` (the runner-up fits nearly as well), ``forced``,
+/// ``unmatched``, ``best`` and ``runner_up`` matchings (``score``, per-person ``slots``), and
+/// ``tracks``: each camera's track of the person followed, and ``timing``: the tracks
+/// ``viewsync sync`` times the cameras on (every person matched in several cameras side by
+/// side, ``<point>@<identity>``, or the same as ``tracks`` when only the performer is matched),
+/// both ready for :func:`sync`.
+#[pyfunction]
+#[pyo3(signature = (cameras, names = None, person = None, threads = None))]
 fn identify(
     py: Python<'_>,
-    cameras: Vec<Vec<TrackParts<'_>>>,
-    names: Vec<String>,
-    overrides: Vec<Option<usize>>,
+    cameras: Vec<Vec<Bound<'_, PyAny>>>,
+    names: Option<Vec<String>>,
+    person: Option<Bound<'_, PyAny>>,
     threads: Option<usize>,
-) -> PyResult<(String, Option<Vec<TrackOut>>)> {
+) -> PyResult<PyObject> {
     use viewsync_pipeline::people::{identify, timing_tracks, Candidates};
-    if names.len() != cameras.len() || overrides.len() != cameras.len() {
-        return Err(err("input", "one name and one override (or None) per camera"));
+    let names = names.unwrap_or_else(|| (1..=cameras.len()).map(|k| format!("cam{k}")).collect());
+    if names.len() != cameras.len() {
+        return Err(err(Kind::Input, "one name per camera"));
     }
+    let overrides: Vec<Option<usize>> = match &person {
+        None => vec![None; cameras.len()],
+        Some(p) if p.extract::<usize>().is_ok() => vec![Some(p.extract::<usize>()?); cameras.len()],
+        Some(p) => {
+            let map: HashMap<String, usize> = p
+                .extract()
+                .map_err(|_| err(Kind::Input, "person: an int for every camera, or {name: k}"))?;
+            let mut unknown: Vec<String> = map
+                .keys()
+                .filter(|n| !names.contains(n))
+                .map(|n| format!("'{n}'"))
+                .collect();
+            unknown.sort();
+            if !unknown.is_empty() {
+                return Err(err(
+                    Kind::Input,
+                    format!(
+                        "person: no camera is named {} (cameras: {})",
+                        unknown.join(", "),
+                        names.join(", ")
+                    ),
+                ));
+            }
+            names.iter().map(|n| map.get(n).copied()).collect()
+        }
+    };
     let al = aligner("epipolar", None, None, false, threads)?;
     let cams: Vec<Candidates> = cameras
         .iter()
@@ -316,7 +268,7 @@ fn identify(
                 name: n.clone(),
                 people: people
                     .iter()
-                    .map(|p| to_track(p, gaps_for(&al.options().method), n))
+                    .map(|p| track_arg(py, p, gaps_for(&al.options().method)))
                     .collect::<PyResult<_>>()?,
             })
         })
@@ -343,180 +295,189 @@ fn identify(
         })).collect::<Vec<_>>(),
         "timing_identities": shared.as_ref().map(|t| t.identities.clone()),
     });
-    Ok((
-        json.to_string(),
-        shared.map(|t| t.tracks.iter().map(from_track).collect()),
-    ))
+    let out = to_py(py, &json)?;
+    let d = out.bind(py);
+    let chosen: Vec<Option<PyTrack>> = ids
+        .cameras
+        .iter()
+        .zip(&cams)
+        .map(|(ch, cam)| {
+            ch.chosen.map(|k| PyTrack {
+                inner: cam.people[k].clone(),
+            })
+        })
+        .collect();
+    d.set_item("tracks", chosen.clone())?;
+    match shared {
+        Some(t) => d.set_item(
+            "timing",
+            t.tracks.into_iter().map(|inner| PyTrack { inner }).collect::<Vec<_>>(),
+        )?,
+        None => d.set_item("timing", chosen)?,
+    }
+    Ok(out)
 }
 
-/// Writes a track CSV (long form), atomically.
-#[pyfunction]
-fn write_track(parts: TrackParts<'_>, path: std::path::PathBuf) -> PyResult<()> {
-    let t = to_track(&parts, Gaps::Keep, "track")?;
-    viewsync_io::track::write_track(&path, &t).map_err(|e| err("input", e.to_string()))
+/// Anchors as Python gives them: an anchors CSV path, or a ``(2, k, 2)`` array (points in A,
+/// then in B).
+fn anchors_arg(anchors: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Anchors>> {
+    let Some(a) = anchors.filter(|a| !a.is_none()) else {
+        return Ok(None);
+    };
+    if let Some(path) = path_arg(a) {
+        return viewsync_io::anchors::load_anchors(&path).map(Some).map_err(io_err);
+    }
+    let shape_error = || {
+        err(
+            Kind::Input,
+            "anchors must have shape (2, k, 2): the points in A, then in B",
+        )
+    };
+    let arr = numpy::PyArrayLikeDyn::<f64, numpy::AllowTypeChange>::extract_bound(a).map_err(|_| shape_error())?;
+    let ro = numpy::PyArrayMethods::readonly(&**arr);
+    let shape = ro.as_array().shape().to_vec();
+    if shape.len() != 3 || shape[0] != 2 || shape[2] != 2 {
+        return Err(shape_error());
+    }
+    let v: Vec<f64> = ro.as_array().iter().copied().collect();
+    let pts = |s: &[f64]| -> Vec<[f64; 2]> { s.chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
+    let half = v.len() / 2;
+    Anchors::new(pts(&v[..half]), pts(&v[half..]))
+        .map(Some)
+        .map_err(|e| err(Kind::Input, format!("anchors: {e}")))
 }
 
-fn anchors_of(a: Option<AnchorParts>) -> PyResult<Option<Anchors>> {
-    a.map(|(x, y)| Anchors::new(x, y).map_err(|e| err("input", format!("anchors: {e}"))))
-        .transpose()
-}
-
-/// Anchors read from an anchors CSV: the points in A and in B.
-#[pyfunction]
-fn read_anchors(path: std::path::PathBuf) -> PyResult<AnchorParts> {
-    let a = viewsync_io::anchors::load_anchors(&path).map_err(|e| err("input", e.to_string()))?;
-    Ok((a.a.clone(), a.b.clone()))
-}
-
-/// Aligns B to A. Returns `(path [(i, j)], costs, mapping frames of A, mapping times of B,
-/// report JSON)`.
+/// Aligns track (or video, or file) ``b`` to ``a``.
+///
+/// - ``anchors``: ``(2, k, 2)`` array (points in A, then in B), an anchors CSV path, or None
+///   (the default method needs none with several points per frame).
+/// - ``method``: ``epipolar`` (default, the best measured), ``rank``, ``euclidean``, ``fmatrix``,
+///   ``linear``, or any label of ``viewsync eval`` (``rank+eq6+pyr3seed``, ``epipolar+dtw``…).
+/// - ``time``: ``auto`` (chooses by the evidence), ``affine`` (cameras filming one event: offset
+///   and rate, partial overlap), ``warp`` (a free warp: different performances).
+/// - ``min_overlap``: the shortest overlap accepted, fraction of the shorter track (default 1/3).
+/// - ``subsequence``: the shorter track is an excerpt of the longer.
+/// - ``threads``: cores to use (default all; more than the cores are not used).
+///
+/// The path is identical to ``viewsync align`` on the same files.
 #[pyfunction]
 #[pyo3(signature = (a, b, anchors = None, method = "epipolar", time = None, min_overlap = None, subsequence = false, threads = None))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[allow(clippy::too_many_arguments)]
 fn align(
     py: Python<'_>,
-    a: TrackParts<'_>,
-    b: TrackParts<'_>,
-    anchors: Option<AnchorParts>,
+    a: Bound<'_, PyAny>,
+    b: Bound<'_, PyAny>,
+    anchors: Option<Bound<'_, PyAny>>,
     method: &str,
     time: Option<&str>,
     min_overlap: Option<f64>,
     subsequence: bool,
     threads: Option<usize>,
-) -> PyResult<(Vec<(i64, i64)>, Vec<f64>, Vec<i64>, Vec<f64>, String)> {
+) -> PyResult<PyAlignment> {
     let al = aligner(method, time, min_overlap, subsequence, threads)?;
     let gaps = gaps_for(&al.options().method);
-    let (ta, tb) = (to_track(&a, gaps, "A")?, to_track(&b, gaps, "B")?);
-    let an = anchors_of(anchors)?;
+    let (ta, tb) = (track_arg(py, &a, gaps)?, track_arg(py, &b, gaps)?);
+    let an = anchors_arg(anchors.as_ref())?;
     // The anchors are checked for the method's camera model (`fmatrix+affine`: 4 suffice), as
     // the command line checks them: after the method is parsed.
     if let Some(an) = &an {
         viewsync_pipeline::check_anchors(an, al.options().camera)
-            .map_err(|e| err("geometry", format!("anchors: {e}")))?;
+            .map_err(|e| err(Kind::Geometry, format!("anchors: {e}")))?;
     }
     let out = run(py, |c| al.align_with(&ta, &tb, an.as_ref(), c))?.map_err(pipeline_err)?;
-    let report = serde_json::to_string(&out.report()).map_err(|e| err("internal", e.to_string()))?;
-    Ok((
-        out.rows.iter().map(|r| (r.frame_a, r.frame_b)).collect(),
-        out.rows.iter().map(|r| r.cost).collect(),
-        out.mapping.frame_a.clone(),
-        out.mapping.frame_b.clone(),
-        report,
-    ))
+    Ok(PyAlignment::of(&out))
 }
 
-/// N tracks onto one timeline. Returns JSON: names, reference, to_reference rows, consistency
-/// triples, offsets (when every pair is affine) and each pair's path.
-#[pyfunction]
-#[pyo3(signature = (tracks, names, reference = 0, method = "epipolar", time = None, threads = None))]
-fn sync(
+/// Tracks with their names (``default_names`` when not given).
+fn named(
     py: Python<'_>,
-    tracks: Vec<TrackParts<'_>>,
-    names: Vec<String>,
-    reference: usize,
-    method: &str,
-    time: Option<&str>,
-    threads: Option<usize>,
-) -> PyResult<String> {
-    let al = aligner(method, time, None, false, threads)?;
-    let ts = named_tracks(&tracks, &names, gaps_for(&al.options().method))?;
-    let r = run(py, |c| {
-        viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
-    })?
-    .map_err(pipeline_err)?;
-    let t = r.timeline();
-    let mut json = timeline_json(&r.names, &t);
-    json["pairs"] = r
-        .pairs
-        .iter()
-        .map(|(a, b, out)| {
-            serde_json::json!({
-                "a": r.names[*a], "b": r.names[*b],
-                "path": out.rows.iter().map(|x| (x.frame_a, x.frame_b)).collect::<Vec<_>>(),
-                "report": out.report(),
-            })
-        })
-        .collect();
-    Ok(json.to_string())
-}
-
-/// One pair's timing as it crosses the boundary: `(a, b, time model, line, confidence,
-/// mapping frames of A, mapping times of B)`.
-type PairTimingParts = (usize, usize, String, Option<(f64, f64)>, f64, Vec<i64>, Vec<f64>);
-
-/// Tracks with their names (one name per track).
-fn named_tracks(tracks: &[TrackParts<'_>], names: &[String], gaps: Gaps) -> PyResult<Vec<(String, Track)>> {
+    tracks: &[Bound<'_, PyAny>],
+    names: Option<Vec<String>>,
+    gaps: Gaps,
+) -> PyResult<Vec<(String, Track)>> {
+    let names = names.unwrap_or_else(|| default_names(tracks.to_vec()));
     if names.len() != tracks.len() {
         return Err(err(
-            "input",
+            Kind::Input,
             format!("{} names for {} tracks", names.len(), tracks.len()),
         ));
     }
     tracks
         .iter()
         .zip(names)
-        .map(|(p, n)| to_track(p, gaps, n).map(|t| (n.clone(), t)))
+        .map(|(t, n)| track_arg(py, t, gaps).map(|t| (n, t)))
         .collect()
 }
 
-/// The timeline of N tracks from the timings of their pairs aligned elsewhere (one task per
-/// pair on a cluster): JSON as [`sync`] writes it, without the pairs.
+/// N recordings onto one timeline (``viewsync sync``): a :class:`SyncResult`.
 #[pyfunction]
-#[pyo3(signature = (tracks, names, pairs, reference = 0))]
-fn timeline(
-    tracks: Vec<TrackParts<'_>>,
-    names: Vec<String>,
-    pairs: Vec<PairTimingParts>,
+#[pyo3(signature = (tracks, names = None, reference = 0, method = "epipolar", time = None, threads = None))]
+fn sync(
+    py: Python<'_>,
+    tracks: Vec<Bound<'_, PyAny>>,
+    names: Option<Vec<String>>,
     reference: usize,
-) -> PyResult<String> {
-    let ts = named_tracks(&tracks, &names, Gaps::Keep)?;
-    let mut timings = Vec::new();
-    for (a, b, model, line, confidence, fa, fb) in pairs {
-        // A pair's timing is affine or a warp: `auto` is a request, not a result.
-        let time_model = match model.parse::<TimeModel>() {
-            Ok(m) if m != TimeModel::Auto => m,
-            _ => return Err(err("input", format!("time model '{model}': affine or warp"))),
-        };
-        if fa.len() != fb.len() || a >= b || b >= ts.len() {
-            return Err(err("input", format!("pair ({a}, {b}): a bad timing")));
-        }
-        let mapping = viewsync_types::Mapping {
-            frame_a: fa,
-            frame_b: fb,
-        };
-        timings.push((
-            a,
-            b,
-            viewsync_pipeline::sync::PairTiming::new(time_model, line, confidence, mapping),
-        ));
-    }
-    let t = viewsync_pipeline::sync::timeline(&ts, reference, &timings).map_err(pipeline_err)?;
-    Ok(timeline_json(&names, &t).to_string())
-}
-
-fn timeline_json(names: &[String], t: &viewsync_pipeline::sync::Timeline) -> serde_json::Value {
-    serde_json::json!({
-        "names": names,
-        "reference": t.reference,
-        "inconsistent": t.misfits.iter().map(|m| &names[m.sequence]).collect::<Vec<_>>(),
-        "to_reference": t.to_reference.iter().map(|(s, f, r)| (&names[*s], f, r)).collect::<Vec<_>>(),
-        "consistency": t.consistency.iter().map(|x| serde_json::json!({
-            "names": x.names, "frames": x.frames, "median_error": x.median_error,
-            "mean_error": x.mean_error, "max_error": x.max_error,
-        })).collect::<Vec<_>>(),
-        "median_consistency": viewsync_core::stats::upper_median(
-            &t.consistency.iter().map(|x| x.median_error).collect::<Vec<_>>()
-        ).unwrap_or(0.0),
-        "offsets": t.offsets.as_ref().map(|o| o.sequences.iter().enumerate().map(|(s, q)| serde_json::json!({
-            "name": names[s], "offset_frames": q.offset, "rate": q.rate, "confidence": q.confidence,
-        })).collect::<Vec<_>>()),
+    method: &str,
+    time: Option<&str>,
+    threads: Option<usize>,
+) -> PyResult<PySyncResult> {
+    let al = aligner(method, time, None, false, threads)?;
+    let ts = named(py, &tracks, names, gaps_for(&al.options().method))?;
+    let r = run(py, |c| {
+        viewsync_pipeline::sync::sync(&ts, reference, &HashMap::new(), &al, c)
+    })?
+    .map_err(pipeline_err)?;
+    Ok(PySyncResult {
+        summary: r.summary(),
+        pairs: r
+            .pairs
+            .iter()
+            .map(|(a, b, out)| (r.names[*a].clone(), r.names[*b].clone(), PyAlignment::of(out)))
+            .collect(),
     })
 }
 
-/// Refuses a frame rate a track cannot have (`Track.with_fps`): the check `Track::set_fps` makes.
+/// The timeline of N tracks from their pairs' alignments made elsewhere (``alignments[k]``
+/// aligns ``tracks[i]`` to ``tracks[j]`` for ``pairs[k] == (i, j)``, ``i < j``, every pair once):
+/// the :class:`SyncResult` :func:`sync` gives. :mod:`viewsync.dask` uses it to run one task per
+/// pair.
 #[pyfunction]
-fn check_fps(fps: f64) -> PyResult<()> {
-    viewsync_types::track::check_fps(fps).map_err(|e| err("input", e.to_string()))
+#[pyo3(signature = (tracks, pairs, alignments, names = None, reference = 0))]
+fn timeline(
+    py: Python<'_>,
+    tracks: Vec<Bound<'_, PyAny>>,
+    pairs: Vec<(usize, usize)>,
+    alignments: Vec<PyRef<'_, PyAlignment>>,
+    names: Option<Vec<String>>,
+    reference: usize,
+) -> PyResult<PySyncResult> {
+    let ts = named(py, &tracks, names, Gaps::Keep)?;
+    if pairs.len() != alignments.len() {
+        return Err(err(
+            Kind::Input,
+            format!("{} pairs for {} alignments", pairs.len(), alignments.len()),
+        ));
+    }
+    let mut timings = Vec::new();
+    for (&(a, b), al) in pairs.iter().zip(&alignments) {
+        if a >= b || b >= ts.len() {
+            return Err(err(
+                Kind::Input,
+                format!("pair ({a}, {b}): i < j < {} needed", ts.len()),
+            ));
+        }
+        timings.push((a, b, al.timing()?));
+    }
+    let t = viewsync_pipeline::sync::timeline(&ts, reference, &timings).map_err(pipeline_err)?;
+    let names: Vec<String> = ts.iter().map(|(n, _)| n.clone()).collect();
+    Ok(PySyncResult {
+        summary: t.summary(&names),
+        pairs: pairs
+            .iter()
+            .zip(&alignments)
+            .map(|(&(a, b), al)| (names[a].clone(), names[b].clone(), (**al).clone()))
+            .collect(),
+    })
 }
 
 /// Recognition's method label, as `viewsync recognize` runs it (the Python constant
@@ -526,110 +487,163 @@ fn recognition_method() -> String {
     viewsync_pipeline::recognize::recognition_options().label()
 }
 
-/// The library entries nearest to the query: `([(index, distance)], [(index, why skipped)])`.
-/// As `viewsync recognize`: recognition's defaults where `method` is not given (a label given
-/// keeps its own), coarse to fine unless `exhaustive` (or `top` above 1, which aligns every
-/// entry in full).
+/// The ``top`` library entries nearest to ``query`` by view-invariant matching: a
+/// :class:`Ranking` of ``(label, name, distance)``, nearest first. ``library`` holds ``(label,
+/// track)`` or ``(label, name, track)`` items. Entries that cannot be aligned are skipped with a
+/// warning. As ``viewsync recognize``: without ``method``, recognition's defaults
+/// (:data:`RECOGNITION_METHOD`); with one, the time model and warp of recognition unless the
+/// label sets them; coarse to fine for ``top=1`` (the same answer as ``exhaustive=True``,
+/// faster).
 #[pyfunction]
-#[pyo3(signature = (library, query, method = None, top = 1, exhaustive = false, threads = None))]
-#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+#[pyo3(signature = (library, query, top = 1, method = None, threads = None, exhaustive = false))]
 fn recognize(
     py: Python<'_>,
-    library: Vec<(String, String, TrackParts<'_>)>,
-    query: TrackParts<'_>,
-    method: Option<&str>,
+    library: Vec<Bound<'_, PyTuple>>,
+    query: Bound<'_, PyAny>,
     top: usize,
-    exhaustive: bool,
+    method: Option<&str>,
     threads: Option<usize>,
-) -> PyResult<(Vec<(usize, f64)>, Vec<(usize, String)>)> {
-    use viewsync_pipeline::recognize::{rank_with, recognition_aligner, Given, Library, RankParams};
-    let q = to_track(&query, FILLED, "query")?;
-    let lib: Vec<viewsync_pipeline::recognize::Entry> = library
-        .iter()
-        .map(|(label, name, p)| {
-            to_track(p, FILLED, name).map(|track| viewsync_pipeline::recognize::Entry {
-                label: label.clone(),
-                name: name.clone(),
-                track,
-            })
-        })
-        .collect::<PyResult<_>>()?;
+    exhaustive: bool,
+) -> PyResult<PyRanking> {
+    use viewsync_pipeline::recognize::{rank_with, recognition_aligner, Entry, Given, Library, RankParams};
+    let q = track_arg(py, &query, FILLED)?;
+    let mut entries = Vec::new();
+    for (k, item) in library.iter().enumerate() {
+        let (label, name, t) = match item.len() {
+            2 => {
+                let t = item.get_item(1)?;
+                let name = default_names(vec![t.clone()]).remove(0);
+                let name = if path_arg(&t).is_some() {
+                    name
+                } else {
+                    format!("seq{}", k + 1)
+                };
+                (item.get_item(0)?.str()?.to_string(), name, t)
+            }
+            3 => (
+                item.get_item(0)?.str()?.to_string(),
+                item.get_item(1)?.str()?.to_string(),
+                item.get_item(2)?,
+            ),
+            n => {
+                return Err(err(
+                    Kind::Input,
+                    format!("library entry {k}: (label, track) or (label, name, track), got {n} items"),
+                ))
+            }
+        };
+        entries.push(Entry {
+            label,
+            name,
+            track: track_arg(py, &t, FILLED)?,
+        });
+    }
     let base = aligner(method.unwrap_or("epipolar"), None, None, false, threads)?;
     let given = Given {
         method: method.is_some(),
         ..Given::default()
     };
     let al = recognition_aligner(&base, given).map_err(pipeline_err)?;
-    let lib = Library::new(lib);
+    let lib = Library::new(entries);
     let params = RankParams::default().with_top(top.max(1)).with_prune(!exhaustive);
     let r = run(py, |c| rank_with(&q, &lib, &al, &params, c))?.map_err(pipeline_err)?;
-    Ok((
-        r.ranked,
-        r.skipped.into_iter().map(|s| (s.entry, s.error.to_string())).collect(),
-    ))
+    let e = lib.entries();
+    let skipped: Vec<(String, String)> = r
+        .skipped
+        .iter()
+        .map(|s| (e[s.entry].name.clone(), s.error.to_string()))
+        .collect();
+    let warn = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    for (name, why) in &skipped {
+        let msg = std::ffi::CString::new(format!("library entry {name} skipped: {why}")).unwrap_or_default();
+        PyErr::warn(py, &warn, &msg, 1)?;
+    }
+    Ok(PyRanking {
+        ranked: r
+            .ranked
+            .iter()
+            .take(top)
+            .map(|&(k, d)| (e[k].label.clone(), e[k].name.clone(), d))
+            .collect(),
+        skipped,
+        pruned: r.pruned.iter().map(|&(k, _)| e[k].name.clone()).collect(),
+    })
 }
 
-/// Coaching: the report (JSON, as `report.json`).
+/// Compares a trainee with a master (``viewsync coach``): a :class:`CoachReport` (pauses,
+/// slower and faster segments, deviations, findings, per-point deviation).
 #[pyfunction]
 #[pyo3(signature = (master, trainee, fps = 30.0, anchors = None, threads = None))]
 fn coach(
     py: Python<'_>,
-    master: TrackParts<'_>,
-    trainee: TrackParts<'_>,
+    master: Bound<'_, PyAny>,
+    trainee: Bound<'_, PyAny>,
     fps: f64,
-    anchors: Option<AnchorParts>,
+    anchors: Option<Bound<'_, PyAny>>,
     threads: Option<usize>,
-) -> PyResult<String> {
-    let (m, t) = (
-        to_track(&master, FILLED, "master")?,
-        to_track(&trainee, FILLED, "trainee")?,
-    );
-    let an = anchors_of(anchors)?;
+) -> PyResult<PyCoachReport> {
+    let (m, t) = (track_arg(py, &master, FILLED)?, track_arg(py, &trainee, FILLED)?);
+    let an = anchors_arg(anchors.as_ref())?;
     let al = aligner("epipolar", None, None, false, threads)?;
     let a = run(py, |_| viewsync_pipeline::coach::coach(&m, &t, an.as_ref(), &al, fps))?.map_err(pipeline_err)?;
-    serde_json::to_string(&a.report).map_err(|e| err("internal", e.to_string()))
+    Ok(PyCoachReport {
+        report: serde_json::to_value(&a.report).map_err(|e| err(Kind::Input, e.to_string()))?,
+    })
 }
 
-/// Body keypoints of one person through a video (`viewsync pose`).
+/// Body keypoints of one person through a video (``viewsync pose``): 17 COCO names (33 with
+/// ``all_landmarks``), the person present and moving most by default (``person=K`` for the
+/// K-th of the ranking). Needs the pose runtime (``scripts/setup.sh`` installs it).
 #[pyfunction]
 #[pyo3(signature = (video, person = None, every = 1, all_landmarks = false, min_visibility = 0.5))]
 fn pose(
     py: Python<'_>,
     video: std::path::PathBuf,
-    person: Option<usize>,
+    person: Option<Bound<'_, PyAny>>,
     every: usize,
     all_landmarks: bool,
     min_visibility: f64,
-) -> PyResult<TrackOut> {
+) -> PyResult<PyTrack> {
     use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
+    let person = match person {
+        None => PersonChoice::Auto,
+        Some(p) if p.extract::<String>().is_ok_and(|s| s == "auto") => PersonChoice::Auto,
+        Some(p) => PersonChoice::Rank(
+            p.extract::<usize>()
+                .map_err(|_| err(Kind::Input, "person: 'auto' or a rank (1 = who moves most)"))?,
+        ),
+    };
     let params = PoseParams {
-        person: person.map_or(PersonChoice::Auto, PersonChoice::Rank),
+        person,
         every,
         all_landmarks,
         min_visibility,
         python: None,
     };
     let out = run(py, |c| estimate(&video, &params, c))?.map_err(vision_err)?;
-    Ok(from_track(&out.track))
+    Ok(PyTrack { inner: out.track })
 }
 
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("NativeError", m.py().get_type::<NativeError>())?;
-    m.add_function(wrap_pyfunction!(make_track, m)?)?;
+    m.add_class::<PyTrack>()?;
+    m.add_class::<PyAlignment>()?;
+    m.add_class::<PySyncResult>()?;
+    m.add_class::<PyCoachReport>()?;
+    m.add_class::<PyRanking>()?;
     m.add_function(wrap_pyfunction!(read_track, m)?)?;
     m.add_function(wrap_pyfunction!(read_people, m)?)?;
+    m.add_function(wrap_pyfunction!(default_names, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
-    m.add_function(wrap_pyfunction!(write_track, m)?)?;
-    m.add_function(wrap_pyfunction!(read_anchors, m)?)?;
     m.add_function(wrap_pyfunction!(align, m)?)?;
     m.add_function(wrap_pyfunction!(sync, m)?)?;
     m.add_function(wrap_pyfunction!(timeline, m)?)?;
     m.add_function(wrap_pyfunction!(recognize, m)?)?;
     m.add_function(wrap_pyfunction!(recognition_method, m)?)?;
-    m.add_function(wrap_pyfunction!(check_fps, m)?)?;
     m.add_function(wrap_pyfunction!(coach, m)?)?;
     m.add_function(wrap_pyfunction!(pose, m)?)?;
+    m.add_function(wrap_pyfunction!(results::_alignment, m)?)?;
+    m.add_function(wrap_pyfunction!(results::_sync_result, m)?)?;
     Ok(())
 }

@@ -219,3 +219,102 @@ def test_two_people_are_told_apart_alike_in_both(cli, tmp_path):
     assert abs(got.offset) <= 1.0, got.report
     with pytest.raises(viewsync.InputError):
         viewsync.identify(cams, names=["op40", "op41"], person={"cam9": 1})
+
+
+def report_of(cli, tmp_path, *args):
+    out, rep = tmp_path / "p.csv", tmp_path / "r.json"
+    run(cli, "align", *args, "-o", out, "--report", rep)
+    return read_path(out), json.loads(rep.read_text())
+
+
+def same_report(got, want):
+    """Reports equal: every field, floats to the last digits JSON keeps."""
+    assert set(got) == set(want)
+    for k in want:
+        if isinstance(want[k], float) or (isinstance(want[k], list) and want[k] and isinstance(want[k][0], list)
+                                          and want[k][0] and isinstance(want[k][0][0], float)):
+            np.testing.assert_allclose(np.array(got[k], dtype=float), np.array(want[k], dtype=float), rtol=1e-12, atol=0)
+        else:
+            assert got[k] == want[k], k
+
+
+@pytest.mark.parametrize(
+    "flags, kwargs",
+    [
+        ([], {}),
+        (["--time", "affine"], {"time": "affine"}),
+        (["--time", "warp"], {"time": "warp"}),
+        (["--min-overlap", "0.5"], {"min_overlap": 0.5}),
+        (["--method", "euclidean"], {"method": "euclidean"}),
+        (["--method", "epipolar+dtw"], {"method": "epipolar+dtw"}),
+        (["--subsequence"], {"subsequence": True}),
+    ],
+)
+def test_align_options_give_the_cli_path_and_report(cli, cams, tmp_path, flags, kwargs):
+    """Every option both offer: the same path and the same `--report`, word for word."""
+    path, want = report_of(cli, tmp_path, cams[0], cams[2], *flags)
+    al = viewsync.align(cams[0], cams[2], **kwargs)
+    np.testing.assert_array_equal(al.path, path)
+    same_report(al.report, want)
+    assert al.warnings == want["warnings"]
+
+
+def test_align_with_anchors_gives_the_cli_report(cli, telephoto, tmp_path):
+    d = telephoto
+    path, want = report_of(cli, tmp_path, d / "A.csv", d / "B.csv", "--anchors", d / "anchors.csv", "--method", "rank")
+    al = viewsync.align(d / "A.csv", d / "B.csv", anchors=d / "anchors.csv", method="rank")
+    np.testing.assert_array_equal(al.path, path)
+    same_report(al.report, want)
+    # Anchors as an array: the same.
+    rows = [l.split(",") for l in (d / "anchors.csv").read_text().splitlines()[1:]]
+    arr = np.array([[[float(r[0]), float(r[1])] for r in rows], [[float(r[2]), float(r[3])] for r in rows]])
+    np.testing.assert_array_equal(viewsync.align(d / "A.csv", d / "B.csv", anchors=arr, method="rank").path, path)
+    with pytest.raises(viewsync.InputError, match=r"shape \(2, k, 2\)"):
+        viewsync.align(d / "A.csv", d / "B.csv", anchors=arr[0], method="rank")
+
+
+@pytest.mark.parametrize("reference, time", [(0, None), (2, None), (0, "warp")])
+def test_sync_gives_the_cli_sync_json(cli, cams, tmp_path, reference, time):
+    """`OUT/sync.json` of the command line is Python's `SyncResult.to_dict()` without the
+    pairs (the same serde value), for the options both offer."""
+    out = tmp_path / "out"
+    extra = [] if time is None else ["--time", time]
+    cl = run(cli, "sync", *cams, "-o", out, "--reference", cams[reference].stem, *extra, ok=False)
+    # Exit 3: a camera named inconsistent (then Python's `inconsistent` names it too).
+    assert cl.returncode in (0, 3), cl.stderr
+    want = json.loads((out / "sync.json").read_text())
+    r = viewsync.sync([str(c) for c in cams], reference=reference, time=time)
+    got = r.to_dict()
+    pairs = got.pop("pairs")
+    assert got.keys() == want.keys()
+    for k in want:
+        if k in ("to_reference", "consistency", "offsets", "median_consistency"):
+            assert json.dumps(got[k]) == json.dumps(want[k]) or np.allclose(
+                np.array(pd_flat(got[k])), np.array(pd_flat(want[k])), rtol=1e-12, atol=0
+            ), k
+        else:
+            assert got[k] == want[k], k
+    # Each pair's path is the command line's pairs/<a>__<b>.csv.
+    for p in pairs:
+        np.testing.assert_array_equal(np.array(p["path"]), read_path(out / "pairs" / f"{p['a']}__{p['b']}.csv"))
+    assert r["offsets"] == got["offsets"] and r.names == want["names"]
+    assert (cl.returncode == 3) == bool(want["inconsistent"]) == bool(r.inconsistent)
+
+
+def pd_flat(v):
+    """Every number of a nested value, in order."""
+    if isinstance(v, dict):
+        return [x for k in sorted(v) for x in pd_flat(v[k])]
+    if isinstance(v, (list, tuple)):
+        return [x for e in v for x in pd_flat(e)]
+    return [v] if isinstance(v, (int, float)) and not isinstance(v, bool) else []
+
+
+def test_coach_gives_the_cli_report_json(cli, cams, tmp_path):
+    out = tmp_path / "coach"
+    run(cli, "coach", "--master", cams[0], "--trainee", cams[3], "--fps", "60", "-o", out)
+    want = json.loads((out / "report.json").read_text())
+    got = viewsync.coach(cams[0], cams[3], fps=60).to_dict()
+    assert got.keys() == want.keys()
+    assert got["findings"] == want["findings"]
+    np.testing.assert_allclose(pd_flat(got), pd_flat(want), rtol=1e-12, atol=0)

@@ -51,7 +51,104 @@ pub struct SyncResult {
     pub misfits: Vec<Misfit>,
 }
 
+/// A sync's result as every front end prints it (`OUT/sync.json` of `viewsync sync`, the
+/// Python `SyncResult`): the sequences by name.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub struct Summary {
+    /// Sequence names, in input order.
+    pub names: Vec<String>,
+    /// The reference's index.
+    pub reference: usize,
+    /// The sequences left out of the timeline (they do not fit the others).
+    pub inconsistent: Vec<String>,
+    /// `(name, frame, reference frame)` for every frame of every sequence on the timeline.
+    pub to_reference: Vec<(String, i64, f64)>,
+    /// Every triple's consistency.
+    pub consistency: Vec<TripleSummary>,
+    /// The median over triples of their median error (0 with fewer than three sequences).
+    pub median_consistency: f64,
+    /// Per sequence its offset, rate and confidence, when every pair is affine.
+    pub offsets: Option<Vec<OffsetSummary>>,
+}
+
+/// One triple of a [`Summary`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub struct TripleSummary {
+    /// The sequences' names.
+    pub names: [String; 3],
+    /// Frames compared.
+    pub frames: usize,
+    /// See [`Triple`].
+    pub median_error: f64,
+    /// See [`Triple`].
+    pub mean_error: f64,
+    /// See [`Triple`].
+    pub max_error: f64,
+}
+
+/// One sequence's offset in a [`Summary`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub struct OffsetSummary {
+    /// The sequence's name.
+    pub name: String,
+    /// Offset, reference frames.
+    pub offset_frames: f64,
+    /// Reference frames per frame of the sequence.
+    pub rate: f64,
+    /// See [`SeqOffset::confidence`].
+    pub confidence: f64,
+}
+
+impl Timeline {
+    /// The timeline by name (`names` in input order).
+    pub fn summary(&self, names: &[String]) -> Summary {
+        Summary {
+            names: names.to_vec(),
+            reference: self.reference,
+            inconsistent: self.misfits.iter().map(|m| names[m.sequence].clone()).collect(),
+            to_reference: self
+                .to_reference
+                .iter()
+                .map(|(s, f, r)| (names[*s].clone(), *f, *r))
+                .collect(),
+            consistency: self
+                .consistency
+                .iter()
+                .map(|x| TripleSummary {
+                    names: x.names.clone(),
+                    frames: x.frames,
+                    median_error: x.median_error,
+                    mean_error: x.mean_error,
+                    max_error: x.max_error,
+                })
+                .collect(),
+            median_consistency: upper_median(&self.consistency.iter().map(|x| x.median_error).collect::<Vec<_>>())
+                .unwrap_or(0.0),
+            offsets: self.offsets.as_ref().map(|o| {
+                o.sequences
+                    .iter()
+                    .enumerate()
+                    .map(|(s, q)| OffsetSummary {
+                        name: names[s].clone(),
+                        offset_frames: q.offset,
+                        rate: q.rate,
+                        confidence: q.confidence,
+                    })
+                    .collect()
+            }),
+        }
+    }
+}
+
 impl SyncResult {
+    /// The result by name, as the front ends print it.
+    pub fn summary(&self) -> Summary {
+        self.timeline().summary(&self.names)
+    }
+
     /// The timeline part of the result (what [`timeline`] gives from the pairs' timings).
     pub fn timeline(&self) -> Timeline {
         Timeline {

@@ -25,7 +25,7 @@ __all__ = ["sync_sessions", "recognize_many"]
 
 
 def _read(t):
-    return viewsync._track(t)
+    return t if isinstance(t, viewsync.Track) else viewsync.read_track(t)
 
 
 def _align_pair(a, b, method, time):
@@ -33,12 +33,7 @@ def _align_pair(a, b, method, time):
 
 
 def _assemble(tracks, names, reference, ij, *alignments):
-    out = viewsync.timeline(tracks, ij, list(alignments), names=names, reference=reference)
-    out["pairs"] = [
-        {"a": names[i], "b": names[j], "path": al.path.tolist(), "report": al.report}
-        for (i, j), al in zip(ij, alignments)
-    ]
-    return out
+    return viewsync.timeline(tracks, ij, list(alignments), names=names, reference=reference)
 
 
 def sync_sessions(
@@ -51,11 +46,11 @@ def sync_sessions(
 ) -> List[Dict[str, Any]]:
     """Synchronises every session (a list of tracks, or of video/track paths on a shared
     filesystem: read where the task runs) on the cluster: one task per pair of a session's
-    tracks, one task per session gathering its pairs; the dicts :func:`viewsync.sync` returns,
-    in the sessions' order."""
+    tracks, one task per session gathering its pairs; the :class:`viewsync.SyncResult` of
+    :func:`viewsync.sync`, in the sessions' order."""
     futures = []
     for k, s in enumerate(sessions):
-        nm = list(names[k]) if names is not None else [viewsync._name(t, j) for j, t in enumerate(s)]
+        nm = list(names[k]) if names is not None else viewsync.default_names(list(s))
         tracks = [client.submit(_read, t, pure=False) if not isinstance(t, viewsync.Track) else t for t in s]
         ij = [(i, j) for i in range(len(s)) for j in range(i + 1, len(s))]
         pairs = [client.submit(_align_pair, tracks[i], tracks[j], method, time, pure=False) for i, j in ij]
@@ -79,10 +74,11 @@ def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: 
     for k, item in enumerate(library):
         if len(item) == 2:
             label, t = item
-            items.append((k, label, viewsync._name(t, k), viewsync._track(t)))
+            name = viewsync.default_names([t])[0] if not isinstance(t, viewsync.Track) else f"seq{k + 1}"
+            items.append((k, label, name, _read(t)))
         else:
             label, name, t = item
-            items.append((k, label, name, viewsync._track(t)))
+            items.append((k, label, name, _read(t)))
     if len({it[2] for it in items}) != len(items):
         raise viewsync.InputError("library entries need distinct names")
     chunks = [items[i : i + chunk] for i in range(0, len(items), max(1, chunk))]
@@ -90,7 +86,7 @@ def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: 
     out = []
     per_query = []
     for q in queries:
-        qt = viewsync._track(q)
+        qt = _read(q)
         per_query.append([client.submit(_rank_chunk, c, qt, method, pure=False) for c in scattered])
     for futs in per_query:
         merged = [r for part in client.gather(futs) for r in part]

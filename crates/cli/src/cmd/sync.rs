@@ -24,7 +24,7 @@ pub struct SyncArgs {
     /// Folder of anchors files `<a>__<b>.csv` for the pairs that have them.
     #[arg(long)]
     pub anchors_dir: Option<PathBuf>,
-    /// Output folder: pairs/<a>__<b>.csv, to_reference.csv, consistency.csv.
+    /// Output folder: pairs/<a>__<b>.csv, to_reference.csv, consistency.csv, offsets.csv, sync.json.
     #[arg(short = 'o', long = "output", required_unless_present = "evaluate")]
     pub output: Option<PathBuf>,
     /// The videos of the tracks, in the same order (comma-separated): also writes the
@@ -141,7 +141,7 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             }
         }
     }
-    let mut files: Vec<PathBuf> = ["to_reference.csv", "consistency.csv", "offsets.csv"]
+    let mut files: Vec<PathBuf> = ["to_reference.csv", "consistency.csv", "offsets.csv", "sync.json"]
         .iter()
         .map(PathBuf::from)
         .collect();
@@ -219,6 +219,9 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
             })
             .collect();
         write_consistency(&output.join("consistency.csv"), &triples)?;
+        // The whole result by name, as Python's `SyncResult.to_dict()` gives it.
+        let summary = serde_json::to_string_pretty(&r.summary()).context("sync.json")?;
+        viewsync_io::atomic::write_bytes(&output.join("sync.json"), summary.as_bytes())?;
         if let Some(o) = &r.offsets {
             let mut text = String::from("name,offset_frames,rate,confidence\n");
             let mut order: Vec<usize> = vec![r.reference];

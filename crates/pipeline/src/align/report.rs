@@ -65,13 +65,13 @@ impl AlignOutput {
 
 /// The alignment report (`FORMATS.md`, "Alignment report"): what a script needs without
 /// parsing the summary. Every field is present; `None` is written as `null`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct AlignReport {
     /// The method's label.
     pub method: String,
     /// `"affine"` or `"warp"`: what was used.
-    pub time_model: &'static str,
+    pub time_model: String,
     /// Why that time model (auto's evidence), when one was chosen.
     pub time_model_reason: Option<String>,
     /// `frame_b = offset_frames + rate · frame_a` (the affine fit, or the least-squares line
@@ -111,7 +111,7 @@ pub struct AlignReport {
 
 /// Per view, runs of frames `[first, last]` that were not observed (see
 /// [`AlignReport::frames_unobserved`]).
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct FramesUnobserved {
     /// A's runs.
@@ -128,7 +128,7 @@ impl AlignOutput {
         let finite = |v: f64| v.is_finite().then_some(v);
         AlignReport {
             method: self.options.label(),
-            time_model: self.time_model().name(),
+            time_model: self.time_model().name().to_string(),
             time_model_reason: t.map(|t| t.choice.to_string()),
             offset_frames: self.line.map(|l| l.0).and_then(finite),
             rate: self.line.map(|l| l.1).and_then(finite),
