@@ -107,45 +107,7 @@ impl Default for Linear {
     }
 }
 
-pub use viewsync_core::epipolar::{TimeModel, Warp};
-
-/// The default method: DTW on a robust sub-frame epipolar cost with the geometry re-estimated
-/// from the path, a temporal prior, a smooth warp and sub-frame timing; works without anchors
-/// when frames have several points.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub struct Epipolar {
-    /// The temporal prior `κ`: penalty `κ c²` per non-diagonal step (`c` the noise scale).
-    pub prior: f64,
-    /// The warp on noisy tracks.
-    pub warp: Warp,
-    /// A Sakoe–Chiba band (frames of B) around the straight diagonal.
-    pub band: Option<f64>,
-    /// The time model.
-    pub time: TimeModel,
-    /// The shortest overlap accepted, as a fraction of the shorter track (affine time).
-    pub min_overlap: f64,
-    /// Alternations of path and geometry at most (the `+iterN` label; the core's
-    /// [`viewsync_core::epipolar::MAX_ITERATIONS`] by default).
-    pub iterations: usize,
-    /// Starting warps tried without anchors (the `+startsN` label; the first N of the core's
-    /// [`viewsync_core::epipolar::START_SLOPES`], all by default).
-    pub starts: usize,
-}
-
-impl Default for Epipolar {
-    fn default() -> Self {
-        Self {
-            prior: DEFAULT_PENALTY,
-            warp: Warp::Smooth,
-            band: None,
-            time: TimeModel::Auto,
-            min_overlap: viewsync_core::epipolar::DEFAULT_MIN_OVERLAP,
-            iterations: viewsync_core::epipolar::MAX_ITERATIONS,
-            starts: viewsync_core::epipolar::START_SLOPES.len(),
-        }
-    }
-}
+pub use viewsync_core::epipolar::{Epipolar, TimeModel, Warp};
 
 /// The method, with its own parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]

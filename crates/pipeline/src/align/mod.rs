@@ -271,13 +271,7 @@ impl Aligner {
         let (alignment, linear, geometry, sub) = match &opts.method {
             Method::Epipolar(e) => {
                 let mut p = DefaultParams::default();
-                p.prior = e.prior;
-                p.warp = e.warp;
-                p.band = e.band;
-                p.time = e.time;
-                p.min_overlap = e.min_overlap;
-                p.iterations = e.iterations;
-                p.starts = e.starts;
+                p.method = *e;
                 p.subsequence = opts.subsequence;
                 p.camera = opts.camera;
                 p.rate = prep.rate;

@@ -288,3 +288,63 @@ pub(super) const RATE_DOUBT_WARN: f64 = 0.2;
 /// The confidence falls to 0 when another timing (≥ 3 frames away) fits within this fraction
 /// of the best.
 pub(super) const AMBIGUITY_MARGIN: f64 = 0.3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn choices_read_as_the_reports_have_always_said_them() {
+        let c = TimeChoice::Compared {
+            affine_scale: 1.23456,
+            warp_scale: 0.5,
+            verdict: Verdict::WarpDeparts,
+            rate_given: Some(50.0 / 60.0),
+        };
+        assert_eq!(
+            c.to_string(),
+            "residual scale 1.235 affine vs 0.500 free warp, in the tracks' units (the warp strays from the line by more than 3 frames: a change of tempo); the affine rate from the frame rates given, 0.83333"
+        );
+        assert_eq!(
+            TimeChoice::AffineAsked { rate_given: None }.to_string(),
+            "affine asked for"
+        );
+        assert_eq!(TimeChoice::WarpAsked.to_string(), "warp asked for");
+        assert_eq!(
+            TimeChoice::TooLong { frames: 13_000 }.to_string(),
+            "13000 frames in all, more than the affine search's 12000: the free warp over the full overlap"
+        );
+        assert!(!Verdict::AffineFits.uses_warp());
+        assert!(Verdict::FullOverlapKept.uses_warp() && Verdict::WarpClearlyBetter.uses_warp());
+    }
+
+    #[test]
+    fn warnings_carry_their_evidence_and_read_as_before() {
+        assert_eq!(
+            Warning::OverlapShort { fraction: 0.414 }.to_string(),
+            "overlap short: 41 % of the shorter track"
+        );
+        assert_eq!(
+            Warning::FewFrames { timed: 5 }.to_string(),
+            "few frames: 5 frames are timed (at least 20 give a timing to rely on)"
+        );
+        assert_eq!(
+            Warning::Ambiguous { margin: 0.12 }.to_string(),
+            "timing ambiguous: another offset fits within 12 % as well (too little or too repetitive motion)"
+        );
+        assert!(
+            matches!(Warning::NotAffine { strays_frames: 2.0 }, Warning::NotAffine { strays_frames } if strays_frames == 2.0)
+        );
+    }
+
+    #[test]
+    fn time_models_parse_and_print_by_name() {
+        for t in [TimeModel::Auto, TimeModel::Affine, TimeModel::Warp] {
+            assert_eq!(t.to_string().parse::<TimeModel>(), Ok(t));
+        }
+        for w in [Warp::Smooth, Warp::Dtw] {
+            assert_eq!(w.to_string().parse::<Warp>(), Ok(w));
+        }
+        assert!("sometimes".parse::<TimeModel>().is_err());
+    }
+}

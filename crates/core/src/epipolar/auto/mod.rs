@@ -50,10 +50,12 @@ use overlap::*;
 mod warning;
 pub use warning::Warning;
 
-/// The default method's parameters, with its defaults.
+/// The default method's own parameters: DTW on a robust sub-frame epipolar cost with the
+/// geometry re-estimated from the path, a temporal prior, a smooth warp and sub-frame timing;
+/// works without anchors when frames have several points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
-pub struct DefaultParams {
+pub struct Epipolar {
     /// The temporal prior `κ`: penalty `κ c²` per non-diagonal step (`c` the noise scale).
     pub prior: f64,
     /// The warp on noisy tracks.
@@ -64,22 +66,15 @@ pub struct DefaultParams {
     pub time: TimeModel,
     /// The shortest overlap accepted, as a fraction of the shorter track (affine time).
     pub min_overlap: f64,
-    /// Alternations of path and geometry at most.
+    /// Alternations of path and geometry at most (the `+iterN` label; [`MAX_ITERATIONS`] by
+    /// default).
     pub iterations: usize,
-    /// Starting warps tried without anchors (the first N of [`START_SLOPES`]).
+    /// Starting warps tried without anchors (the `+startsN` label; the first N of
+    /// [`START_SLOPES`], all by default).
     pub starts: usize,
-    /// The shorter sequence is an excerpt of the longer (open ends, no time model).
-    pub subsequence: bool,
-    /// The camera model.
-    pub camera: CameraModel,
-    /// B frames per A frame from the tracks' frame rates, when both are known: the affine
-    /// search's one candidate rate.
-    pub rate: Option<f64>,
-    /// Threads (the result does not depend on them).
-    pub par: Par,
 }
 
-impl Default for DefaultParams {
+impl Default for Epipolar {
     fn default() -> Self {
         Self {
             prior: DEFAULT_PENALTY,
@@ -89,12 +84,25 @@ impl Default for DefaultParams {
             min_overlap: DEFAULT_MIN_OVERLAP,
             iterations: MAX_ITERATIONS,
             starts: START_SLOPES.len(),
-            subsequence: false,
-            camera: CameraModel::Perspective,
-            rate: None,
-            par: Par::Seq,
         }
     }
+}
+
+/// What [`align_default`] is run with: the method's parameters and the problem's.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
+pub struct DefaultParams {
+    /// The method's own parameters.
+    pub method: Epipolar,
+    /// The shorter sequence is an excerpt of the longer (open ends, no time model).
+    pub subsequence: bool,
+    /// The camera model.
+    pub camera: CameraModel,
+    /// B frames per A frame from the tracks' frame rates, when both are known: the affine
+    /// search's one candidate rate.
+    pub rate: Option<f64>,
+    /// Threads (the result does not depend on them).
+    pub par: Par,
 }
 
 /// What [`align_default`] found.
@@ -257,7 +265,7 @@ fn run_working(
     p: &DefaultParams,
     to_units: f64,
 ) -> Result<(Alignment, Geometry, Vec<f64>), CoreError> {
-    let (e, rate, par) = (p, p.rate, p.par);
+    let (e, rate, par) = (&p.method, p.rate, p.par);
     let (n, m) = (a_w.len(), b_w.len());
     // The tracks' own frame-to-frame noise: the swap repair's jump threshold, and what a free
     // warp's residuals are held against in its confidence.
