@@ -37,14 +37,17 @@
 //! * [`error`]: the typed [`CoreError`].
 //!
 //! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use viewsync_core::{cost::Euclidean, dtw::{dtw, DtwOptions}, seq::Sequence};
 //! let a = Sequence::single_point(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
 //! let b = Sequence::single_point(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
-//! let cost = Euclidean::new(&a, &b).unwrap();
-//! let al = dtw(&cost, &DtwOptions::full(3, 4)).unwrap();
+//! let cost = Euclidean::new(&a, &b)?;
+//! let al = dtw(&cost, &DtwOptions::full(3, 4))?;
 //! assert_eq!(al.path.first(), Some(&(0, 0)));
 //! assert_eq!(al.path.last(), Some(&(2, 3)));
 //! assert!(al.total < 1e-12);
+//! # Ok(())
+//! # }
 //! ```
 #![deny(missing_docs)]
 // Index loops over several parallel arrays read better than zipped iterators in numeric code.

@@ -18,10 +18,13 @@
 //! beside the target and are renamed into place, so a failure never leaves half a file.
 //!
 //! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let csv = "frame,point,x,y\n0,hand,1,2\n1,hand,3,4\n";
-//! let t = viewsync_io::track::parse_track(csv.as_bytes(), "t.csv", &Default::default()).unwrap();
+//! let t = viewsync_io::track::parse_track(csv.as_bytes(), "t.csv", &Default::default())?;
 //! assert_eq!(t.track.frames, vec![0, 1]);
 //! assert_eq!(t.track.points, vec!["hand".to_string()]);
+//! # Ok(())
+//! # }
 //! ```
 #![deny(missing_docs)]
 // Index loops over several parallel arrays read better than zipped iterators in numeric code.

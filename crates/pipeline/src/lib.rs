@@ -21,15 +21,35 @@
 //! `recognize`): two real cameras aligned, four put on one timeline, a trainee compared with a
 //! master, actions recognised against a library.
 //!
+//! The default method on three cameras of one take, put on one timeline (B starts 4 frames
+//! after A, C 7 frames before it; no anchors: several points per frame suffice):
+//!
 //! ```
-//! use viewsync_pipeline::{Aligner, AlignOptions};
-//! use viewsync_types::Track;
-//! let xy: Vec<[f64; 2]> = (0..30).map(|i| [i as f64, ((i * i) % 17) as f64]).collect();
-//! let a = Track::new((0..30).collect(), vec!["hand".into()], xy.clone(), None).unwrap();
-//! let b = Track::new((100..130).collect(), vec!["hand".into()], xy, None).unwrap();
-//! let out = Aligner::new("euclidean".parse::<AlignOptions>().unwrap()).align(&a, &b, None).unwrap();
-//! assert_eq!(out.rows[0].frame_b, 100);
-//! assert!(out.summary().starts_with("method=euclidean "));
+//! use std::collections::HashMap;
+//! use viewsync_pipeline::{sync::sync, AlignOptions, Aligner, Silent, Track};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! // Six points of a moving body, seen from a camera turned by `tilt`, `shift` frames late.
+//! let view = |shift: f64, tilt: f64| -> Result<Track, viewsync_types::TypesError> {
+//!     let mut xy = Vec::new();
+//!     for f in 0..80 {
+//!         let t = (f as f64 + shift) * 0.08;
+//!         for p in 0..6 {
+//!             let (u, z) = (p as f64, 5.0 + (p as f64 * 0.7).sin());
+//!             let (x, y) = ((u * 1.3 + t).sin() * 2.0 + 0.4 * t, (u * 0.9 + 2.0 * t).cos());
+//!             let (xr, zr) = (x * tilt.cos() + z * tilt.sin(), -x * tilt.sin() + z * tilt.cos() + 4.0);
+//!             xy.push([300.0 * xr / zr + 320.0, 300.0 * y / zr + 240.0]);
+//!         }
+//!     }
+//!     Track::new((0..80).collect(), (0..6).map(|p| format!("p{p}")).collect(), xy, None)
+//! };
+//! let cams = vec![("A".to_string(), view(0.0, 0.0)?), ("B".into(), view(4.0, 0.5)?), ("C".into(), view(-7.0, -0.4)?)];
+//! let r = sync(&cams, 0, &HashMap::new(), &Aligner::new(AlignOptions::default()), &Silent)?;
+//! let offsets = r.offsets.as_ref().ok_or("every pair affine")?;
+//! // Frame k of B shows A's frame k + 4: B's offset on A's timeline is +4.
+//! assert!((offsets.sequences[1].offset - 4.0).abs() < 0.5, "{:?}", offsets.sequences);
+//! assert!((offsets.sequences[2].offset + 7.0).abs() < 0.5, "{:?}", offsets.sequences);
+//! # Ok(())
+//! # }
 //! ```
 #![deny(missing_docs)]
 // Index loops over several parallel arrays read better than zipped iterators in numeric code.

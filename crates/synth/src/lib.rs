@@ -10,10 +10,13 @@
 //! * [`error`]: the typed [`SynthError`].
 //!
 //! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use viewsync_synth::{synthesize, Source, SynthOptions, CURVE_FRAMES};
-//! let case = synthesize(&SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, 1, 0.5)).unwrap();
+//! let case = synthesize(&SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, 1, 0.5))?;
 //! assert_eq!(case.a.len(), CURVE_FRAMES);
 //! assert_eq!(case.anchors.len(), 8);
+//! # Ok(())
+//! # }
 //! ```
 #![deny(missing_docs)]
 // Index loops over several parallel arrays read better than zipped iterators in numeric code.
