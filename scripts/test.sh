@@ -8,6 +8,11 @@ bash scripts/setup.sh chromium
 # tests run it too), every crate compiled once (crates/hack pins the shared features).
 # cargo nextest runs every test binary at once on both cores, the slowest first
 # (.config/nextest.toml); plain cargo test where nextest is not installed.
+# The pose cache of this run only: every pose test computes from the runtime at least once, and
+# nothing of a run, or of the user's own cache, is read by the next.
+VIEWSYNC_CACHE_DIR="$(mktemp -d)"
+export VIEWSYNC_CACHE_DIR
+trap 'rm -rf "$VIEWSYNC_CACHE_DIR"' EXIT
 TESTS=(--release --workspace --exclude viewsync-python --all-targets)
 if cargo nextest --version >/dev/null 2>&1; then
   cargo nextest run "${TESTS[@]}"

@@ -593,9 +593,11 @@ fn coach(
 
 /// Body keypoints of one person through a video (``viewsync pose``): 17 COCO names (33 with
 /// ``all_landmarks``), the person present and moving most by default (``person=K`` for the
-/// K-th of the ranking). Needs the pose runtime (``scripts/setup.sh`` installs it).
+/// K-th of the ranking). Needs the pose runtime (``scripts/setup.sh`` installs it). The
+/// keypoints are kept in the user's cache folder and read back by the next call (or command)
+/// on the same video with the same options; ``cache=False`` computes them again.
 #[pyfunction]
-#[pyo3(signature = (video, person = None, every = 1, all_landmarks = false, min_visibility = 0.5))]
+#[pyo3(signature = (video, person = None, every = 1, all_landmarks = false, min_visibility = 0.5, cache = true))]
 fn pose(
     py: Python<'_>,
     video: std::path::PathBuf,
@@ -603,8 +605,9 @@ fn pose(
     every: usize,
     all_landmarks: bool,
     min_visibility: f64,
+    cache: bool,
 ) -> PyResult<PyTrack> {
-    use viewsync_vision::pose::{estimate, PersonChoice, PoseParams};
+    use viewsync_vision::pose::{estimate, CacheUse, PersonChoice, PoseParams};
     let person = match person {
         None => PersonChoice::Auto,
         Some(p) if p.extract::<String>().is_ok_and(|s| s == "auto") => PersonChoice::Auto,
@@ -619,6 +622,7 @@ fn pose(
         all_landmarks,
         min_visibility,
         python: None,
+        cache: if cache { CacheUse::Default } else { CacheUse::Off },
     };
     let out = run(py, |c| estimate(&video, &params, c))?.map_err(vision_err)?;
     Ok(PyTrack { inner: out.track })

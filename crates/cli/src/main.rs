@@ -76,6 +76,8 @@ enum Command {
     Track(cmd::track::TrackArgs),
     /// Render synchronized videos side by side (mosaic MP4) and a key-frame strip.
     Render(cmd::render::RenderArgs),
+    /// The keypoints kept for videos already posed: `viewsync cache clear`, `viewsync cache dir`.
+    Cache(cmd::cache::CacheArgs),
 }
 
 fn main() -> ExitCode {
@@ -112,5 +114,6 @@ fn run() -> Result<ExitCode> {
         Command::Pose(a) => cmd::pose::run(a),
         Command::Track(a) => cmd::track::run(a),
         Command::Render(a) => cmd::render::run(a),
+        Command::Cache(a) => cmd::cache::run(a),
     }
 }

@@ -286,3 +286,111 @@ fn a_person_out_of_view_is_missing_and_one_frame_is_a_track() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(std::fs::read_to_string(&out1).unwrap().lines().count(), 1 + 17);
 }
+
+/// `viewsync` with the pose cache in `cache` (each test its own folder).
+fn run_cached(cache: &Path, args: &[&str]) -> std::process::Output {
+    common::bin()
+        .env("VIEWSYNC_CACHE_DIR", cache)
+        .args(args)
+        .output()
+        .expect("run viewsync")
+}
+
+fn entries(cache: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(cache.join("pose"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default()
+}
+
+#[test]
+fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let clip = data().join("cam02_first10.mp4");
+    let out = |name: &str| dir.path().join(name);
+    let err = |o: &std::process::Output| String::from_utf8_lossy(&o.stderr).into_owned();
+    // First: computed and kept; second: read back, the same keypoints to the bit.
+    let first = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("a.csv"))]);
+    assert!(first.status.success(), "{}", err(&first));
+    assert!(!err(&first).contains("from the cache"), "{}", err(&first));
+    assert_eq!(entries(&cache).len(), 1);
+    let t = std::time::Instant::now();
+    let second = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("b.csv"))]);
+    let hit_seconds = t.elapsed().as_secs_f64();
+    assert!(
+        err(&second).contains("keypoints read from the cache"),
+        "{}",
+        err(&second)
+    );
+    assert!(err(&second).contains("a person on 10 (100.0 %)"), "{}", err(&second));
+    assert_eq!(
+        std::fs::read(out("a.csv")).unwrap(),
+        std::fs::read(out("b.csv")).unwrap()
+    );
+    assert!(hit_seconds < 2.0, "a cache hit took {hit_seconds:.2} s");
+    // Another person of the same video comes from the same entry (the ranking is cached).
+    let other = run_cached(&cache, &["pose", s(&clip), "--person", "1", "-o", s(&out("p1.csv"))]);
+    assert!(err(&other).contains("from the cache"), "{}", err(&other));
+    assert_eq!(entries(&cache).len(), 1);
+    // --no-cache computes again.
+    let fresh = run_cached(&cache, &["pose", s(&clip), "--no-cache", "-o", s(&out("c.csv"))]);
+    assert!(
+        fresh.status.success() && !err(&fresh).contains("from the cache"),
+        "{}",
+        err(&fresh)
+    );
+    // A cache file changed on disk (truncated, then one byte flipped) is recomputed, never used.
+    let entry = entries(&cache).remove(0);
+    let bytes = std::fs::read(&entry).unwrap();
+    for broken in [bytes[..bytes.len() / 2].to_vec(), {
+        let mut b = bytes.clone();
+        let k = b.len() - 10;
+        b[k] ^= 0x01;
+        b
+    }] {
+        std::fs::write(&entry, &broken).unwrap();
+        let again = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("d.csv"))]);
+        assert!(again.status.success(), "{}", err(&again));
+        assert!(err(&again).contains("failed its check"), "{}", err(&again));
+        assert_eq!(visible(&out("d.csv")), visible(&out("a.csv")));
+        // Written again, whole: the next command reads it.
+        let next = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("g.csv"))]);
+        assert!(err(&next).contains("from the cache"), "{}", err(&next));
+    }
+    // A video changed after it was cached (the same frames remuxed: other bytes) has a new key.
+    let copy = out("copy.mp4");
+    let ff = std::process::Command::new("ffmpeg")
+        .args([
+            "-nostdin",
+            "-loglevel",
+            "error",
+            "-i",
+            s(&clip),
+            "-c",
+            "copy",
+            "-metadata",
+            "title=other",
+        ])
+        .arg(&copy)
+        .status()
+        .unwrap();
+    assert!(ff.success());
+    let changed = run_cached(&cache, &["pose", s(&copy), "-o", s(&out("e.csv"))]);
+    assert!(
+        changed.status.success() && !err(&changed).contains("from the cache"),
+        "{}",
+        err(&changed)
+    );
+    assert_eq!(entries(&cache).len(), 2);
+    // A cache folder that cannot be written: said, and the work done all the same.
+    let blocked = out("not-a-folder");
+    std::fs::write(&blocked, "x").unwrap();
+    let r = run_cached(&blocked, &["pose", s(&clip), "-o", s(&out("f.csv"))]);
+    assert!(r.status.success(), "{}", err(&r));
+    assert!(err(&r).contains("the pose cache cannot be written"), "{}", err(&r));
+    assert_eq!(visible(&out("f.csv")), visible(&out("a.csv")));
+    // `cache clear` empties it.
+    let cleared = run_cached(&cache, &["cache", "clear"]);
+    assert!(String::from_utf8_lossy(&cleared.stdout).contains("removed 2 cached keypoint file(s)"));
+    assert!(entries(&cache).is_empty());
+}

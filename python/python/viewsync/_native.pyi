@@ -180,4 +180,5 @@ def pose(
     every: int = 1,
     all_landmarks: bool = False,
     min_visibility: float = 0.5,
+    cache: bool = True,
 ) -> Track: ...

@@ -2,6 +2,7 @@
 //! libraries and prints. No domain logic lives here.
 pub mod align;
 pub mod bench;
+pub mod cache;
 pub mod coach;
 pub mod convert;
 pub mod demo;

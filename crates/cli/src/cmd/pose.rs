@@ -5,7 +5,9 @@ use anyhow::{bail, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use viewsync_vision::pose::{estimate, estimate_all, PersonChoice, PoseOutput, PoseParams, DEFAULT_MIN_VISIBILITY};
+use viewsync_vision::pose::{
+    estimate, estimate_all, CacheStatus, CacheUse, PersonChoice, PoseOutput, PoseParams, DEFAULT_MIN_VISIBILITY,
+};
 
 /// The pose options shared by `pose` and by every command that accepts a video for a track.
 #[derive(Args, Clone, Debug)]
@@ -26,6 +28,11 @@ pub struct PoseFlags {
     /// Videos: landmarks below this visibility are written as missing.
     #[arg(long, default_value_t = DEFAULT_MIN_VISIBILITY)]
     pub min_visibility: f64,
+    /// Videos: compute the keypoints again instead of reading them from the cache
+    /// ($VIEWSYNC_CACHE_DIR, else $XDG_CACHE_HOME/viewsync or ~/.cache/viewsync; `viewsync
+    /// cache clear` empties it), and do not keep them.
+    #[arg(long)]
+    pub no_cache: bool,
 }
 
 /// `--person` as written: one choice for every input, or one per camera.
@@ -102,6 +109,11 @@ impl PoseFlags {
             all_landmarks: self.all_landmarks,
             min_visibility: self.min_visibility,
             python: None,
+            cache: if self.no_cache {
+                CacheUse::Off
+            } else {
+                CacheUse::Default
+            },
         })
     }
 }
@@ -122,8 +134,28 @@ pub struct PoseArgs {
     pub pose: PoseFlags,
 }
 
+/// What the cache did, said when it matters: keypoints read back, or a cache that could not be
+/// used.
+fn say_cache(video: &Path, status: &CacheStatus) {
+    match status {
+        CacheStatus::Hit => eprintln!(
+            "viewsync: pose: {}: keypoints read from the cache (--no-cache computes them again)",
+            video.display()
+        ),
+        CacheStatus::NotStored(why) => eprintln!(
+            "viewsync: note: the keypoints of {} are not kept: the pose cache cannot be written ({why})",
+            video.display()
+        ),
+        CacheStatus::Replaced(why) => {
+            eprintln!("viewsync: note: a pose cache file failed its check and was recomputed ({why})")
+        }
+        _ => {}
+    }
+}
+
 /// The one-line summary of a video's people (`chosen` followed).
 fn say_people(video: &Path, out: &PoseOutput, asked: bool) {
+    say_cache(video, &out.cache);
     let others = out.people.len() - 1;
     // The frame rate is said: a track file does not keep it (give it back with --fps).
     let rate = out.track.fps.map_or(String::new(), |f| format!(" at {f:.3} fps"));

@@ -35,7 +35,10 @@ use std::process::{Command, Stdio};
 use viewsync_pipeline::Progress;
 use viewsync_types::Track;
 
+pub mod cache;
 pub mod people;
+
+pub use cache::{CacheStatus, CacheUse};
 
 pub use people::{Detection, Person};
 
@@ -118,6 +121,8 @@ pub struct PoseParams {
     pub min_visibility: f64,
     /// The runtime's Python (`None`: [`runtime`] finds it).
     pub python: Option<PathBuf>,
+    /// Whether and where the keypoints are cached ([`cache`]).
+    pub cache: CacheUse,
 }
 
 impl Default for PoseParams {
@@ -128,6 +133,7 @@ impl Default for PoseParams {
             all_landmarks: false,
             min_visibility: DEFAULT_MIN_VISIBILITY,
             python: None,
+            cache: CacheUse::Default,
         }
     }
 }
@@ -153,8 +159,11 @@ pub struct PoseOutput {
     pub whole_frame: bool,
     /// Seconds spent starting the runtime and finding the people on the key frames.
     pub discover_seconds: f64,
-    /// Seconds spent following the person through the frames.
+    /// Seconds spent following the person through the frames (both as measured when the
+    /// keypoints were computed, also when they come from the cache).
     pub track_seconds: f64,
+    /// What the cache did ([`cache`]).
+    pub cache: CacheStatus,
 }
 
 /// One person of the ranking, for a summary.
@@ -363,10 +372,62 @@ fn estimate_people(
     progress: &dyn Progress,
     all: bool,
 ) -> Result<Vec<PoseOutput>, VisionError> {
-    estimate_inner(video, params, progress, all).map_err(|e| match e {
-        e @ (VisionError::Cancelled | VisionError::Io(_)) => e,
-        e => video_error(video, e),
-    })
+    cached(video, params, progress)
+        .and_then(|ranked| choose(ranked, &params.person, all))
+        .map_err(|e| match e {
+            e @ (VisionError::Cancelled | VisionError::Io(_)) => e,
+            e => video_error(video, e),
+        })
+}
+
+/// Everyone in the video, ranked: from the cache when it holds them, else computed (and kept).
+fn cached(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<Vec<PoseOutput>, VisionError> {
+    // Inputs the estimator refuses are refused by it, with its messages, before any hashing.
+    let valid = params.every >= 1
+        && (0.0..=1.0).contains(&params.min_visibility)
+        && std::fs::metadata(video).is_ok_and(|m| m.is_file());
+    let python = params.python.clone().or_else(|| runtime().ok());
+    let (Some(dir), Some(python), true) = (cache::pose_dir(&params.cache), python, valid) else {
+        return estimate_inner(video, params, progress);
+    };
+    let key = cache::key(video, params, &python)?;
+    let replaced = match cache::read(&dir, &key) {
+        Ok(Some(outs)) => return Ok(outs),
+        Ok(None) => None,
+        Err(why) => Some(why),
+    };
+    let mut outs = estimate_inner(video, params, progress)?;
+    let status = match cache::write(&dir, &key, &outs) {
+        Ok(()) => replaced.map_or(CacheStatus::Stored, CacheStatus::Replaced),
+        Err(why) => CacheStatus::NotStored(why),
+    };
+    for o in &mut outs {
+        o.cache = status.clone();
+    }
+    Ok(outs)
+}
+
+/// The person asked for out of the ranking (`all`: everyone).
+fn choose(mut ranked_out: Vec<PoseOutput>, person: &PersonChoice, all: bool) -> Result<Vec<PoseOutput>, VisionError> {
+    if all {
+        return Ok(ranked_out);
+    }
+    let chosen = match *person {
+        PersonChoice::Auto => 0,
+        PersonChoice::Rank(k) if k < ranked_out.len() => k,
+        PersonChoice::Rank(k) => {
+            return Err(VisionError::options(
+                "person",
+                format!(
+                    "{k}: {} {} found (choose 0..={})",
+                    ranked_out.len(),
+                    if ranked_out.len() == 1 { "person" } else { "people" },
+                    ranked_out.len() - 1
+                ),
+            ));
+        }
+    };
+    Ok(vec![ranked_out.swap_remove(chosen)])
 }
 
 /// One frame's result for one person: the frame and its 33 landmarks, if found.
@@ -391,12 +452,8 @@ pub const MIN_PRESENCE: f64 = 0.1;
 /// the keypoints both have) are on the same person.
 const SAME_PERSON_HEIGHTS: f64 = 0.1;
 
-fn estimate_inner(
-    video: &Path,
-    params: &PoseParams,
-    progress: &dyn Progress,
-    all: bool,
-) -> Result<Vec<PoseOutput>, VisionError> {
+/// Everyone in the video, ranked (the performer first).
+fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<Vec<PoseOutput>, VisionError> {
     if params.every == 0 {
         return Err(VisionError::options("every", "must be at least 1"));
     }
@@ -611,6 +668,7 @@ fn estimate_inner(
                 whole_frame: *whole_frame,
                 discover_seconds,
                 track_seconds,
+                cache: CacheStatus::Off,
             },
         ));
     }
@@ -664,25 +722,7 @@ fn estimate_inner(
     if ranked_out[0].frames_with_person == 0 {
         return Err(VisionError::Target("nobody found: no person on any frame".into()));
     }
-    if all {
-        return Ok(ranked_out);
-    }
-    let chosen = match params.person {
-        PersonChoice::Auto => 0,
-        PersonChoice::Rank(k) if k < ranked_out.len() => k,
-        PersonChoice::Rank(k) => {
-            return Err(VisionError::options(
-                "person",
-                format!(
-                    "{k}: {} {} found (choose 0..={})",
-                    ranked_out.len(),
-                    if ranked_out.len() == 1 { "person" } else { "people" },
-                    ranked_out.len() - 1
-                ),
-            ));
-        }
-    };
-    Ok(vec![ranked_out.swap_remove(chosen)])
+    Ok(ranked_out)
 }
 
 #[cfg(test)]
