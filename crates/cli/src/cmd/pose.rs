@@ -192,10 +192,18 @@ fn say_people(video: &Path, out: &PoseOutput, asked: bool) {
     );
 }
 
+/// The pose bar of one video: its name, the work done, the time spent and the time left.
+fn bar_template(video: &Path) -> String {
+    let name = video.file_name().map_or("video".into(), |n| {
+        n.to_string_lossy().replace('{', "{{").replace('}', "}}")
+    });
+    format!("{{bar:40}} {{pos}}/{{len}} pose {name} {{elapsed}} (eta {{eta}})")
+}
+
 /// Runs the estimator on `video` with a progress bar and prints a one-line summary.
 pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
     let params = flags.params()?;
-    let bar = Progress::new(Some("{bar:40} {pos}/{len} pose {elapsed}"));
+    let bar = Progress::new(Some(&bar_template(video)));
     let out = estimate(video, &params, &bar);
     bar.finish();
     let out = out?;
@@ -208,7 +216,7 @@ pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
 pub fn run_pose_all(video: &Path, flags: &PoseFlags) -> Result<Vec<PoseOutput>> {
     let mut params = flags.params_for_all()?;
     params.person = PersonChoice::Auto;
-    let bar = Progress::new(Some("{bar:40} {pos}/{len} pose {elapsed}"));
+    let bar = Progress::new(Some(&bar_template(video)));
     let out = estimate_all(video, &params, &bar);
     bar.finish();
     let out = out?;

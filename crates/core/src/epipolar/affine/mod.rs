@@ -332,8 +332,16 @@ pub fn search_affine_time<'s>(
         }
     }
     // The noise scale at the coarse optimum, then the fine search at that scale.
+    // The timing chosen on strided frames may cover a frame or two short of the minimum
+    // overlap on every frame (a rate far from 1 at the overlap's edge: looped real footage,
+    // where every repeat fits): it was accepted, so it is scored without the minimum.
+    let relaxed = Problem {
+        min_frames: 0.0,
+        ..problem
+    };
     let d0 = problem
         .evaluate(t0, 1, coarse_scale, Some(f0))
+        .or_else(|| relaxed.evaluate(t0, 1, coarse_scale, Some(f0)))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?
         .d;
     let scale = (1.4826 * crate::stats::upper_median(&d0).unwrap_or(coarse_scale)).max(MIN_SCALE_PX);
@@ -382,6 +390,7 @@ pub fn search_affine_time<'s>(
     };
     let Scored { wide: j, f, d, .. } = problem
         .evaluate(time, 1, scale, Some(f_cur))
+        .or_else(|| relaxed.evaluate(time, 1, scale, Some(f_cur)))
         .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
     let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
     let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();

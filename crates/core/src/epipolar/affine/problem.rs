@@ -43,6 +43,7 @@ pub(super) fn missing_fade(b: &Sequence, p: usize, t: f64) -> f64 {
 }
 
 /// What every candidate timing of the search is scored on.
+#[derive(Clone, Copy)]
 pub(super) struct Problem<'a> {
     pub(super) a: &'a Sequence,
     pub(super) b: &'a Sequence,
