@@ -223,19 +223,76 @@ impl InputArgs {
 }
 
 impl InputArgs {
+    /// Every video among `paths` posed (everyone in it, as `pose --all-people`), `threads` at a
+    /// time; `None` for the inputs that are not videos. Alone, a video keeps its progress bar;
+    /// side by side, each says its summary when it is done.
+    fn pose_videos(
+        &self,
+        paths: &[std::path::PathBuf],
+        threads: usize,
+    ) -> Result<Vec<Option<Vec<viewsync_vision::pose::PoseOutput>>>> {
+        let videos: Vec<usize> = (0..paths.len())
+            .filter(|&k| self.format.is_none() && is_video(&paths[k]))
+            .collect();
+        let mut out: Vec<Option<Vec<viewsync_vision::pose::PoseOutput>>> = (0..paths.len()).map(|_| None).collect();
+        let workers = threads.clamp(1, videos.len().max(1));
+        if workers <= 1 {
+            for &k in &videos {
+                out[k] = Some(crate::cmd::pose::run_pose_all(&paths[k], &self.pose, true)?);
+            }
+            return Ok(out);
+        }
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results: Vec<(usize, Result<Vec<viewsync_vision::pose::PoseOutput>>)> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..workers)
+                .map(|_| {
+                    s.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(&k) = videos.get(i) else { break };
+                            mine.push((k, crate::cmd::pose::run_pose_all(&paths[k], &self.pose, false)));
+                        }
+                        mine
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().expect("a pose worker panicked"))
+                .collect()
+        });
+        let mut results = results;
+        results.sort_by_key(|(k, _)| *k);
+        for (k, r) in results {
+            out[k] = Some(r?);
+        }
+        Ok(out)
+    }
+
+    /// A posed video's people as tracks, gaps applied (said when filled).
+    fn candidates_of(
+        &self,
+        path: &Path,
+        all: Vec<viewsync_vision::pose::PoseOutput>,
+        gaps: Gaps,
+    ) -> Result<Vec<viewsync_types::Track>> {
+        let mut out = Vec::with_capacity(all.len());
+        for o in all {
+            let mut track = o.track;
+            let filled = viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)?;
+            note_filled(path, &filled);
+            out.push(track);
+        }
+        Ok(out)
+    }
+
     /// Every person of an input, each a track: a video's people as `pose --all-people` finds
     /// them, a multi-person pose file's people linked across frames, a track file's one.
     pub fn load_candidates(&self, path: &Path, gaps: Gaps) -> Result<Vec<viewsync_types::Track>> {
         if self.format.is_none() && is_video(path) {
-            let all = crate::cmd::pose::run_pose_all(path, &self.pose)?;
-            let mut out = Vec::with_capacity(all.len());
-            for o in all {
-                let mut track = o.track;
-                let filled = viewsync_io::track::apply_gaps(&mut track, &path.display().to_string(), gaps)?;
-                note_filled(path, &filled);
-                out.push(track);
-            }
-            return Ok(out);
+            let all = crate::cmd::pose::run_pose_all(path, &self.pose, true)?;
+            return self.candidates_of(path, all, gaps);
         }
         let format = match &self.format {
             None => None,
@@ -288,9 +345,15 @@ impl InputArgs {
                     .collect()
             }
         };
+        // Videos are posed side by side, as many at a time as there are threads (each pose
+        // runtime keeps about one core busy); then every input is read in order.
+        let posed = self.pose_videos(paths, par.threads())?;
         let mut cameras = Vec::with_capacity(paths.len());
-        for (p, n) in paths.iter().zip(names) {
-            let people = self.load_candidates(p, gaps)?;
+        for ((p, n), posed) in paths.iter().zip(names).zip(posed) {
+            let people = match posed {
+                Some(all) => self.candidates_of(p, all, gaps)?,
+                None => self.load_candidates(p, gaps)?,
+            };
             cameras.push(Candidates {
                 name: n.clone(),
                 people,

@@ -19,6 +19,11 @@ impl Progress {
         }))
     }
 
+    /// A bar that shows nothing (work running beside other work).
+    pub fn hidden() -> Self {
+        Self(None)
+    }
+
     /// `done` of `total` steps.
     pub fn set(&self, done: usize, total: usize) {
         if let Some(b) = &self.0 {

@@ -213,10 +213,14 @@ pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
 
 /// Every person of `video`, ranked (as `pose --all-people`), with a progress bar; the summary
 /// names the first.
-pub fn run_pose_all(video: &Path, flags: &PoseFlags) -> Result<Vec<PoseOutput>> {
+pub fn run_pose_all(video: &Path, flags: &PoseFlags, bar: bool) -> Result<Vec<PoseOutput>> {
     let mut params = flags.params_for_all()?;
     params.person = PersonChoice::Auto;
-    let bar = Progress::new(Some(&bar_template(video)));
+    let bar = if bar {
+        Progress::new(Some(&bar_template(video)))
+    } else {
+        Progress::hidden()
+    };
     let out = estimate_all(video, &params, &bar);
     bar.finish();
     let out = out?;
@@ -241,7 +245,7 @@ pub fn run(args: PoseArgs) -> Result<ExitCode> {
         outln!("{}", args.output.display());
         return Ok(ExitCode::SUCCESS);
     };
-    let mut all = run_pose_all(&args.video, &args.pose)?;
+    let mut all = run_pose_all(&args.video, &args.pose, true)?;
     let k = match args.pose.choice()? {
         PersonChoice::Auto => 0,
         PersonChoice::Rank(k) if k < all.len() => k,
