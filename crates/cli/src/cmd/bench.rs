@@ -135,7 +135,12 @@ fn bench_pose() -> Result<()> {
         clips.push(landscape);
     }
     for c in clips {
-        let params = viewsync_vision::pose::PoseParams::default();
+        // A cache of its own, empty: the first run computes, the second reads it back.
+        let cache = tempfile::tempdir().context("temporary folder")?;
+        let params = viewsync_vision::pose::PoseParams {
+            cache: viewsync_vision::pose::CacheUse::Dir(cache.path().to_path_buf()),
+            ..Default::default()
+        };
         match viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent) {
             Ok(o) => {
                 let total = o.discover_seconds + o.track_seconds;
@@ -147,6 +152,18 @@ fn bench_pose() -> Result<()> {
                     o.frames as f64 / total,
                     o.discover_seconds,
                     o.frames as f64 / o.track_seconds
+                );
+                let t = std::time::Instant::now();
+                let again = viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent)?;
+                let hit = t.elapsed().as_secs_f64();
+                let how = if again.cache == viewsync_vision::pose::CacheStatus::Hit {
+                    "read from the cache (the video hashed, the entry checked)".to_string()
+                } else {
+                    format!("NOT read from the cache: {:?}", again.cache)
+                };
+                outln!(
+                    "pose again, {how}: {hit:.3} s, {:.0}× faster than computing",
+                    total / hit.max(1e-6)
                 );
             }
             Err(e) => outln!("pose: skipped ({e})"),
