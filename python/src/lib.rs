@@ -197,15 +197,14 @@ fn read_people(
 /// The names `sync` gives its inputs: a path's file stem, else ``seq<k>`` (from 1).
 #[pyfunction]
 fn default_names(items: Vec<Bound<'_, PyAny>>) -> Vec<String> {
-    items
-        .iter()
-        .enumerate()
-        .map(|(k, t)| {
-            path_arg(t)
-                .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
-                .unwrap_or_else(|| format!("seq{}", k + 1))
-        })
-        .collect()
+    items.iter().enumerate().map(|(k, t)| default_name(t, k)).collect()
+}
+
+/// The name `sync` gives input `k`: a path's file stem, else ``seq<k+1>``.
+fn default_name(t: &Bound<'_, PyAny>, k: usize) -> String {
+    path_arg(t)
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| format!("seq{}", k + 1))
 }
 
 /// Who is who across cameras (as ``viewsync sync`` does with several people): ``cameras`` a
@@ -512,13 +511,7 @@ fn recognize(
         let (label, name, t) = match item.len() {
             2 => {
                 let t = item.get_item(1)?;
-                let name = default_names(vec![t.clone()]).remove(0);
-                let name = if path_arg(&t).is_some() {
-                    name
-                } else {
-                    format!("seq{}", k + 1)
-                };
-                (item.get_item(0)?.str()?.to_string(), name, t)
+                (item.get_item(0)?.str()?.to_string(), default_name(&t, k), t)
             }
             3 => (
                 item.get_item(0)?.str()?.to_string(),

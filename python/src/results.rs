@@ -495,7 +495,7 @@ impl PyRanking {
     }
 
     fn __getitem__(&self, py: Python<'_>, k: &Bound<'_, PyAny>) -> PyResult<PyObject> {
-        PyList::new(py, self.ranked.clone())?.get_item_any(k)
+        Ok(PyList::new(py, self.ranked.clone())?.as_any().get_item(k)?.unbind())
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> PyResult<PyObject> {
@@ -514,16 +514,5 @@ impl PyRanking {
 
     fn __repr__(&self) -> String {
         format!("Ranking({:?})", self.ranked)
-    }
-}
-
-/// `PyList::get_item` with Python's own indexing (negative indices, slices).
-trait GetItemAny {
-    fn get_item_any(&self, k: &Bound<'_, PyAny>) -> PyResult<PyObject>;
-}
-
-impl GetItemAny for Bound<'_, PyList> {
-    fn get_item_any(&self, k: &Bound<'_, PyAny>) -> PyResult<PyObject> {
-        Ok(self.as_any().get_item(k)?.unbind())
     }
 }

@@ -92,18 +92,8 @@ impl PyTrack {
         confidence: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         fps: Option<f64>,
     ) -> PyResult<Self> {
-        let frames: Vec<i64> = frames.readonly().as_array().to_vec();
-        let (xy, shape) = array(&xy);
-        let t = build(
-            frames,
-            names,
-            &xy,
-            &shape,
-            confidence.as_ref().map(array),
-            fps,
-            Gaps::Keep,
-        )?;
-        Ok(Self { inner: t })
+        // Missing values kept (no `max_gap`), as a track CSV is read.
+        Self::from_numpy(xy, names, Some(frames), confidence, None, fps)
     }
 
     /// A track from ``xy`` of shape ``(frames, points, 2)``, NaN for missing values.

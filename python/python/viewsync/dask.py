@@ -71,11 +71,11 @@ def recognize_many(client, library: Sequence[Any], queries: Sequence[Any], top: 
     to the workers once (in chunks of ``chunk`` entries), every query mapped over the chunks,
     and the ``top`` nearest kept per query — the same answer as :func:`viewsync.recognize`."""
     items = []
+    auto = viewsync.default_names([item[-1] for item in library])
     for k, item in enumerate(library):
         if len(item) == 2:
             label, t = item
-            name = viewsync.default_names([t])[0] if not isinstance(t, viewsync.Track) else f"seq{k + 1}"
-            items.append((k, label, name, _read(t)))
+            items.append((k, label, auto[k], _read(t)))
         else:
             label, name, t = item
             items.append((k, label, name, _read(t)))
