@@ -616,6 +616,7 @@ fn pose(
         min_visibility,
         python: None,
         cache: if cache { CacheUse::Default } else { CacheUse::Off },
+        workers: 0,
     };
     let out = run(py, |c| estimate(&video, &params, c))?.map_err(vision_err)?;
     Ok(PyTrack { inner: out.track })

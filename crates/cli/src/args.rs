@@ -238,10 +238,12 @@ impl InputArgs {
         let workers = threads.clamp(1, videos.len().max(1));
         if workers <= 1 {
             for &k in &videos {
-                out[k] = Some(crate::cmd::pose::run_pose_all(&paths[k], &self.pose, true)?);
+                out[k] = Some(crate::cmd::pose::run_pose_all(&paths[k], &self.pose, true, threads)?);
             }
             return Ok(out);
         }
+        // The cores shared among the videos posed side by side.
+        let per_video = (threads / workers).max(1);
         let next = std::sync::atomic::AtomicUsize::new(0);
         let results: Vec<(usize, Result<Vec<viewsync_vision::pose::PoseOutput>>)> = std::thread::scope(|s| {
             let handles: Vec<_> = (0..workers)
@@ -251,7 +253,10 @@ impl InputArgs {
                         loop {
                             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                             let Some(&k) = videos.get(i) else { break };
-                            mine.push((k, crate::cmd::pose::run_pose_all(&paths[k], &self.pose, false)));
+                            mine.push((
+                                k,
+                                crate::cmd::pose::run_pose_all(&paths[k], &self.pose, false, per_video),
+                            ));
                         }
                         mine
                     })
@@ -291,7 +296,7 @@ impl InputArgs {
     /// them, a multi-person pose file's people linked across frames, a track file's one.
     pub fn load_candidates(&self, path: &Path, gaps: Gaps) -> Result<Vec<viewsync_types::Track>> {
         if self.format.is_none() && is_video(path) {
-            let all = crate::cmd::pose::run_pose_all(path, &self.pose, true)?;
+            let all = crate::cmd::pose::run_pose_all(path, &self.pose, true, 0)?;
             return self.candidates_of(path, all, gaps);
         }
         let format = match &self.format {

@@ -114,6 +114,7 @@ impl PoseFlags {
             } else {
                 CacheUse::Default
             },
+            workers: 0,
         })
     }
 }
@@ -190,6 +191,20 @@ fn say_people(video: &Path, out: &PoseOutput, asked: bool) {
         },
         if out.whole_frame { "" } else { "; followed in a crop" }
     );
+    if out.cache != CacheStatus::Hit {
+        let st = &out.stages;
+        let total = out.discover_seconds + out.track_seconds;
+        eprintln!(
+            "viewsync: pose: {}: {total:.1} s, {:.1} frames/s (people found on the key frames in {:.1} s; followed in {:.1} s, summed over threads: landmark model {:.1} s, decoding {:.1} s, conversion and crops {:.1} s)",
+            video.display(),
+            out.frames as f64 / total.max(1e-9),
+            out.discover_seconds,
+            out.track_seconds,
+            st.model,
+            st.decode,
+            st.prepare
+        );
+    }
 }
 
 /// The pose bar of one video: its name, the work done, the time spent and the time left.
@@ -213,9 +228,11 @@ pub fn run_pose(video: &Path, flags: &PoseFlags) -> Result<PoseOutput> {
 
 /// Every person of `video`, ranked (as `pose --all-people`), with a progress bar; the summary
 /// names the first.
-pub fn run_pose_all(video: &Path, flags: &PoseFlags, bar: bool) -> Result<Vec<PoseOutput>> {
+/// Every person of a video, posed with `workers` threads (0: every core).
+pub fn run_pose_all(video: &Path, flags: &PoseFlags, bar: bool, workers: usize) -> Result<Vec<PoseOutput>> {
     let mut params = flags.params_for_all()?;
     params.person = PersonChoice::Auto;
+    params.workers = workers;
     let bar = if bar {
         Progress::new(Some(&bar_template(video)))
     } else {
@@ -245,7 +262,7 @@ pub fn run(args: PoseArgs) -> Result<ExitCode> {
         outln!("{}", args.output.display());
         return Ok(ExitCode::SUCCESS);
     };
-    let mut all = run_pose_all(&args.video, &args.pose, true)?;
+    let mut all = run_pose_all(&args.video, &args.pose, true, 0)?;
     let k = match args.pose.choice()? {
         PersonChoice::Auto => 0,
         PersonChoice::Rank(k) if k < all.len() => k,

@@ -17,7 +17,7 @@
 //!   is said ([`CacheStatus::NotStored`]); the keypoints are computed all the same.
 //!
 //! Floats are stored as their bits: a keypoint read back is the keypoint computed.
-use super::{PersonSummary, PoseOutput, PoseParams, HELPER};
+use super::{PersonSummary, PoseOutput, PoseParams, PoseStages, HELPER};
 use crate::VisionError;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use viewsync_types::Track;
 
 /// The cache file format's version (part of the key).
-const FORMAT: u32 = 1;
+const FORMAT: u32 = 2;
 /// The first word of every cache file.
 const MAGIC: &str = "viewsync-pose-cache";
 /// The environment variable naming the cache folder (tests and scripts use their own).
@@ -159,6 +159,7 @@ struct Output {
     whole_frame: bool,
     discover_seconds: u64,
     track_seconds: u64,
+    stages: [u64; 7],
 }
 
 #[derive(Serialize, Deserialize)]
@@ -214,6 +215,7 @@ fn to_entry(outs: &[PoseOutput]) -> Entry {
                 whole_frame: o.whole_frame,
                 discover_seconds: o.discover_seconds.to_bits(),
                 track_seconds: o.track_seconds.to_bits(),
+                stages: o.stages.named().map(|(_, x)| x.to_bits()),
             })
             .collect(),
     }
@@ -251,6 +253,19 @@ fn from_entry(e: Entry) -> Result<Vec<PoseOutput>, String> {
                 whole_frame: o.whole_frame,
                 discover_seconds: f64::from_bits(o.discover_seconds),
                 track_seconds: f64::from_bits(o.track_seconds),
+                stages: {
+                    let [discover_seconds, discover_decode, discover_model, follow_wall, decode, prepare, model] =
+                        o.stages.map(f64::from_bits);
+                    PoseStages {
+                        discover_seconds,
+                        discover_decode,
+                        discover_model,
+                        follow_wall,
+                        decode,
+                        prepare,
+                        model,
+                    }
+                },
                 cache: CacheStatus::Hit,
             })
         })
@@ -336,6 +351,11 @@ mod tests {
             whole_frame: true,
             discover_seconds: 0.5,
             track_seconds: 1.25,
+            stages: PoseStages {
+                discover_seconds: 0.5,
+                model: 0.75,
+                ..PoseStages::default()
+            },
             cache: CacheStatus::Off,
         }
     }

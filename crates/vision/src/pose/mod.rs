@@ -123,6 +123,10 @@ pub struct PoseParams {
     pub python: Option<PathBuf>,
     /// Whether and where the keypoints are cached ([`cache`]).
     pub cache: CacheUse,
+    /// Threads the runtime keeps busy (0: every core). It schedules the work only: the
+    /// keypoints are the same whatever it is (the segments of a long clip are fixed by its
+    /// length), so it is not part of the cache's key.
+    pub workers: usize,
 }
 
 impl Default for PoseParams {
@@ -134,6 +138,7 @@ impl Default for PoseParams {
             min_visibility: DEFAULT_MIN_VISIBILITY,
             python: None,
             cache: CacheUse::Default,
+            workers: 0,
         }
     }
 }
@@ -162,8 +167,59 @@ pub struct PoseOutput {
     /// Seconds spent following the person through the frames (both as measured when the
     /// keypoints were computed, also when they come from the cache).
     pub track_seconds: f64,
+    /// Where the time went, stage by stage (as measured when the keypoints were computed).
+    pub stages: PoseStages,
     /// What the cache did ([`cache`]).
     pub cache: CacheStatus,
+}
+
+/// Where a pose's time went: seconds of each stage as the runtime measured it. The `*_wall`
+/// fields are elapsed time; the others are summed over the runtime's threads (decoding runs
+/// beside the searchers and the followers, so the sums can exceed the elapsed time).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PoseStages {
+    /// From starting the runtime to the people found on the key frames (elapsed, as
+    /// [`PoseOutput::discover_seconds`]).
+    pub discover_seconds: f64,
+    /// Decoding the video for the key frames (sequentially: one pass).
+    pub discover_decode: f64,
+    /// The searches of the key frames (whole frame and tiles: detector and landmark model).
+    pub discover_model: f64,
+    /// Following the people, elapsed.
+    pub follow_wall: f64,
+    /// Decoding the video for the followers (one pass for all of them).
+    pub decode: f64,
+    /// Colour conversion, cropping and painting out the others.
+    pub prepare: f64,
+    /// The landmark model (and the detector when the tracker lost the person), all people.
+    pub model: f64,
+}
+
+impl PoseStages {
+    fn set(&mut self, name: &str, seconds: f64) {
+        match name {
+            "discover_decode" => self.discover_decode = seconds,
+            "discover_model" => self.discover_model = seconds,
+            "follow_wall" => self.follow_wall = seconds,
+            "decode" => self.decode = seconds,
+            "prepare" => self.prepare = seconds,
+            "model" => self.model = seconds,
+            _ => {}
+        }
+    }
+
+    /// The stages as `(name, seconds)`, in order (for reports).
+    pub fn named(&self) -> [(&'static str, f64); 7] {
+        [
+            ("discover (elapsed)", self.discover_seconds),
+            ("discover: decode", self.discover_decode),
+            ("discover: search", self.discover_model),
+            ("follow (elapsed)", self.follow_wall),
+            ("follow: decode", self.decode),
+            ("follow: convert and crop", self.prepare),
+            ("follow: landmark model", self.model),
+        ]
+    }
 }
 
 /// One person of the ranking, for a summary.
@@ -521,11 +577,15 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
             keys.len()
         )));
     }
-    // 2. Follow each person (the ones ranked first on the key frames), one pass each.
+    // 2. Follow each person (the ones ranked first on the key frames): one decoding of the
+    // video, a thread per person in the runtime.
     let followed: Vec<usize> = (0..ranked.len().min(MAX_FOLLOWED)).collect();
     let frames_each = n_hint.div_ceil(params.every);
     let total_work = (keys.len() * 10 + frames_each * followed.len()) as u64;
     let discover_seconds = clock.elapsed().as_secs_f64();
+    let spec_file =
+        tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
+    let mut spec = String::new();
     // Per person: tracked on the whole frame, and each frame's landmarks.
     let mut passes: Vec<(bool, Vec<Landmarks>)> = Vec::new();
     for &pi in &followed {
@@ -536,57 +596,79 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
             && (0..dets.len())
                 .filter(|&i| dets[i].whole_frame)
                 .all(|i| person.detections.contains(&i));
-        let boxes_file;
-        let mut command = format!("track {}", params.every);
         if whole_frame {
-            command.push_str(" full");
+            spec.push_str(&format!("person {pi} full\n"));
         } else {
-            boxes_file =
-                tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
-            let mut s = String::new();
+            spec.push_str(&format!("person {pi} crop\n"));
             for (f, b) in person.boxes(&dets) {
-                s.push_str(&format!("{f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+                spec.push_str(&format!("box {pi} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
             }
             // The others, painted out of the crop: the detector takes the most prominent person.
             for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != pi) {
                 for (f, b) in other.boxes(&dets) {
-                    s.push_str(&format!("mask {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+                    spec.push_str(&format!("mask {pi} {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
                 }
             }
-            std::fs::write(boxes_file.path(), s).map_err(|e| viewsync_io::IoError::io(boxes_file.path(), e))?;
-            command.push_str(" crop ");
-            command.push_str(boxes_file.path().to_str().expect("temporary paths are UTF-8"));
         }
-        h.send(&command)?;
-        let mut frames: Vec<Landmarks> = Vec::new();
-        let before = (keys.len() * 10 + frames_each * passes.len()) as u64;
-        while let Some(line) = h.next(progress)? {
-            let v: Vec<&str> = line.split_whitespace().collect();
-            match v.first().copied() {
-                Some("f") if v.len() >= 3 => {
-                    let Ok(k) = v[1].parse::<usize>() else { continue };
-                    let lms = parse_landmarks(&v[2..]);
-                    frames.push((k, lms));
-                    progress.set(
-                        before + frames.len() as u64,
-                        total_work.max(before + frames.len() as u64),
-                    );
-                }
-                Some("done") => break,
-                _ => {}
+        passes.push((whole_frame, Vec::new()));
+    }
+    std::fs::write(spec_file.path(), spec).map_err(|e| viewsync_io::IoError::io(spec_file.path(), e))?;
+    let workers = if params.workers == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        params.workers
+    };
+    h.send(&format!(
+        "follow {} {} {workers}",
+        params.every,
+        spec_file.path().to_str().expect("temporary paths are UTF-8")
+    ))?;
+    let mut stages = PoseStages {
+        discover_seconds,
+        ..PoseStages::default()
+    };
+    let mut done = 0u64;
+    while let Some(line) = h.next(progress)? {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        match v.first().copied() {
+            Some("f") if v.len() >= 4 => {
+                let (Ok(id), Ok(k)) = (v[1].parse::<usize>(), v[2].parse::<usize>()) else {
+                    continue;
+                };
+                let Some(slot) = followed.iter().position(|&pi| pi == id) else {
+                    continue;
+                };
+                passes[slot].1.push((k, parse_landmarks(&v[3..])));
+                done += 1;
+                let at = keys.len() as u64 * 10 + done;
+                progress.set(at, total_work.max(at));
             }
+            Some("stat") if v.len() == 3 => {
+                if let Ok(x) = v[2].parse::<f64>() {
+                    stages.set(v[1], x);
+                }
+            }
+            Some("done") => break,
+            _ => {}
         }
-        if let Some(e) = h.last_error.take() {
-            h.kill();
-            return Err(VisionError::PoseRuntime(e));
-        }
-        if frames.is_empty() {
-            h.kill();
-            return Err(VisionError::Input("no frame could be decoded".into()));
-        }
-        passes.push((whole_frame, frames));
+    }
+    if let Some(e) = h.last_error.take() {
+        h.kill();
+        return Err(VisionError::PoseRuntime(e));
+    }
+    if passes.iter().any(|(_, f)| f.is_empty()) {
+        h.kill();
+        return Err(VisionError::Input("no frame could be decoded".into()));
     }
     h.finish()?;
+    drop(spec_file);
+    // The segments of a long clip arrive side by side: in frame order again.
+    for (_, frames) in &mut passes {
+        frames.sort_by_key(|(k, _)| *k);
+        if frames.windows(2).any(|w| w[0].0 == w[1].0) {
+            return Err(VisionError::PoseRuntime("the pose runtime said a frame twice".into()));
+        }
+    }
     let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
     // 3. Check: landmarks away from the person's own path are someone else's; where two
     // followers landed on the same person, the one whose path does not lead there loses it.
@@ -668,6 +750,7 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                 whole_frame: *whole_frame,
                 discover_seconds,
                 track_seconds,
+                stages: stages.clone(),
                 cache: CacheStatus::Off,
             },
         ));
