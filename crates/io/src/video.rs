@@ -490,14 +490,40 @@ pub struct VideoWriter {
     written: usize,
 }
 
+/// How an H.264 file is encoded: the trade of encoding time for file size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Encoding {
+    /// x264's `veryfast` (the default).
+    #[default]
+    Balanced,
+    /// x264's `ultrafast`: a 808×1440 mosaic encodes in 57 % of `veryfast`'s time, the file
+    /// about three times larger (a preview to look at, not to keep).
+    Fastest,
+}
+
+impl Encoding {
+    fn preset(self) -> &'static str {
+        match self {
+            Encoding::Balanced => "veryfast",
+            Encoding::Fastest => "ultrafast",
+        }
+    }
+}
+
 /// Whether an output path means a frame folder.
 pub fn wants_folder(path: &Path) -> bool {
     path.as_os_str().to_string_lossy().ends_with('/') || path.is_dir() || path.extension().is_none()
 }
 
 impl VideoWriter {
-    /// Starts writing `width × height` frames at `fps` to `path`.
+    /// Starts writing `width × height` frames at `fps` to `path` (H.264 at x264's `veryfast`).
     pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, IoError> {
+        Self::create_with(path, width, height, fps, Encoding::Balanced)
+    }
+
+    /// [`VideoWriter::create`] with the encoder's trade of speed for size.
+    pub fn create_with(path: &Path, width: u32, height: u32, fps: f64, encoding: Encoding) -> Result<Self, IoError> {
         let name = path.display().to_string();
         if width == 0 || height == 0 {
             return Err(IoError::file(&name, "cannot write a video of size 0"));
@@ -541,7 +567,14 @@ impl VideoWriter {
             ])
             .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
             .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
-            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", &H264_CRF.to_string()])
+            .args([
+                "-c:v",
+                "libx264",
+                "-preset",
+                encoding.preset(),
+                "-crf",
+                &H264_CRF.to_string(),
+            ])
             .args(["-pix_fmt", "yuv420p", "-movflags", "+faststart"])
             .arg(tmp.path())
             .stdin(Stdio::piped())

@@ -384,6 +384,108 @@ fn score_of(matching: Vec<Option<usize>>, a: &Track, b: &Track, out: &AlignOutpu
     }
 }
 
+/// A matched person whose median epipolar distance exceeds this fraction of their height (in
+/// the hub camera) may not be that person: the demo's true pairs fit at 0.6–1.2 % of the hub
+/// person's height, wrong ones at 3–15 % (a figure in a pile of clothes in a re-encoded cam04:
+/// 4.1 % against cam01's performer, 3.1 % against its bystander).
+pub const UNMATCHED_FIT: f64 = 0.02;
+/// ... and this many times the best fit of anyone in the camera's matchings (generated cameras
+/// at 2 px noise fit small people at 2–3 % of their height, all alike).
+pub const SUSPECT_RATIO: f64 = 2.5;
+/// A best matching whose joint alignment's confidence is below this is weighed against the
+/// matchings that leave people out too.
+pub const SUSPECT_CONFIDENCE: f64 = 0.5;
+
+/// The hub identities a matching fills, in slot order (as [`MatchingScore::slots`]).
+fn matched_identities(matching: &[Option<usize>], m: usize) -> Vec<usize> {
+    (0..m).filter(|s| matching.contains(&Some(*s))).collect()
+}
+
+/// A person's typical height in their track: the median over frames of the extent of the
+/// points (the larger of width and height; 0 when no frame has points enough).
+fn body_height(track: &Track) -> f64 {
+    let np = track.points.len();
+    let h: Vec<f64> = (0..track.len())
+        .filter_map(|f| {
+            let pts: Vec<&[f64; 2]> = track.coords[f * np..(f + 1) * np]
+                .iter()
+                .filter(|p| p[0].is_finite() && p[1].is_finite())
+                .collect();
+            if pts.len() < MIN_MOTION_POINTS {
+                return None;
+            }
+            let ext = |k: usize| {
+                let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(p[k]), hi.max(p[k]))
+                });
+                hi - lo
+            };
+            Some(ext(0).max(ext(1)))
+        })
+        .collect();
+    viewsync_core::stats::median(&h).unwrap_or(0.0)
+}
+
+/// The matchings that leave out more people than they must (at least one pair matched):
+/// the ones [`matchings`] does not list.
+fn partial_matchings(n: usize, m: usize) -> Vec<Vec<Option<usize>>> {
+    fn go(
+        k: usize,
+        m: usize,
+        cur: &mut Vec<Option<usize>>,
+        used: &mut Vec<bool>,
+        out: &mut Vec<Vec<Option<usize>>>,
+        n: usize,
+    ) {
+        if k == n {
+            out.push(cur.clone());
+            return;
+        }
+        cur.push(None);
+        go(k + 1, m, cur, used, out, n);
+        cur.pop();
+        for i in 0..m {
+            if !used[i] {
+                used[i] = true;
+                cur.push(Some(i));
+                go(k + 1, m, cur, used, out, n);
+                cur.pop();
+                used[i] = false;
+            }
+        }
+    }
+    let mut all = Vec::new();
+    go(0, m, &mut Vec::new(), &mut vec![false; m], &mut all, n);
+    let most = n.min(m);
+    all.into_iter()
+        .filter(|mt| {
+            let k = mt.iter().flatten().count();
+            k >= 1 && k < most
+        })
+        .collect()
+}
+
+/// A matching's score with the hub's people it leaves out (or fits beyond evidence) counted:
+/// the mean over the hub's identities of the matched person's median epipolar distance, or,
+/// for one left out, `bar` (a fraction) of their height.
+fn with_left_out(sc: &MatchingScore, m: usize, heights: &[f64], bar: f64) -> f64 {
+    let filled = matched_identities(&sc.matching, m);
+    let total: f64 = (0..m)
+        .map(|s| {
+            let d = filled
+                .iter()
+                .position(|&x| x == s)
+                .map_or(f64::INFINITY, |i| sc.slots[i]);
+            if d.is_finite() {
+                d
+            } else {
+                bar * heights[s]
+            }
+        })
+        .sum();
+    total / m as f64
+}
+
 /// Who is who: each camera's candidates matched to the hub camera's by their joint alignment
 /// (module docs), and the performer chosen. `overrides[c] = Some(k)` makes camera `c` follow
 /// its candidate `k` (and, unless another override says otherwise, names the performer).
@@ -446,6 +548,10 @@ pub fn identify(
         .filter(|&c| c != hub && (m > 1 || considered[c].len() > 1))
         .map(|c| matchings(considered[c].len(), m).len())
         .sum();
+    let hub_heights: Vec<f64> = hub_people
+        .iter()
+        .map(|&k| body_height(&cameras[hub].people[k]))
+        .collect();
     let mut done = 0u64;
     let mut choices: Vec<CameraChoice> = Vec::with_capacity(cameras.len());
     // Cameras that see one person against a hub that sees several: every matching scored.
@@ -499,6 +605,70 @@ pub fn identify(
             progress.set(done, jobs as u64);
         }
         scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+        // A matching that had to pair someone with a person who is not there (a figure the
+        // estimator saw in a pile of clothes, someone only this camera sees): when the best one
+        // fits a person beyond the bar below (relative to their height), the matchings that
+        // leave people out are weighed too, each person left out counted at the bar.
+        // The bar: UNMATCHED_FIT, and SUSPECT_RATIO times the best fit of anyone in any
+        // matching (relative to height): at the noise floor every true pair fits alike.
+        let relative = |sc: &MatchingScore| -> Vec<f64> {
+            sc.slots
+                .iter()
+                .zip(matched_identities(&sc.matching, m))
+                .map(|(d, s)| d / hub_heights[s].max(f64::MIN_POSITIVE))
+                .collect()
+        };
+        let best_fit = scored
+            .iter()
+            .flat_map(relative)
+            .filter(|r| r.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let bar = UNMATCHED_FIT.max(SUSPECT_RATIO * best_fit);
+        // ... or its joint alignment unsure of itself (someone who is nobody spoils every
+        // matching that includes them alike).
+        let suspect = cand.len() > 1
+            && (scored[0].confidence < SUSPECT_CONFIDENCE
+                || relative(&scored[0]).iter().any(|r| r.is_nan() || *r > bar));
+        if suspect {
+            for mt in partial_matchings(cand.len(), m) {
+                if progress.cancelled() {
+                    return Err(Error::Cancelled);
+                }
+                let mut slots_c: Vec<Option<usize>> = vec![None; m];
+                for (i, id) in mt.iter().enumerate() {
+                    if let Some(s) = id {
+                        slots_c[*s] = Some(cand[i]);
+                    }
+                }
+                let slots_h: Vec<Option<usize>> = (0..m).map(|s| slots_c[s].and(hub_joint_all[s])).collect();
+                let a = joint_track(&cameras[hub].people, &slots_h)?;
+                let b = joint_track(&cameras[c].people, &slots_c)?;
+                let Ok(out) = aligner.align_with(&a, &b, None, progress) else {
+                    if progress.cancelled() {
+                        return Err(Error::Cancelled);
+                    }
+                    // A leaving-out that cannot be aligned is no candidate.
+                    continue;
+                };
+                let mut full = vec![None; cameras[c].people.len()];
+                for (i, id) in mt.iter().enumerate() {
+                    full[cand[i]] = *id;
+                }
+                scored.push(score_of(full, &a, &b, &out));
+            }
+            // The bar again, over every matching weighed: a person fits as well as the best of
+            // any pair here, or is better left out.
+            let best_fit = scored
+                .iter()
+                .flat_map(relative)
+                .filter(|r| r.is_finite())
+                .fold(f64::INFINITY, f64::min);
+            let bar = UNMATCHED_FIT.max(SUSPECT_RATIO * best_fit);
+            for sc in &mut scored {
+                sc.score = with_left_out(sc, m, &hub_heights, bar);
+            }
+            scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+        }
         if cand.len() == 1 {
             single.push((c, scored.clone()));
         }
@@ -744,6 +914,39 @@ mod tests {
         assert_eq!(matchings(2, 1), vec![vec![None, Some(0)], vec![Some(0), None]]);
         assert_eq!(matchings(3, 3).len(), 6);
         assert_eq!(matchings(3, 2).len(), 6);
+    }
+
+    #[test]
+    fn partial_matchings_leave_out_more_than_they_must() {
+        // Two against two: each single pair (the full ones are `matchings`').
+        let p = partial_matchings(2, 2);
+        assert_eq!(p.len(), 4);
+        assert!(p.iter().all(|m| m.iter().flatten().count() == 1));
+        // One against two: nothing to leave out beyond the empty matching, which is no matching.
+        assert!(partial_matchings(1, 2).is_empty());
+        // Three against two: the 6 single pairs.
+        assert_eq!(partial_matchings(3, 2).len(), 6);
+        for m in partial_matchings(3, 3) {
+            let ids: Vec<usize> = m.iter().flatten().copied().collect();
+            let mut uniq = ids.clone();
+            uniq.dedup();
+            assert!(!ids.is_empty() && ids.len() < 3 && uniq.len() == ids.len(), "{m:?}");
+        }
+    }
+
+    #[test]
+    fn a_left_out_person_counts_at_the_bar() {
+        let sc = MatchingScore {
+            matching: vec![Some(1), None],
+            score: 0.0,
+            slots: vec![3.0],
+            residual: 1.0,
+            inlier_ratio: 1.0,
+            confidence: 1.0,
+        };
+        // Identity 0 left out (height 200, bar 2 %: 4 px), identity 1 at 3 px.
+        assert!((with_left_out(&sc, 2, &[200.0, 100.0], 0.02) - 3.5).abs() < 1e-12);
+        assert!((body_height(&walker(0.0, 0.0)) - 100.0).abs() < 1e-12);
     }
 
     fn walker(dx: f64, amp: f64) -> Track {

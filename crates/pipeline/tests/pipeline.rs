@@ -988,3 +988,44 @@ fn a_warp_on_a_partial_overlap_covers_the_overlap_it_finds_itself() {
         "{inside:?} vs {t0}..{t1}"
     );
 }
+
+#[test]
+fn a_figure_that_is_nobody_is_left_out_of_the_matching() {
+    use viewsync_pipeline::people::{identify, Candidates};
+    // Three cameras of a dancer and a jumper; camera 2 sees the dancer and, instead of the
+    // jumper, a figure nobody else sees (as a pile of clothes the estimator takes for a
+    // person, or someone beside this camera only): its own view of the dancer played backwards,
+    // moved aside. Every matching that pairs the figure with someone fits badly; the one that
+    // leaves it out is kept, and the figure is no one's identity.
+    let full = two_people(&[[0, 1], [0, 1], [0, 1]]);
+    let dancer = &full[2].people[0];
+    let np = dancer.points.len();
+    let n = dancer.len();
+    let coords: Vec<[f64; 2]> = (0..n)
+        .flat_map(|f| {
+            (0..np).map(move |p| {
+                let x = dancer.at(n - 1 - f, p);
+                [0.9 * x[0] + 250.0, 0.9 * x[1] + 30.0]
+            })
+        })
+        .collect();
+    let figure = Track::new(dancer.frames.clone(), dancer.points.clone(), coords, None).unwrap();
+    let cams: Vec<Candidates> = full
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| Candidates {
+            name: cam.name.clone(),
+            people: if c == 2 {
+                vec![cam.people[0].clone(), figure.clone()]
+            } else {
+                cam.people.clone()
+            },
+        })
+        .collect();
+    let ids = identify(&cams, &[], &Aligner::new(AlignOptions::default()), &Silent).unwrap();
+    let dancer_id = ids.cameras[ids.hub].identity[0].unwrap();
+    let c2 = &ids.cameras[2];
+    assert_eq!(c2.identity, vec![Some(dancer_id), None], "{ids:?}");
+    // Camera 1 still matches both people.
+    assert_eq!(ids.cameras[1].identity.iter().flatten().count(), 2, "{ids:?}");
+}

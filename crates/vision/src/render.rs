@@ -12,7 +12,7 @@ use crate::VisionError as AppError;
 use image::{imageops, Rgb, RgbImage};
 use std::path::{Path, PathBuf};
 use viewsync_io::path::{load_alignment, load_mapping};
-use viewsync_io::video::{probe, write_image, VideoInfo, VideoReader, VideoWriter};
+use viewsync_io::video::{probe, write_image, Encoding, VideoInfo, VideoReader, VideoWriter};
 use viewsync_io::IoError;
 use viewsync_types::Track;
 
@@ -270,17 +270,11 @@ fn overlay(img: &mut RgbImage, track: &Track, frame: usize, scale: f64) {
 /// One labelled cell: `frame` scaled to `size`, points drawn, label bar on top. The frame may
 /// come decoded at a smaller size than its video's: the track's pixels are those of the video,
 /// `source_width` pixels wide.
-fn cell(
-    frame: &RgbImage,
-    size: (u32, u32),
-    label: &str,
-    track: Option<(&Track, usize)>,
-    source_width: u32,
-) -> RgbImage {
+fn cell(frame: RgbImage, size: (u32, u32), label: &str, track: Option<(&Track, usize)>, source_width: u32) -> RgbImage {
     let mut img = if frame.dimensions() == size {
-        frame.clone()
+        frame
     } else {
-        imageops::resize(frame, size.0, size.1, imageops::FilterType::Triangle)
+        imageops::resize(&frame, size.0, size.1, imageops::FilterType::Triangle)
     };
     if let Some((t, f)) = track {
         overlay(&mut img, t, f, size.0 as f64 / source_width.max(1) as f64);
@@ -561,11 +555,17 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
     let mut writer = match &opts.output {
         Some(p) => {
             let (cols, rows) = grid(n);
-            Some(Encoder::start(VideoWriter::create(
+            // The preview is for the eye: encoded for speed (the full size as before).
+            let encoding = match opts.mosaic_size {
+                MosaicSize::Preview => Encoding::Fastest,
+                _ => Encoding::Balanced,
+            };
+            Some(Encoder::start(VideoWriter::create_with(
                 p,
                 cols * size.0,
                 rows * size.1,
                 ref_info.fps,
+                encoding,
             )?))
         }
         None => None,
@@ -604,7 +604,18 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
             ));
         }
         if let Some(w) = writer.as_mut() {
-            let cells: Vec<RgbImage> = frames.iter().map(|(l, f, t, w)| cell(f, size, l, *t, *w)).collect();
+            // The decoded frames themselves become the cells, unless the strip needs them after.
+            let cells: Vec<RgbImage> = if key {
+                frames
+                    .iter()
+                    .map(|(l, f, t, w)| cell(f.clone(), size, l, *t, *w))
+                    .collect()
+            } else {
+                std::mem::take(&mut frames)
+                    .into_iter()
+                    .map(|(l, f, t, w)| cell(f, size, &l, t, w))
+                    .collect()
+            };
             let m = mosaic(&cells, size);
             out_size = m.dimensions();
             w.write(m)?;
@@ -620,7 +631,7 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
                         maps[k - 1].at(r).unwrap_or(0)
                     )
                 };
-                strip_cells[k].push(cell(f, thumb, &label, *t, *w));
+                strip_cells[k].push(cell(f.clone(), thumb, &label, *t, *w));
             }
         }
         progress(r as u64 - first as u64 + 1, total);

@@ -144,14 +144,21 @@ fn bench_pose() -> Result<()> {
         match viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent) {
             Ok(o) => {
                 let total = o.discover_seconds + o.track_seconds;
+                let st = &o.stages;
                 outln!(
-                    "pose (MediaPipe Pose full, {}×{}, {} frames): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames), {:.1} frames/s following the person",
+                    "pose (MediaPipe Pose full, the only model the wheel holds; {}×{}, {} frames, {} people followed): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames (decoding {:.1} s, searching {:.1} s, summed over threads), {:.1} s following them: landmark model {:.1} s, decoding {:.1} s, conversion and crops {:.1} s, summed over threads)",
                     o.size.0,
                     o.size.1,
                     o.frames,
+                    o.people.len(),
                     o.frames as f64 / total,
                     o.discover_seconds,
-                    o.frames as f64 / o.track_seconds
+                    st.discover_decode,
+                    st.discover_model,
+                    o.track_seconds,
+                    st.model,
+                    st.decode,
+                    st.prepare
                 );
                 let t = std::time::Instant::now();
                 let again = viewsync_vision::pose::estimate(&c, &params, &viewsync_pipeline::Silent)?;
@@ -167,6 +174,92 @@ fn bench_pose() -> Result<()> {
                 );
             }
             Err(e) => outln!("pose: skipped ({e})"),
+        }
+    }
+    bench_four(&src)
+}
+
+/// The bench's rows on the demo's four cameras: posed side by side as `sync` poses them (two
+/// at a time, a core each), and the preview mosaic of the four.
+fn bench_four(src: &std::path::Path) -> Result<()> {
+    use viewsync_vision::pose::{estimate, CacheUse, PoseParams};
+    let videos: Vec<PathBuf> = (1..=4).map(|k| src.join(format!("cam0{k}.mp4"))).collect();
+    let params = PoseParams {
+        cache: CacheUse::Off,
+        workers: 1,
+        ..Default::default()
+    };
+    let t = std::time::Instant::now();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Result<usize, viewsync_vision::VisionError>> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    while let Some(v) = videos.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                        mine.push(estimate(v, &params, &viewsync_pipeline::Silent).map(|o| o.frames));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        hs.into_iter()
+            .flat_map(|h| h.join().expect("a pose worker panicked"))
+            .collect()
+    });
+    let secs = t.elapsed().as_secs_f64();
+    match results.into_iter().collect::<Result<Vec<usize>, _>>() {
+        Ok(frames) => {
+            let n: usize = frames.iter().sum();
+            outln!(
+                "pose of the demo's four cameras side by side (two at a time, as sync poses them): {n} frames in {secs:.1} s, {:.1} frames/s",
+                n as f64 / secs
+            );
+        }
+        Err(e) => outln!("pose of four cameras: skipped ({e})"),
+    }
+    // The mosaic of the four at the preview size, each shown at its own frame (the demo is
+    // synchronous): decoding, drawing and encoding.
+    let dir = tempfile::tempdir().context("temporary folder")?;
+    let ident = dir.path().join("same.csv");
+    let frames = viewsync_io::video::probe(&videos[0])?.frames.unwrap_or(0);
+    let mut csv = String::from("frame_a,frame_b\n");
+    for k in 0..frames {
+        csv.push_str(&format!("{k},{k}\n"));
+    }
+    std::fs::write(&ident, csv).context("temporary file")?;
+    use viewsync_vision::render::{render, MosaicSize, RenderOptions, VideoInput};
+    for size in [MosaicSize::Preview, MosaicSize::Full] {
+        let out = dir.path().join("mosaic.mp4");
+        let t = std::time::Instant::now();
+        let r = render(
+            &RenderOptions {
+                reference: videos[0].clone(),
+                reference_track: None,
+                videos: videos[1..]
+                    .iter()
+                    .map(|v| VideoInput {
+                        video: v.clone(),
+                        path: ident.clone(),
+                        track: None,
+                    })
+                    .collect(),
+                output: Some(out),
+                strip: None,
+                mosaic_size: size,
+            },
+            &|_, _| {},
+        );
+        let secs = t.elapsed().as_secs_f64();
+        match r {
+            Ok(r) => outln!(
+                "mosaic of the demo's four cameras ({size:?}: {}×{}, H.264): {} frames in {secs:.1} s, {:.1} frames/s",
+                r.size.0,
+                r.size.1,
+                r.frames,
+                r.frames as f64 / secs
+            ),
+            Err(e) => outln!("mosaic: skipped ({e})"),
         }
     }
     Ok(())

@@ -16,7 +16,13 @@
 //! 2. **Following each person** (at most [`MAX_FOLLOWED`]): when a person is the one the
 //!    whole-frame tracker finds by itself, the whole frame is tracked in video mode (the
 //!    detector runs only when the tracker loses them); otherwise a square crop follows them, the
-//!    others painted out.
+//!    others painted out. The video is decoded once for everyone, each person followed on a
+//!    thread of their own (the runtime releases Python's lock while it infers, so two people
+//!    use both cores); a clip of 480 frames or more is cut into fixed segments (about 1800
+//!    frames, at least two, each started 30 frames early) that run side by side when there are
+//!    cores to spare ([`PoseParams::workers`]); a person gone for 8 frames is looked for on
+//!    every 4th only. The landmark model takes about 19 ms a person and frame on this machine's
+//!    cores, three quarters of the time: [`PoseStages`] says where the rest goes.
 //! 3. **Checking**: a frame whose landmarks are not where the person is (the tracker jumped to
 //!    someone else) is written as missing, as is every landmark whose visibility is below
 //!    [`PoseParams::min_visibility`]; where two followers landed on one person (one passing in
