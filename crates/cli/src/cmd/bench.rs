@@ -146,7 +146,7 @@ fn bench_pose() -> Result<()> {
                 let total = o.discover_seconds + o.track_seconds;
                 let st = &o.stages;
                 outln!(
-                    "pose (MediaPipe Pose full, the only model the wheel holds; {}×{}, {} frames, {} people followed): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames (decoding {:.1} s, searching {:.1} s, summed over threads), {:.1} s following them: landmark model {:.1} s, decoding {:.1} s, conversion and crops {:.1} s, summed over threads)",
+                    "pose (MediaPipe Pose full, the only model the wheel holds; {}×{}, {} frames, {} people found): {:.1} frames/s end to end ({total:.1} s: {:.1} s to start and find the people on the key frames (decoding {:.1} s, searching {:.1} s, summed over threads), {:.1} s following them: landmark model {:.1} s, decoding {:.1} s, conversion and crops {:.1} s, summed over threads)",
                     o.size.0,
                     o.size.1,
                     o.frames,
