@@ -16,6 +16,7 @@
 use crate::align::{AlignOutput, Aligner};
 use crate::error::Error;
 use crate::Progress;
+use rayon::prelude::*;
 use viewsync_types::Track;
 
 /// A runner-up matching whose joint fit score ([`MatchingScore::score`]) is within this fraction
@@ -552,7 +553,121 @@ pub fn identify(
         .iter()
         .map(|&k| body_height(&cameras[hub].people[k]))
         .collect();
-    let mut done = 0u64;
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let hub_joint_all: Vec<Option<usize>> = hub_people.iter().map(|&k| Some(k)).collect();
+    // One matching of camera c's candidates to the hub's identities, aligned jointly and scored.
+    let align_matching = |c: usize, mt: &[Option<usize>]| -> Result<MatchingScore, Error> {
+        if progress.cancelled() {
+            return Err(Error::Cancelled);
+        }
+        let cand = &considered[c];
+        // Slot s of both joint tracks: hub identity s and the candidate matched to it.
+        let mut slots_c: Vec<Option<usize>> = vec![None; m];
+        for (i, id) in mt.iter().enumerate() {
+            if let Some(s) = id {
+                slots_c[*s] = Some(cand[i]);
+            }
+        }
+        let slots_h: Vec<Option<usize>> = (0..m).map(|s| slots_c[s].and(hub_joint_all[s])).collect();
+        let a = joint_track(&cameras[hub].people, &slots_h)?;
+        let b = joint_track(&cameras[c].people, &slots_c)?;
+        let out = aligner.align_with(&a, &b, None, progress).map_err(|e| match e {
+            Error::Cancelled => Error::Cancelled,
+            e => Error::Pair {
+                a: cameras[hub].name.clone(),
+                b: cameras[c].name.clone(),
+                source: Box::new(e),
+            },
+        })?;
+        // Candidate k of the camera (by its own index) → identity.
+        let mut full = vec![None; cameras[c].people.len()];
+        for (i, id) in mt.iter().enumerate() {
+            full[cand[i]] = *id;
+        }
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress.set(k, (jobs as u64).max(k));
+        Ok(score_of(full, &a, &b, &out))
+    };
+    // Every camera's matchings are aligned side by side (each alignment is its own; the
+    // results come back in order, so the choice is the one made one after the other).
+    let matched: Vec<usize> = (0..cameras.len())
+        .filter(|&c| c != hub && !(m == 1 && considered[c].len() == 1))
+        .collect();
+    let first: Vec<(usize, Vec<Option<usize>>)> = matched
+        .iter()
+        .flat_map(|&c| matchings(considered[c].len(), m).into_iter().map(move |mt| (c, mt)))
+        .collect();
+    let first_scores: Vec<Result<MatchingScore, Error>> = aligner
+        .par()
+        .install(|| first.par_iter().map(|(c, mt)| align_matching(*c, mt)).collect());
+    let mut scored_of: Vec<Vec<MatchingScore>> = vec![Vec::new(); cameras.len()];
+    for ((c, _), r) in first.iter().zip(first_scores) {
+        scored_of[*c].push(r?);
+    }
+    // A matching that had to pair someone with a person who is not there (a figure the
+    // estimator saw in a pile of clothes, someone only this camera sees): when the best one
+    // fits a person beyond the bar below (relative to their height), the matchings that
+    // leave people out are weighed too, each person left out counted at the bar.
+    // The bar: UNMATCHED_FIT, and SUSPECT_RATIO times the best fit of anyone in any
+    // matching (relative to height): at the noise floor every true pair fits alike.
+    let relative = |sc: &MatchingScore| -> Vec<f64> {
+        sc.slots
+            .iter()
+            .zip(matched_identities(&sc.matching, m))
+            .map(|(d, s)| d / hub_heights[s].max(f64::MIN_POSITIVE))
+            .collect()
+    };
+    let bar_of = |scored: &[MatchingScore]| {
+        let best_fit = scored
+            .iter()
+            .flat_map(relative)
+            .filter(|r| r.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        UNMATCHED_FIT.max(SUSPECT_RATIO * best_fit)
+    };
+    let mut suspects: Vec<usize> = Vec::new();
+    for &c in &matched {
+        let scored = &mut scored_of[c];
+        scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+        let bar = bar_of(scored);
+        // ... or its joint alignment unsure of itself (someone who is nobody spoils every
+        // matching that includes them alike).
+        let suspect = considered[c].len() > 1
+            && (scored[0].confidence < SUSPECT_CONFIDENCE
+                || relative(&scored[0]).iter().any(|r| r.is_nan() || *r > bar));
+        if suspect {
+            suspects.push(c);
+        }
+    }
+    let second: Vec<(usize, Vec<Option<usize>>)> = suspects
+        .iter()
+        .flat_map(|&c| {
+            partial_matchings(considered[c].len(), m)
+                .into_iter()
+                .map(move |mt| (c, mt))
+        })
+        .collect();
+    let second_scores: Vec<Result<MatchingScore, Error>> = aligner
+        .par()
+        .install(|| second.par_iter().map(|(c, mt)| align_matching(*c, mt)).collect());
+    for ((c, _), r) in second.iter().zip(second_scores) {
+        match r {
+            Ok(sc) => scored_of[*c].push(sc),
+            Err(Error::Cancelled) => return Err(Error::Cancelled),
+            // A leaving-out that cannot be aligned is no candidate.
+            Err(_) => {}
+        }
+    }
+    for &c in &suspects {
+        let scored = &mut scored_of[c];
+        // The bar again, over every matching weighed: a person fits as well as the best of
+        // any pair here, or is better left out.
+        let bar = bar_of(scored);
+        for sc in scored.iter_mut() {
+            sc.score = with_left_out(sc, m, &hub_heights, bar);
+        }
+        scored.sort_by(|x, y| x.score.total_cmp(&y.score));
+    }
     let mut choices: Vec<CameraChoice> = Vec::with_capacity(cameras.len());
     // Cameras that see one person against a hub that sees several: every matching scored.
     let mut single: Vec<(usize, Vec<MatchingScore>)> = Vec::new();
@@ -571,104 +686,7 @@ pub fn identify(
             choices.push(CameraChoice::given(identity));
             continue;
         }
-        let hub_joint_all: Vec<Option<usize>> = hub_people.iter().map(|&k| Some(k)).collect();
-        let mut scored: Vec<MatchingScore> = Vec::new();
-        for mt in matchings(cand.len(), m) {
-            if progress.cancelled() {
-                return Err(Error::Cancelled);
-            }
-            // Slot s of both joint tracks: hub identity s and the candidate matched to it.
-            let mut slots_c: Vec<Option<usize>> = vec![None; m];
-            for (i, id) in mt.iter().enumerate() {
-                if let Some(s) = id {
-                    slots_c[*s] = Some(cand[i]);
-                }
-            }
-            let slots_h: Vec<Option<usize>> = (0..m).map(|s| slots_c[s].and(hub_joint_all[s])).collect();
-            let a = joint_track(&cameras[hub].people, &slots_h)?;
-            let b = joint_track(&cameras[c].people, &slots_c)?;
-            let out = aligner.align_with(&a, &b, None, progress).map_err(|e| match e {
-                Error::Cancelled => Error::Cancelled,
-                e => Error::Pair {
-                    a: cameras[hub].name.clone(),
-                    b: cameras[c].name.clone(),
-                    source: Box::new(e),
-                },
-            })?;
-            // Candidate k of the camera (by its own index) → identity.
-            let mut full = vec![None; cameras[c].people.len()];
-            for (i, id) in mt.iter().enumerate() {
-                full[cand[i]] = *id;
-            }
-            scored.push(score_of(full, &a, &b, &out));
-            done += 1;
-            progress.set(done, jobs as u64);
-        }
-        scored.sort_by(|x, y| x.score.total_cmp(&y.score));
-        // A matching that had to pair someone with a person who is not there (a figure the
-        // estimator saw in a pile of clothes, someone only this camera sees): when the best one
-        // fits a person beyond the bar below (relative to their height), the matchings that
-        // leave people out are weighed too, each person left out counted at the bar.
-        // The bar: UNMATCHED_FIT, and SUSPECT_RATIO times the best fit of anyone in any
-        // matching (relative to height): at the noise floor every true pair fits alike.
-        let relative = |sc: &MatchingScore| -> Vec<f64> {
-            sc.slots
-                .iter()
-                .zip(matched_identities(&sc.matching, m))
-                .map(|(d, s)| d / hub_heights[s].max(f64::MIN_POSITIVE))
-                .collect()
-        };
-        let best_fit = scored
-            .iter()
-            .flat_map(relative)
-            .filter(|r| r.is_finite())
-            .fold(f64::INFINITY, f64::min);
-        let bar = UNMATCHED_FIT.max(SUSPECT_RATIO * best_fit);
-        // ... or its joint alignment unsure of itself (someone who is nobody spoils every
-        // matching that includes them alike).
-        let suspect = cand.len() > 1
-            && (scored[0].confidence < SUSPECT_CONFIDENCE
-                || relative(&scored[0]).iter().any(|r| r.is_nan() || *r > bar));
-        if suspect {
-            for mt in partial_matchings(cand.len(), m) {
-                if progress.cancelled() {
-                    return Err(Error::Cancelled);
-                }
-                let mut slots_c: Vec<Option<usize>> = vec![None; m];
-                for (i, id) in mt.iter().enumerate() {
-                    if let Some(s) = id {
-                        slots_c[*s] = Some(cand[i]);
-                    }
-                }
-                let slots_h: Vec<Option<usize>> = (0..m).map(|s| slots_c[s].and(hub_joint_all[s])).collect();
-                let a = joint_track(&cameras[hub].people, &slots_h)?;
-                let b = joint_track(&cameras[c].people, &slots_c)?;
-                let Ok(out) = aligner.align_with(&a, &b, None, progress) else {
-                    if progress.cancelled() {
-                        return Err(Error::Cancelled);
-                    }
-                    // A leaving-out that cannot be aligned is no candidate.
-                    continue;
-                };
-                let mut full = vec![None; cameras[c].people.len()];
-                for (i, id) in mt.iter().enumerate() {
-                    full[cand[i]] = *id;
-                }
-                scored.push(score_of(full, &a, &b, &out));
-            }
-            // The bar again, over every matching weighed: a person fits as well as the best of
-            // any pair here, or is better left out.
-            let best_fit = scored
-                .iter()
-                .flat_map(relative)
-                .filter(|r| r.is_finite())
-                .fold(f64::INFINITY, f64::min);
-            let bar = UNMATCHED_FIT.max(SUSPECT_RATIO * best_fit);
-            for sc in &mut scored {
-                sc.score = with_left_out(sc, m, &hub_heights, bar);
-            }
-            scored.sort_by(|x, y| x.score.total_cmp(&y.score));
-        }
+        let mut scored = std::mem::take(&mut scored_of[c]);
         if cand.len() == 1 {
             single.push((c, scored.clone()));
         }
