@@ -87,7 +87,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         strip: args.strip.clone().map(|s| (args.keyframes, s)),
         mosaic_size: args.mosaic_size,
     };
-    let progress = Progress::new(None);
+    let progress = Progress::new(Some("{bar:40} {pos}/{len} mosaic frames {elapsed} (eta {eta})"));
     let summary = render(&opts, &|done, total| progress.set(done as usize, total as usize))?;
     progress.finish();
     if let Some(o) = &args.output {
