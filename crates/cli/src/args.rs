@@ -222,6 +222,35 @@ impl InputArgs {
     }
 }
 
+/// `f(0)`, …, `f(n - 1)` on `workers` threads, each taking the next item when done; the
+/// results in item order.
+pub fn side_by_side<T: Send>(n: usize, workers: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<(usize, T)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers.clamp(1, n.max(1)))
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if i >= n {
+                            break;
+                        }
+                        mine.push((i, f(i)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+            .collect()
+    });
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, t)| t).collect()
+}
+
 impl InputArgs {
     /// Every video among `paths` posed (everyone in it, as `pose --all-people`), `threads` at a
     /// time; `None` for the inputs that are not videos. Alone, a video keeps its progress bar;
@@ -244,32 +273,10 @@ impl InputArgs {
         }
         // The cores shared among the videos posed side by side.
         let per_video = (threads / workers).max(1);
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let results: Vec<(usize, Result<Vec<viewsync_vision::pose::PoseOutput>>)> = std::thread::scope(|s| {
-            let handles: Vec<_> = (0..workers)
-                .map(|_| {
-                    s.spawn(|| {
-                        let mut mine = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(&k) = videos.get(i) else { break };
-                            mine.push((
-                                k,
-                                crate::cmd::pose::run_pose_all(&paths[k], &self.pose, false, per_video),
-                            ));
-                        }
-                        mine
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().expect("a pose worker panicked"))
-                .collect()
+        let results = side_by_side(videos.len(), workers, |i| {
+            crate::cmd::pose::run_pose_all(&paths[videos[i]], &self.pose, false, per_video)
         });
-        let mut results = results;
-        results.sort_by_key(|(k, _)| *k);
-        for (k, r) in results {
+        for (&k, r) in videos.iter().zip(results) {
             out[k] = Some(r?);
         }
         Ok(out)

@@ -190,22 +190,8 @@ fn bench_four(src: &std::path::Path) -> Result<()> {
         ..Default::default()
     };
     let t = std::time::Instant::now();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<Result<usize, viewsync_vision::VisionError>> = std::thread::scope(|s| {
-        let hs: Vec<_> = (0..2)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut mine = Vec::new();
-                    while let Some(v) = videos.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
-                        mine.push(estimate(v, &params, &viewsync_pipeline::Silent).map(|o| o.frames));
-                    }
-                    mine
-                })
-            })
-            .collect();
-        hs.into_iter()
-            .flat_map(|h| h.join().expect("a pose worker panicked"))
-            .collect()
+    let results = crate::args::side_by_side(videos.len(), 2, |i| {
+        estimate(&videos[i], &params, &viewsync_pipeline::Silent).map(|o| o.frames)
     });
     let secs = t.elapsed().as_secs_f64();
     match results.into_iter().collect::<Result<Vec<usize>, _>>() {

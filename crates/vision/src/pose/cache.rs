@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use viewsync_types::Track;
 
 /// The cache file format's version (part of the key).
-const FORMAT: u32 = 2;
+const FORMAT: u32 = 3;
 /// The first word of every cache file.
 const MAGIC: &str = "viewsync-pose-cache";
 /// The environment variable naming the cache folder (tests and scripts use their own).
@@ -159,7 +159,7 @@ struct Output {
     whole_frame: bool,
     discover_seconds: u64,
     track_seconds: u64,
-    stages: [u64; 7],
+    stages: [u64; 5],
 }
 
 #[derive(Serialize, Deserialize)]
@@ -215,7 +215,7 @@ fn to_entry(outs: &[PoseOutput]) -> Entry {
                 whole_frame: o.whole_frame,
                 discover_seconds: o.discover_seconds.to_bits(),
                 track_seconds: o.track_seconds.to_bits(),
-                stages: o.stages.named().map(|(_, x)| x.to_bits()),
+                stages: o.stages.to_array().map(f64::to_bits),
             })
             .collect(),
     }
@@ -253,19 +253,7 @@ fn from_entry(e: Entry) -> Result<Vec<PoseOutput>, String> {
                 whole_frame: o.whole_frame,
                 discover_seconds: f64::from_bits(o.discover_seconds),
                 track_seconds: f64::from_bits(o.track_seconds),
-                stages: {
-                    let [discover_seconds, discover_decode, discover_model, follow_wall, decode, prepare, model] =
-                        o.stages.map(f64::from_bits);
-                    PoseStages {
-                        discover_seconds,
-                        discover_decode,
-                        discover_model,
-                        follow_wall,
-                        decode,
-                        prepare,
-                        model,
-                    }
-                },
+                stages: PoseStages::from_array(o.stages.map(f64::from_bits)),
                 cache: CacheStatus::Hit,
             })
         })
@@ -352,7 +340,6 @@ mod tests {
             discover_seconds: 0.5,
             track_seconds: 1.25,
             stages: PoseStages {
-                discover_seconds: 0.5,
                 model: 0.75,
                 ..PoseStages::default()
             },

@@ -119,35 +119,6 @@ def open_video(path):
     return cap, w, h
 
 
-def frames(cap, wanted, queues, stats, name, stop=None):
-    """Decodes the video in order on this thread: (k, BGR frame) of every wanted frame before
-    `stop` put on every queue (the others only decoded), then None. Sequential decoding, not
-    seeking: a seek decodes from the previous key frame of the stream anyway (3.2 s for 12 key
-    frames of a 600-frame 1080p clip, against 1.5 s to decode it all), and cannot be trusted to
-    land on the frame asked for in every container."""
-    k = 0
-    try:
-        while stop is None or k < stop:
-            t0 = time.perf_counter()
-            if not wanted(k):
-                ok = cap.grab()
-                stats.add(name, t0)
-                if not ok:
-                    break
-                k += 1
-                continue
-            ok, frame = cap.read()
-            stats.add(name, t0)
-            if not ok:
-                break
-            for q in queues:
-                q.put((k, frame))
-            k += 1
-    finally:
-        for q in queues:
-            q.put(None)
-
-
 def seek_frames(cap, keys, q, stats):
     """The key frames, each sought (decoded from the stream's key frame before it)."""
     try:
@@ -160,13 +131,6 @@ def seek_frames(cap, keys, q, stats):
                 q.put((k, frame))
     finally:
         q.put(None)
-
-
-def start_decoder(cap, wanted, n_queues, stats, name, stop=None):
-    queues = [queue.Queue(maxsize=QUEUE_FRAMES) for _ in range(n_queues)]
-    t = threading.Thread(target=frames, args=(cap, wanted, queues, stats, name, stop), daemon=True)
-    t.start()
-    return t, queues
 
 
 def drain(q):
@@ -240,14 +204,19 @@ def discover(path, keys, stats):
         for x in range(0, max(w - cs, 0) + 1, cs // 2):
             tiles.append((x, y, cs, cs))
     order = {k: n for n, k in enumerate(keys)}
-    wall = time.perf_counter()
+    q = queue.Queue(maxsize=QUEUE_FRAMES)
     if max((b - a for a, b in zip(keys, keys[1:])), default=0) > SEEK_GAP:
         # Key frames far apart (a long clip): each one sought.
-        q = queue.Queue(maxsize=QUEUE_FRAMES)
         decoder = threading.Thread(target=seek_frames, args=(cap, keys, q, stats), daemon=True)
-        decoder.start()
     else:
-        decoder, (q,) = start_decoder(cap, lambda k: k in order, 1, stats, "discover_decode", max(keys) + 1)
+        # Close together: decoded in turn, the others only decoded (3.2 s of seeks for 12 key
+        # frames of a 600-frame 1080p clip, against 1.5 s to decode it all).
+        cap.release()
+        block = [(0, 0, max(keys, default=0) + 1)]
+        decoder = threading.Thread(
+            target=block_frames, args=(path, block, lambda k: k in order, [q], stats, "discover_decode"), daemon=True
+        )
+    decoder.start()
     # Two searchers, each with a runtime of its own, take the key frames as they are decoded;
     # the results are said in key-frame order.
     found = {}
@@ -261,6 +230,8 @@ def discover(path, keys, stats):
                 q.put(None)  # for the other searcher
                 return
             k, frame = item
+            if k == "start":
+                continue  # the one segment's marker
             # Tiles (about twenty detector runs) on every TILED_EVERY-th key frame, the whole
             # frame on the others: the search for small people costs once, not per key frame.
             searched = tiles if order[k] % TILED_EVERY == 0 else tiles[:1]
@@ -284,7 +255,6 @@ def discover(path, keys, stats):
     for t in workers:
         t.join()
     decoder.join()
-    stats.add("discover_wall", wall)
     say("done")
 
 
@@ -442,10 +412,12 @@ def segments(n):
     return [(max(s - WARMUP_FRAMES, 0), s, e) for s, e in zip(starts, stops)]
 
 
-def block_frames(path, block, every, queues, stats):
-    """The frames of consecutive segments decoded once, in order, onto every queue: before each
-    segment a `("start", first)` marker, then its warm-up frames (replayed from the previous
-    segment's last ones), then its own; None at the end."""
+def block_frames(path, block, wanted, queues, stats, name):
+    """The wanted frames of consecutive segments decoded once, in order (the others only
+    decoded), onto every queue: before each segment a `("start", first)` marker, then its
+    warm-up frames (replayed from the previous segment's last ones), then its own; None at the
+    end. In turn, not by seeking: a seek cannot be trusted to land on the frame asked for in
+    every container."""
     cap = cv2.VideoCapture(path)
     recent = []  # the last WARMUP_FRAMES wanted frames
     k, seg = 0, 0
@@ -465,15 +437,15 @@ def block_frames(path, block, every, queues, stats):
                         put((j, f))
                 continue
             t0 = time.perf_counter()
-            if k < block[0][0] or k % every != 0:
+            if k < block[0][0] or not wanted(k):
                 ok = cap.grab()
-                stats.add("decode", t0)
+                stats.add(name, t0)
                 if not ok:
                     break
                 k += 1
                 continue
             ok, frame = cap.read()
-            stats.add("decode", t0)
+            stats.add(name, t0)
             if not ok:
                 break
             recent.append((k, frame))
@@ -493,7 +465,6 @@ def follow(path, every, spec_path, workers, stats):
     cap, w, h = open_video(path)
     n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
     cap.release()
-    wall = time.perf_counter()
     segs = segments(n)
     # Runs of consecutive segments side by side when there are fewer people than workers, each
     # run decoded once for all its people.
@@ -503,7 +474,9 @@ def follow(path, every, spec_path, workers, stats):
     decoders = []
     for block in blocks:
         queues = [queue.Queue(maxsize=QUEUE_FRAMES) for _ in people]
-        d = threading.Thread(target=block_frames, args=(path, block, every, queues, stats), daemon=True)
+        d = threading.Thread(
+            target=block_frames, args=(path, block, lambda k: k % every == 0, queues, stats, "decode"), daemon=True
+        )
         decoders.append(d)
         for (pid, (mode, kb, others)), q in zip(people.items(), queues):
             threads.append(
@@ -513,7 +486,6 @@ def follow(path, every, spec_path, workers, stats):
         t.start()
     for t in threads + decoders:
         t.join()
-    stats.add("follow_wall", wall)
 
 
 def main(argv):

@@ -179,21 +179,16 @@ pub struct PoseOutput {
     pub cache: CacheStatus,
 }
 
-/// Where a pose's time went: seconds of each stage as the runtime measured it. The `*_wall`
-/// fields are elapsed time; the others are summed over the runtime's threads (decoding runs
-/// beside the searchers and the followers, so the sums can exceed the elapsed time).
-#[derive(Debug, Clone, Default, PartialEq)]
+/// Where a pose's time went: seconds of each stage as the runtime measured it, summed over its
+/// threads (decoding runs beside the searchers and the followers, so the sums can exceed the
+/// elapsed [`PoseOutput::discover_seconds`] and [`PoseOutput::track_seconds`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PoseStages {
-    /// From starting the runtime to the people found on the key frames (elapsed, as
-    /// [`PoseOutput::discover_seconds`]).
-    pub discover_seconds: f64,
-    /// Decoding the video for the key frames (sequentially: one pass).
+    /// Decoding the video for the key frames (in turn, or each sought in a long clip).
     pub discover_decode: f64,
     /// The searches of the key frames (whole frame and tiles: detector and landmark model).
     pub discover_model: f64,
-    /// Following the people, elapsed.
-    pub follow_wall: f64,
-    /// Decoding the video for the followers (one pass for all of them).
+    /// Decoding the video for the followers (once for all of them).
     pub decode: f64,
     /// Colour conversion, cropping and painting out the others.
     pub prepare: f64,
@@ -202,29 +197,37 @@ pub struct PoseStages {
 }
 
 impl PoseStages {
-    fn set(&mut self, name: &str, seconds: f64) {
+    /// The stage a helper's `stat NAME SECONDS` line names.
+    fn slot(&mut self, name: &str) -> Option<&mut f64> {
         match name {
-            "discover_decode" => self.discover_decode = seconds,
-            "discover_model" => self.discover_model = seconds,
-            "follow_wall" => self.follow_wall = seconds,
-            "decode" => self.decode = seconds,
-            "prepare" => self.prepare = seconds,
-            "model" => self.model = seconds,
-            _ => {}
+            "discover_decode" => Some(&mut self.discover_decode),
+            "discover_model" => Some(&mut self.discover_model),
+            "decode" => Some(&mut self.decode),
+            "prepare" => Some(&mut self.prepare),
+            "model" => Some(&mut self.model),
+            _ => None,
         }
     }
 
-    /// The stages as `(name, seconds)`, in order (for reports).
-    pub fn named(&self) -> [(&'static str, f64); 7] {
+    /// The stages in field order (the cache keeps them so).
+    pub(crate) fn to_array(self) -> [f64; 5] {
         [
-            ("discover (elapsed)", self.discover_seconds),
-            ("discover: decode", self.discover_decode),
-            ("discover: search", self.discover_model),
-            ("follow (elapsed)", self.follow_wall),
-            ("follow: decode", self.decode),
-            ("follow: convert and crop", self.prepare),
-            ("follow: landmark model", self.model),
+            self.discover_decode,
+            self.discover_model,
+            self.decode,
+            self.prepare,
+            self.model,
         ]
+    }
+
+    pub(crate) fn from_array([discover_decode, discover_model, decode, prepare, model]: [f64; 5]) -> Self {
+        Self {
+            discover_decode,
+            discover_model,
+            decode,
+            prepare,
+            model,
+        }
     }
 }
 
@@ -629,10 +632,7 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
         params.every,
         spec_file.path().to_str().expect("temporary paths are UTF-8")
     ))?;
-    let mut stages = PoseStages {
-        discover_seconds,
-        ..PoseStages::default()
-    };
+    let mut stages = PoseStages::default();
     let mut done = 0u64;
     while let Some(line) = h.next(progress)? {
         let v: Vec<&str> = line.split_whitespace().collect();
@@ -650,8 +650,8 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                 progress.set(at, total_work.max(at));
             }
             Some("stat") if v.len() == 3 => {
-                if let Ok(x) = v[2].parse::<f64>() {
-                    stages.set(v[1], x);
+                if let (Some(slot), Ok(x)) = (stages.slot(v[1]), v[2].parse::<f64>()) {
+                    *slot = x;
                 }
             }
             Some("done") => break,
@@ -756,7 +756,7 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                 whole_frame: *whole_frame,
                 discover_seconds,
                 track_seconds,
-                stages: stages.clone(),
+                stages,
                 cache: CacheStatus::Off,
             },
         ));
