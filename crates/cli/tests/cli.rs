@@ -1762,3 +1762,97 @@ fn sync_follows_the_same_person_in_every_camera_whatever_their_order() {
         &["no input is named 'cam9'"],
     );
 }
+
+#[test]
+fn tracks_with_frame_times_are_aligned_and_synced_in_seconds() {
+    // A at a variable frame rate, B dropping frames (2 % and a run of 10): both with `time`.
+    let d = tmp();
+    let dp = d.path();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/getup_faceup.csv");
+    let out = run_ok(&[
+        "synth",
+        "-o",
+        s(dp),
+        "--motion",
+        s(&motion),
+        "--affine",
+        "--jitter",
+        "0.2",
+        "--drops",
+        "0.02",
+        "--drop-run",
+        "10",
+        "--seed",
+        "3",
+        "--noise",
+        "1",
+    ]);
+    // "frame times: time_b = O + R · time_a (seconds; …)"
+    let said = String::from_utf8_lossy(&out.stdout).to_string();
+    let line = said.lines().find(|l| l.starts_with("frame times:")).expect(&said);
+    let nums: Vec<f64> = line
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let (to, tr) = (nums[0], nums[1]);
+    let (a, b) = (dp.join("A.csv"), dp.join("B.csv"));
+    assert!(std::fs::read_to_string(&a)
+        .unwrap()
+        .starts_with("frame,point,x,y,time\n"));
+    let report = dp.join("r.json");
+    run_ok(&[
+        "align",
+        s(&a),
+        s(&b),
+        "-o",
+        s(&dp.join("p.csv")),
+        "--report",
+        s(&report),
+    ]);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let (o, rs) = (
+        r["offset_seconds"].as_f64().unwrap(),
+        r["rate_seconds"].as_f64().unwrap(),
+    );
+    // At A's clock 60 s (inside the overlap), B's clock within a quarter frame at 50 fps or less.
+    let t = 60.0;
+    assert!(
+        ((o + rs * t) - (to + tr * t)).abs() < 0.005,
+        "{o} {rs} vs {to} {tr}: {r}"
+    );
+    assert_eq!(r["time_model"], "affine", "{r}");
+    // sync: reference_time = offset_seconds + rate_seconds · time; B's is the inverse of A→B.
+    let o_dir = dp.join("OUT");
+    run_ok(&["sync", s(&a), s(&b), "-o", s(&o_dir)]);
+    let text = std::fs::read_to_string(o_dir.join("offsets.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "name,offset_frames,rate,offset_seconds,confidence", "{text}");
+    let f: Vec<f64> = rows[2].split(',').skip(1).map(|v| v.parse().unwrap()).collect();
+    let sync: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o_dir.join("sync.json")).unwrap()).unwrap();
+    let rate_s = sync["offsets"][1]["rate_seconds"].as_f64().unwrap();
+    let tb = to + tr * t;
+    assert!(((f[2] + rate_s * tb) - t).abs() < 0.005, "{text}");
+}
+
+#[test]
+fn frame_times_that_do_not_increase_are_refused_with_their_line() {
+    let d = tmp();
+    let dp = d.path();
+    synth(dp, &["--seed", "3"]);
+    let a = dp.join("A.csv");
+    let bad = dp.join("T.csv");
+    std::fs::write(&bad, "frame,x,y,time\n0,1,2,0.0\n1,2,3,0.033\n2,3,4,0.033\n").unwrap();
+    let out = dp.join("out.csv");
+    expect_bad(
+        &["align", s(&bad), s(&a), "-o", s(&out)],
+        &out,
+        &["T.csv:4:", "time 0.033 s of frame 2 does not come after 0.033 s"],
+    );
+    std::fs::write(&bad, "frame,x,y,time\n0,1,2,0.5\n1,2,3,0.4\n").unwrap();
+    expect_bad(
+        &["align", s(&bad), s(&a), "-o", s(&out)],
+        &out,
+        &["T.csv:3:", "times must increase"],
+    );
+}

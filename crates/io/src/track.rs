@@ -139,7 +139,7 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name))
     };
     // A column named twice would be read from its first place silently.
-    for name in ["frame", "point", "x", "y", "confidence"] {
+    for name in ["frame", "point", "x", "y", "confidence", "time"] {
         let at: Vec<usize> = headers
             .iter()
             .enumerate()
@@ -169,11 +169,13 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
     };
     let ci_point = find("point");
     let ci_conf = find("confidence");
+    let ci_time = find("time");
 
     struct Sample {
         frame: i64,
         xy: [f64; 2],
         conf: f64,
+        time: f64,
         line: u64,
     }
     let mut order: Vec<String> = Vec::new();
@@ -218,6 +220,20 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
             }
             None => 1.0,
         };
+        let time = match ci_time {
+            Some(c) => {
+                let v = parse_value(file, line, "time", get(c))?;
+                if v.is_nan() {
+                    return Err(IoError::at(
+                        file,
+                        Some(line),
+                        "time is empty: a track with a `time` column gives every row's time",
+                    ));
+                }
+                v
+            }
+            None => f64::NAN,
+        };
         let xy = if x.is_nan() || y.is_nan() {
             [f64::NAN; 2]
         } else {
@@ -241,7 +257,25 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
                 ));
             }
         }
-        samples.push(Sample { frame, xy, conf, line });
+        if let Some(last) = samples.last().filter(|_| ci_time.is_some()) {
+            if time <= last.time {
+                return Err(IoError::at(
+                    file,
+                    Some(line),
+                    format!(
+                        "time {time} s of frame {frame} does not come after {} s (frame {}, line {}): times must increase",
+                        last.time, last.frame, last.line
+                    ),
+                ));
+            }
+        }
+        samples.push(Sample {
+            frame,
+            xy,
+            conf,
+            time,
+            line,
+        });
     }
     if order.is_empty() {
         return Err(IoError::file(file, "no data rows after the header"));
@@ -282,8 +316,33 @@ pub fn parse_track(reader: impl Read, file: &str, opts: &TrackOptions) -> Result
         }
     }
     let lines: Vec<u64> = per_point[&order[0]].iter().map(|s| s.line).collect();
-    let track =
+    // Every row of a frame gives that frame's one time.
+    let times = match ci_time {
+        Some(_) => {
+            let first = &per_point[&order[0]];
+            for p in &order[1..] {
+                if let Some((s, t)) = per_point[p].iter().zip(first).find(|(s, t)| s.time != t.time) {
+                    return Err(IoError::at(
+                        file,
+                        Some(s.line),
+                        format!(
+                            "time {} s of frame {} differs from {} s on line {}: every row of a frame has the frame's time",
+                            s.time, s.frame, t.time, t.line
+                        ),
+                    ));
+                }
+            }
+            Some(first.iter().map(|s| s.time).collect::<Vec<f64>>())
+        }
+        None => None,
+    };
+    let mut track =
         Track::new(frames, order, coords, any_conf.then_some(conf)).map_err(|e| IoError::file(file, e.to_string()))?;
+    if let Some(times) = times {
+        track = track
+            .with_times(times)
+            .map_err(|e| IoError::file(file, e.to_string()))?;
+    }
     let mut track = track.with_missing_frames(MAX_FRAME_JUMP).map_err(|(k, jump)| {
         IoError::at(
             file,
@@ -466,11 +525,9 @@ pub fn csv_field(text: &str) -> String {
 /// Writes a track in long form to a writer.
 pub fn write_track_to(w: &mut dyn Write, track: &Track) -> std::io::Result<()> {
     let np = track.points.len();
-    if track.confidence.is_some() {
-        writeln!(w, "frame,point,x,y,confidence")?;
-    } else {
-        writeln!(w, "frame,point,x,y")?;
-    }
+    let conf_col = if track.confidence.is_some() { ",confidence" } else { "" };
+    let time_col = if track.times.is_some() { ",time" } else { "" };
+    writeln!(w, "frame,point,x,y{conf_col}{time_col}")?;
     // Names as CSV fields: quoted where a comma, a quote, a line break or edge spaces (which
     // the reader trims) would otherwise change them.
     let names: Vec<String> = track.points.iter().map(|n| csv_field(n)).collect();
@@ -484,9 +541,13 @@ pub fn write_track_to(w: &mut dyn Write, track: &Track) -> std::io::Result<()> {
                     String::new()
                 }
             };
-            match &track.confidence {
-                Some(c) => writeln!(w, "{frame},{name},{},{},{:.4}", fmt(x), fmt(y), c[fi * np + pi])?,
-                None => writeln!(w, "{frame},{name},{},{}", fmt(x), fmt(y))?,
+            write!(w, "{frame},{name},{},{}", fmt(x), fmt(y))?;
+            if let Some(c) = &track.confidence {
+                write!(w, ",{:.4}", c[fi * np + pi])?;
+            }
+            match &track.times {
+                Some(t) => writeln!(w, ",{:.6}", t[fi])?,
+                None => writeln!(w)?,
             }
         }
     }
@@ -588,6 +649,35 @@ mod tests {
     }
 
     #[test]
+    fn frame_times_are_read_kept_through_skipped_numbers_and_written() {
+        // Frame 2 is skipped in the file: it becomes a missing frame at the time between.
+        let t = parse("frame,point,x,y,time\n0,a,1,2,10.0\n1,a,3,4,10.04\n3,a,5,6,10.12\n")
+            .unwrap()
+            .track;
+        assert_eq!(t.frames, vec![0, 1, 2, 3]);
+        let times = t.times.clone().unwrap();
+        assert!((times[2] - 10.08).abs() < 1e-9, "{times:?}");
+        let mut buf = Vec::new();
+        write_track_to(&mut buf, &t).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        assert!(
+            text.starts_with("frame,point,x,y,time\n0,a,1.000000,2.000000,10.000000\n"),
+            "{text}"
+        );
+        let back = parse(&text).unwrap().track.times.unwrap();
+        assert!(back.iter().zip(&times).all(|(a, b)| (a - b).abs() < 1e-6), "{back:?}");
+        // With confidence, time comes after it.
+        let c = parse("frame,x,y,confidence,time\n0,1,2,0.5,0\n1,1,2,1,0.1\n")
+            .unwrap()
+            .track;
+        let mut buf = Vec::new();
+        write_track_to(&mut buf, &c).unwrap();
+        assert!(String::from_utf8(buf)
+            .unwrap()
+            .starts_with("frame,point,x,y,confidence,time\n"));
+    }
+
+    #[test]
     fn errors_name_file_and_line() {
         let cases = [
             ("", "t.csv:1: empty file"),
@@ -607,6 +697,27 @@ mod tests {
             (
                 "frame,x,y,confidence\n0,1,2,1.5\n",
                 "t.csv:2: confidence 1.5 is outside 0..1",
+            ),
+            (
+                "frame,x,y,time\n0,1,2,0.5\n1,1,2,0.4\n",
+                "t.csv:3: time 0.4 s of frame 1 does not come after 0.5 s (frame 0, line 2): times must increase",
+            ),
+            (
+                "frame,x,y,time\n0,1,2,0.5\n1,1,2,0.5\n",
+                "t.csv:3: time 0.5 s of frame 1 does not come after 0.5 s",
+            ),
+            ("frame,x,y,time\n0,1,2,\n", "t.csv:2: time is empty"),
+            (
+                "frame,x,y,time\n0,1,2,soon\n",
+                "t.csv:2: time value 'soon' is not a number",
+            ),
+            (
+                "frame,point,x,y,time\n0,a,1,2,0.0\n0,b,1,2,0.1\n",
+                "t.csv:3: time 0.1 s of frame 0 differs from 0 s on line 2",
+            ),
+            (
+                "frame,x,y,time,time\n0,1,2,0,0\n",
+                "t.csv:1: column `time` appears 2 times",
             ),
         ];
         for (text, want) in cases {

@@ -229,6 +229,85 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
     })
 }
 
+/// Every frame's presentation time in seconds, in presentation order, read from the container
+/// without decoding (ffprobe's packets): variable frame rates and dropped frames as recorded.
+/// `None` for a folder of frames or a stream without timestamps. Refused when the decoding
+/// timestamps go backwards or two frames share a time (a broken or concatenated file: frame
+/// order and time disagree).
+pub fn frame_times(path: &Path) -> Result<Option<Vec<f64>>, IoError> {
+    if is_frame_folder(path) {
+        return Ok(None);
+    }
+    let name = path.display().to_string();
+    let out = spawn(
+        Command::new("ffprobe")
+            .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
+            .arg("packet=pts_time,dts_time,flags")
+            .args(["-of", "csv=p=0"])
+            .arg(path)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+        path,
+        "ffprobe",
+    )?
+    .wait_with_output()
+    .map_err(|e| IoError::io(path, e))?;
+    if !out.status.success() {
+        return Err(IoError::file(
+            &name,
+            format!("not a readable video: {}", tail(&String::from_utf8_lossy(&out.stderr))),
+        ));
+    }
+    parse_packet_times(&String::from_utf8_lossy(&out.stdout), &name)
+}
+
+/// [`frame_times`] from ffprobe's `pts_time,dts_time,flags` lines (packets in decoding order).
+fn parse_packet_times(text: &str, name: &str) -> Result<Option<Vec<f64>>, IoError> {
+    let mut pts = Vec::new();
+    let mut last_dts: Option<(f64, usize)> = None;
+    for (k, line) in text.lines().filter(|l| !l.trim().is_empty()).enumerate() {
+        let mut f = line.split(',');
+        let (p, d, flags) = (f.next().unwrap_or(""), f.next().unwrap_or(""), f.next().unwrap_or(""));
+        if flags.contains('D') {
+            continue; // a packet the decoder discards is no frame
+        }
+        let Ok(p) = p.trim().parse::<f64>() else {
+            return Ok(None); // no timestamps (a raw elementary stream): frames are all there is
+        };
+        if let Ok(d) = d.trim().parse::<f64>() {
+            if let Some((prev, at)) = last_dts {
+                if d <= prev {
+                    return Err(IoError::file(
+                        name,
+                        format!(
+                            "timestamps go backwards: packet {} is decoded at {d} s after packet {} at {prev} s (a broken or concatenated file; re-mux it)",
+                            k + 1,
+                            at + 1
+                        ),
+                    ));
+                }
+            }
+            last_dts = Some((d, k));
+        }
+        pts.push(p);
+    }
+    if pts.is_empty() {
+        return Ok(None);
+    }
+    pts.sort_by(f64::total_cmp);
+    if let Some(w) = pts.windows(2).find(|w| w[1] <= w[0]) {
+        return Err(IoError::file(
+            name,
+            format!(
+                "two frames have the same presentation time {} s: frame order and time disagree",
+                w[0]
+            ),
+        ));
+    }
+    Ok(Some(pts))
+}
+
 /// A running ffmpeg whose stderr is collected on a thread.
 struct Ffmpeg {
     child: Child,
@@ -345,7 +424,10 @@ impl VideoReader {
                 // spends a quarter less time than ffmpeg's frame threads.
                 cmd.args(["-threads", "1"]);
             }
-            cmd.arg("-i").arg(path).args(["-map", "0:v:0"]);
+            // Every frame the stream holds, once: no frame repeated or dropped to a constant rate.
+            cmd.arg("-i")
+                .arg(path)
+                .args(["-map", "0:v:0", "-fps_mode", "passthrough"]);
             if size != (info.width, info.height) {
                 cmd.args(["-vf", &format!("scale={}:{}:flags=fast_bilinear", size.0, size.1)]);
             }
@@ -678,6 +760,77 @@ pub fn write_image(path: &Path, img: &RgbImage) -> Result<(), IoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn packet_times_are_put_in_presentation_order_and_checked() {
+        // B-frames: decoded 0, 3, 1, 2 (by dts), shown 0, 1, 2, 3; a discarded packet is no frame.
+        let text = "0.0,-0.1,K_\n0.3,0.0,__\n0.1,0.1,__\n9.0,0.15,_D\n0.2,0.2,__\n";
+        assert_eq!(
+            parse_packet_times(text, "v.mp4").unwrap(),
+            Some(vec![0.0, 0.1, 0.2, 0.3])
+        );
+        assert_eq!(parse_packet_times("N/A,N/A,K_\n", "v.h264").unwrap(), None);
+        let back = parse_packet_times("0.0,0.0,K_\n0.1,0.1,__\n0.0,0.0,K_\n", "v.ts")
+            .unwrap_err()
+            .to_string();
+        assert!(back.starts_with("v.ts: timestamps go backwards: packet 3"), "{back}");
+        let same = parse_packet_times("0.0,0.0,K_\n0.0,0.1,__\n", "v.mp4")
+            .unwrap_err()
+            .to_string();
+        assert!(same.contains("same presentation time"), "{same}");
+    }
+
+    #[test]
+    fn a_variable_frame_rate_video_gives_its_frames_times() {
+        if Command::new("ffmpeg").arg("-version").output().is_err() {
+            return; // the decoding tests need ffmpeg; CI installs it
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("vfr.mp4");
+        // 20 frames, every 4th interval twice as long (a dropped frame), as a phone writes them.
+        let ok = Command::new("ffmpeg")
+            .args([
+                "-nostdin",
+                "-loglevel",
+                "error",
+                "-f",
+                "lavfi",
+                "-i",
+                "testsrc=size=64x48:rate=30:duration=1",
+            ])
+            .args([
+                "-vf",
+                "select='lt(n,20)',setpts='(N+floor(N/4))/(30*TB)'",
+                "-fps_mode",
+                "passthrough",
+            ])
+            .args([
+                "-c:v",
+                "libx264",
+                "-pix_fmt",
+                "yuv420p",
+                "-video_track_timescale",
+                "90000",
+            ])
+            .arg(&out)
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok);
+        let t = frame_times(&out).unwrap().unwrap();
+        assert_eq!(t.len(), 20);
+        for (n, s) in t.iter().enumerate() {
+            let want = (n + n / 4) as f64 / 30.0;
+            assert!((s - t[0] - want).abs() < 1e-4, "frame {n}: {s} vs {want}");
+        }
+        // Decoding gives each of them once (no frame repeated to a constant rate).
+        let mut r = VideoReader::open(&out).unwrap();
+        let mut n = 0;
+        while r.next_frame().unwrap().is_some() {
+            n += 1;
+        }
+        assert_eq!(n, 20);
+    }
 
     #[test]
     fn natural_order() {

@@ -8,6 +8,7 @@
 //! * [`mod@bench`]: kernels timed beside their naive references (`viewsync bench`);
 //! * [`video_eval`]: the video pipeline end to end (render, track, align, score);
 //! * [`real_eval`]: the real-footage suite (four synchronous cameras, cuts, 50 fps);
+//! * [`time_eval`]: cameras at variable frame rates or dropping frames, aligned in time;
 //! * [`sync_eval`], [`coach_eval`], [`recognize_eval`]: the `--evaluate` modes of `sync`,
 //!   `coach` and `recognize`;
 //! * [`error`]: the typed [`LabError`].
@@ -44,6 +45,7 @@ pub mod real_eval;
 pub mod recognize_eval;
 pub mod score;
 pub mod sync_eval;
+pub mod time_eval;
 pub mod video_eval;
 
 pub use error::LabError;

@@ -12,6 +12,7 @@
 //! * [`mod@align`]: [`Aligner`] (builder, threads, progress) and [`fn@align`], the result
 //!   [`AlignOutput`] with its path, sub-frame mapping, geometry and one-line summary;
 //! * [`sync`]: N recordings onto one timeline, with the consistency of every triple;
+//! * [`timing`]: tracks with frame times (variable rates, dropped frames) aligned in time;
 //! * [`coach`]: where a trainee pauses, changes tempo or moves differently from a master;
 //! * [`recognize`]: a library ranked against a query (what was skipped is reported);
 //! * [`error`]: the typed [`Error`].
@@ -63,6 +64,7 @@ pub mod people;
 pub mod prepare;
 pub mod recognize;
 pub mod sync;
+pub mod timing;
 
 pub use align::{
     align, check_anchors, cost_matrix, AlignOutput, AlignReport, Aligner, AlignerBuilder, Excerpt, FramesUnobserved,
@@ -74,4 +76,4 @@ pub use viewsync_core::dtw::Alignment;
 pub use viewsync_core::geometry::CameraModel;
 pub use viewsync_core::par::Par;
 pub use viewsync_core::progress::{Cancel, FnProgress, Progress, Silent};
-pub use viewsync_types::{Anchors, Mapping, PathRow, Track};
+pub use viewsync_types::{Anchors, Mapping, PathRow, TimeBase, Track};

@@ -214,8 +214,21 @@ pub fn joint_track(people: &[Track], slots: &[Option<usize>]) -> Result<Track, E
         offset += tp;
     }
     let fps = used.iter().find_map(|(_, t)| t.fps);
+    // One video's people: a frame's time is the same in each track that has it.
+    let times: Option<Vec<f64>> = frames
+        .iter()
+        .map(|f| {
+            used.iter().find_map(|(_, t)| {
+                let k = t.frames.binary_search(f).ok()?;
+                t.times.as_ref().map(|ts| ts[k])
+            })
+        })
+        .collect();
     let mut track = Track::new(frames, names, coords, None)?;
     track.fps = fps;
+    if let Some(times) = times {
+        track = track.with_times(times)?;
+    }
     Ok(track)
 }
 

@@ -165,6 +165,7 @@ pub fn stabilize(track: &Track, anchors: Option<&[[f64; 2]]>, point: &str, which
     let points = keep.iter().map(|&p| track.points[p].clone()).collect();
     let mut out = Track::new(track.frames.clone(), points, coords, conf)?;
     out.fps = track.fps;
+    out.times = track.times.clone();
     Ok((out, anchors))
 }
 

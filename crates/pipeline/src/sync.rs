@@ -100,6 +100,13 @@ pub struct OffsetSummary {
     pub rate: f64,
     /// See [`SeqOffset::confidence`].
     pub confidence: f64,
+    /// `reference_time = offset_seconds + rate_seconds · time`, where every sequence has frame
+    /// times or a frame rate.
+    #[serde(default)]
+    pub offset_seconds: Option<f64>,
+    /// See `offset_seconds`.
+    #[serde(default)]
+    pub rate_seconds: Option<f64>,
 }
 
 impl Timeline {
@@ -136,6 +143,8 @@ impl Timeline {
                         offset_frames: q.offset,
                         rate: q.rate,
                         confidence: q.confidence,
+                        offset_seconds: q.seconds.map(|x| x.0),
+                        rate_seconds: q.seconds.map(|x| x.1),
                     })
                     .collect()
             }),
@@ -242,6 +251,48 @@ pub struct SeqOffset {
     pub rate: f64,
     /// Mean confidence of the pairs that involve the sequence (1 for the reference).
     pub confidence: f64,
+    /// `reference_time = offset_s + rate_s · time` in seconds, where every sequence has frame
+    /// times or a frame rate.
+    pub seconds: Option<(f64, f64)>,
+}
+
+/// A sequence's frames against its clock (see [`crate::timing`]): the clock of every frame, and
+/// whether it is the frame numbers themselves.
+struct Clock {
+    frames: Vec<f64>,
+    clock: Vec<f64>,
+    regular: bool,
+}
+
+impl Clock {
+    fn of(t: &Track) -> Self {
+        let frames: Vec<f64> = t.frames.iter().map(|&f| f as f64).collect();
+        let regular = t.is_regular();
+        let clock = if regular {
+            frames.clone()
+        } else {
+            crate::timing::clock(t, t.time_base())
+        };
+        Self { frames, clock, regular }
+    }
+
+    /// The clock at (fractional) frame `f`.
+    fn at_frame(&self, f: f64) -> f64 {
+        if self.regular {
+            f
+        } else {
+            crate::timing::lerp(&self.frames, &self.clock, f)
+        }
+    }
+
+    /// The (fractional) frame at clock `c`.
+    fn frame_at(&self, c: f64) -> f64 {
+        if self.regular {
+            c
+        } else {
+            crate::timing::lerp(&self.clock, &self.frames, c)
+        }
+    }
 }
 
 /// The joint solution over the graph of pairs.
@@ -293,7 +344,7 @@ impl PairLine {
 /// that a wrong rate counts as much as a wrong offset): Huber first, then Cauchy from the Huber
 /// solution, under which a pair several frames off counts for almost nothing (a Huber weight
 /// still let one pair with 48 fps for 50 pull every rate by 0.7 % on real footage).
-fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)]) -> Offsets {
+fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)], clocks: &[Clock]) -> Offsets {
     let lines: Vec<PairLine> = pairs
         .iter()
         .filter_map(|(a, b, out)| {
@@ -304,7 +355,7 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
                 o,
                 r,
                 confidence: out.confidence.max(0.05),
-                ends: [fa.first(), fa.last()].map(|f| f.map_or(0.0, |&f| f as f64)),
+                ends: [fa.first(), fa.last()].map(|f| f.map_or(0.0, |&f| clocks[*a].at_frame(f as f64))),
             })
         })
         .collect();
@@ -374,6 +425,7 @@ fn solve_offsets(n: usize, reference: usize, pairs: &[(usize, usize, PairTiming)
                 } else {
                     conf.iter().sum::<f64>() / conf.len().max(1) as f64
                 },
+                seconds: None,
             }
         })
         .collect();
@@ -599,6 +651,7 @@ pub fn timeline(
             offset: f64::NAN,
             rate: f64::NAN,
             confidence: 0.0,
+            seconds: None,
         };
         let mut sequences = vec![missing; n];
         for (k, q) in o.sequences.into_iter().enumerate() {
@@ -651,13 +704,17 @@ fn timeline_of(
     // x → y for every ordered pair: times of y at every frame of x.
     // Every frame of x: an affine pair's line (extended over the whole track), or the mapping
     // interpolated (clamped at the overlap's ends).
+    // Lines are in clocks (the frame numbers of a regular track).
+    let clocks: Vec<Clock> = tracks.iter().map(|(_, t)| Clock::of(t)).collect();
     let map = |x: usize, y: usize| -> Vec<f64> {
         let fx: Vec<f64> = tracks[x].1.frames.iter().map(|&f| f as f64).collect();
+        let cx = &clocks[x].clock;
         let (lo, hi) = (x.min(y), x.max(y));
         let out = &pairs[index[&(lo, hi)]].2;
+        let to_y = |c: f64| clocks[y].frame_at(c);
         match (out.time_model, out.line) {
-            (TimeModel::Affine, Some((o, r))) if x < y => fx.iter().map(|f| o + r * f).collect(),
-            (TimeModel::Affine, Some((o, r))) => fx.iter().map(|f| (f - o) / r).collect(),
+            (TimeModel::Affine, Some((o, r))) if x < y => cx.iter().map(|f| to_y(o + r * f)).collect(),
+            (TimeModel::Affine, Some((o, r))) => cx.iter().map(|f| to_y((f - o) / r)).collect(),
             _ if x < y => {
                 let ma: Vec<f64> = out.mapping.frame_a.iter().map(|&v| v as f64).collect();
                 fx.iter().map(|&f| interp(&ma, &out.mapping.frame_b, f)).collect()
@@ -670,15 +727,27 @@ fn timeline_of(
     let all_affine = pairs
         .iter()
         .all(|p| p.2.time_model == TimeModel::Affine && p.2.line.is_some());
-    let offsets = all_affine.then(|| solve_offsets(n, reference, pairs));
+    let mut offsets = all_affine.then(|| solve_offsets(n, reference, pairs, &clocks));
+    // In seconds where every sequence has a time base.
+    let bases: Option<Vec<viewsync_types::TimeBase>> = tracks.iter().map(|(_, t)| t.time_base()).collect();
+    if let (Some(o), Some(bases)) = (offsets.as_mut(), bases) {
+        for (s, q) in o.sequences.iter_mut().enumerate() {
+            q.seconds = Some(crate::timing::seconds_line(
+                (q.offset, q.rate),
+                bases[s],
+                bases[reference],
+            ));
+        }
+    }
     let mut to_reference = Vec::new();
     for (s, (_, t)) in tracks.iter().enumerate() {
         let times: Vec<f64> = if s == reference {
             t.frames.iter().map(|&f| f as f64).collect()
         } else if let Some(o) = &offsets {
-            t.frames
+            clocks[s]
+                .clock
                 .iter()
-                .map(|&f| o.sequences[s].offset + o.sequences[s].rate * f as f64)
+                .map(|&c| clocks[reference].frame_at(o.sequences[s].offset + o.sequences[s].rate * c))
                 .collect()
         } else {
             map(s, reference)

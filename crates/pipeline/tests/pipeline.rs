@@ -1029,3 +1029,116 @@ fn a_figure_that_is_nobody_is_left_out_of_the_matching() {
     // Camera 1 still matches both people.
     assert_eq!(ids.cameras[1].identity.iter().flatten().count(), 2, "{ids:?}");
 }
+
+/// A timed case: A at a variable frame rate (±20 %), B dropping 2 % of its frames and a run of
+/// 10; every frame's error in time, B's nominal frames.
+fn timed_case(seed: u64) -> SynthCase {
+    synthesize(&SynthOptions {
+        affine: true,
+        timing: viewsync_synth::Timing {
+            jitter: 0.2,
+            drops: 0.02,
+            drop_run: 10,
+        },
+        ..SynthOptions::new(
+            Source::Motion {
+                motion: motion(),
+                points: Vec::new(),
+            },
+            seed,
+            1.0,
+        )
+    })
+    .unwrap()
+}
+
+fn time_errors(mapping: &viewsync_types::Mapping, c: &SynthCase) -> Vec<f64> {
+    use viewsync_pipeline::timing::lerp;
+    let frames: Vec<f64> = c.b.frames.iter().map(|&f| f as f64).collect();
+    let times = c.b.times.as_deref().unwrap();
+    let fps = c.b.time_base().unwrap().fps;
+    c.truth
+        .frame_a
+        .iter()
+        .zip(&c.truth.frame_b)
+        .map(|(fa, &tb)| match mapping.frame_a.binary_search(fa) {
+            Ok(k) => (lerp(&frames, times, mapping.frame_b[k]) - lerp(&frames, times, tb)).abs() * fps,
+            Err(_) => f64::INFINITY,
+        })
+        .collect()
+}
+
+#[test]
+fn frame_times_are_aligned_in_time_where_frame_numbers_are_off_by_the_drops() {
+    // Seed 3: B's run of drops early in a short overlap (once read as 48 swapped frames).
+    for seed in [1, 3] {
+        timed_case_is_aligned_in_time(seed);
+    }
+}
+
+fn timed_case_is_aligned_in_time(seed: u64) {
+    let c = timed_case(seed);
+    let aligner = Aligner::new(AlignOptions::default());
+    let out = aligner.align(&c.a, &c.b, None).unwrap();
+    let e = time_errors(&out.mapping, &c);
+    let within = e.iter().filter(|&&x| x <= 1.0).count() as f64 / e.len() as f64;
+    assert!(within >= 0.98, "seed {seed}: {within}: {}", out.summary());
+    assert_eq!(
+        out.time_model(),
+        viewsync_pipeline::TimeModel::Affine,
+        "{}",
+        out.summary()
+    );
+    assert!(out.warnings().is_empty(), "{:?}", out.warnings());
+    // The line in seconds: B's clock at A's first overlapping frame within a quarter frame.
+    let ((o, r), (to, tr)) = (out.seconds.unwrap(), c.seconds.unwrap());
+    let t = c.a.times.as_ref().unwrap()[c.truth.frame_a[0] as usize];
+    let fps_b = c.b.time_base().unwrap().fps;
+    assert!(
+        ((o + r * t) - (to + tr * t)).abs() * fps_b < 0.25,
+        "{o} {r} vs {to} {tr}"
+    );
+    // Path and mapping in the files' frame numbers, the path monotone in unit steps.
+    assert!(out.rows.windows(2).all(|w| {
+        let (da, db) = (w[1].frame_a - w[0].frame_a, w[1].frame_b - w[0].frame_b);
+        matches!((da, db), (1, 0) | (0, 1) | (1, 1))
+    }));
+    assert!(out
+        .mapping
+        .frame_b
+        .iter()
+        .all(|&b| b >= 0.0 && b <= (c.b.len() - 1) as f64));
+    // Frame numbers taken for time: off by the drops.
+    let (mut a, mut b) = (c.a.clone(), c.b.clone());
+    a.times = None;
+    b.times = None;
+    let plain = aligner.align(&a, &b, None).unwrap();
+    let ep = time_errors(&plain.mapping, &c);
+    let plain_within = ep.iter().filter(|&&x| x <= 1.0).count() as f64 / ep.len() as f64;
+    assert!(plain_within < 0.95, "seed {seed}: {plain_within}");
+}
+
+#[test]
+fn times_at_a_constant_rate_change_nothing_but_add_seconds() {
+    // The same tracks with times k / 30 s from a clock at 12.5 s, and with the rate alone: the
+    // alignment is the one of frame numbers, and the seconds follow from the clocks.
+    let c = case(&[], 2, 1.0);
+    let with_rate = |t: &Track| t.clone().with_fps(30.0).unwrap();
+    let with_times = |t: &Track, t0: f64| {
+        let times = t.frames.iter().map(|&f| t0 + f as f64 / 30.0).collect();
+        t.clone().with_fps(30.0).unwrap().with_times(times).unwrap()
+    };
+    let aligner = Aligner::new(AlignOptions::default());
+    let plain = aligner.align(&with_rate(&c.a), &with_rate(&c.b), None).unwrap();
+    let timed = aligner
+        .align(&with_times(&c.a, 12.5), &with_times(&c.b, 3.0), None)
+        .unwrap();
+    assert_eq!(plain.mapping, timed.mapping);
+    assert_eq!(plain.rows, timed.rows);
+    assert_eq!(plain.line, timed.line);
+    let (o, r) = plain.line.unwrap();
+    let (os, rs) = timed.seconds.unwrap();
+    // time_b = 3 + frame_b / 30, frame_b = o + r·30·(time_a − 12.5).
+    assert!((rs - r).abs() < 1e-12 && (os - (3.0 + (o - r * 30.0 * 12.5) / 30.0)).abs() < 1e-9);
+    assert!(plain.seconds.is_some_and(|(po, _)| (po - o / 30.0).abs() < 1e-12));
+}

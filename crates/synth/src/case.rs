@@ -106,7 +106,33 @@ pub struct SynthOptions {
     /// With `affine`: the rate drawn continuously (log-uniform in [`AFFINE_RATES`]: a phone's
     /// real average rate, a slowed clip) instead of a ratio of common frame rates.
     pub continuous_rate: bool,
+    /// With `affine`: cameras that do not film at a constant rate (tracks with frame times).
+    pub timing: Timing,
 }
+
+/// Frame times of an affine case's cameras: A's inter-frame intervals jittered (a phone's
+/// variable frame rate), B's frames dropped (a webcam's). Any of them set, both tracks carry
+/// every frame's capture time (each camera's clock starting at a random second). Drawn from a
+/// random stream of their own: a case without them is the case it always was.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timing {
+    /// A's intervals are `(1 + u) / fps` with `u` uniform in `±jitter` (0.2: ±20 %).
+    pub jitter: f64,
+    /// Fraction of B's frames dropped at random.
+    pub drops: f64,
+    /// A run of this many consecutive B frames dropped (at a random place), besides.
+    pub drop_run: usize,
+}
+
+impl Timing {
+    /// True when any is set.
+    pub fn any(&self) -> bool {
+        self.jitter > 0.0 || self.drops > 0.0 || self.drop_run > 0
+    }
+}
+
+/// A timed case's cameras' clocks start within this many seconds of 0.
+pub const CLOCK_START_S: f64 = 100.0;
 
 /// Frame rates an affine case's cameras run at (each drawn from these).
 pub const AFFINE_FPS: [f64; 5] = [24.0, 25.0, 30.0, 50.0, 60.0];
@@ -138,6 +164,7 @@ impl SynthOptions {
             deviation: None,
             affine: false,
             continuous_rate: false,
+            timing: Timing::default(),
         }
     }
 }
@@ -162,8 +189,11 @@ pub struct SynthCase {
     pub noise_px: (f64, f64),
     /// For an excerpt: the A-times `(start, end)` that B shows.
     pub excerpt: Option<(f64, f64)>,
-    /// For an affine case: the true `(offset, rate)` of `frame_b = offset + rate · frame_a`.
+    /// For an affine case: the true `(offset, rate)` of `frame_b = offset + rate · frame_a`
+    /// (with [`Timing`], in the cameras' clocks: nominal frames).
     pub affine: Option<(f64, f64)>,
+    /// For a timed case: the true `(offset_s, rate_s)` of `time_b = offset_s + rate_s · time_a`.
+    pub seconds: Option<(f64, f64)>,
     /// B's near-pause as frames `(first, last)` of B, if any.
     pub pause_frames: Option<(usize, usize)>,
     /// The cameras and the noise-free image positions, for rendering test videos.
@@ -501,8 +531,37 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             "an affine case has neither a pause nor an excerpt",
         ));
     }
+    let t = opts.timing;
+    if t.any() && !opts.affine {
+        return Err(AppError::options(
+            "timing",
+            "frame times go with an affine case (cameras of one event)",
+        ));
+    }
+    if !(0.0..0.5).contains(&t.jitter) || !(0.0..0.5).contains(&t.drops) {
+        return Err(AppError::options(
+            "timing",
+            "the jitter and the fraction of drops must be in 0..0.5",
+        ));
+    }
+    // A timed case's clocks: its own random stream, so that nothing else of the case moves.
+    let mut trng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x7173_6e63_7469_6d65);
+    // A's frames at clip times `a_clock` (0, 1, 2, … without jitter).
+    let a_clock: Vec<f64> = if t.jitter > 0.0 {
+        let mut c = vec![0.0];
+        loop {
+            let next = c[c.len() - 1] + 1.0 + trng.gen_range(-t.jitter..t.jitter);
+            if next > full {
+                break c;
+            }
+            c.push(next);
+        }
+    } else {
+        (0..n_a).map(|k| k as f64).collect()
+    };
     // An affine case: B starts `b0` clip frames in, at `rate` frames per A frame; A stops
     // at `a_last`. Otherwise the warp.
+    let mut fps_ab = (30.0, 30.0);
     let (n_b, h, b_times, affine, a_last) = if opts.affine {
         let rate = if opts.continuous_rate {
             rng.gen_range(AFFINE_RATES.0.ln()..AFFINE_RATES.1.ln()).exp()
@@ -511,12 +570,18 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
                 let fa = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
                 let fb = AFFINE_FPS[rng.gen_range(0..AFFINE_FPS.len())];
                 if (AFFINE_RATES.0..=AFFINE_RATES.1).contains(&(fb / fa)) {
+                    fps_ab = (fa, fb);
                     break fb / fa * (1.0 + rng.gen_range(-AFFINE_DRIFT..AFFINE_DRIFT));
                 }
             }
         };
+        if opts.continuous_rate {
+            fps_ab = (30.0, 30.0 * rate);
+        }
         let b0 = rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1) * full;
         let a_last = ((1.0 - rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1)) * full).floor() as usize;
+        // With jitter, A's last frame is the last one captured by that clip time.
+        let a_last = a_clock.partition_point(|&c| c <= a_last as f64 + 1e-9).max(1) - 1;
         let n_b = ((full - b0) * rate).floor() as usize + 1;
         let b_times: Vec<f64> = (0..n_b).map(|k| b0 + k as f64 / rate).collect();
         (n_b, Vec::new(), b_times, Some((-b0 * rate, rate)), a_last)
@@ -527,14 +592,16 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         (n_b, h, b_times, None, n_a - 1)
     };
     // Clean projections.
+    let n_a = a_clock.len();
     let np = names.len();
     let mut a_xy = vec![[0.0; 2]; n_a * np];
     let mut b_xy = vec![[0.0; 2]; n_b * np];
     let mut depth = [vec![0.0; n_a * np], vec![0.0; n_b * np]];
     for (p, s) in samples.iter().enumerate() {
         for f in 0..n_a {
-            a_xy[f * np + p] = cam_a.project(s[f]);
-            depth[0][f * np + p] = cam_a.depth(s[f]);
+            let x = if t.jitter > 0.0 { interp(s, a_clock[f]) } else { s[f] };
+            a_xy[f * np + p] = cam_a.project(x);
+            depth[0][f * np + p] = cam_a.depth(x);
         }
         for (k, &t) in b_times.iter().enumerate() {
             let mut x = interp(s, t);
@@ -615,13 +682,13 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         Some((offset, rate)) => {
             let inside: Vec<usize> = (0..=a_last)
                 .filter(|&i| {
-                    let t = offset + rate * i as f64;
+                    let t = offset + rate * a_clock[i];
                     t >= -1e-9 && t <= (n_b - 1) as f64 + 1e-9
                 })
                 .collect();
             Mapping {
                 frame_a: inside.iter().map(|&i| i as i64).collect(),
-                frame_b: inside.iter().map(|&i| offset + rate * i as f64).collect(),
+                frame_b: inside.iter().map(|&i| offset + rate * a_clock[i]).collect(),
             }
         }
         None => {
@@ -641,10 +708,45 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     clean[0].truncate(n_a * np);
     depth[0].truncate(n_a * np);
     let track = |n: usize, xy: Vec<[f64; 2]>| Track::new((0..n as i64).collect(), names.clone(), xy, None);
+    let (mut a, mut b) = (track(n_a, a_xy)?, track(n_b, b_xy)?);
+    let (mut truth, mut seconds) = (truth, None);
+    if let (true, Some((offset, rate))) = (t.any(), affine) {
+        // Each camera's clock: A's clip times at A's rate, B's frames at B's, from random starts.
+        let (fa, fb) = fps_ab;
+        let (ta0, tb0) = (trng.gen_range(0.0..CLOCK_START_S), trng.gen_range(0.0..CLOCK_START_S));
+        a = a.with_times(a_clock[..n_a].iter().map(|c| ta0 + c / fa).collect())?;
+        let b_clock: Vec<f64> = (0..n_b).map(|k| k as f64).collect();
+        // B's frames dropped: a run at a random place, and a fraction at random.
+        let mut keep = vec![true; n_b];
+        if t.drop_run > 0 && t.drop_run + 2 < n_b {
+            let at = trng.gen_range(1..n_b - t.drop_run - 1);
+            keep[at..at + t.drop_run].iter_mut().for_each(|k| *k = false);
+        }
+        for k in keep.iter_mut().take(n_b - 1).skip(1) {
+            if trng.gen_range(0.0..1.0) < t.drops {
+                *k = false;
+            }
+        }
+        let kept: Vec<usize> = (0..n_b).filter(|&k| keep[k]).collect();
+        b = b
+            .resample(&kept)?
+            .with_times(kept.iter().map(|&k| tb0 + b_clock[k] / fb).collect())?;
+        // The truth in B's frames as the file numbers them (its clock through the kept frames).
+        let kc: Vec<f64> = kept.iter().map(|&k| b_clock[k]).collect();
+        let frame_of = |c: f64| {
+            let j = kc.partition_point(|&x| x <= c).clamp(1, kc.len() - 1);
+            (j - 1) as f64 + (c - kc[j - 1]) / (kc[j] - kc[j - 1])
+        };
+        truth.frame_b = truth.frame_b.iter().map(|&c| frame_of(c)).collect();
+        // time_b = tb0 + (offset + rate·(ta − ta0)·fa) / fb.
+        let rate_s = rate * fa / fb;
+        seconds = Some((tb0 + (offset - rate * ta0 * fa) / fb, rate_s));
+    }
     Ok(SynthCase {
         affine,
-        a: track(n_a, a_xy)?,
-        b: track(n_b, b_xy)?,
+        seconds,
+        a,
+        b,
         anchors: Anchors::new(an_a, an_b)?,
         truth,
         view_angle_deg: angle,
@@ -738,6 +840,7 @@ mod tests {
             deviation: None,
             affine: false,
             continuous_rate: false,
+            timing: Timing::default(),
         };
         let c1 = synthesize(&opts).unwrap();
         let c2 = synthesize(&opts).unwrap();

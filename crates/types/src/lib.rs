@@ -29,4 +29,4 @@ pub use error::TypesError;
 pub use motion::Motion;
 pub use name::UnknownName;
 pub use path::{Mapping, PathRow};
-pub use track::Track;
+pub use track::{TimeBase, Track};

@@ -26,6 +26,67 @@ pub struct Track {
     /// Frames per second, when known (a video's container rate, or given by the user): two
     /// tracks that both know theirs are timed at the rate their ratio gives.
     pub fps: Option<f64>,
+    /// Capture time of each frame in seconds on the camera's own clock (strictly increasing),
+    /// when known (a `time` column, a video's presentation times): variable frame rates and
+    /// dropped frames are expressed by it, frame numbers counting the frames held.
+    pub times: Option<Vec<f64>>,
+}
+
+/// A track's frame numbers against seconds: `seconds = t0 + (clock − f0) / fps`, where a frame's
+/// clock is its frame number for a track without times, and `f0 + (time − t0) · fps` for one
+/// with times (the frame number it would have at a constant rate with nothing dropped).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeBase {
+    /// Frame numbers per second: the frame rate, or for a track with times the median rate
+    /// between its frames (a dropped frame or a jittered interval does not move it).
+    pub fps: f64,
+    /// The first frame's time, seconds.
+    pub t0: f64,
+    /// The first frame's number.
+    pub f0: f64,
+}
+
+impl TimeBase {
+    /// Seconds at clock `c` (nominal frames).
+    pub fn seconds(&self, c: f64) -> f64 {
+        self.t0 + (c - self.f0) / self.fps
+    }
+
+    /// Clock (nominal frames) at `seconds`.
+    pub fn clock(&self, seconds: f64) -> f64 {
+        self.f0 + (seconds - self.t0) * self.fps
+    }
+}
+
+/// A track whose clock is within this many frames of its frame numbers at every frame is
+/// regular: times rounded to a container's millisecond ticks are still a constant rate.
+pub const REGULAR_CLOCK_FRAMES: f64 = 0.05;
+
+/// Frame times a track can have: one per frame, finite, strictly increasing.
+pub fn check_times(frames: &[i64], times: &[f64]) -> Result<(), TypesError> {
+    if times.len() != frames.len() {
+        return Err(TypesError::Shape {
+            what: "frame times",
+            expected: frames.len(),
+            found: times.len(),
+        });
+    }
+    if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+        return Err(TypesError::Invalid(format!(
+            "the time of frame {} is not a finite number of seconds",
+            frames[k]
+        )));
+    }
+    if let Some(k) = (1..times.len()).find(|&k| times[k] <= times[k - 1]) {
+        return Err(TypesError::Invalid(format!(
+            "frame times must increase: frame {} is at {} s, frame {} at {} s",
+            frames[k],
+            times[k],
+            frames[k - 1],
+            times[k - 1]
+        )));
+    }
+    Ok(())
 }
 
 /// A frame rate a track can have: frames per second, finite and positive (the one check every
@@ -92,7 +153,73 @@ impl Track {
             coords,
             confidence,
             fps: None,
+            times: None,
         })
+    }
+
+    /// The same track with each frame's capture time (seconds, finite, strictly increasing, one
+    /// per frame); refused otherwise.
+    ///
+    /// ```
+    /// use viewsync_types::Track;
+    /// let t = Track::new(vec![0, 1, 2], vec!["hand".into()], vec![[0.0; 2]; 3], None)?;
+    /// let timed = t.clone().with_times(vec![0.0, 0.033, 0.1])?; // frame 2 came late
+    /// assert_eq!(timed.time_base().unwrap().fps.round(), 30.0);
+    /// assert!(t.clone().with_times(vec![0.0, 0.0, 0.1]).is_err());
+    /// assert!(t.with_times(vec![0.0, 0.1]).is_err());
+    /// # Ok::<(), viewsync_types::TypesError>(())
+    /// ```
+    pub fn with_times(mut self, times: Vec<f64>) -> Result<Self, TypesError> {
+        check_times(&self.frames, &times)?;
+        self.times = Some(times);
+        Ok(self)
+    }
+
+    /// Frame numbers against seconds (see [`TimeBase`]): from the times when the track has
+    /// them, else from its frame rate; `None` when it has neither.
+    pub fn time_base(&self) -> Option<TimeBase> {
+        let f0 = *self.frames.first()? as f64;
+        match &self.times {
+            Some(t) if t.len() >= 2 => {
+                let mut rates: Vec<f64> = (1..t.len())
+                    .map(|k| (self.frames[k] - self.frames[k - 1]) as f64 / (t[k] - t[k - 1]))
+                    .collect();
+                rates.sort_by(f64::total_cmp);
+                let n = rates.len();
+                let fps = if n % 2 == 1 {
+                    rates[n / 2]
+                } else {
+                    0.5 * (rates[n / 2 - 1] + rates[n / 2])
+                };
+                Some(TimeBase { fps, t0: t[0], f0 })
+            }
+            Some(t) => Some(TimeBase {
+                fps: self.fps.unwrap_or(1.0),
+                t0: t[0],
+                f0,
+            }),
+            None => self.fps.map(|fps| TimeBase { fps, t0: f0 / fps, f0 }),
+        }
+    }
+
+    /// Every frame's clock: its frame number at a constant rate with nothing dropped (the frame
+    /// number itself for a track without times).
+    pub fn clock(&self) -> Vec<f64> {
+        match (&self.times, self.time_base()) {
+            (Some(t), Some(tb)) => t.iter().map(|&s| tb.clock(s)).collect(),
+            _ => self.frames.iter().map(|&f| f as f64).collect(),
+        }
+    }
+
+    /// True when the clock is the frame numbers (no times, or times at a constant rate with
+    /// nothing dropped, within [`REGULAR_CLOCK_FRAMES`]).
+    pub fn is_regular(&self) -> bool {
+        self.times.is_none()
+            || self
+                .clock()
+                .iter()
+                .zip(&self.frames)
+                .all(|(c, &f)| (c - f as f64).abs() <= REGULAR_CLOCK_FRAMES)
     }
 
     /// The same track with its frame rate known (frames per second, finite and positive).
@@ -174,6 +301,7 @@ impl Track {
             coords: rows(&self.coords, keep, np),
             confidence: self.confidence.as_deref().map(|c| rows(c, keep, np)),
             fps: None,
+            times: self.times.as_deref().map(|t| keep.iter().map(|&f| t[f]).collect()),
         })
     }
 
@@ -208,6 +336,7 @@ impl Track {
             coords: self.coords[cells.clone()].to_vec(),
             confidence: self.confidence.as_ref().map(|c| c[cells].to_vec()),
             fps: self.fps,
+            times: self.times.as_ref().map(|t| t[lo..=hi].to_vec()),
         }
     }
 
@@ -244,12 +373,24 @@ impl Track {
                 dst[at..at + np].copy_from_slice(&src[k * np..(k + 1) * np]);
             }
         }
+        // A skipped number's time: between its neighbours' (it holds no observation).
+        let times = self.times.as_ref().map(|t| {
+            let (fs, ts): (Vec<f64>, Vec<f64>) = self.frames.iter().map(|&f| f as f64).zip(t.iter().copied()).unzip();
+            (first..=last)
+                .map(|f| {
+                    let f = f as f64;
+                    let k = fs.partition_point(|&x| x <= f).clamp(1, fs.len() - 1);
+                    ts[k - 1] + (f - fs[k - 1]) / (fs[k] - fs[k - 1]) * (ts[k] - ts[k - 1])
+                })
+                .collect()
+        });
         Ok(Track {
             frames: (first..=last).collect(),
             points: self.points,
             coords,
             confidence: conf,
             fps: self.fps,
+            times,
         })
     }
 
@@ -286,6 +427,7 @@ impl Track {
                 .as_ref()
                 .map(|c| (0..self.len()).flat_map(pick).map(|i| c[i]).collect()),
             fps: self.fps,
+            times: self.times.clone(),
         }
     }
 }

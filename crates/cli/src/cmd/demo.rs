@@ -49,6 +49,7 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
         deviation: None,
         affine: false,
         continuous_rate: false,
+        timing: Default::default(),
     })?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
     write_track(&dir.join("A.csv"), &case.a)?;

@@ -16,8 +16,10 @@ pub struct EvalArgs {
     /// one view misses the body or the legs for 10–60 frames, starts late or ends early),
     /// people (two people in four cameras, each camera listing them in its own order: the
     /// same one must be followed in all), people-real (the demo's cameras, --real, with another
-    /// camera's performer pasted into one as a second person) and real (the demo's
-    /// footage, --real).
+    /// camera's performer pasted into one as a second person), time (cameras at a variable
+    /// frame rate or dropping frames, tracks with frame times: aligned in time against frame
+    /// numbers taken for time), time-varied (the same at other jitters, drops and runs) and
+    /// real (the demo's footage, --real).
     #[arg(
         long,
         value_delimiter = ',',
@@ -75,6 +77,10 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             outputs.push((beside.as_path(), crate::args::Kind::Data));
         }
         let people = j.with_extension("people.json");
+        let time = j.with_extension("time.json");
+        if args.suite.iter().any(|s| s == "time" || s == "time-varied") {
+            outputs.push((time.as_path(), crate::args::Kind::Data));
+        }
         if args.suite.iter().any(|s| s == "people") {
             outputs.push((people.as_path(), crate::args::Kind::Data));
         }
@@ -130,6 +136,44 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
     }
+    if args.suite.iter().any(|s| s == "time" || s == "time-varied") {
+        let clips = viewsync_lab::eval::load_clips(&args.motions)?;
+        let aligner = viewsync_pipeline::Aligner::new(viewsync_pipeline::AlignOptions::default())
+            .with_par(crate::args::par(threads));
+        let mut variants = Vec::new();
+        if args.suite.iter().any(|s| s == "time") {
+            variants.extend(viewsync_lab::time_eval::VARIANTS);
+        }
+        if args.suite.iter().any(|s| s == "time-varied") {
+            variants.extend(viewsync_lab::time_eval::VARIED);
+        }
+        let noises = args.noise.clone().unwrap_or_else(|| vec![1.0]);
+        let mut all = Vec::new();
+        for &noise in &noises {
+            let bar = progress::Progress::new(Some("{bar:40} {pos}/{len} timed cases {elapsed}"));
+            let t0 = std::time::Instant::now();
+            let cases =
+                viewsync_lab::time_eval::run(&clips, &variants, args.seeds, noise, &aligner, &|k, n| bar.set(k, n))?;
+            bar.finish();
+            outln!("{}", viewsync_lab::time_eval::table(&cases, noise));
+            eprintln!(
+                "viewsync: eval: {} timed cases at {noise} px in {:.1} s",
+                cases.len(),
+                t0.elapsed().as_secs_f64()
+            );
+            all.push((noise, cases));
+        }
+        if let Some(j) = &args.json {
+            viewsync_io::atomic::write_bytes(
+                &j.with_extension("time.json"),
+                serde_json::to_string_pretty(&all)?.as_bytes(),
+            )?;
+        }
+        args.suite.retain(|s| s != "time" && s != "time-varied");
+        if args.suite.is_empty() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
     if args.suite.iter().any(|s| s == "people") {
         let clips = viewsync_lab::eval::load_clips(&args.motions)?;
         let aligner = viewsync_pipeline::Aligner::new(viewsync_pipeline::AlignOptions::default())
@@ -166,7 +210,7 @@ pub fn run(mut args: EvalArgs, threads: Option<usize>) -> Result<ExitCode> {
         .map(|s| {
             Suite::parse(s).with_context(|| {
                 format!(
-                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches, affine, rates, occlusion, people, people-real or real"
+                    "unknown --suite '{s}': use curve, mocap-joint, joints5, joints18-noanchors, excerpt, glitches, affine, rates, occlusion, people, people-real, time, time-varied or real"
                 )
             })
         })

@@ -223,13 +223,23 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         let summary = serde_json::to_string_pretty(&r.summary()).context("sync.json")?;
         viewsync_io::atomic::write_bytes(&output.join("sync.json"), summary.as_bytes())?;
         if let Some(o) = &r.offsets {
-            let mut text = String::from("name,offset_frames,rate,confidence\n");
             let mut order: Vec<usize> = vec![r.reference];
             order.extend((0..r.names.len()).filter(|&s| s != r.reference && !r.is_misfit(s)));
+            // With frame times (or rates) everywhere: `offset_seconds` after `rate` (FORMATS.md).
+            let timed = order.iter().all(|&s| o.sequences[s].seconds.is_some());
+            let mut text = String::from(if timed {
+                "name,offset_frames,rate,offset_seconds,confidence\n"
+            } else {
+                "name,offset_frames,rate,confidence\n"
+            });
             for s in order {
                 let q = o.sequences[s];
+                let secs = q
+                    .seconds
+                    .filter(|_| timed)
+                    .map_or(String::new(), |(os, _)| format!("{os:.6},"));
                 text.push_str(&format!(
-                    "{},{:.4},{:.6},{:.3}\n",
+                    "{},{:.4},{:.6},{secs}{:.3}\n",
                     r.names[s], q.offset, q.rate, q.confidence
                 ));
             }

@@ -74,6 +74,17 @@ pub struct SynthArgs {
     /// slowed clip) instead of a ratio of common frame rates.
     #[arg(long, requires = "affine")]
     continuous_rate: bool,
+    /// With --affine: A films at a variable frame rate, each interval between its frames
+    /// (1 ± FRACTION) / fps at random (0.2: ±20 %). Both tracks then have a `time` column.
+    #[arg(long, requires = "affine", value_name = "FRACTION", default_value_t = 0.0)]
+    jitter: f64,
+    /// With --affine: this fraction of B's frames dropped at random (a webcam's); B's frames
+    /// numbered as the file holds them, its `time` column saying when each was taken.
+    #[arg(long, requires = "affine", value_name = "FRACTION", default_value_t = 0.0)]
+    drops: f64,
+    /// With --affine: a run of this many consecutive B frames dropped, besides.
+    #[arg(long, requires = "affine", value_name = "FRAMES", default_value_t = 0)]
+    drop_run: usize,
     /// Output folder (A.csv, B.csv, anchors.csv, gt.csv).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
@@ -128,6 +139,11 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         deviation: None,
         affine: args.affine,
         continuous_rate: args.continuous_rate,
+        timing: viewsync_synth::Timing {
+            jitter: args.jitter,
+            drops: args.drops,
+            drop_run: args.drop_run,
+        },
     })?;
     if args.video && case.scene.points > viewsync_synth::scene::PALETTE.len() {
         bail!(
@@ -135,6 +151,9 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
             viewsync_synth::scene::PALETTE.len(),
             case.scene.points
         );
+    }
+    if args.video && case.seconds.is_some() {
+        bail!("--video is not rendered for --jitter, --drops or --drop-run yet: the tracks carry the frame times");
     }
     if args.video && !args.video_frames {
         viewsync_io::video::require_ffmpeg(&args.output.join("A.mp4"))?;
@@ -155,6 +174,11 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         case.noise_px.0,
         case.noise_px.1
     );
+    if let Some((os, rs)) = case.seconds {
+        outln!(
+            "frame times: time_b = {os:.6} + {rs:.8} · time_a (seconds; gt.csv in B's frames as B.csv numbers them)"
+        );
+    }
     if args.video {
         let written = write_synth_videos(&case, &args.output, args.video_frames)?;
         outln!(

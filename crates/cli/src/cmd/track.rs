@@ -88,6 +88,7 @@ pub fn run(args: TrackArgs) -> Result<ExitCode> {
     progress.finish();
     let (n, secs, lost) = (tv.frames, tv.seconds, tv.lost);
     let mut track = tv.track;
+    viewsync_vision::pose::attach_times(video, &mut track)?;
     if let Some(s) = &args.stabilize {
         track = stabilized(&track, s)?;
     }

@@ -84,6 +84,10 @@ pub fn repair_swaps(
 /// within a few scales.
 const AFFINE_TAU_SCALES_REPAIR: f64 = 6.0;
 
+/// Frames since a point was last seen beyond which its continuity is not compared (see
+/// [`repair_swaps_continuity`]): one or two frames missing still say where it went.
+pub const SWAP_CONTINUITY_GAP: usize = 3;
+
 /// Repairs label swaps within one track by temporal continuity: frame by frame, every
 /// combination of the `groups` is tried against where the points were (their previous repaired
 /// positions) and against where they were going (a constant-velocity prediction from the two
@@ -117,12 +121,17 @@ pub fn repair_swaps_continuity(
                 _ => last[p],
             })
             .collect();
+        // A point last seen long ago says nothing of where it is now (the motion went on while
+        // it was unobserved, or the frames were dropped): only recent sightings are compared.
+        let fresh: Vec<bool> = (0..np)
+            .map(|p| seen[p].is_some_and(|k| j - k <= SWAP_CONTINUITY_GAP))
+            .collect();
         let cost = |to: &[[f64; 2]], perm: &[usize]| -> (f64, usize) {
             let mut c = 0.0;
             let mut k = 0;
             for &p in &involved {
                 let (x, y) = (to[p], frame[perm[p]]);
-                if x[0].is_finite() && y[0].is_finite() {
+                if fresh[p] && fresh[perm[p]] && x[0].is_finite() && y[0].is_finite() {
                     c += (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2);
                     k += 1;
                 }

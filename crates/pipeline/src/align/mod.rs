@@ -7,6 +7,7 @@
 //! hands it the paired sequences and turns its indices back into the tracks' frame numbers.
 use crate::options::TimeModel;
 use crate::prepare::{prepare, preprocess};
+use crate::timing;
 use crate::{AlignOptions, Error, Method};
 use std::borrow::Cow;
 use viewsync_core::dtw::{Alignment, Ends};
@@ -16,7 +17,7 @@ use viewsync_core::linear::LinearWarp;
 use viewsync_core::par::Par;
 use viewsync_core::progress::{Progress, Silent};
 use viewsync_core::CoreError;
-use viewsync_types::{Anchors, Mapping, PathRow, Track};
+use viewsync_types::{Anchors, Mapping, PathRow, TimeBase, Track};
 
 mod excerpt;
 pub use excerpt::{locate_excerpt, Excerpt};
@@ -28,6 +29,10 @@ pub use viewsync_core::epipolar::{
     swap_groups, Geometry, TimeChoice, TimeFit, Verdict, Warning, Working, COPLANAR_CONFIDENCE, FEW_FRAMES,
     LOW_CONFIDENCE,
 };
+
+/// How far beyond the ends of a grid alignment's mapping a frame of a timed track is still
+/// mapped, in nominal frames: less than one grid step.
+const GRID_EDGE_FRAMES: f64 = 0.999;
 
 /// The result of an alignment.
 #[derive(Debug, Clone)]
@@ -53,13 +58,17 @@ pub struct AlignOutput {
     /// With `subsequence`: where the excerpt lies in the longer sequence.
     pub excerpt: Option<Excerpt>,
     /// `frame_b = offset + rate · frame_a` in the tracks' frame numbers: the affine fit, or for a
-    /// warp the least-squares line through the mapping.
+    /// warp the least-squares line through the mapping. Where a track has frame times that are not
+    /// a constant rate, in its clock (nominal frames, see [`crate::timing`]).
     pub line: Option<(f64, f64)>,
     /// First and last frame of A, and of B, on the path: the overlap.
     pub overlap: ((i64, i64), (i64, i64)),
     /// A's and B's frame rates (frames per second), where the tracks know them. When both are
     /// known the affine time model's rate is their ratio (up to a clock drift).
     pub fps: [Option<f64>; 2],
+    /// `time_b = offset_s + rate_s · time_a` in seconds on the cameras' clocks, where both tracks
+    /// have times or a frame rate (`line` through their time bases).
+    pub seconds: Option<(f64, f64)>,
     /// A's and B's runs of frames (first and last frame number) inside the aligned span where
     /// none of the points used has a value: their timing comes from the time model, not from
     /// observations.
@@ -246,11 +255,15 @@ impl Aligner {
     ) -> Result<AlignOutput, Error> {
         let opts = &self.options;
         opts.validate()?;
+        let bases = [a.time_base(), b.time_base()];
         if progress.cancelled() {
             return Err(Error::Cancelled);
         }
         if let Some(an) = anchors {
             check_anchors(an, opts.camera)?;
+        }
+        if !a.is_regular() || !b.is_regular() {
+            return self.align_on_grid(a, b, anchors, progress);
         }
         let (a, b) = (observed(a, "A", &opts.method)?, observed(b, "B", &opts.method)?);
         let (a, b) = (a.as_ref(), b.as_ref());
@@ -353,8 +366,127 @@ impl Aligner {
             mapping,
             geometry,
             fps: [a.fps, b.fps],
+            seconds: None,
             unobserved,
-        })
+        }
+        .with_seconds(bases))
+    }
+
+    /// Tracks with frame times that are not a constant rate (see [`crate::timing`]): both sampled
+    /// on a grid of their clocks, the grids aligned, the result carried back to the tracks' frames.
+    fn align_on_grid(
+        &self,
+        a: &Track,
+        b: &Track,
+        anchors: Option<&Anchors>,
+        progress: &dyn Progress,
+    ) -> Result<AlignOutput, Error> {
+        let bases = [a.time_base(), b.time_base()];
+        let clocks = [timing::clock(a, bases[0]), timing::clock(b, bases[1])];
+        let ga = timing::on_grid(a, &clocks[0], bases[0])?;
+        let gb = timing::on_grid(b, &clocks[1], bases[1])?;
+        let g = self.align_with(&ga, &gb, anchors, progress)?;
+        // A's frames inside the grid mapping, each to B's clock, then to B's frame index.
+        let ma: Vec<f64> = g.mapping.frame_a.iter().map(|&f| f as f64).collect();
+        let (Some(&lo), Some(&hi)) = (ma.first(), ma.last()) else {
+            return Err(Error::TooFew("the alignment matched no frame".into()));
+        };
+        let b_index: Vec<f64> = (0..b.len()).map(|j| j as f64).collect();
+        let last_b = (b.len() - 1) as f64;
+        let mut pairs: Vec<(usize, f64)> = Vec::new();
+        // A frame less than a grid step beyond the grid mapping's ends is mapped along its end
+        // segment (a frame between two grid samples belongs to the overlap as much as they do).
+        let (lo, hi) = (lo - GRID_EDGE_FRAMES, hi + GRID_EDGE_FRAMES);
+        for (i, &ca) in clocks[0].iter().enumerate() {
+            if ca <= lo || ca >= hi {
+                continue;
+            }
+            let cb = timing::lerp(&ma, &g.mapping.frame_b, ca);
+            pairs.push((i, timing::lerp(&clocks[1], &b_index, cb).clamp(0.0, last_b)));
+        }
+        if pairs.is_empty() {
+            return Err(Error::TooFew("the alignment matched no frame of A".into()));
+        }
+        let mapping = Mapping {
+            frame_a: pairs.iter().map(|&(i, _)| a.frames[i]).collect(),
+            frame_b: pairs.iter().map(|&(_, j)| frame_at(&b.frames, j)).collect(),
+        };
+        // The path through the mapping's nearest frames, unit steps; each cell costs what the
+        // grid's path cost at A's nearest grid frame.
+        let cost_at = |i: usize| -> f64 {
+            let c = clocks[0][i].round() as i64;
+            let k = g.rows.partition_point(|r| r.frame_a < c).min(g.rows.len() - 1);
+            g.rows[k].cost
+        };
+        let mut path: Vec<(usize, usize)> = Vec::new();
+        for &(i, j) in &pairs {
+            let j = (j.round() as usize).max(path.last().map_or(0, |p| p.1));
+            if let Some(&(pi, pj)) = path.last() {
+                let (mut ci, mut cj) = (pi, pj);
+                while (ci, cj) != (i, j) {
+                    if ci < i {
+                        ci += 1;
+                    }
+                    if cj < j {
+                        cj += 1;
+                    }
+                    path.push((ci, cj));
+                }
+            } else {
+                path.push((i, j));
+            }
+        }
+        let costs: Vec<f64> = path.iter().map(|&(i, _)| cost_at(i)).collect();
+        let alignment = Alignment {
+            total: costs.iter().sum(),
+            path,
+            costs,
+        };
+        let rows: Vec<PathRow> = alignment
+            .path
+            .iter()
+            .zip(&alignment.costs)
+            .map(|(&(i, j), &c)| PathRow {
+                frame_a: a.frames[i],
+                frame_b: b.frames[j],
+                cost: c,
+            })
+            .collect();
+        let shared = |t: &Track| -> Vec<usize> { g.points.iter().filter_map(|p| t.point_index(p)).collect() };
+        let (ra, rb) = (&rows[0], &rows[rows.len() - 1]);
+        let excerpt = g.excerpt.is_some().then(|| {
+            let b_in_a = Ends::excerpt(a.len(), b.len()) == Ends::BExcerpt;
+            locate_excerpt(&mapping, b.frames[0] as f64, b.frames[b.len() - 1] as f64, b_in_a)
+        });
+        Ok(AlignOutput {
+            options: self.options.clone(),
+            alignment,
+            overlap: ((ra.frame_a, rb.frame_a), (ra.frame_b, rb.frame_b)),
+            rows,
+            points: g.points.clone(),
+            shape: (a.len(), b.len()),
+            linear: g.linear,
+            mapping,
+            geometry: g.geometry,
+            excerpt: excerpt.flatten(),
+            // In clocks: nominal frames, the grid's own frame numbers.
+            line: g.line,
+            fps: [bases[0].map(|t| t.fps), bases[1].map(|t| t.fps)],
+            seconds: None,
+            unobserved: [a.unobserved_runs(&shared(a)), b.unobserved_runs(&shared(b))],
+        }
+        .with_seconds(bases))
+    }
+}
+
+impl AlignOutput {
+    /// The output with its line in seconds, where both tracks have a time base.
+    fn with_seconds(mut self, bases: [Option<TimeBase>; 2]) -> Self {
+        self.seconds = match (self.line, bases) {
+            (Some(line), [Some(a), Some(b)]) => Some(timing::seconds_line(line, a, b)),
+            _ => None,
+        };
+        self
     }
 }
 

@@ -28,8 +28,11 @@ impl AlignOutput {
         }
         if let Some(t) = self.geometry.as_ref().and_then(|g| g.time.as_ref()) {
             let (o, r) = self.line.unwrap_or((f64::NAN, f64::NAN));
+            let secs = self.seconds.map_or(String::new(), |(os, rs)| {
+                format!(" offset_seconds={os:.4} rate_seconds={rs:.6}")
+            });
             s.push_str(&format!(
-                " time={} offset={o:.3} rate={r:.5} overlap_a={}..{} overlap_b={}..{} frames_repaired={}",
+                " time={} offset={o:.3} rate={r:.5}{secs} overlap_a={}..{} overlap_b={}..{} frames_repaired={}",
                 t.model.name(),
                 self.overlap.0 .0,
                 self.overlap.0 .1,
@@ -79,6 +82,11 @@ pub struct AlignReport {
     pub offset_frames: Option<f64>,
     /// See `offset_frames`.
     pub rate: Option<f64>,
+    /// B's clock, seconds, at the instant A's reads 0, where both tracks have frame times or
+    /// frame rates: `time_b = offset_seconds + rate_seconds · time_a`.
+    pub offset_seconds: Option<f64>,
+    /// B's seconds per second of A (`rate` times A's frame rate over B's; 1 up to a clock drift).
+    pub rate_seconds: Option<f64>,
     /// Standard error of the affine offset, frames.
     pub offset_se_frames: Option<f64>,
     /// First and last frame of A inside the overlap.
@@ -132,6 +140,8 @@ impl AlignOutput {
             time_model_reason: t.map(|t| t.choice.to_string()),
             offset_frames: self.line.map(|l| l.0).and_then(finite),
             rate: self.line.map(|l| l.1).and_then(finite),
+            offset_seconds: self.seconds.map(|l| l.0).and_then(finite),
+            rate_seconds: self.seconds.map(|l| l.1).and_then(finite),
             offset_se_frames: t.map(|t| t.offset_se).and_then(finite),
             overlap_a: [self.overlap.0 .0, self.overlap.0 .1],
             overlap_b: [self.overlap.1 .0, self.overlap.1 .1],

@@ -438,11 +438,42 @@ fn estimate_people(
     all: bool,
 ) -> Result<Vec<PoseOutput>, VisionError> {
     cached(video, params, progress)
+        .and_then(|ranked| timed(video, ranked))
         .and_then(|ranked| choose(ranked, &params.person, all))
         .map_err(|e| match e {
             e @ (VisionError::Cancelled | VisionError::Io(_)) => e,
             e => video_error(video, e),
         })
+}
+
+/// The tracks with every frame's presentation time from the container ([`attach_times`]).
+fn timed(video: &Path, mut outs: Vec<PoseOutput>) -> Result<Vec<PoseOutput>, VisionError> {
+    let Some(times) = viewsync_io::video::frame_times(video)? else {
+        return Ok(outs);
+    };
+    for o in &mut outs {
+        put_times(&mut o.track, &times)?;
+    }
+    Ok(outs)
+}
+
+/// A track made from `video` (its frame numbers the video's frames, from 0) with each frame's
+/// presentation time from the container ([`viewsync_io::video::frame_times`]), when the
+/// container has them for every frame of the track; refused when they go backwards.
+pub fn attach_times(video: &Path, track: &mut Track) -> Result<(), VisionError> {
+    if let Some(times) = viewsync_io::video::frame_times(video)? {
+        put_times(track, &times)?;
+    }
+    Ok(())
+}
+
+fn put_times(track: &mut Track, times: &[f64]) -> Result<(), VisionError> {
+    let at: Option<Vec<f64>> = track.frames.iter().map(|&f| times.get(f as usize).copied()).collect();
+    if let Some(at) = at {
+        viewsync_types::track::check_times(&track.frames, &at)?;
+        track.times = Some(at);
+    }
+    Ok(())
 }
 
 /// Everyone in the video, ranked: from the cache when it holds them, else computed (and kept).

@@ -179,6 +179,35 @@ pub(super) fn departures(fit: &AffineFit, warp_times: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// A warp's times where they can be compared with the line: `NaN` at a frame of A without a
+/// value, and where some frame of B between the line's time and the warp's, or next to either,
+/// has none (a run B did not observe, or dropped: the warp crosses it unconstrained, and which
+/// of the two is right there is not observed).
+pub(super) fn observed_times(fit: &AffineFit, times: &[f64], a: &Sequence, b: &Sequence) -> Vec<f64> {
+    let seen = |s: &Sequence, f: usize| s.frame(f).iter().any(|p| p[0].is_finite());
+    let seen_b: Vec<bool> = (0..b.len()).map(|j| seen(b, j)).collect();
+    let last = b.len().saturating_sub(1) as f64;
+    times
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            let line = fit.time.at(i as f64);
+            let ok = t.is_finite() && line.is_finite() && i < a.len() && seen(a, i) && {
+                // No frame unseen between the two times, nor next to either: a path that
+                // touches a hole is pulled into it (it costs nothing there).
+                let lo = (t.min(line) - 1.0).clamp(0.0, last).floor() as usize;
+                let hi = (t.max(line) + 1.0).clamp(0.0, last).ceil() as usize;
+                seen_b[lo..=hi].iter().all(|&s| s)
+            };
+            if ok {
+                t
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
 /// The RMS of [`departures`] (0 when the warp times no frame).
 pub(super) fn rms_departure(fit: &AffineFit, warp_times: &[f64]) -> f64 {
     let dev = departures(fit, warp_times);

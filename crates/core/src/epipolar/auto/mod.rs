@@ -487,11 +487,14 @@ fn run_working(
             ));
         }
         // A warp that fits the motion (residuals within the tracks' noise) and strays from the
-        // line says the line may be wrong by about as much: its deviation joins the error.
+        // line says the line may be wrong by about as much: its deviation joins the error. Only
+        // where both views observe: across a hole in either the warp is free to wander.
         let strays = warp
             .as_ref()
             .filter(|(r, _)| consistency_ratio(r.scale_px, noise) <= AUTO_INCONSISTENT)
-            .map_or(0.0, |(_, t)| rms_departure(&fit, t));
+            .map_or(0.0, |(_, t)| {
+                rms_departure(&fit, &observed_times(&fit, t, &a_px, &b_px))
+            });
         return affine_output(
             &a_px,
             &b_px,
