@@ -1856,3 +1856,122 @@ fn frame_times_that_do_not_increase_are_refused_with_their_line() {
         &["T.csv:3:", "times must increase"],
     );
 }
+
+/// Frames of a video, by ffprobe (decoding every frame).
+fn video_frames(path: &Path) -> usize {
+    let out = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+        .args(["-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+        .arg(path)
+        .output()
+        .expect("ffprobe runs");
+    String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .parse()
+        .expect("a frame count")
+}
+
+#[test]
+fn sync_exports_every_camera_on_one_frame_grid() {
+    // Two generated cameras at 50 and 60 fps, B starting later: frame_b = o + r·frame_a.
+    let d = tmp();
+    let dp = d.path();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    let said = run_ok(&[
+        "synth",
+        "-o",
+        s(dp),
+        "--motion",
+        s(&motion),
+        "--affine",
+        "--video",
+        "--seed",
+        "1",
+        "--noise",
+        "0.5",
+    ]);
+    let said = String::from_utf8_lossy(&said.stdout).to_string();
+    let line = said.lines().find(|l| l.starts_with("cameras at")).expect(&said);
+    let nums: Vec<f64> = line
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert_eq!((nums[0], nums[1]), (50.0, 60.0), "{line}");
+    let (o, r) = (nums[2], nums[3]);
+    let anchors = dp.join("anchors");
+    std::fs::create_dir(&anchors).unwrap();
+    std::fs::copy(dp.join("anchors.csv"), anchors.join("A__B.csv")).unwrap();
+    let (x, out) = (dp.join("X"), dp.join("OUT"));
+    let videos = format!("{},{}", s(&dp.join("A.mp4")), s(&dp.join("B.mp4")));
+    let sync_args = |export: &Path| -> Vec<String> {
+        [
+            "sync",
+            s(&dp.join("A.csv")),
+            s(&dp.join("B.csv")),
+            "--videos",
+            &videos,
+            "--anchors-dir",
+            s(&anchors),
+            "--no-mosaic",
+            "-o",
+            s(&out),
+            "--export",
+            s(export),
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let args = sync_args(&x);
+    run_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(x.join("timeline.json")).unwrap()).unwrap();
+    let n = t["frames"].as_u64().unwrap() as usize;
+    assert_eq!(t["fps"], 50.0, "{t}");
+    assert!(n > 40, "{t}");
+    // Identical frame counts: the videos and the tracks on the grid.
+    for name in ["A", "B"] {
+        assert_eq!(video_frames(&x.join(format!("{name}.mp4"))), n, "{name}");
+        let csv = std::fs::read_to_string(x.join(format!("{name}.csv"))).unwrap();
+        assert!(csv.starts_with("frame,point,x,y,time\n"));
+        assert_eq!(
+            csv.lines().last().unwrap().split(',').next().unwrap(),
+            (n - 1).to_string()
+        );
+    }
+    // Frame k of B shows the frame nearest the truth at A's instant (A the reference, at its
+    // own rate: common frame k is A's reference_start + k).
+    let start = t["reference_start_frame"].as_f64().unwrap();
+    let shown: Vec<f64> = t["cameras"]["B"]["shown_frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let err: Vec<f64> = shown
+        .iter()
+        .enumerate()
+        .map(|(k, &b)| (b - (o + r * (start + k as f64))).abs())
+        .collect();
+    let within = err.iter().filter(|&&e| e <= 0.5).count() as f64 / n as f64;
+    assert!(err.iter().all(|&e| e <= 0.75) && within >= 0.9, "{err:?}");
+    // Bad input: the export into an input folder, or over files it would write: refused,
+    // nothing written.
+    let before = std::fs::read_dir(dp).unwrap().count();
+    let args = sync_args(&anchors);
+    let bad = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("is also an input"),
+        "{bad:?}"
+    );
+    let args = sync_args(&x);
+    let bad = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("the export would overwrite it"),
+        "{bad:?}"
+    );
+    assert_eq!(std::fs::read_dir(dp).unwrap().count(), before);
+    assert_eq!(std::fs::read_dir(&anchors).unwrap().count(), 1);
+}

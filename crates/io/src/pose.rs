@@ -276,6 +276,21 @@ fn openpose_frame(name: &str) -> Option<i64> {
     digits.chars().rev().collect::<String>().parse().ok()
 }
 
+/// An OpenPose output folder's `*_keypoints.json` files with their frame numbers, in frame
+/// order.
+pub fn openpose_files(dir: &Path) -> Result<Vec<(i64, std::path::PathBuf)>, IoError> {
+    let mut files = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| IoError::io(dir, e))? {
+        let p = e.map_err(|e| IoError::io(dir, e))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
+        if let Some(f) = openpose_frame(&name) {
+            files.push((f, p));
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
 /// Every person of every frame of an OpenPose output folder: the folder's name, the frame
 /// numbers, the keypoint model's names, and per frame the people's flat `[x, y, c, …]` lists.
 type Frames = (String, Vec<i64>, &'static [&'static str], Vec<Vec<Vec<f64>>>);

@@ -242,8 +242,8 @@ pub fn frame_times(path: &Path) -> Result<Option<Vec<f64>>, IoError> {
     let out = spawn(
         Command::new("ffprobe")
             .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
-            .arg("packet=pts_time,dts_time,flags")
-            .args(["-of", "csv=p=0"])
+            .arg("stream=time_base:packet=pts,dts,flags")
+            .args(["-of", "compact"])
             .arg(path)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -262,28 +262,48 @@ pub fn frame_times(path: &Path) -> Result<Option<Vec<f64>>, IoError> {
     parse_packet_times(&String::from_utf8_lossy(&out.stdout), &name)
 }
 
-/// [`frame_times`] from ffprobe's `pts_time,dts_time,flags` lines (packets in decoding order).
+/// [`frame_times`] from ffprobe's compact lines: `packet|pts=P|dts=D|flags=F` in decoding
+/// order (timestamps in ticks) and `stream|time_base=N/D` (seconds per tick).
 fn parse_packet_times(text: &str, name: &str) -> Result<Option<Vec<f64>>, IoError> {
-    let mut pts = Vec::new();
-    let mut last_dts: Option<(f64, usize)> = None;
-    for (k, line) in text.lines().filter(|l| !l.trim().is_empty()).enumerate() {
-        let mut f = line.split(',');
-        let (p, d, flags) = (f.next().unwrap_or(""), f.next().unwrap_or(""), f.next().unwrap_or(""));
-        if flags.contains('D') {
+    let field = |line: &str, key: &str| -> Option<String> {
+        line.split('|').find_map(|kv| {
+            kv.strip_prefix(key)
+                .and_then(|v| v.strip_prefix('='))
+                .map(str::to_string)
+        })
+    };
+    let Some(base) = text
+        .lines()
+        .filter(|l| l.starts_with("stream|"))
+        .find_map(|l| field(l, "time_base"))
+    else {
+        return Ok(None);
+    };
+    let (n, d) = base.split_once('/').unwrap_or((&base, "1"));
+    let tick = match (n.parse::<f64>(), d.parse::<f64>()) {
+        (Ok(n), Ok(d)) if n > 0.0 && d > 0.0 => n / d,
+        _ => return Ok(None),
+    };
+    let mut pts: Vec<i64> = Vec::new();
+    let mut last_dts: Option<(i64, usize)> = None;
+    for (k, line) in text.lines().filter(|l| l.starts_with("packet|")).enumerate() {
+        if field(line, "flags").is_some_and(|f| f.contains('D')) {
             continue; // a packet the decoder discards is no frame
         }
-        let Ok(p) = p.trim().parse::<f64>() else {
+        let Some(p) = field(line, "pts").and_then(|v| v.parse::<i64>().ok()) else {
             return Ok(None); // no timestamps (a raw elementary stream): frames are all there is
         };
-        if let Ok(d) = d.trim().parse::<f64>() {
+        if let Some(d) = field(line, "dts").and_then(|v| v.parse::<i64>().ok()) {
             if let Some((prev, at)) = last_dts {
                 if d <= prev {
                     return Err(IoError::file(
                         name,
                         format!(
-                            "timestamps go backwards: packet {} is decoded at {d} s after packet {} at {prev} s (a broken or concatenated file; re-mux it)",
+                            "timestamps go backwards: packet {} is decoded at {} s after packet {} at {} s (a broken or concatenated file; re-mux it)",
                             k + 1,
-                            at + 1
+                            d as f64 * tick,
+                            at + 1,
+                            prev as f64 * tick
                         ),
                     ));
                 }
@@ -295,17 +315,17 @@ fn parse_packet_times(text: &str, name: &str) -> Result<Option<Vec<f64>>, IoErro
     if pts.is_empty() {
         return Ok(None);
     }
-    pts.sort_by(f64::total_cmp);
-    if let Some(w) = pts.windows(2).find(|w| w[1] <= w[0]) {
+    pts.sort_unstable();
+    if let Some(w) = pts.windows(2).find(|w| w[1] == w[0]) {
         return Err(IoError::file(
             name,
             format!(
                 "two frames have the same presentation time {} s: frame order and time disagree",
-                w[0]
+                w[0] as f64 * tick
             ),
         ));
     }
-    Ok(Some(pts))
+    Ok(Some(pts.into_iter().map(|p| p as f64 * tick).collect()))
 }
 
 /// A running ffmpeg whose stderr is collected on a thread.
@@ -764,19 +784,29 @@ mod tests {
     #[test]
     fn packet_times_are_put_in_presentation_order_and_checked() {
         // B-frames: decoded 0, 3, 1, 2 (by dts), shown 0, 1, 2, 3; a discarded packet is no frame.
-        let text = "0.0,-0.1,K_\n0.3,0.0,__\n0.1,0.1,__\n9.0,0.15,_D\n0.2,0.2,__\n";
+        let p = |pts: &str, dts: &str, flags: &str| format!("packet|pts={pts}|dts={dts}|flags={flags}\n");
+        let base = "stream|time_base=1/4\n";
+        let text = [
+            p("0", "-1", "K_"),
+            p("3", "0", "__"),
+            p("1", "1", "__"),
+            p("90", "2", "_D"),
+            p("2", "3", "__"),
+        ]
+        .concat();
         assert_eq!(
-            parse_packet_times(text, "v.mp4").unwrap(),
-            Some(vec![0.0, 0.1, 0.2, 0.3])
+            parse_packet_times(&(text + base), "v.mp4").unwrap(),
+            Some(vec![0.0, 0.25, 0.5, 0.75])
         );
-        assert_eq!(parse_packet_times("N/A,N/A,K_\n", "v.h264").unwrap(), None);
-        let back = parse_packet_times("0.0,0.0,K_\n0.1,0.1,__\n0.0,0.0,K_\n", "v.ts")
-            .unwrap_err()
-            .to_string();
+        assert_eq!(
+            parse_packet_times(&(p("N/A", "N/A", "K_") + base), "v.h264").unwrap(),
+            None
+        );
+        let back = [p("0", "0", "K_"), p("1", "1", "__"), p("0", "0", "K_")].concat() + base;
+        let back = parse_packet_times(&back, "v.ts").unwrap_err().to_string();
         assert!(back.starts_with("v.ts: timestamps go backwards: packet 3"), "{back}");
-        let same = parse_packet_times("0.0,0.0,K_\n0.0,0.1,__\n", "v.mp4")
-            .unwrap_err()
-            .to_string();
+        let same = [p("0", "0", "K_"), p("0", "1", "__")].concat() + base;
+        let same = parse_packet_times(&same, "v.mp4").unwrap_err().to_string();
         assert!(same.contains("same presentation time"), "{same}");
     }
 

@@ -43,7 +43,9 @@ pub struct VideoCaseResult {
 pub fn write_view(case: &SynthCase, view: usize, path: &Path, progress: &dyn Fn(usize, usize)) -> Result<(), AppError> {
     let bg = background(&case.scene, view);
     let frames = case.scene.clean[view].len() / case.scene.points.max(1);
-    let mut w = VideoWriter::create(path, bg.width(), bg.height(), VIDEO_FPS)?;
+    // An affine case's cameras at their own rates; the others at one.
+    let fps = case.fps.map_or(VIDEO_FPS, |(a, b)| if view == 0 { a } else { b });
+    let mut w = VideoWriter::create(path, bg.width(), bg.height(), fps)?;
     for f in 0..frames {
         w.write(&render_frame(&case.scene, view, f, &bg)?)?;
         progress(f + 1, frames);

@@ -13,6 +13,7 @@
 //!   [`AlignOutput`] with its path, sub-frame mapping, geometry and one-line summary;
 //! * [`sync`]: N recordings onto one timeline, with the consistency of every triple;
 //! * [`timing`]: tracks with frame times (variable rates, dropped frames) aligned in time;
+//! * [`export`]: every camera on one constant frame grid over their common span;
 //! * [`coach`]: where a trainee pauses, changes tempo or moves differently from a master;
 //! * [`recognize`]: a library ranked against a query (what was skipped is reported);
 //! * [`error`]: the typed [`Error`].
@@ -59,6 +60,7 @@
 pub mod align;
 pub mod coach;
 pub mod error;
+pub mod export;
 pub mod options;
 pub mod people;
 pub mod prepare;

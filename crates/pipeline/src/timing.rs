@@ -24,15 +24,20 @@ pub fn clock(track: &Track, base: Option<TimeBase>) -> Vec<f64> {
     }
 }
 
-/// `v` at `x` on the piecewise-linear function through `(xs, ys)` (`xs` increasing), extended
-/// along the end segments.
+/// `v` at `x` on the piecewise-linear function through `(xs, ys)` (`xs` non-decreasing),
+/// extended along the end segments.
 pub fn lerp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     match xs.len() {
         0 => f64::NAN,
         1 => ys[0] + (x - xs[0]),
         n => {
             let k = xs.partition_point(|&v| v <= x).clamp(1, n - 1);
-            ys[k - 1] + (x - xs[k - 1]) / (xs[k] - xs[k - 1]) * (ys[k] - ys[k - 1])
+            let dx = xs[k] - xs[k - 1];
+            if dx > 0.0 {
+                ys[k - 1] + (x - xs[k - 1]) / dx * (ys[k] - ys[k - 1])
+            } else {
+                ys[k - 1] // a step (xs repeated): its first value
+            }
         }
     }
 }

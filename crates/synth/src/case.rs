@@ -194,6 +194,9 @@ pub struct SynthCase {
     pub affine: Option<(f64, f64)>,
     /// For a timed case: the true `(offset_s, rate_s)` of `time_b = offset_s + rate_s · time_a`.
     pub seconds: Option<(f64, f64)>,
+    /// For an affine case: the cameras' nominal frame rates `(A, B)` (their ratio is the rate up
+    /// to the clock drift): what its videos are written at.
+    pub fps: Option<(f64, f64)>,
     /// B's near-pause as frames `(first, last)` of B, if any.
     pub pause_frames: Option<(usize, usize)>,
     /// The cameras and the noise-free image positions, for rendering test videos.
@@ -743,6 +746,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         seconds = Some((tb0 + (offset - rate * ta0 * fa) / fb, rate_s));
     }
     Ok(SynthCase {
+        fps: affine.map(|_| fps_ab),
         affine,
         seconds,
         a,

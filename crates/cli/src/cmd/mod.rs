@@ -7,6 +7,7 @@ pub mod coach;
 pub mod convert;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod pose;
 pub mod recognize;
 pub mod render;

@@ -38,6 +38,15 @@ pub struct SyncArgs {
     /// With videos: no mosaic and no strip (only the offsets and mappings are wanted).
     #[arg(long)]
     pub no_mosaic: bool,
+    /// Also export every camera cut to the span all of them cover, on one constant frame grid:
+    /// DIR/<name>.mp4 (videos, re-encoded), DIR/<name>.csv (its track on the grid, with
+    /// `time`), DIR/<name>/ (OpenPose folders, files renamed to the common frames) and
+    /// DIR/timeline.json. Frame k of every file is the same instant.
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
+    /// The export's frame rate (default: the reference's).
+    #[arg(long, value_name = "FPS", requires = "export")]
+    pub export_fps: Option<f64>,
     /// Evaluate instead: one clip from 6 viewpoints (all joints, no anchors) per seed.
     #[arg(long, value_name = "MOTION.csv")]
     pub evaluate: Option<PathBuf>,
@@ -178,6 +187,61 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         .chain(anchor_files.iter().map(|(_, p)| p.as_path()))
         .collect();
     crate::args::refuse_output_dir(&output, &files, &inputs)?;
+    // The export's files, checked as well: an input folder or files it would replace refused.
+    let sources: Vec<super::export::Source> = (0..tracks.len())
+        .map(|s| {
+            if let Some(v) = videos.get(s) {
+                super::export::Source::Video(v.clone())
+            } else if args.tracks[s].is_dir() {
+                super::export::Source::OpenPose(args.tracks[s].clone())
+            } else {
+                super::export::Source::Track
+            }
+        })
+        .collect();
+    if let Some(dir) = &args.export {
+        if let Some(f) = args.export_fps {
+            if !(f.is_finite() && f > 0.0) {
+                bail!("--export-fps {f}: not a positive frame rate");
+            }
+        }
+        if std::fs::canonicalize(dir)
+            .ok()
+            .is_some_and(|d| std::fs::canonicalize(&output).ok() == Some(d))
+            || dir == &output
+        {
+            bail!(
+                "{}: --export is also -o: give the export a folder of its own",
+                dir.display()
+            );
+        }
+        let names: Vec<String> = tracks.iter().map(|(n, _)| n.clone()).collect();
+        let export_files = super::export::files(&names, &sources);
+        // Input folders too (OpenPose folders are among the tracks; the anchors' folder).
+        let mut export_inputs = inputs.clone();
+        export_inputs.extend(args.anchors_dir.as_deref());
+        crate::args::refuse_output_dir(dir, &export_files, &export_inputs)?;
+        if let Some(f) = export_files.iter().map(|f| dir.join(f)).find(|f| f.exists()) {
+            bail!(
+                "{}: exists: the export would overwrite it (give --export a new or empty folder)",
+                f.display()
+            );
+        }
+        for (n, src) in names.iter().zip(&sources) {
+            let sub = dir.join(n);
+            if matches!(src, super::export::Source::OpenPose(_))
+                && std::fs::read_dir(&sub).is_ok_and(|mut e| e.next().is_some())
+            {
+                bail!(
+                    "{}: exists and is not empty: the export would write its files into it",
+                    sub.display()
+                );
+            }
+        }
+        if !videos.is_empty() {
+            viewsync_io::video::require_ffmpeg(&dir.join(format!("{}.mp4", names[0])))?;
+        }
+    }
     let mut anchors = HashMap::new();
     for (pair, p) in &anchor_files {
         anchors.insert(*pair, load_anchors(p, aligner.options().camera)?);
@@ -259,6 +323,27 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         }
         Ok(())
     })();
+    // The export, staged beside its folder: written whole or not at all.
+    let exported = match (&written, &args.export) {
+        (Ok(()), Some(dir)) => {
+            let st = viewsync_io::atomic::Staged::new(dir)?;
+            let workers = threads.unwrap_or(0);
+            let workers = if workers == 0 {
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            } else {
+                workers
+            };
+            match super::export::write(st.path(), &tracks, &sources, &r, args.export_fps, workers) {
+                Ok((_, line)) => Some((st, line)),
+                Err(e) => {
+                    let text = crate::errors::render(&e);
+                    let tmp = st.path().display().to_string();
+                    bail!("{}", text.replace(&tmp, &dir.display().to_string()));
+                }
+            }
+        }
+        _ => None,
+    };
     // A message about a file being written names it where it was going to be, not the staging
     // folder (which is gone).
     if let Err(e) = written {
@@ -270,6 +355,13 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
         return Err(e);
     }
     staged.commit()?;
+    if let Some((st, line)) = exported {
+        st.commit()?;
+        outln!(
+            "{line}; wrote {}",
+            args.export.as_ref().expect("export asked").display()
+        );
+    }
     let output = final_dir;
     outln!(
         "synced {} tracks onto '{}': {} pairs, {} consistency triples, median consistency error {:.3} frames; wrote {}",

@@ -174,6 +174,9 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         case.noise_px.0,
         case.noise_px.1
     );
+    if let (Some((o, r)), Some((fa, fb))) = (case.affine, case.fps) {
+        outln!("cameras at {fa} and {fb} fps: frame_b = {o:.6} + {r:.8} · frame_a");
+    }
     if let Some((os, rs)) = case.seconds {
         outln!(
             "frame times: time_b = {os:.6} + {rs:.8} · time_a (seconds; gt.csv in B's frames as B.csv numbers them)"
@@ -190,7 +193,10 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
                 .join(", "),
             case.a.len(),
             case.b.len(),
-            viewsync_lab::video_eval::VIDEO_FPS,
+            case.fps
+                .map_or(format!("{}", viewsync_lab::video_eval::VIDEO_FPS), |(a, b)| format!(
+                    "{a} and {b}"
+                )),
         );
         for (view, name) in [(0, "A"), (1, "B")] {
             let (start, points) = viewsync_lab::video_eval::start_points(&case, view);
