@@ -615,6 +615,38 @@ fn openpose_folders_align_without_anchors_and_convert() {
     assert!(summary.contains("points=13 "), "the 13 shared BODY_25 names: {summary}");
     let sc = score(&p, &d.path().join("gt.csv"));
     assert!(sc["within_1"].as_f64().unwrap() >= 95.0, "{sc}");
+    // sync --export: each folder's files renamed to the common frames, as many as the grid's.
+    let x = d.path().join("X");
+    run_ok(&[
+        "sync",
+        s(&oa),
+        s(&ob),
+        "--fps",
+        "30",
+        "-o",
+        s(&d.path().join("OUT")),
+        "--export",
+        s(&x),
+    ]);
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(x.join("timeline.json")).unwrap()).unwrap();
+    let n = t["frames"].as_u64().unwrap() as usize;
+    for name in ["openpose_a", "openpose_b"] {
+        let mut files: Vec<String> = std::fs::read_dir(x.join(name))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        files.sort();
+        assert_eq!(files.len(), n, "{name}");
+        assert_eq!(files[0], format!("{name}_000000000000_keypoints.json"));
+        // Each the file of the frame that common frame shows.
+        let shown = t["cameras"][name]["shown_frames"][3].as_i64().unwrap();
+        let src = if name == "openpose_a" { &oa } else { &ob };
+        assert_eq!(
+            std::fs::read(x.join(name).join(&files[3])).unwrap(),
+            std::fs::read(src.join(format!("video_{shown:012}_keypoints.json"))).unwrap()
+        );
+    }
     // convert writes our track format, with the confidence column.
     let t = d.path().join("a_track.csv");
     run_ok(&["convert", s(&oa), "-o", s(&t)]);
@@ -1974,4 +2006,113 @@ fn sync_exports_every_camera_on_one_frame_grid() {
     );
     assert_eq!(std::fs::read_dir(dp).unwrap().count(), before);
     assert_eq!(std::fs::read_dir(&anchors).unwrap().count(), 1);
+}
+
+#[test]
+fn variable_frame_rate_videos_are_timed_by_their_presentation_times() {
+    // Rendered cameras: A at a variable rate (±20 %), B dropping 2 % of its frames and a run of
+    // 10, each frame at its capture time in the MP4; tracked, then aligned in time.
+    let d = tmp();
+    let dp = d.path();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    let out = run_ok(&[
+        "synth",
+        "-o",
+        s(dp),
+        "--motion",
+        s(&motion),
+        "--affine",
+        "--jitter",
+        "0.2",
+        "--drops",
+        "0.02",
+        "--drop-run",
+        "10",
+        "--video",
+        "--seed",
+        "1",
+        "--noise",
+        "0.5",
+    ]);
+    let said = String::from_utf8_lossy(&out.stdout).to_string();
+    for view in ["A", "B"] {
+        let hint = said
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("track {view} with: ")))
+            .expect(&said);
+        let mut args = vec!["track".to_string(), s(&dp.join(format!("{view}.mp4"))).to_string()];
+        args.extend(hint.split(' ').map(String::from));
+        args.extend(["-o".into(), s(&dp.join(format!("t{view}.csv"))).to_string()]);
+        run_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        // The tracked frames carry the container's times: the generated ones, from 0.
+        let times = |p: &Path| -> Vec<f64> {
+            let text = std::fs::read_to_string(p).unwrap();
+            let mut v: Vec<f64> = Vec::new();
+            for l in text.lines().skip(1) {
+                let f: Vec<&str> = l.split(',').collect();
+                let t: f64 = f[f.len() - 1].parse().unwrap();
+                if v.last() != Some(&t) {
+                    v.push(t);
+                }
+            }
+            v
+        };
+        let (got, want) = (
+            times(&dp.join(format!("t{view}.csv"))),
+            times(&dp.join(format!("{view}.csv"))),
+        );
+        assert_eq!(got.len(), want.len(), "{view}");
+        assert!(
+            got.iter().zip(&want).all(|(g, w)| (g - (w - want[0])).abs() < 1e-4),
+            "{view}"
+        );
+    }
+    let m = dp.join("m.csv");
+    run_ok(&[
+        "align",
+        s(&dp.join("tA.csv")),
+        s(&dp.join("tB.csv")),
+        "--anchors",
+        s(&dp.join("anchors.csv")),
+        "-o",
+        s(&dp.join("p.csv")),
+        "--mapping",
+        s(&m),
+    ]);
+    // Within one frame of B in time (its frames' times, interpolated).
+    let rows = |p: &Path| -> Vec<(i64, f64)> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].parse().unwrap(), f[1].parse().unwrap())
+            })
+            .collect()
+    };
+    let text = std::fs::read_to_string(dp.join("B.csv")).unwrap();
+    let mut tb: Vec<f64> = Vec::new();
+    for l in text.lines().skip(1) {
+        let t: f64 = l.rsplit(',').next().unwrap().parse().unwrap();
+        if tb.last() != Some(&t) {
+            tb.push(t);
+        }
+    }
+    let time_of = |x: f64| {
+        let k = (x.floor().max(0.0) as usize).min(tb.len() - 2);
+        tb[k] + (x - k as f64) * (tb[k + 1] - tb[k])
+    };
+    let mapping: std::collections::HashMap<i64, f64> = rows(&m).into_iter().collect();
+    let truth = rows(&dp.join("gt.csv"));
+    let within = truth
+        .iter()
+        .filter(|(a, b)| {
+            mapping
+                .get(a)
+                .is_some_and(|&x| (time_of(x) - time_of(*b)).abs() * 60.0 <= 1.0)
+        })
+        .count() as f64
+        / truth.len() as f64;
+    assert!(within >= 0.98, "{within}");
 }

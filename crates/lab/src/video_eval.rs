@@ -41,6 +41,10 @@ pub struct VideoCaseResult {
 /// Renders view `view` of `case` to `path` (a video file, or a frame folder);
 /// `progress(frames_done, frames)`.
 pub fn write_view(case: &SynthCase, view: usize, path: &Path, progress: &dyn Fn(usize, usize)) -> Result<(), AppError> {
+    let track = if view == 0 { &case.a } else { &case.b };
+    if let (Some(times), false) = (&track.times, viewsync_io::video::wants_folder(path)) {
+        return write_timed_view(case, view, path, times, progress);
+    }
     let bg = background(&case.scene, view);
     let frames = case.scene.clean[view].len() / case.scene.points.max(1);
     // An affine case's cameras at their own rates; the others at one.
@@ -63,6 +67,62 @@ pub fn start_points(case: &SynthCase, view: usize) -> (usize, Vec<(String, [f64;
         .map(|p| (case.a.points[p].clone(), case.scene.clean[view][start * np + p]))
         .collect();
     (start, points)
+}
+
+/// A timed case's view as a variable-frame-rate MP4: every frame at its capture time (from 0).
+/// The frames go in as PNGs and ffmpeg's `setpts` gives each its time from a sum of
+/// `tᵢ·eq(N,i)` terms, kept to 1/90000 s (the concat demuxer rounds images to 1/25 s).
+fn write_timed_view(
+    case: &SynthCase,
+    view: usize,
+    path: &Path,
+    times: &[f64],
+    progress: &dyn Fn(usize, usize),
+) -> Result<(), AppError> {
+    let name = path.display().to_string();
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = tempfile::tempdir_in(parent).map_err(|e| viewsync_io::IoError::io(parent, e))?;
+    let bg = background(&case.scene, view);
+    let n = times.len();
+    let mut expr = Vec::with_capacity(n);
+    for f in 0..n {
+        let png = tmp.path().join(format!("f{f:06}.png"));
+        viewsync_io::video::write_image(&png, &render_frame(&case.scene, view, f, &bg)?)?;
+        expr.push(format!("{:.6}*eq(N\\,{f})", times[f] - times[0]));
+        progress(f + 1, n);
+    }
+    let out = std::process::Command::new("ffmpeg")
+        .args(["-nostdin", "-loglevel", "error", "-y", "-framerate", "90000", "-i"])
+        .arg(tmp.path().join("f%06d.png"))
+        .arg("-vf")
+        .arg(format!("pad=ceil(iw/2)*2:ceil(ih/2)*2,setpts=({})/TB", expr.join("+")))
+        .args([
+            "-fps_mode",
+            "passthrough",
+            "-enc_time_base:v",
+            "1/90000",
+            "-video_track_timescale",
+            "90000",
+        ])
+        .args(["-c:v", "libx264", "-preset", "veryfast", "-pix_fmt", "yuv420p"])
+        .arg(path)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| viewsync_io::IoError::io(path, e))?;
+    if !out.status.success() {
+        return Err(viewsync_io::IoError::file(
+            &name,
+            format!(
+                "ffmpeg failed to write the timed video: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// Both views of a case, rendered and tracked.

@@ -734,6 +734,14 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
         b = b
             .resample(&kept)?
             .with_times(kept.iter().map(|&k| tb0 + b_clock[k] / fb).collect())?;
+        // The scene as B's file holds it: the dropped frames gone.
+        let rows =
+            |v: &[[f64; 2]]| -> Vec<[f64; 2]> { kept.iter().flat_map(|&k| v[k * np..(k + 1) * np].to_vec()).collect() };
+        clean[1] = rows(&clean[1]);
+        depth[1] = kept
+            .iter()
+            .flat_map(|&k| depth[1][k * np..(k + 1) * np].to_vec())
+            .collect();
         // The truth in B's frames as the file numbers them (its clock through the kept frames).
         let kc: Vec<f64> = kept.iter().map(|&k| b_clock[k]).collect();
         let frame_of = |c: f64| {

@@ -152,8 +152,8 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
             case.scene.points
         );
     }
-    if args.video && case.seconds.is_some() {
-        bail!("--video is not rendered for --jitter, --drops or --drop-run yet: the tracks carry the frame times");
+    if args.video && args.video_frames && case.seconds.is_some() {
+        bail!("--video-frames keeps no frame times: --jitter, --drops and --drop-run need MP4 videos");
     }
     if args.video && !args.video_frames {
         viewsync_io::video::require_ffmpeg(&args.output.join("A.mp4"))?;
