@@ -150,6 +150,19 @@ impl PyAlignment {
         self.report.rate
     }
 
+    /// ``time_b = offset_seconds + rate_seconds · time_a`` on the cameras' clocks, where both
+    /// tracks have frame times or frame rates: the offset (None otherwise).
+    #[getter]
+    fn offset_seconds(&self) -> Option<f64> {
+        self.report.offset_seconds
+    }
+
+    /// B's seconds per second of A (None without frame times or rates).
+    #[getter]
+    fn rate_seconds(&self) -> Option<f64> {
+        self.report.rate_seconds
+    }
+
     /// The confidence in 0..1 (None for methods that do not estimate one).
     #[getter]
     fn confidence(&self) -> Option<f64> {

@@ -84,16 +84,17 @@ fn array(a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> (Vec<f64>, Vec<usize>)
 #[pymethods]
 impl PyTrack {
     #[new]
-    #[pyo3(signature = (frames, names, xy, confidence = None, fps = None))]
+    #[pyo3(signature = (frames, names, xy, confidence = None, fps = None, times = None))]
     fn new(
         frames: PyArrayLike1<'_, i64, AllowTypeChange>,
         names: Vec<String>,
         xy: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         confidence: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         fps: Option<f64>,
+        times: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
     ) -> PyResult<Self> {
         // Missing values kept (no `max_gap`), as a track CSV is read.
-        Self::from_numpy(xy, names, Some(frames), confidence, None, fps)
+        Self::from_numpy(xy, names, Some(frames), confidence, None, fps, times)
     }
 
     /// A track from ``xy`` of shape ``(frames, points, 2)``, NaN for missing values.
@@ -108,8 +109,11 @@ impl PyTrack {
     /// >>> t = viewsync.Track.from_numpy(np.zeros((5, 2, 2)), ["a", "b"])
     /// >>> t.xy.shape, t.frames.tolist()
     /// ((5, 2, 2), [0, 1, 2, 3, 4])
+    ///
+    /// ``times``: each frame's capture time in seconds (increasing), as a track's ``time``
+    /// column: variable frame rates and dropped frames are then aligned in time.
     #[staticmethod]
-    #[pyo3(signature = (xy, names, frames = None, confidence = None, max_gap = None, fps = None))]
+    #[pyo3(signature = (xy, names, frames = None, confidence = None, max_gap = None, fps = None, times = None))]
     fn from_numpy(
         xy: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         names: Vec<String>,
@@ -117,6 +121,7 @@ impl PyTrack {
         confidence: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         max_gap: Option<usize>,
         fps: Option<f64>,
+        times: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
     ) -> PyResult<Self> {
         let (xy, shape) = array(&xy);
         let frames: Vec<i64> = match frames {
@@ -132,6 +137,12 @@ impl PyTrack {
             fps,
             gaps_of(max_gap),
         )?;
+        let t = match times {
+            Some(ts) => t
+                .with_times(ts.readonly().as_array().to_vec())
+                .map_err(|e| err(Kind::Input, format!("track: {e}")))?,
+            None => t,
+        };
         Ok(Self { inner: t })
     }
 
@@ -185,6 +196,13 @@ impl PyTrack {
     #[getter]
     fn fps(&self) -> Option<f64> {
         self.inner.fps
+    }
+
+    /// Each frame's capture time in seconds (a ``time`` column, a video's presentation times),
+    /// ``float64`` array, or None.
+    #[getter]
+    fn times<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.times.as_deref().map(|t| PyArray1::from_slice(py, t))
     }
 
     /// The same track with its frame rate set (``None``: unknown).
@@ -265,6 +283,7 @@ impl PyTrack {
                 t.xy(py)?.into_any(),
                 t.confidence(py)?.map_or(py.None().into_bound(py), |c| c.into_any()),
                 t.inner.fps.into_pyobject(py)?.into_any(),
+                t.times(py).map_or(py.None().into_bound(py), |x| x.into_any()),
             ],
         )?;
         Ok((py.get_type::<PyTrack>().into_any(), args))
@@ -277,6 +296,7 @@ fn same(a: &Track, b: &Track) -> bool {
     a.frames == b.frames
         && a.points == b.points
         && a.fps == b.fps
+        && a.times == b.times
         && a.coords.len() == b.coords.len()
         && a.coords
             .iter()

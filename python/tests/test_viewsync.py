@@ -208,3 +208,32 @@ def test_pose_from_a_real_clip():
     assert d.max() <= 2.0 and np.median(d) <= 0.25, (d.max(), np.median(d))
     with pytest.raises(viewsync.InputError, match="person"):
         viewsync.pose(data / "cam02_first10.mp4", person=7)
+
+
+def test_frame_times_travel_and_align_in_time(cli, tmp_path):
+    """A track's times (a `time` column) are read, pickled, compared, and aligned in time:
+    B with a run of dropped frames is matched within a frame of B in time."""
+    import pathlib
+
+    motion = pathlib.Path(__file__).resolve().parents[2] / "data" / "motions" / "getup_faceup.csv"
+    case = tmp_path / "case"
+    subprocess.run(
+        [cli, "synth", "-o", str(case), "--motion", str(motion), "--affine", "--drops", "0.02",
+         "--drop-run", "10", "--seed", "3", "--noise", "1"],
+        check=True, capture_output=True,
+    )
+    a = viewsync.read_track(case / "A.csv")
+    b = viewsync.read_track(case / "B.csv")
+    assert b.times is not None and len(b.times) == len(b) and np.all(np.diff(b.times) > 0)
+    assert pickle.loads(pickle.dumps(b)) == b
+    assert b != viewsync.Track(b.frames, b.names, b.xy)
+    with pytest.raises(viewsync.InputError, match="times must increase"):
+        viewsync.Track.from_numpy(b.xy, b.names, times=np.zeros(len(b)))
+    al = viewsync.align(a, b)
+    assert al.offset_seconds is not None and al.report["offset_seconds"] == al.offset_seconds
+    gt = np.loadtxt(case / "gt.csv", delimiter=",", skiprows=1)
+    m = dict(zip(al.mapping[:, 0].astype(int), al.mapping[:, 1]))
+    fps = 1 / np.median(np.diff(b.times))
+    t_of = lambda x: np.interp(x, b.frames, b.times)
+    err = [abs(t_of(m[int(fa)]) - t_of(fb)) * fps for fa, fb in gt if int(fa) in m]
+    assert len(err) >= 0.98 * len(gt) and np.mean(np.array(err) <= 1) >= 0.98

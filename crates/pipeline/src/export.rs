@@ -103,7 +103,7 @@ pub fn plan(tracks: &[(String, Track)], result: &SyncResult, fps: Option<f64>) -
     }
     // In the reference's seconds.
     let (t0, t1) = (lerp(&ref_frames, &ref_secs, start), lerp(&ref_frames, &ref_secs, end));
-    if !(t1 >= t0) {
+    if t1.is_nan() || t0.is_nan() || t1 < t0 {
         return Err(Error::TooFew(
             "the cameras cover no instant together: nothing to export".into(),
         ));

@@ -735,9 +735,10 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
             .resample(&kept)?
             .with_times(kept.iter().map(|&k| tb0 + b_clock[k] / fb).collect())?;
         // The scene as B's file holds it: the dropped frames gone.
-        let rows =
-            |v: &[[f64; 2]]| -> Vec<[f64; 2]> { kept.iter().flat_map(|&k| v[k * np..(k + 1) * np].to_vec()).collect() };
-        clean[1] = rows(&clean[1]);
+        clean[1] = kept
+            .iter()
+            .flat_map(|&k| clean[1][k * np..(k + 1) * np].to_vec())
+            .collect();
         depth[1] = kept
             .iter()
             .flat_map(|&k| depth[1][k * np..(k + 1) * np].to_vec())

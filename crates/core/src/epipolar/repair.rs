@@ -84,10 +84,6 @@ pub fn repair_swaps(
 /// within a few scales.
 const AFFINE_TAU_SCALES_REPAIR: f64 = 6.0;
 
-/// Frames since a point was last seen beyond which its continuity is not compared (see
-/// [`repair_swaps_continuity`]): one or two frames missing still say where it went.
-pub const SWAP_CONTINUITY_GAP: usize = 3;
-
 /// Repairs label swaps within one track by temporal continuity: frame by frame, every
 /// combination of the `groups` is tried against where the points were (their previous repaired
 /// positions) and against where they were going (a constant-velocity prediction from the two
@@ -95,11 +91,14 @@ pub const SWAP_CONTINUITY_GAP: usize = 3;
 /// [`SWAP_GAIN`] against both, and the given labels jump by more than `min_jump_px` on average:
 /// two limbs that cross in the image at speed come closer to the other's last position, but not
 /// to the other's predicted one (a generated dance's wrists, issue 33), while a swap is a jump
-/// against both. Returns the repaired track and the frames changed.
+/// against both. With `max_gap`, a point last seen more than that many frames before is not
+/// compared (see `DefaultParams::continuity_gap`). Returns the repaired track
+/// and the frames changed.
 pub fn repair_swaps_continuity(
     s: &Sequence,
     groups: &[Vec<(usize, usize)>],
     min_jump_px: f64,
+    max_gap: Option<usize>,
 ) -> (Sequence, Vec<usize>) {
     let np = s.n_points();
     let mut coords: Vec<[f64; 2]> = (0..s.len()).flat_map(|j| s.frame(j).to_vec()).collect();
@@ -121,10 +120,9 @@ pub fn repair_swaps_continuity(
                 _ => last[p],
             })
             .collect();
-        // A point last seen long ago says nothing of where it is now (the motion went on while
-        // it was unobserved, or the frames were dropped): only recent sightings are compared.
+        // With a limit (`max_gap`), a point last seen longer ago is not compared.
         let fresh: Vec<bool> = (0..np)
-            .map(|p| seen[p].is_some_and(|k| j - k <= SWAP_CONTINUITY_GAP))
+            .map(|p| max_gap.is_none_or(|g| seen[p].is_some_and(|k| j - k <= g)))
             .collect();
         let cost = |to: &[[f64; 2]], perm: &[usize]| -> (f64, usize) {
             let mut c = 0.0;

@@ -30,6 +30,12 @@ pub use viewsync_core::epipolar::{
     LOW_CONFIDENCE,
 };
 
+/// On a grid of frame times, the continuity repair of label swaps compares a point only with a
+/// sighting at most this many grid frames old: across a run of dropped frames the motion went
+/// on (a generated dance's B, 11 frames dropped, read as 48 swapped frames). Untimed tracks keep
+/// every sighting: on the real demo a body hidden for 30 frames is labelled right by it.
+const GRID_CONTINUITY_GAP: Option<usize> = Some(3);
+
 /// How far beyond the ends of a grid alignment's mapping a frame of a timed track is still
 /// mapped, in nominal frames: less than one grid step.
 const GRID_EDGE_FRAMES: f64 = 0.999;
@@ -157,6 +163,8 @@ pub fn align(a: &Track, b: &Track, anchors: Option<&Anchors>, opts: &AlignOption
 pub struct Aligner {
     options: AlignOptions,
     par: Par,
+    /// Set on the grids of tracks with frame times (see `DefaultParams::continuity_gap`).
+    continuity_gap: Option<usize>,
 }
 
 /// Builds an [`Aligner`] (options as they grow, checked at [`build`](AlignerBuilder::build)).
@@ -209,6 +217,7 @@ impl AlignerBuilder {
         Ok(Aligner {
             options: self.options,
             par: self.par,
+            continuity_gap: None,
         })
     }
 }
@@ -216,7 +225,11 @@ impl AlignerBuilder {
 impl Aligner {
     /// An aligner with these options on the caller's thread (validated when it runs).
     pub fn new(options: AlignOptions) -> Self {
-        Self { options, par: Par::Seq }
+        Self {
+            options,
+            par: Par::Seq,
+            continuity_gap: None,
+        }
     }
 
     /// A builder, from the defaults.
@@ -275,6 +288,7 @@ impl Aligner {
                     ..opts.clone()
                 },
                 par: self.par,
+                continuity_gap: self.continuity_gap,
             };
             let mut out = inner.align_with(&sa, &sb, an.as_ref(), progress)?;
             out.options = opts.clone();
@@ -289,6 +303,7 @@ impl Aligner {
                 p.camera = opts.camera;
                 p.rate = prep.rate;
                 p.par = self.par;
+                p.continuity_gap = self.continuity_gap;
                 let (an_a, an_b) = prep
                     .anchors_px
                     .as_ref()
@@ -385,7 +400,11 @@ impl Aligner {
         let clocks = [timing::clock(a, bases[0]), timing::clock(b, bases[1])];
         let ga = timing::on_grid(a, &clocks[0], bases[0])?;
         let gb = timing::on_grid(b, &clocks[1], bases[1])?;
-        let g = self.align_with(&ga, &gb, anchors, progress)?;
+        let inner = Aligner {
+            continuity_gap: GRID_CONTINUITY_GAP,
+            ..self.clone()
+        };
+        let g = inner.align_with(&ga, &gb, anchors, progress)?;
         // A's frames inside the grid mapping, each to B's clock, then to B's frame index.
         let ma: Vec<f64> = g.mapping.frame_a.iter().map(|&f| f as f64).collect();
         let (Some(&lo), Some(&hi)) = (ma.first(), ma.last()) else {

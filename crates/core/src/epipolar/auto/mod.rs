@@ -103,6 +103,10 @@ pub struct DefaultParams {
     pub rate: Option<f64>,
     /// Threads (the result does not depend on them).
     pub par: Par,
+    /// The continuity repair of label swaps compares a point with where it was last seen only
+    /// when that was at most this many frames before (`None`: however long ago). Tracks
+    /// resampled from frame times set it: a run of dropped frames is a hole the motion crossed.
+    pub continuity_gap: Option<usize>,
 }
 
 /// What [`align_default`] found.
@@ -326,8 +330,8 @@ fn run_working(
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
     let jump = |noise: f64| SWAP_JUMP_SCALES * noise.max(SWAP_MIN_JUMP_PX);
-    let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(noise[0]));
-    let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(noise[1]));
+    let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(noise[0]), p.continuity_gap);
+    let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(noise[1]), p.continuity_gap);
     let continuity = fixed_a.len() + fixed_b.len();
     let mut repaired = Vec::new();
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
