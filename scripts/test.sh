@@ -2,8 +2,8 @@
 # The whole test suite (what CI runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# Chromium renders the HTML reports in the headless-browser test.
-bash scripts/setup.sh chromium
+# Chromium renders the HTML reports in the headless-browser tests; chromedriver drives the player.
+bash scripts/setup.sh chromium chromium-driver
 # One build for everything: the release profile of the binary that setup.sh built (the Python
 # tests run it too), every crate compiled once (crates/hack pins the shared features).
 # cargo nextest runs every test binary at once on both cores, the slowest first

@@ -63,6 +63,8 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Synchronise N tracks onto one reference timeline (all pairs, consistency check).
     Sync(cmd::sync::SyncArgs),
+    /// Write a sync folder's synchronized player (OUT/player.html) again and print its address.
+    View(cmd::player::ViewArgs),
     /// Recognise an action by view-invariant matching against a labelled library.
     Recognize(cmd::recognize::RecognizeArgs),
     /// Compare a trainee with a master: pauses, tempo, movements that differ (report.json/html).
@@ -108,6 +110,7 @@ fn run() -> Result<ExitCode> {
         Command::Demo(d) => cmd::demo::run(&d.output, d.seed, args::par(t)),
         Command::Bench(b) => cmd::bench::run(b, t),
         Command::Sync(a) => cmd::sync::run(a, t),
+        Command::View(a) => cmd::player::run(a),
         Command::Recognize(a) => cmd::recognize::run(a, t),
         Command::Coach(a) => cmd::coach::run(a, t),
         Command::Convert(c) => cmd::convert::run(c),

@@ -2116,3 +2116,206 @@ fn variable_frame_rate_videos_are_timed_by_their_presentation_times() {
         / truth.len() as f64;
     assert!(within >= 0.98, "{within}");
 }
+
+/// A headless Chromium driven over WebDriver (chromedriver, installed by `scripts/setup.sh
+/// chromium chromium-driver`): plain HTTP on loopback, no client library.
+struct Browser {
+    driver: std::process::Child,
+    port: u16,
+    session: String,
+}
+
+impl Browser {
+    fn http(port: u16, method: &str, path: &str, body: &str) -> serde_json::Value {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).expect("chromedriver listens");
+        write!(
+            s,
+            "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            body.len()
+        )
+        .unwrap();
+        // The headers, then Content-Length bytes (the driver may keep the connection open).
+        s.set_read_timeout(Some(std::time::Duration::from_secs(60))).unwrap();
+        let mut buf = Vec::new();
+        let mut byte = [0u8; 1];
+        while !buf.ends_with(b"\r\n\r\n") {
+            if s.read(&mut byte).unwrap() == 0 {
+                break;
+            }
+            buf.push(byte[0]);
+        }
+        let head = String::from_utf8_lossy(&buf).to_ascii_lowercase();
+        let len: usize = head
+            .lines()
+            .find_map(|l| l.strip_prefix("content-length:"))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or(0);
+        let mut body = vec![0u8; len];
+        s.read_exact(&mut body).unwrap();
+        serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn start(profile: &Path) -> Browser {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let driver = Command::new("chromedriver")
+            .arg(format!("--port={port}"))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("chromedriver not found: run `bash scripts/setup.sh chromium chromium-driver`");
+        let t0 = std::time::Instant::now();
+        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(t0.elapsed().as_secs() < 20, "chromedriver did not start");
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let caps = serde_json::json!({"capabilities": {"alwaysMatch": {"goog:chromeOptions": {
+            "args": ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                     "--disable-background-networking", format!("--user-data-dir={}", profile.display())]}}}});
+        let r = Self::http(port, "POST", "/session", &caps.to_string());
+        let session = r["value"]["sessionId"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no session: {r}"))
+            .to_string();
+        Browser { driver, port, session }
+    }
+
+    fn go(&self, url: &str) {
+        let body = serde_json::json!({ "url": url }).to_string();
+        Self::http(self.port, "POST", &format!("/session/{}/url", self.session), &body);
+    }
+
+    fn eval(&self, script: &str) -> serde_json::Value {
+        let body = serde_json::json!({"script": script, "args": []}).to_string();
+        Self::http(
+            self.port,
+            "POST",
+            &format!("/session/{}/execute/sync", self.session),
+            &body,
+        )["value"]
+            .clone()
+    }
+
+    /// Waits until `script` returns a non-empty string.
+    fn wait_for(&self, script: &str) -> String {
+        let t0 = std::time::Instant::now();
+        loop {
+            if let Some(s) = self.eval(script).as_str().filter(|s| !s.is_empty()) {
+                return s.to_string();
+            }
+            assert!(t0.elapsed().as_secs() < 30, "timed out waiting for {script}");
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        Self::http(self.port, "DELETE", &format!("/session/{}", self.session), "");
+        let _ = self.driver.kill();
+        let _ = self.driver.wait();
+    }
+}
+
+#[test]
+fn the_player_seeks_every_camera_to_a_common_frame_and_a_nudge_moves_the_offsets() {
+    // Two generated cameras at 50 and 60 fps, synced with their videos: OUT/player.html.
+    let d = tmp();
+    let dp = d.path();
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions/dance_a.csv");
+    run_ok(&[
+        "synth",
+        "-o",
+        s(dp),
+        "--motion",
+        s(&motion),
+        "--affine",
+        "--video",
+        "--seed",
+        "1",
+        "--noise",
+        "0.5",
+    ]);
+    let anchors = dp.join("anchors");
+    std::fs::create_dir(&anchors).unwrap();
+    std::fs::copy(dp.join("anchors.csv"), anchors.join("A__B.csv")).unwrap();
+    let out = dp.join("OUT");
+    let videos = format!("{},{}", s(&dp.join("A.mp4")), s(&dp.join("B.mp4")));
+    run_ok(&[
+        "sync",
+        s(&dp.join("A.csv")),
+        s(&dp.join("B.csv")),
+        "--videos",
+        &videos,
+        "--anchors-dir",
+        s(&anchors),
+        "--no-mosaic",
+        "-o",
+        s(&out),
+    ]);
+    let page = std::fs::read_to_string(out.join("player.html")).unwrap();
+    for bad in ["src=\"http", "href=\"http", "<link", "<script src", "url(http"] {
+        assert!(!page.contains(bad), "the player must not need the network: {bad}");
+    }
+    let data: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("player.json")).unwrap()).unwrap();
+    let url = format!(
+        "file://{}",
+        std::fs::canonicalize(out.join("player.html")).unwrap().display()
+    );
+    let b = Browser::start(&dp.join("profile"));
+    let n = data["frames"].as_u64().unwrap() as usize;
+    for k in [0, 7, 23, 40, n - 1] {
+        b.go(&format!("{url}#frame={k}"));
+        let state: serde_json::Value = serde_json::from_str(&b.wait_for(&format!(
+            "const s = document.getElementById('state').textContent; return s.includes('\"frame\":{k},') ? s : ''"
+        )))
+        .unwrap();
+        for cam in data["cameras"].as_array().unwrap() {
+            let name = cam["name"].as_str().unwrap();
+            let f = cam["map"][k].as_f64().unwrap();
+            let times: Vec<f64> = cam["times"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|t| t.as_f64().unwrap())
+                .collect();
+            let i = (f.floor() as usize).min(times.len() - 2);
+            let want = times[i] + (f - i as f64) * (times[i + 1] - times[i]);
+            let frame_s = times[1] - times[0];
+            let got = &state["cameras"][name];
+            assert_eq!(
+                got["frame"].as_i64().unwrap(),
+                f.round() as i64,
+                "{name} at {k}: {state}"
+            );
+            let t = got["current_time"].as_f64().unwrap();
+            assert!(
+                (t - want).abs() <= 0.5 * frame_s + 0.002,
+                "{name} at {k}: {t} vs {want}"
+            );
+        }
+    }
+    // A nudge of B by +1 frame moves its saved offset by −rate.
+    let before = b.eval("return offsetsCsv()").as_str().unwrap().to_string();
+    b.eval("document.querySelector('button[data-camera=\"B\"][data-nudge=\"1\"]').click(); return ''");
+    let after = b.eval("return offsetsCsv()").as_str().unwrap().to_string();
+    let row = |csv: &str| -> Vec<f64> {
+        let l = csv.lines().find(|l| l.starts_with("B,")).unwrap();
+        l.split(',').skip(1).map(|v| v.parse().unwrap()).collect()
+    };
+    let (x, y) = (row(&before), row(&after));
+    assert!(((x[0] - y[0]) - x[1]).abs() < 1e-3, "{before} -> {after}");
+    assert!(before.starts_with("name,offset_frames,rate,confidence\n"));
+    // `viewsync view OUT/` writes the page again.
+    std::fs::remove_file(out.join("player.html")).unwrap();
+    run_ok(&["view", s(&out)]);
+    let again = std::fs::read_to_string(out.join("player.html")).unwrap();
+    // The same page (its numbers read back from player.json within their last bit).
+    assert_eq!(again.len().abs_diff(page.len()) * 100 / page.len(), 0, "{}", again.len());
+    assert!(again.contains("\"reference\":\"A\"") && again.contains("function fromHash()"));
+}

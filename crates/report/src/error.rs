@@ -17,6 +17,9 @@ pub enum ReportError {
         /// What failed.
         message: String,
     },
+    /// Data a page could not hold (named in the message).
+    #[error("{0}")]
+    Invalid(String),
     /// A plot that would be too large to draw.
     #[error("{file}: {message}")]
     TooLarge {

@@ -6,6 +6,7 @@
 //! * [`plot`]: the cost matrix with the warping path (and the truth), the error histogram of
 //!   the paper's Fig. 2, the confusion matrix of recognition, PNG or SVG, written atomically;
 //! * [`coach`]: the coach's self-contained HTML report;
+//! * [`player`]: the synchronized player, `OUT/player.html`;
 //! * [`text`]: labels drawn on images (mosaics, strips);
 //! * [`error`]: the typed [`ReportError`].
 //!
@@ -18,6 +19,7 @@
 
 pub mod coach;
 pub mod error;
+pub mod player;
 pub mod plot;
 pub mod text;
 

@@ -8,6 +8,7 @@ pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod export;
+pub mod player;
 pub mod pose;
 pub mod recognize;
 pub mod render;

@@ -165,6 +165,9 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
     if !videos.is_empty() && !args.no_mosaic {
         files.extend(["synced.mp4", "strip.png"].iter().map(PathBuf::from));
     }
+    if !videos.is_empty() {
+        files.extend(["player.html", "player.json"].iter().map(PathBuf::from));
+    }
     if let Some(dir) = &args.anchors_dir {
         if !dir.is_dir() {
             bail!("{}: no such folder (--anchors-dir)", dir.display());
@@ -316,10 +319,11 @@ pub fn run(args: SyncArgs, threads: Option<usize>) -> Result<ExitCode> {
                 );
             }
         }
-        // Videos given for the tracks are the videos of the mosaic.
+        // Videos given for the tracks are the videos of the mosaic, and of the player.
         if !videos.is_empty() {
             let mosaic = (!args.no_mosaic).then_some(args.mosaic_size);
             render_videos(&videos, &tracks, &r, &output, &final_dir, mosaic)?;
+            super::player::write(&output, &super::player::data(&tracks, &videos, &r, &final_dir)?)?;
         }
         Ok(())
     })();
