@@ -73,7 +73,10 @@ fn pose_matches_the_reference_and_follows_the_performer() {
     );
     // 17 COCO names, every frame with the person, the performer (not the bystander behind).
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.starts_with("frame,point,x,y,confidence\n0,nose,"));
+    // With each frame's presentation time (the clip is 60 fps from 0).
+    assert!(text.starts_with("frame,point,x,y,confidence,time\n0,nose,"));
+    let last = text.lines().last().unwrap().rsplit(',').next().unwrap().parse::<f64>().unwrap();
+    assert!((last - 9.0 / 60.0).abs() < 1e-4, "{last}");
     assert_eq!(text.lines().count(), 1 + 10 * 17);
     let nose = got[&(0, "nose".to_string())];
     assert!((nose.0 - 539.2).abs() < 5.0 && (nose.1 - 504.9).abs() < 5.0, "{nose:?}");

@@ -162,10 +162,12 @@ impl Track {
     ///
     /// ```
     /// use viewsync_types::Track;
-    /// let t = Track::new(vec![0, 1, 2], vec!["hand".into()], vec![[0.0; 2]; 3], None)?;
-    /// let timed = t.clone().with_times(vec![0.0, 0.033, 0.1])?; // frame 2 came late
-    /// assert_eq!(timed.time_base().unwrap().fps.round(), 30.0);
-    /// assert!(t.clone().with_times(vec![0.0, 0.0, 0.1]).is_err());
+    /// let t = Track::new(vec![0, 1, 2, 3], vec!["hand".into()], vec![[0.0; 2]; 4], None)?;
+    /// // 25 fps, the frame at 0.12 s dropped: the rate is still 25, frame 3's clock 4.
+    /// let timed = t.clone().with_times(vec![0.0, 0.04, 0.08, 0.16])?;
+    /// assert_eq!(timed.time_base().unwrap().fps, 25.0);
+    /// assert!(!timed.is_regular() && (timed.clock()[3] - 4.0).abs() < 1e-9);
+    /// assert!(t.clone().with_times(vec![0.0, 0.0, 0.1, 0.2]).is_err());
     /// assert!(t.with_times(vec![0.0, 0.1]).is_err());
     /// # Ok::<(), viewsync_types::TypesError>(())
     /// ```
