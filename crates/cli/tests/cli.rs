@@ -2316,6 +2316,11 @@ fn the_player_seeks_every_camera_to_a_common_frame_and_a_nudge_moves_the_offsets
     run_ok(&["view", s(&out)]);
     let again = std::fs::read_to_string(out.join("player.html")).unwrap();
     // The same page (its numbers read back from player.json within their last bit).
-    assert_eq!(again.len().abs_diff(page.len()) * 100 / page.len(), 0, "{}", again.len());
+    assert_eq!(
+        again.len().abs_diff(page.len()) * 100 / page.len(),
+        0,
+        "{}",
+        again.len()
+    );
     assert!(again.contains("\"reference\":\"A\"") && again.contains("function fromHash()"));
 }

@@ -75,7 +75,15 @@ fn pose_matches_the_reference_and_follows_the_performer() {
     let text = std::fs::read_to_string(&out).unwrap();
     // With each frame's presentation time (the clip is 60 fps from 0).
     assert!(text.starts_with("frame,point,x,y,confidence,time\n0,nose,"));
-    let last = text.lines().last().unwrap().rsplit(',').next().unwrap().parse::<f64>().unwrap();
+    let last = text
+        .lines()
+        .last()
+        .unwrap()
+        .rsplit(',')
+        .next()
+        .unwrap()
+        .parse::<f64>()
+        .unwrap();
     assert!((last - 9.0 / 60.0).abs() < 1e-4, "{last}");
     assert_eq!(text.lines().count(), 1 + 10 * 17);
     let nose = got[&(0, "nose".to_string())];

@@ -144,6 +144,39 @@ fn tail(stderr: &str) -> String {
     }
 }
 
+/// ffprobe's output for the first video stream of `path`: `entries` (`-show_entries`) in
+/// `format` (`-of`); a file it cannot read is refused with its message.
+fn ffprobe(path: &Path, entries: &str, format: &str) -> Result<Vec<u8>, IoError> {
+    let out = spawn(
+        Command::new("ffprobe")
+            .args([
+                "-v",
+                "error",
+                "-select_streams",
+                "v:0",
+                "-show_entries",
+                entries,
+                "-of",
+                format,
+            ])
+            .arg(path)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+        path,
+        "ffprobe",
+    )?
+    .wait_with_output()
+    .map_err(|e| IoError::io(path, e))?;
+    if !out.status.success() {
+        return Err(IoError::file(
+            &path.display().to_string(),
+            format!("not a readable video: {}", tail(&String::from_utf8_lossy(&out.stderr))),
+        ));
+    }
+    Ok(out.stdout)
+}
+
 /// Reads a video's size, rate and frame count with ffprobe (or from a folder's first frame).
 pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
     let name = path.display().to_string();
@@ -163,28 +196,13 @@ pub fn probe(path: &Path) -> Result<VideoInfo, IoError> {
     if let Err(e) = std::fs::metadata(path) {
         return Err(IoError::io(path, e));
     }
-    let out = spawn(
-        Command::new("ffprobe")
-            .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
-            .arg("stream=width,height,r_frame_rate,avg_frame_rate,nb_frames")
-            .args(["-of", "json"])
-            .arg(path)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped()),
+    let out = ffprobe(
         path,
-        "ffprobe",
-    )?
-    .wait_with_output()
-    .map_err(|e| IoError::io(path, e))?;
-    if !out.status.success() {
-        return Err(IoError::file(
-            &name,
-            format!("not a readable video: {}", tail(&String::from_utf8_lossy(&out.stderr))),
-        ));
-    }
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout)
-        .map_err(|e| IoError::file(&name, format!("unexpected ffprobe output: {e}")))?;
+        "stream=width,height,r_frame_rate,avg_frame_rate,nb_frames",
+        "json",
+    )?;
+    let json: serde_json::Value =
+        serde_json::from_slice(&out).map_err(|e| IoError::file(&name, format!("unexpected ffprobe output: {e}")))?;
     let stream = json["streams"]
         .get(0)
         .ok_or_else(|| IoError::file(&name, "no video stream in the file"))?;
@@ -238,28 +256,8 @@ pub fn frame_times(path: &Path) -> Result<Option<Vec<f64>>, IoError> {
     if is_frame_folder(path) {
         return Ok(None);
     }
-    let name = path.display().to_string();
-    let out = spawn(
-        Command::new("ffprobe")
-            .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
-            .arg("stream=time_base:packet=pts,dts,flags")
-            .args(["-of", "compact"])
-            .arg(path)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped()),
-        path,
-        "ffprobe",
-    )?
-    .wait_with_output()
-    .map_err(|e| IoError::io(path, e))?;
-    if !out.status.success() {
-        return Err(IoError::file(
-            &name,
-            format!("not a readable video: {}", tail(&String::from_utf8_lossy(&out.stderr))),
-        ));
-    }
-    parse_packet_times(&String::from_utf8_lossy(&out.stdout), &name)
+    let out = ffprobe(path, "stream=time_base:packet=pts,dts,flags", "compact")?;
+    parse_packet_times(&String::from_utf8_lossy(&out), &path.display().to_string())
 }
 
 /// [`frame_times`] from ffprobe's compact lines: `packet|pts=P|dts=D|flags=F` in decoding

@@ -327,16 +327,7 @@ impl Aligner {
         if progress.cancelled() {
             return Err(Error::Cancelled);
         }
-        let rows = alignment
-            .path
-            .iter()
-            .zip(&alignment.costs)
-            .map(|(&(i, j), &c)| PathRow {
-                frame_a: a.frames[i],
-                frame_b: b.frames[j],
-                cost: c,
-            })
-            .collect::<Vec<_>>();
+        let rows = path_rows(&alignment, a, b);
         let mapping = match sub {
             Some(times) => Mapping {
                 frame_a: (0..a.len())
@@ -461,16 +452,7 @@ impl Aligner {
             path,
             costs,
         };
-        let rows: Vec<PathRow> = alignment
-            .path
-            .iter()
-            .zip(&alignment.costs)
-            .map(|(&(i, j), &c)| PathRow {
-                frame_a: a.frames[i],
-                frame_b: b.frames[j],
-                cost: c,
-            })
-            .collect();
+        let rows = path_rows(&alignment, a, b);
         let shared = |t: &Track| -> Vec<usize> { g.points.iter().filter_map(|p| t.point_index(p)).collect() };
         let (ra, rb) = (&rows[0], &rows[rows.len() - 1]);
         let excerpt = g.excerpt.is_some().then(|| {
@@ -540,6 +522,20 @@ fn observed<'t>(track: &'t Track, which: &'static str, method: &Method) -> Resul
         });
     }
     Ok(Cow::Borrowed(track))
+}
+
+/// The path in the tracks' frame numbers.
+fn path_rows(alignment: &Alignment, a: &Track, b: &Track) -> Vec<PathRow> {
+    alignment
+        .path
+        .iter()
+        .zip(&alignment.costs)
+        .map(|(&(i, j), &c)| PathRow {
+            frame_a: a.frames[i],
+            frame_b: b.frames[j],
+            cost: c,
+        })
+        .collect()
 }
 
 /// The frame number at fractional index `t` (frame numbers may not start at 0 or be contiguous).
