@@ -405,3 +405,37 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
     assert!(String::from_utf8_lossy(&cleared.stdout).contains("removed 2 cached keypoint file(s)"));
     assert!(entries(&cache).is_empty());
 }
+
+#[test]
+fn the_demo_exports_every_camera_on_its_frames() {
+    // The four real cameras (synchronous: the truth is offset 0): posed, synced and exported.
+    // Every exported file has the same frames, and common frame k is each camera's own frame k.
+    let d = tempfile::tempdir().unwrap();
+    let cams: Vec<PathBuf> = (1..=4)
+        .map(|k| repo().join(format!("data/real/pose2sim_demo/cam0{k}.mp4")))
+        .collect();
+    let (x, o) = (d.path().join("X"), d.path().join("OUT"));
+    let mut args = vec!["sync"];
+    args.extend(cams.iter().map(|c| s(c)));
+    args.extend(["-o", s(&o), "--no-mosaic", "--export", s(&x)]);
+    ok(&args);
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(x.join("timeline.json")).unwrap()).unwrap();
+    let n = t["frames"].as_u64().unwrap() as usize;
+    assert!(n >= 95 && (t["fps"].as_f64().unwrap() - 60.0).abs() < 1e-6, "{t}");
+    let reference: Vec<i64> = serde_json::from_value(t["cameras"]["cam01"]["shown_frames"].clone()).unwrap();
+    for k in 1..=4 {
+        let name = format!("cam0{k}");
+        let out = std::process::Command::new("ffprobe")
+            .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+            .args(["-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+            .arg(x.join(format!("{name}.mp4")))
+            .output()
+            .unwrap();
+        assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), n.to_string(), "{name}");
+        let shown: Vec<i64> = serde_json::from_value(t["cameras"][&name]["shown_frames"].clone()).unwrap();
+        let same = shown.iter().zip(&reference).filter(|(a, b)| a == b).count();
+        assert!(same * 100 >= 95 * n, "{name}: {same} of {n} frames are cam01's");
+        assert!(shown.iter().zip(&reference).all(|(a, b)| (a - b).abs() <= 1), "{name}");
+    }
+}

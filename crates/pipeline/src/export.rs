@@ -2,8 +2,8 @@
 //! of them cover (`viewsync sync … --export DIR`).
 //!
 //! The grid is the reference's clock: common frame `k` is the instant `T0 + k / fps` of the
-//! reference (its frame times where it has them, else its frames at its rate), `T0` the latest
-//! start among the cameras and the grid ending at the earliest end. Each camera's frame at that
+//! reference (its frame times where it has them, else its frames at its rate), `T0` its first
+//! frame after the latest start among the cameras, the grid ending at the earliest end. Each camera's frame at that
 //! instant comes from the sync's timeline (`to_reference`, inverted): a fractional frame number
 //! of its own. A video shows its nearest frame there; a track is interpolated there.
 use crate::sync::SyncResult;
@@ -101,7 +101,11 @@ pub fn plan(tracks: &[(String, Track)], result: &SyncResult, fps: Option<f64>) -
         let (own, refs): (Vec<f64>, Vec<f64>) = rows.into_iter().unzip();
         maps.push((s, own, refs));
     }
-    // In the reference's seconds.
+    // In the reference's seconds, from the first of its own frames inside the span: the
+    // reference shows whole frames, the others round only their own sub-frame offsets (from the
+    // span's fractional start, the demo's camera 0.45 frame off the reference was shown a frame
+    // late on every common frame).
+    let start = (start - 1e-9).ceil();
     let (t0, t1) = (lerp(&ref_frames, &ref_secs, start), lerp(&ref_frames, &ref_secs, end));
     if t1.is_nan() || t0.is_nan() || t1 < t0 {
         return Err(Error::TooFew(
