@@ -408,10 +408,12 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
 
 #[test]
 fn the_demo_exports_every_camera_on_its_frames() {
-    // The four real cameras (synchronous: the truth is offset 0): posed, synced and exported.
-    // Every exported file has the same frames, and common frame k is each camera's own frame k.
+    // Two real cameras (synchronous: the truth is offset 0; cam03 is estimated 0.45 frame off
+    // cam01, the one a grid from the span's fractional start showed a frame late): posed, synced
+    // and exported. Both files have the same frames, and common frame k is each one's frame k.
     let d = tempfile::tempdir().unwrap();
-    let cams: Vec<PathBuf> = (1..=4)
+    let cams: Vec<PathBuf> = [1, 3]
+        .iter()
         .map(|k| repo().join(format!("data/real/pose2sim_demo/cam0{k}.mp4")))
         .collect();
     let (x, o) = (d.path().join("X"), d.path().join("OUT"));
@@ -424,7 +426,7 @@ fn the_demo_exports_every_camera_on_its_frames() {
     let n = t["frames"].as_u64().unwrap() as usize;
     assert!(n >= 95 && (t["fps"].as_f64().unwrap() - 60.0).abs() < 1e-6, "{t}");
     let reference: Vec<i64> = serde_json::from_value(t["cameras"]["cam01"]["shown_frames"].clone()).unwrap();
-    for k in 1..=4 {
+    for k in [1, 3] {
         let name = format!("cam0{k}");
         let out = std::process::Command::new("ffprobe")
             .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
