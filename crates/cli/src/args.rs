@@ -358,17 +358,25 @@ impl InputArgs {
             }
         };
         // Videos are posed side by side, as many at a time as there are threads (each pose
-        // runtime keeps about one core busy); then every input is read in order.
+        // runtime keeps about one core busy); then the inputs are read, side by side (long
+        // track files take seconds each), the first error in input order reported.
         let posed = self.pose_videos(paths, par.threads())?;
+        let read: Vec<Result<_>> = par.install(|| {
+            use rayon::prelude::*;
+            paths
+                .par_iter()
+                .zip(posed.into_par_iter())
+                .map(|(p, posed)| match posed {
+                    Some(all) => self.candidates_of(p, all, gaps),
+                    None => self.load_candidates(p, gaps),
+                })
+                .collect()
+        });
         let mut cameras = Vec::with_capacity(paths.len());
-        for ((p, n), posed) in paths.iter().zip(names).zip(posed) {
-            let people = match posed {
-                Some(all) => self.candidates_of(p, all, gaps)?,
-                None => self.load_candidates(p, gaps)?,
-            };
+        for (n, people) in names.iter().zip(read) {
             cameras.push(Candidates {
                 name: n.clone(),
-                people,
+                people: people?,
             });
         }
         let single = cameras.iter().all(|c| c.people.len() == 1);

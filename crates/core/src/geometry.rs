@@ -301,6 +301,17 @@ pub fn eight_point_unchecked(pairs: &[([f64; 2], [f64; 2])]) -> Matrix3<f64> {
 pub fn fit_fundamental_weighted(pairs: &[([f64; 2], [f64; 2])], weights: &[f64]) -> Matrix3<f64> {
     let na = Normalizer::hartley(pairs.iter().map(|p| &p.0));
     let nb = Normalizer::hartley(pairs.iter().map(|p| &p.1));
+    fit_fundamental_normalized(pairs, weights, &na, &nb)
+}
+
+/// [`fit_fundamental_weighted`] with the pairs' Hartley normalisations given (they depend on the
+/// points alone: a reweighting loop computes them once).
+fn fit_fundamental_normalized(
+    pairs: &[([f64; 2], [f64; 2])],
+    weights: &[f64],
+    na: &Normalizer,
+    nb: &Normalizer,
+) -> Matrix3<f64> {
     let mut mm = Matrix9::zeros();
     for (&(a, b), &w) in pairs.iter().zip(weights) {
         if w > 0.0 {
@@ -308,6 +319,75 @@ pub fn fit_fundamental_weighted(pairs: &[([f64; 2], [f64; 2])], weights: &[f64])
         }
     }
     let f = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, mm.as_slice()));
+    let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
+    let f = na.matrix().transpose() * enforce_rank2(&fhat) * nb.matrix();
+    let n = f.norm();
+    if n > 0.0 {
+        f / n
+    } else {
+        f
+    }
+}
+
+/// [`fit_fundamental_weighted`] for screening many candidates (a long input's affine search):
+/// the same least-squares F to rounding and up to its sign, without allocating (Hartley's
+/// normalisation by `sqrt`, the moment matrix's upper triangle, a fixed-size eigensolver).
+/// Non-finite points are skipped in the normalisation, as there.
+pub fn fit_fundamental_fast(pairs: &[([f64; 2], [f64; 2])], weights: &[f64]) -> Matrix3<f64> {
+    let normalizer = |pick: fn(&([f64; 2], [f64; 2])) -> [f64; 2]| {
+        let (mut cx, mut cy, mut k) = (0.0, 0.0, 0.0);
+        for p in pairs.iter().map(pick).filter(|p| p[0].is_finite() && p[1].is_finite()) {
+            cx += p[0];
+            cy += p[1];
+            k += 1.0;
+        }
+        if k == 0.0 {
+            return Normalizer::identity();
+        }
+        let (cx, cy) = (cx / k, cy / k);
+        let mean_d = pairs
+            .iter()
+            .map(pick)
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .map(|p| ((p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sqrt())
+            .sum::<f64>()
+            / k;
+        Normalizer {
+            center: [cx, cy],
+            scale: if mean_d > 0.0 {
+                std::f64::consts::SQRT_2 / mean_d
+            } else {
+                1.0
+            },
+        }
+    };
+    let (na, nb) = (normalizer(|p| p.0), normalizer(|p| p.1));
+    let mut upper = [0.0f64; 45];
+    for (&(a, b), &w) in pairs.iter().zip(weights) {
+        if w > 0.0 {
+            let r = epipolar_row(na.apply(a), nb.apply(b));
+            let mut k = 0;
+            for i in 0..9 {
+                let wi = w * r[i];
+                for rj in &r[i..] {
+                    upper[k] += wi * rj;
+                    k += 1;
+                }
+            }
+        }
+    }
+    let mut mm = Matrix9::zeros();
+    let mut k = 0;
+    for i in 0..9 {
+        for j in i..9 {
+            mm[(i, j)] = upper[k];
+            mm[(j, i)] = upper[k];
+            k += 1;
+        }
+    }
+    let eig = mm.symmetric_eigen();
+    let c = eig.eigenvalues.iamin();
+    let f = eig.eigenvectors.column(c);
     let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
     let f = na.matrix().transpose() * enforce_rank2(&fhat) * nb.matrix();
     let n = f.norm();
@@ -444,7 +524,18 @@ pub fn fit_fundamental_robust(
     scale_px: f64,
     model: CameraModel,
 ) -> (Matrix3<f64>, Vec<f64>) {
-    let mut f = init.unwrap_or_else(|| model.fit(pairs, prior));
+    // The normalisations depend on the points alone: computed once, not at every refit.
+    let norms = (model == CameraModel::Perspective).then(|| {
+        (
+            Normalizer::hartley(pairs.iter().map(|p| &p.0)),
+            Normalizer::hartley(pairs.iter().map(|p| &p.1)),
+        )
+    });
+    let refit = |w: &[f64]| match &norms {
+        Some((na, nb)) => fit_fundamental_normalized(pairs, w, na, nb),
+        None => model.fit(pairs, w),
+    };
+    let mut f = init.unwrap_or_else(|| refit(prior));
     let c2 = (scale_px * scale_px).max(1e-12);
     let mut w = vec![0.0; pairs.len()];
     for it in 0..IRLS_ITERATIONS {
@@ -476,7 +567,7 @@ pub fn fit_fundamental_robust(
         if w.iter().filter(|&&x| x > 0.0).count() < model.min_points() {
             break;
         }
-        f = model.fit(pairs, &w);
+        f = refit(&w);
     }
     let d = pairs.iter().map(|&(a, b)| sampson(&f, a, b)).collect();
     (f, d)
@@ -651,6 +742,75 @@ mod tests {
         );
         assert!(d[5] > 5.0 && d[1] < 0.05);
         let _ = truth;
+    }
+
+    /// The screen's fast fit is the weighted fit, to rounding and up to the sign.
+    #[test]
+    fn the_fast_fit_is_the_weighted_fit() {
+        let pa = camera(0.2, 6.0, 800.0);
+        let pb = camera(1.4, 5.0, 700.0);
+        for seed in 0..20u32 {
+            let pairs: Vec<_> = scene()
+                .iter()
+                .enumerate()
+                .map(|(k, &x)| {
+                    let (a, mut b) = (project(&pa, x), project(&pb, x));
+                    let j = ((k as u32 * 7 + seed * 13) % 11) as f64 - 5.0;
+                    b[0] += 0.3 * j;
+                    b[1] -= 0.2 * j * (seed as f64 / 10.0);
+                    (a, b)
+                })
+                .collect();
+            let w: Vec<f64> = (0..pairs.len())
+                .map(|k| {
+                    if (k as u32 + seed) % 9 == 0 {
+                        0.0
+                    } else {
+                        0.2 + ((k as u32 * seed) % 5) as f64
+                    }
+                })
+                .collect();
+            let (plain, fast) = (fit_fundamental_weighted(&pairs, &w), fit_fundamental_fast(&pairs, &w));
+            let d = (plain - fast).norm().min((plain + fast).norm());
+            assert!(d < 1e-9, "seed {seed}: {d}");
+        }
+    }
+
+    /// The robust fit's normalisations, computed once, give the F of the plain loop that
+    /// normalises at every refit, bit for bit.
+    #[test]
+    fn robust_fit_equals_the_loop_that_normalises_every_refit() {
+        let pa = camera(0.2, 6.0, 800.0);
+        let pb = camera(1.4, 5.0, 700.0);
+        let mut pairs: Vec<_> = scene().iter().map(|&x| (project(&pa, x), project(&pb, x))).collect();
+        for (k, p) in pairs.iter_mut().enumerate() {
+            p.1[0] += if k % 7 == 0 { 30.0 } else { 0.3 * (k as f64).sin() };
+        }
+        let prior: Vec<f64> = (0..pairs.len()).map(|k| 0.5 + (k % 3) as f64 / 4.0).collect();
+        for model in [CameraModel::Perspective, CameraModel::Affine] {
+            // The reference: the loop as written before, every refit through `model.fit`.
+            let c2: f64 = 1.5f64 * 1.5;
+            let mut f = model.fit(&pairs, &prior);
+            for it in 0..IRLS_ITERATIONS {
+                let hard = it >= IRLS_ITERATIONS / 2;
+                let g: Vec<f64> = pairs.iter().map(|&(a, b)| sampson_gradient2(&f, a, b)).collect();
+                let gmean = g.iter().sum::<f64>() / g.len() as f64;
+                let w: Vec<f64> = (0..pairs.len())
+                    .map(|k| {
+                        let d = sampson(&f, pairs[k].0, pairs[k].1);
+                        let psi = if hard && d * d > 9.0 * c2 {
+                            0.0
+                        } else {
+                            1.0 / (1.0 + d * d / c2)
+                        };
+                        prior[k] * psi / g[k].max(0.01 * gmean).max(1e-300)
+                    })
+                    .collect();
+                f = model.fit(&pairs, &w);
+            }
+            let (fast, _) = fit_fundamental_robust(&pairs, &prior, None, 1.5, model);
+            assert_eq!(fast, f, "{model:?}");
+        }
     }
 
     #[test]

@@ -327,6 +327,92 @@ pub fn run_default(
     Ok(rows)
 }
 
+/// The long-recording row's cameras: both at 30 fps, B's clock this much faster (200 ppm).
+pub const LONG_EVENT_DRIFT: f64 = 2e-4;
+/// The long-recording row's seed (its performance, cameras and cuts).
+pub const LONG_EVENT_SEED: u64 = 30;
+/// The long-recording row's truth: the affine offset within this many frames at both ends of
+/// the overlap (the acceptance).
+pub const LONG_EVENT_END_FRAMES: f64 = 0.25;
+
+/// Two cameras of one event filmed for `frames` frames each (a performance of the clips of
+/// `motions` that never repeats, [`viewsync_synth::long::performance`]; 18 joints, 1 px of
+/// noise, no anchors, both at 30 fps with B's clock [`LONG_EVENT_DRIFT`] fast, B starting
+/// later, A stopping earlier), aligned by `viewsync align`'s defaults end to end from the
+/// tracks (on `par`). The note gives the time model and, for an affine answer, its error
+/// against the truth at both ends of the true overlap (frames of B).
+pub fn run_long_event(
+    frames: usize,
+    motions: &[viewsync_types::Motion],
+    par: viewsync_core::par::Par,
+) -> Result<BenchRow, AppError> {
+    use viewsync_pipeline::{AlignOptions, Aligner};
+    // Made longer, then both cut to `frames`: the cuts at the start of B and the end of A are
+    // up to a quarter of the event.
+    let full = frames + frames * 2 / 5;
+    let motion = viewsync_synth::long::performance(motions, full, LONG_EVENT_SEED)
+        .ok_or_else(|| AppError::Input("the motion clips do not share their points".into()))?;
+    let src = Source::Motion {
+        motion,
+        points: Vec::new(),
+    };
+    let c = synthesize(&SynthOptions {
+        affine: true,
+        rate: Some(1.0 + LONG_EVENT_DRIFT),
+        ..SynthOptions::new(src, LONG_EVENT_SEED, JOINTS_BENCH_NOISE_PX)
+    })?;
+    let (offset, rate) = c.affine.ok_or_else(|| AppError::Input("not an affine case".into()))?;
+    if c.a.len() < frames || c.b.len() < frames {
+        return Err(AppError::Input(format!(
+            "the generated cameras have {} and {} frames, fewer than {frames}",
+            c.a.len(),
+            c.b.len()
+        )));
+    }
+    let (a, b) = (c.a.frames_between(0, frames - 1), c.b.frames_between(0, frames - 1));
+    let top = (frames - 1) as f64;
+    let keep: Vec<usize> = (0..c.truth.frame_a.len())
+        .filter(|&k| c.truth.frame_a[k] <= top as i64 && c.truth.frame_b[k] <= top)
+        .collect();
+    let truth = viewsync_types::Mapping {
+        frame_a: keep.iter().map(|&k| c.truth.frame_a[k]).collect(),
+        frame_b: keep.iter().map(|&k| c.truth.frame_b[k]).collect(),
+    };
+    let aligner = Aligner::new(AlignOptions::default()).with_par(par);
+    let t0 = Instant::now();
+    let out = aligner.align(&a, &b, None)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let score = crate::score::score_mapping(&out.mapping, &truth)?;
+    let model = out.time_model();
+    let note = match (model, out.line) {
+        (viewsync_core::epipolar::TimeModel::Affine, Some((o, r))) if !truth.frame_a.is_empty() => {
+            let err = |i: i64| (o + r * i as f64) - (offset + rate * i as f64);
+            let (first, last) = (truth.frame_a[0], truth.frame_a[truth.frame_a.len() - 1]);
+            let (e0, e1) = (err(first), err(last));
+            format!(
+                "affine, offset {o:.3} rate {r:.6} (truth {offset:.3}, {rate:.6}): {e0:+.3} and {e1:+.3} frames at the overlap's ends ({} {LONG_EVENT_END_FRAMES}); confidence {:.3}",
+                if e0.abs().max(e1.abs()) <= LONG_EVENT_END_FRAMES { "within" } else { "NOT within" },
+                out.confidence()
+            )
+        }
+        _ => format!("time model {} (not affine)", model.name()),
+    };
+    Ok(BenchRow {
+        kernel: format!(
+            "align default, 2 cameras of one event, 18 joints, 1 px, {:.0} ppm",
+            LONG_EVENT_DRIFT * 1e6
+        ),
+        frames_a: a.len(),
+        frames_b: b.len(),
+        cells: 0,
+        seconds: secs,
+        cells_per_second: 0.0,
+        peak_rss_mib: peak_rss_mib(),
+        within_1: score.within_1,
+        note,
+    })
+}
+
 /// The table as Markdown.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from("| kernel | frames A × B | cells | wall (s) | cells/s | peak RSS (MiB) | ≤1 frame % | note |\n|---|---|---|---|---|---|---|---|\n");

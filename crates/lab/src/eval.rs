@@ -294,6 +294,7 @@ pub fn case_options(
             deviation: None,
             affine: suite.is_one_event(),
             continuous_rate: suite == Suite::Rates && seed.is_multiple_of(2),
+            rate: None,
             timing: Default::default(),
         },
     )

@@ -640,6 +640,7 @@ fn a_rate_between_the_common_frame_rate_ratios_is_timed_affinely() {
         let c = synthesize(&SynthOptions {
             affine: true,
             continuous_rate: true,
+            rate: None,
             ..SynthOptions::new(
                 Source::Motion {
                     motion: getup.clone(),

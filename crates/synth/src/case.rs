@@ -106,6 +106,9 @@ pub struct SynthOptions {
     /// With `affine`: the rate drawn continuously (log-uniform in [`AFFINE_RATES`]: a phone's
     /// real average rate, a slowed clip) instead of a ratio of common frame rates.
     pub continuous_rate: bool,
+    /// With `affine`: B's rate exactly this (B frames per A frame) instead of a drawn one: a
+    /// clock drift of two 30 fps cameras (1.0002: 200 ppm), or their frame rates' ratio.
+    pub rate: Option<f64>,
     /// With `affine`: cameras that do not film at a constant rate (tracks with frame times).
     pub timing: Timing,
 }
@@ -164,6 +167,7 @@ impl SynthOptions {
             deviation: None,
             affine: false,
             continuous_rate: false,
+            rate: None,
             timing: Timing::default(),
         }
     }
@@ -566,7 +570,17 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
     // at `a_last`. Otherwise the warp.
     let mut fps_ab = (30.0, 30.0);
     let (n_b, h, b_times, affine, a_last) = if opts.affine {
-        let rate = if opts.continuous_rate {
+        let rate = if let Some(r) = opts.rate {
+            if !(AFFINE_RATES.0..=AFFINE_RATES.1).contains(&r) {
+                return Err(AppError::options(
+                    "rate",
+                    format!("must be within {}..{}, got {r}", AFFINE_RATES.0, AFFINE_RATES.1),
+                ));
+            }
+            // 30 fps cameras; a rate beyond a clock drift is B's frame rate.
+            fps_ab = (30.0, if (r - 1.0).abs() < 0.01 { 30.0 } else { 30.0 * r });
+            r
+        } else if opts.continuous_rate {
             rng.gen_range(AFFINE_RATES.0.ln()..AFFINE_RATES.1.ln()).exp()
         } else {
             loop {
@@ -578,7 +592,7 @@ pub fn synthesize(opts: &SynthOptions) -> Result<SynthCase, AppError> {
                 }
             }
         };
-        if opts.continuous_rate {
+        if opts.continuous_rate && opts.rate.is_none() {
             fps_ab = (30.0, 30.0 * rate);
         }
         let b0 = rng.gen_range(AFFINE_CUT.0..AFFINE_CUT.1) * full;
@@ -807,6 +821,7 @@ mod tests {
             let opts = SynthOptions {
                 affine: true,
                 continuous_rate: false,
+                rate: None,
                 ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, seed, 0.0)
             };
             let c = synthesize(&opts).unwrap();
@@ -832,6 +847,7 @@ mod tests {
         let bad = SynthOptions {
             affine: true,
             continuous_rate: false,
+            rate: None,
             pause: true,
             ..SynthOptions::new(Source::Curve { frames: CURVE_FRAMES }, 1, 0.0)
         };
@@ -853,6 +869,7 @@ mod tests {
             deviation: None,
             affine: false,
             continuous_rate: false,
+            rate: None,
             timing: Timing::default(),
         };
         let c1 = synthesize(&opts).unwrap();

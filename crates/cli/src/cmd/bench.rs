@@ -32,6 +32,13 @@ pub struct BenchArgs {
     /// Folder with the motion clips the 18-joint rows play in turn (as shared/data/motions).
     #[arg(long, default_value = "data/motions")]
     pub motions: PathBuf,
+    /// Frames of each camera of the long-recording row (`align`'s defaults on two cameras of one
+    /// event, 200 ppm apart: 54000 is 30 minutes at 30 fps; 0 = skip).
+    #[arg(long, default_value_t = 54_000)]
+    pub long_event: usize,
+    /// Only the long-recording row.
+    #[arg(long)]
+    pub only_long_event: bool,
     /// Also write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -41,6 +48,14 @@ pub struct BenchArgs {
 pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
     if let Some(j) = &b.json {
         crate::args::refuse_outputs(&[(j, crate::args::Kind::Data)], &[&b.motions])?;
+    }
+    if b.only_long_event {
+        let rows = vec![long_event_row(&b, threads)?];
+        outln!("{}", viewsync_lab::bench::table(&rows));
+        if let Some(j) = &b.json {
+            viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+        }
+        return Ok(ExitCode::SUCCESS);
     }
     let rows = viewsync_lab::bench::run(&b.sizes, (b.pyramid > 0).then_some(b.pyramid), &|r| {
         eprintln!(
@@ -79,6 +94,10 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
             )
         },
     )?;
+    let mut default_rows = default_rows;
+    if b.long_event > 0 {
+        default_rows.push(long_event_row(&b, threads)?);
+    }
     if !default_rows.is_empty() {
         outln!("\n{}", viewsync_lab::bench::table(&default_rows));
     }
@@ -103,6 +122,20 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
         viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The long-recording row ([`viewsync_lab::bench::run_long_event`]), said on stderr when done.
+fn long_event_row(b: &BenchArgs, threads: Option<usize>) -> Result<viewsync_lab::bench::BenchRow> {
+    let motions: Vec<_> = viewsync_lab::eval::load_clips(&b.motions)?
+        .into_iter()
+        .map(|(_, m)| m)
+        .collect();
+    let r = viewsync_lab::bench::run_long_event(b.long_event, &motions, crate::args::par(threads))?;
+    eprintln!(
+        "viewsync: bench: {} {}x{}: {:.3} s",
+        r.kernel, r.frames_a, r.frames_b, r.seconds
+    );
+    Ok(r)
 }
 
 /// `viewsync bench`'s pose rows: `viewsync pose` on the demo's cam01 (1080×1920, 100 frames)

@@ -49,6 +49,7 @@ pub fn run(dir: &Path, seed: u64, par: Par) -> Result<ExitCode> {
         deviation: None,
         affine: false,
         continuous_rate: false,
+        rate: None,
         timing: Default::default(),
     })?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;

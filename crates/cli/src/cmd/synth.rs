@@ -62,7 +62,8 @@ pub struct SynthArgs {
     video_frames: bool,
     /// A long recording of --frames frames: more frames are more motion. Without --motion, a
     /// curve that goes on at the paper's speed per frame (instead of the paper's curve sampled
-    /// more finely); with --motion (a clip, or a folder of clips), the clips played in turn.
+    /// more finely); with --motion (a clip, or a folder of clips), a performance that never repeats:
+    /// random pieces of the clips at random speeds and headings, blended.
     #[arg(long)]
     long: bool,
     /// Cameras filming one event: B's frames an affine function of A's (the ratio of two of
@@ -74,6 +75,10 @@ pub struct SynthArgs {
     /// slowed clip) instead of a ratio of common frame rates.
     #[arg(long, requires = "affine")]
     continuous_rate: bool,
+    /// With --affine: B frames per A frame exactly this (30 fps cameras: 1.0002 is a clock drift
+    /// of 200 ppm) instead of a drawn rate.
+    #[arg(long, requires = "affine", conflicts_with = "continuous_rate")]
+    rate: Option<f64>,
     /// With --affine: A films at a variable frame rate, each interval between its frames
     /// (1 ± FRACTION) / fps at random (0.2: ±20 %). Both tracks then have a `time` column.
     #[arg(long, requires = "affine", value_name = "FRACTION", default_value_t = 0.0)]
@@ -93,7 +98,7 @@ pub struct SynthArgs {
 pub fn run(args: SynthArgs) -> Result<ExitCode> {
     let source = match &args.motion {
         Some(p) if args.long => {
-            // Clips played in turn: a folder's (in name order) or one clip repeated.
+            // A performance from the clips: a folder's (in name order) or one clip.
             let files: Vec<PathBuf> = if p.is_dir() {
                 viewsync_io::library::csv_files(p)?
                     .into_iter()
@@ -106,9 +111,8 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
                 .iter()
                 .map(|f| viewsync_io::motion::load_motion(f))
                 .collect::<Result<Vec<_>, _>>()?;
-            let motion = viewsync_synth::long::chain(&clips, args.frames).ok_or_else(|| {
-                anyhow::anyhow!("{}: no motion clips with the same points to play in turn", p.display())
-            })?;
+            let motion = viewsync_synth::long::performance(&clips, args.frames, args.seed)
+                .ok_or_else(|| anyhow::anyhow!("{}: no motion clips with the same points to play", p.display()))?;
             Source::Motion {
                 motion,
                 points: args.points.clone(),
@@ -139,6 +143,7 @@ pub fn run(args: SynthArgs) -> Result<ExitCode> {
         deviation: None,
         affine: args.affine,
         continuous_rate: args.continuous_rate,
+        rate: args.rate,
         timing: viewsync_synth::Timing {
             jitter: args.jitter,
             drops: args.drops,

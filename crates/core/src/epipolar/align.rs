@@ -48,12 +48,28 @@ pub struct EpipolarInputs {
 /// dropped (a dropped sample leaves its frame with nothing), and the σ is scaled by
 /// [`SMOOTHED_SINGLE_NOISE_FACTOR`].
 pub fn epipolar_inputs(a_px: &Sequence, b_px: &Sequence) -> EpipolarInputs {
-    let noise = (0.5 * (track_noise(a_px).powi(2) + track_noise(b_px).powi(2))).sqrt();
+    epipolar_inputs_with(a_px, b_px, Par::Seq)
+}
+
+/// [`epipolar_inputs`], A's and B's on two threads of `par` where it has them (the same
+/// result).
+pub fn epipolar_inputs_with(a_px: &Sequence, b_px: &Sequence, par: Par) -> EpipolarInputs {
+    let both = |f: &(dyn Fn(&Sequence) -> Sequence + Sync), x: &Sequence, y: &Sequence| -> (Sequence, Sequence) {
+        match par {
+            Par::Seq => (f(x), f(y)),
+            Par::Rayon(_) => par.install(|| rayon::join(|| f(x), || f(y))),
+        }
+    };
+    let (na, nb) = match par {
+        Par::Seq => (track_noise(a_px), track_noise(b_px)),
+        Par::Rayon(_) => par.install(|| rayon::join(|| track_noise(a_px), || track_noise(b_px))),
+    };
+    let noise = (0.5 * (na.powi(2) + nb.powi(2))).sqrt();
     let single = a_px.n_points() < 2;
     let (ca, cb) = if single {
         (a_px.clone(), b_px.clone())
     } else {
-        (reject_glitches(a_px, noise).0, reject_glitches(b_px, noise).0)
+        both(&|s: &Sequence| reject_glitches(s, noise).0, a_px, b_px)
     };
     let (a, b, noise_px) = if noise > SMOOTH_MIN_NOISE_PX {
         let aligned_noise = if single {
@@ -61,11 +77,8 @@ pub fn epipolar_inputs(a_px: &Sequence, b_px: &Sequence) -> EpipolarInputs {
         } else {
             noise
         };
-        (
-            savitzky_golay(&ca, SMOOTHING_HALF_WINDOW),
-            savitzky_golay(&cb, SMOOTHING_HALF_WINDOW),
-            aligned_noise,
-        )
+        let (a, b) = both(&|s: &Sequence| savitzky_golay(s, SMOOTHING_HALF_WINDOW), &ca, &cb);
+        (a, b, aligned_noise)
     } else {
         (ca, cb, noise)
     };

@@ -77,6 +77,19 @@ impl AffineSearch<'_> {
         &self.fit
     }
 
+    /// On a long input ([`search_affine_time_long`]): each piece of A's overlap the timing was
+    /// refined on, as `(A's middle frame of the piece, its offset from the fit's line in frames
+    /// of B)`; empty otherwise. Pieces far from the line say the timing is not a line.
+    pub fn departures(&self) -> &[(f64, f64)] {
+        &self.departures
+    }
+
+    /// A long input's search ([`search_affine_time_long`]), to refine again on tracks changed
+    /// a little (a repair of swapped labels) without searching again; `None` otherwise.
+    pub fn long_start(&self) -> Option<LongStart> {
+        self.start.clone()
+    }
+
     /// The fit with its diagnostics: the offset's and the rate's standard errors (the
     /// objective's curvature, the two halves' wander) and the ambiguity.
     pub fn diagnose(self) -> AffineFit {
@@ -87,6 +100,7 @@ impl AffineSearch<'_> {
             weights: &self.weights,
             model: self.model,
             min_frames: self.min_frames,
+            stride: self.stride,
         };
         let (cands, scored, scale, free_wins) = (&self.cands, &self.scored, self.scale, self.free_wins);
         let AffineFit {
@@ -122,7 +136,7 @@ impl AffineSearch<'_> {
         };
         let d2r = ((at(hr) + at(-hr) - 2.0 * j) / (hr * hr)).max(1e-12);
         // −log L ≈ N_eff·J / (2σ²) with σ² ≈ J: var = 2σ² / (N_eff·J'').
-        let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES).max(1.0);
+        let n_eff = ((overlap.1 - overlap.0 + 1) as f64 / CORRELATED_FRAMES.max(self.stride as f64)).max(1.0);
         let sigma2 = j.max(1e-12);
         // The curvature sees the residuals as independent beyond a few frames; a real keypoint's
         // bias that changes with the pose shifts the offset with the frames used instead (real
@@ -139,12 +153,12 @@ impl AffineSearch<'_> {
         } else {
             rate_se.min(MAX_DRIFT * time.rate)
         };
-        // Ambiguity: the best coarse candidate at least 3 frames of B away from the optimum, on the
+        // Ambiguity: the best coarse candidate at least `far_frames` (3) frames of B away from the optimum, on the
         // coarse (strided) objective and again refined on every frame at the fine noise scale
         // against the optimum; ambiguous only when both say so. The strided objective alone put
         // right timings of short real overlaps at confidences below 0.1 (a far candidate within
         // 1 %, clearly worse refined: docs/eval.md, "An ambiguity refined").
-        let far_from = |t: &AffineTime| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= 3.0;
+        let far_from = |t: &AffineTime| (t.at(n as f64 / 2.0) - time.at(n as f64 / 2.0)).abs() >= self.far_frames;
         let best_far = cands
             .iter()
             .zip(scored)

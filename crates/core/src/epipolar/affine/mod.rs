@@ -28,6 +28,11 @@ pub use problem::CLUSTER_OF_SPREAD;
 use problem::*;
 mod diagnose;
 use diagnose::*;
+mod coarse;
+pub use coarse::{
+    search_affine_time_long, search_affine_time_long_from, LongStart, LONG_AFFINE_MAX_DETAIL, LONG_AFFINE_TOP_FRAMES,
+    LONG_FINE_MAX_PAIRS, LONG_PIECES, LONG_PIECE_MAX_PAIRS, LONG_PIECE_REACH,
+};
 pub use diagnose::{FREE_RATE_REACH, MAX_DRIFT};
 #[cfg(test)]
 mod tests;
@@ -49,6 +54,41 @@ impl AffineTime {
 
     /// A's frames `(first, last)` whose time lies inside B's `0..=m−1`, if any.
     pub fn overlap(&self, n: usize, m: usize) -> Option<(usize, usize)> {
+        let top = (m.max(1) - 1) as f64 + 1e-9;
+        let inside = |i: usize| {
+            let t = self.at(i as f64);
+            (-1e-9..=top).contains(&t)
+        };
+        if n == 0 || !(self.rate > 0.0 && self.rate.is_finite() && self.offset.is_finite()) {
+            return self.overlap_scanned(n, m);
+        }
+        // B's time rises with A's frame (a float's rounding keeps it non-decreasing): the frames
+        // inside are one run, found from the line's own ends and stepped to the exact edge.
+        let last_frame = (n - 1) as f64;
+        let mut first = ((-1e-9 - self.offset) / self.rate).ceil().clamp(0.0, last_frame) as usize;
+        while first > 0 && self.at((first - 1) as f64) >= -1e-9 {
+            first -= 1;
+        }
+        while first < n && self.at(first as f64) < -1e-9 {
+            first += 1;
+        }
+        if first == n || !inside(first) {
+            return None;
+        }
+        let mut last = ((top - self.offset) / self.rate)
+            .floor()
+            .clamp(first as f64, last_frame) as usize;
+        while last + 1 < n && self.at((last + 1) as f64) <= top {
+            last += 1;
+        }
+        while last > first && self.at(last as f64) > top {
+            last -= 1;
+        }
+        Some((first, last))
+    }
+
+    /// [`AffineTime::overlap`] frame by frame: the plain reference.
+    pub fn overlap_scanned(&self, n: usize, m: usize) -> Option<(usize, usize)> {
         let top = (m.max(1) - 1) as f64 + 1e-9;
         let inside = |i: usize| {
             let t = self.at(i as f64);
@@ -82,6 +122,9 @@ const CURVATURE_STEPS: [f64; 3] = [0.25, 0.5, 1.0];
 const COARSE_SCALE_OF_SPREAD: f64 = 0.01;
 /// Nelder–Mead evaluations of the fine search.
 const FINE_EVALUATIONS: usize = 80;
+/// Candidate timings at least this many frames of B from the optimum are another answer (the
+/// ambiguity ratio's).
+const AMBIGUITY_FAR_FRAMES: f64 = 3.0;
 /// Frames (of A) per independent observation when turning the objective's curvature into a
 /// standard error: pose errors are correlated over neighbouring frames and across the points
 /// of one frame.
@@ -169,6 +212,14 @@ pub struct AffineSearch<'s> {
     scored: Vec<Option<(f64, f64, Matrix3<f64>)>>,
     scale: f64,
     free_wins: bool,
+    /// A's frames strided by this in the diagnostics' evaluations ([`Problem::stride`]).
+    stride: usize,
+    /// Candidates at least this many frames of B from the optimum are "far" (the ambiguity).
+    far_frames: f64,
+    /// A long input's pieces: `(A's frame, offset from the fit's line in frames of B)`.
+    departures: Vec<(f64, f64)>,
+    /// A long input's search, to start again from ([`search_affine_time_long_from`]).
+    start: Option<LongStart>,
     fit: AffineFit,
 }
 
@@ -181,7 +232,7 @@ fn fine_objective(problem: &Problem, scale: f64, x: [f64; 2], f_init: &mut Matri
     };
     match t.overlap(problem.a.len(), problem.b.len()) {
         Some((f0, f1)) if ((f1 - f0 + 1) as f64) >= problem.min_frames => {
-            match problem.evaluate(t, 1, scale, Some(*f_init)) {
+            match problem.evaluate(t, problem.stride, scale, Some(*f_init)) {
                 Some(s) => {
                     *f_init = s.f;
                     s.wide
@@ -199,6 +250,57 @@ pub fn search_affine_time<'s>(
     a: &'s Sequence,
     b: &'s Sequence,
     params: &AffineParams,
+) -> Result<AffineSearch<'s>, CoreError> {
+    search_affine_screened(a, b, params, false)
+}
+
+/// Point pairs per candidate of the cheap screen of a long input's top ([`Problem::screen`]).
+const SCREEN_MAX_PAIRS: usize = 200;
+/// Point pairs per evaluation on all frames of a long input's top at most (its frames strided).
+const SCREEN_TOP_MAX_PAIRS: usize = 10_000;
+/// The screen scores every this many offsets (the basin of a blurred top is wider than a frame).
+const SCREEN_OFFSET_STEP: i64 = 1;
+/// Points the screen scores on (the most moving): its pairs then cover many frames.
+const SCREEN_POINTS: usize = 6;
+/// Offsets per candidate rate the screen keeps for the robust scoring: its best local minima.
+const SCREEN_KEEP: usize = 6;
+/// Neighbouring offsets (each side, screened or not) a kept offset's cheap score must not
+/// exceed.
+const SCREEN_MINIMUM_REACH: usize = 4;
+
+/// The candidates `scores` keeps: per rate (runs of `cands` with one rate), the
+/// [`SCREEN_KEEP`] lowest local minima.
+fn screened(cands: &[AffineTime], scores: &[f64]) -> Vec<usize> {
+    let mut keep = Vec::new();
+    let mut lo = 0;
+    while lo < cands.len() {
+        let hi = lo + cands[lo..].iter().take_while(|t| t.rate == cands[lo].rate).count();
+        let mut minima: Vec<usize> = (lo..hi)
+            .filter(|&i| scores[i].is_finite())
+            .filter(|&i| {
+                let (a, b) = (
+                    i.saturating_sub(SCREEN_MINIMUM_REACH).max(lo),
+                    (i + SCREEN_MINIMUM_REACH).min(hi - 1),
+                );
+                (a..=b).all(|k| scores[k] >= scores[i] || !scores[k].is_finite())
+            })
+            .collect();
+        minima.sort_by(|&x, &y| scores[x].total_cmp(&scores[y]));
+        keep.extend(minima.into_iter().take(SCREEN_KEEP));
+        lo = hi;
+    }
+    keep.sort_unstable();
+    keep
+}
+
+/// [`search_affine_time`]; with `screen`, every candidate of the coarse search is scored
+/// cheaply first ([`Problem::screen`]) and only each rate's best local minima robustly (a long
+/// input's top: tens of thousands of candidates).
+pub(super) fn search_affine_screened<'s>(
+    a: &'s Sequence,
+    b: &'s Sequence,
+    params: &AffineParams,
+    screen: bool,
 ) -> Result<AffineSearch<'s>, CoreError> {
     let (n, m) = (a.len(), b.len());
     if n < 2 || m < 2 {
@@ -220,10 +322,21 @@ pub fn search_affine_time<'s>(
         weights: &weights,
         model,
         min_frames,
+        // A long input's top: every evaluation on all frames strided to a bound on the pairs.
+        stride: if screen {
+            (n * a.n_points()).div_ceil(SCREEN_TOP_MAX_PAIRS).max(1)
+        } else {
+            1
+        },
     };
     // Coarse: every integer offset at every candidate rate with enough overlap.
     let mut cands: Vec<AffineTime> = Vec::new();
-    for r in candidate_rates(n, m, &params.rates) {
+    let rates = if screen {
+        candidate_rates_long(n, m, &params.rates)
+    } else {
+        candidate_rates(n, m, &params.rates)
+    };
+    for r in rates {
         let lo = -(r * (n - 1) as f64).floor() as i64;
         for o in lo..=(m as i64 - 1) {
             let t = AffineTime {
@@ -238,6 +351,41 @@ pub fn search_affine_time<'s>(
             }
         }
     }
+    let t_screen = std::time::Instant::now();
+    let ncands = cands.len();
+    if screen {
+        // The most moving points, on many frames: an F fitted to few frames fits any timing.
+        let points = most_moving_points(a, SCREEN_POINTS);
+        let screen_stride = (n * points.len()).div_ceil(SCREEN_MAX_PAIRS).max(1);
+        // Every other offset screened (the basin is wider than a frame); each kept minimum
+        // scored with its neighbours.
+        let cheap: Vec<f64> = params.par.install(|| {
+            use rayon::prelude::*;
+            cands
+                .par_iter()
+                .enumerate()
+                .map(|(_, &t)| {
+                    if (t.offset as i64).rem_euclid(SCREEN_OFFSET_STEP) == 0 {
+                        problem.screen(t, screen_stride, &points, coarse_scale)
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect()
+        });
+        let kept = screened(&cands, &cheap);
+        let all = &cands;
+        let mut near: Vec<usize> = kept
+            .iter()
+            .flat_map(|&i| {
+                let reach = (SCREEN_OFFSET_STEP - 1) as usize;
+                (i.saturating_sub(reach)..=(i + reach).min(all.len() - 1)).filter(move |&k| all[k].rate == all[i].rate)
+            })
+            .collect();
+        near.sort_unstable();
+        near.dedup();
+        cands = near.into_iter().map(|i| cands[i]).collect();
+    }
     // Each candidate's robust objective, wide objective and F.
     let scored: Vec<Option<(f64, f64, Matrix3<f64>)>> = params.par.install(|| {
         use rayon::prelude::*;
@@ -250,6 +398,13 @@ pub fn search_affine_time<'s>(
             })
             .collect()
     });
+    if screen && std::env::var_os("VIEWSYNC_TRACE").is_some() {
+        eprintln!(
+            "screen {ncands} -> {} in {:.2} s",
+            cands.len(),
+            t_screen.elapsed().as_secs_f64()
+        );
+    }
     let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
     for (t, s) in cands.iter().zip(&scored) {
         if let Some((j, _, f)) = s {
@@ -278,6 +433,11 @@ pub fn search_affine_time<'s>(
         }
     }
     per_rate.sort_by(|x, y| x.0.total_cmp(&y.0));
+    if screen && std::env::var_os("VIEWSYNC_TRACE").is_some() {
+        for x in per_rate.iter().take(8) {
+            eprintln!("  rate {:.5} offset {:.1} robust {:.4}", x.1.rate, x.1.offset, x.0);
+        }
+    }
     let same = per_rate.iter().find(|x| x.1.rate == 1.0).copied();
     let others: Vec<_> = per_rate
         .iter()
@@ -351,25 +511,34 @@ pub fn search_affine_time<'s>(
     let rate_step = reach.min(2.0 * MAX_DRIFT) * t0.rate / 2.0;
     let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= reach;
     let mut f_fixed = f_cur;
-    let (o_fixed, j_fixed) = bracketed(
-        |o| objective([o, t0.rate], &mut f_fixed),
-        t0.offset - FINE_OFFSET_REACH,
-        t0.offset + FINE_OFFSET_REACH,
-        OFFSET_GRID_STEP,
-        FINE_OFFSET_ITERATIONS,
-    );
-    let (x, j_free) = nelder_mead(
-        |x| {
-            if drift_ok(x[1]) {
-                objective(x, &mut f_cur)
-            } else {
-                f64::INFINITY
-            }
-        },
-        [o_fixed, t0.rate],
-        [0.5, rate_step],
-        FINE_EVALUATIONS,
-    );
+    // A long input's top: the levels below refine the timing (each within a few of its frames).
+    let (o_fixed, j_fixed) = if screen {
+        (t0.offset, objective([t0.offset, t0.rate], &mut f_fixed))
+    } else {
+        bracketed(
+            |o| objective([o, t0.rate], &mut f_fixed),
+            t0.offset - FINE_OFFSET_REACH,
+            t0.offset + FINE_OFFSET_REACH,
+            OFFSET_GRID_STEP,
+            FINE_OFFSET_ITERATIONS,
+        )
+    };
+    let (x, j_free) = if screen {
+        ([o_fixed, t0.rate], f64::INFINITY)
+    } else {
+        nelder_mead(
+            |x| {
+                if drift_ok(x[1]) {
+                    objective(x, &mut f_cur)
+                } else {
+                    f64::INFINITY
+                }
+            },
+            [o_fixed, t0.rate],
+            [0.5, rate_step],
+            FINE_EVALUATIONS,
+        )
+    };
     // The candidate rate (frame rates are what they say) unless a free rate (clock drift, an
     // odd frame rate) fits clearly better: a BIC for one more parameter.
     let overlap0 = t0.overlap(n, m).map_or(n, |(a, b)| b - a + 1) as f64;
@@ -407,6 +576,7 @@ pub fn search_affine_time<'s>(
         ambiguity_ratio: f64::NAN,
         rate_doubt,
     };
+    let stride = problem.stride;
     Ok(AffineSearch {
         a,
         b,
@@ -417,6 +587,10 @@ pub fn search_affine_time<'s>(
         scored,
         scale,
         free_wins,
+        stride,
+        far_frames: AMBIGUITY_FAR_FRAMES,
+        departures: Vec::new(),
+        start: None,
         fit,
     })
 }

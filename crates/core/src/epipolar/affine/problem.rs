@@ -25,6 +25,34 @@ pub(super) fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
     r
 }
 
+/// The candidate rates of a long input's top ([`search_affine_time_long`]): every ratio of
+/// [`COMMON_FPS`] (29.97 against 30 too), merged only where two are closer than
+/// [`LONG_RATE_MERGE_FRAMES`] frames over the shorter sequence: at the top a rate 0.1 % off
+/// drifts by frames of its own level over the overlap, and no offset then fits.
+pub(super) fn candidate_rates_long(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
+    if !given.is_empty() {
+        return given.to_vec();
+    }
+    let mut r = vec![1.0];
+    if n > 1 && m > 1 {
+        r.push((m - 1) as f64 / (n - 1) as f64);
+    }
+    for a in COMMON_FPS {
+        for b in COMMON_FPS {
+            r.push(b / a);
+        }
+    }
+    r.retain(|x| x.is_finite() && *x >= 1.0 / MAX_RATE && *x <= MAX_RATE);
+    r.sort_by(f64::total_cmp);
+    let merge = LONG_RATE_MERGE_FRAMES / n.min(m).max(1) as f64;
+    r.dedup_by(|x, y| (*x / *y - 1.0).abs() < merge && *x != 1.0);
+    r
+}
+
+/// Two candidate rates of a long input's top are one when they part by less than this many
+/// frames over the shorter sequence.
+pub(super) const LONG_RATE_MERGE_FRAMES: f64 = 0.25;
+
 /// Weight of B's point `p` at time `t` given B's missing samples: 0 within 1 frame of one
 /// (interpolation undefined), rising linearly to 1 at 2 frames, so that a pair enters and
 /// leaves the objective smoothly as the timing moves.
@@ -52,6 +80,9 @@ pub(super) struct Problem<'a> {
     pub(super) model: CameraModel,
     /// Frames of A a candidate's overlap must have.
     pub(super) min_frames: f64,
+    /// A's frames strided by this wherever every frame is meant (1; more on a long input, to
+    /// keep the pairs of one evaluation bounded).
+    pub(super) stride: usize,
 }
 
 /// One candidate timing's scores.
@@ -71,6 +102,12 @@ impl Problem<'_> {
     /// Point pairs of the time map (A's frames strided by `stride`), their weights and the frames
     /// of A they cover.
     pub(super) fn pairs(&self, time: AffineTime, stride: usize) -> (Vec<Pair>, Vec<f64>, usize) {
+        let all: Vec<usize> = (0..self.a.n_points()).collect();
+        self.pairs_of(time, stride, &all)
+    }
+
+    /// [`Problem::pairs`] of the points `points` only.
+    pub(super) fn pairs_of(&self, time: AffineTime, stride: usize, points: &[usize]) -> (Vec<Pair>, Vec<f64>, usize) {
         let (a, b) = (self.a, self.b);
         let (n, m) = (a.len(), b.len());
         let mut pairs = Vec::new();
@@ -86,7 +123,7 @@ impl Problem<'_> {
             // frame enters or leaves the overlap, so no whole-frame offset is a false minimum.
             let edge = t.min(top - t).clamp(0.0, 1.0);
             let before = pairs.len();
-            for p in 0..a.n_points() {
+            for &p in points {
                 let (pa, pb) = (a.frame(i)[p], b.interpolate(p, t));
                 let fade = missing_fade(b, p, t);
                 if pa.iter().chain(&pb).all(|v| v.is_finite()) && fade > 0.0 {
@@ -128,8 +165,37 @@ impl Problem<'_> {
         (robust.is_finite() && wide.is_finite()).then_some(Scored { robust, wide, f, d })
     }
 
+    /// A cheap score of one candidate (a long input's screen) on the points `points`: the mean
+    /// squared Sampson distance
+    /// truncated at [`AFFINE_TAU_SCALES`] under the weighted linear fit of F
+    /// ([`fit_fundamental_fast`](crate::geometry::fit_fundamental_fast)), no reweighting
+    /// (infinite where the candidate has too few pairs or frames).
+    pub(super) fn screen(&self, time: AffineTime, stride: usize, points: &[usize], scale: f64) -> f64 {
+        let (pairs, prior, frames) = self.pairs_of(time, stride, points);
+        let wsum: f64 = prior.iter().sum();
+        if pairs.len() < 2 * self.model.min_points() || wsum <= 0.0 || (frames as f64) < self.min_frames {
+            return f64::INFINITY;
+        }
+        let f = match self.model {
+            CameraModel::Perspective => crate::geometry::fit_fundamental_fast(&pairs, &prior),
+            CameraModel::Affine => self.model.fit(&pairs, &prior),
+        };
+        let tau2 = (AFFINE_TAU_SCALES * scale).powi(2);
+        let j = pairs
+            .iter()
+            .zip(&prior)
+            .map(|(&(x, y), w)| w * sampson(&f, x, y).powi(2).min(tau2))
+            .sum::<f64>()
+            / wsum;
+        if j.is_finite() {
+            j
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// The best offset at `time`'s rate within `reach` frames of its offset under objective
-    /// `pick` ([`bracketed`]: a grid, then golden section; every frame used, F refitted from the
+    /// `pick` ([`bracketed`]: a grid, then golden section; every frame used (strided by `stride`), F refitted from the
     /// previous step's): the offset, its objective (infinite when no candidate fits) and the
     /// last F.
     pub(super) fn offset_at_rate(
@@ -147,7 +213,7 @@ impl Problem<'_> {
                     offset: o,
                     rate: time.rate,
                 };
-                match self.evaluate(t, 1, scale, Some(fc)) {
+                match self.evaluate(t, self.stride, scale, Some(fc)) {
                     Some(sc) => {
                         fc = sc.f;
                         pick(&sc)
@@ -237,26 +303,68 @@ pub(super) fn correlation(x: &[f64], y: &[f64]) -> f64 {
 /// their bias outweighs the limbs' timing. Independent noise (generated cases) leaves the
 /// weights near 1.
 pub fn cluster_weights(s: &Sequence) -> Vec<f64> {
+    cluster_weights_on(s, &[(0, s.len().saturating_sub(1))])
+}
+
+/// [`cluster_weights`] measured on `max_frames` frames at most: that many in
+/// [`SAMPLED_STRETCHES`] stretches spread over the sequence (a long input: a few minutes show
+/// how close two points are and how their errors move together as well as an hour does).
+pub(super) fn cluster_weights_sampled(s: &Sequence, max_frames: usize) -> Vec<f64> {
+    let n = s.len();
+    if n <= max_frames {
+        return cluster_weights(s);
+    }
+    let len = (max_frames / SAMPLED_STRETCHES).max(16);
+    let ranges: Vec<(usize, usize)> = (0..SAMPLED_STRETCHES)
+        .map(|k| {
+            let lo = k * (n - len) / (SAMPLED_STRETCHES - 1).max(1);
+            (lo, lo + len - 1)
+        })
+        .collect();
+    cluster_weights_on(s, &ranges)
+}
+
+/// Stretches [`cluster_weights_sampled`] measures on.
+pub(super) const SAMPLED_STRETCHES: usize = 8;
+
+/// [`cluster_weights`] over the frames `lo..=hi` of each range (the spread over all frames).
+fn cluster_weights_on(s: &Sequence, ranges: &[(usize, usize)]) -> Vec<f64> {
     let np = s.n_points();
     let r = CLUSTER_OF_SPREAD * rms_spread(s);
-    if r.is_nan() || r <= 0.0 || np < 2 {
+    if r.is_nan() || r <= 0.0 || np < 2 || s.is_empty() {
         return vec![1.0; np];
     }
     // Mean closeness of every two points over the frames where both are seen.
     let mut near = vec![0.0; np * np];
     let mut seen = vec![0.0; np * np];
-    for f in 0..s.len() {
-        let fr = s.frame(f);
-        for p in 0..np {
-            for q in 0..np {
-                if fr[p][0].is_finite() && fr[q][0].is_finite() {
-                    near[p * np + q] += (-((fr[p][0] - fr[q][0]).hypot(fr[p][1] - fr[q][1]) / r).powi(2)).exp();
-                    seen[p * np + q] += 1.0;
+    for &(lo, hi) in ranges {
+        for f in lo..=hi {
+            let fr = s.frame(f);
+            // Each pair once (the closeness is symmetric, the same value to the bit), a point
+            // with itself never (it is not counted).
+            for p in 0..np {
+                for q in p + 1..np {
+                    if fr[p][0].is_finite() && fr[q][0].is_finite() {
+                        let c = (-((fr[p][0] - fr[q][0]).hypot(fr[p][1] - fr[q][1]) / r).powi(2)).exp();
+                        near[p * np + q] += c;
+                        near[q * np + p] += c;
+                        seen[p * np + q] += 1.0;
+                        seen[q * np + p] += 1.0;
+                    }
                 }
             }
         }
     }
-    let jit = jitter(s);
+    // Each range's jitter, one after the other.
+    let jit: Vec<Vec<f64>> = match ranges {
+        [(0, hi)] if hi + 1 == s.len() => jitter(s),
+        _ => {
+            let parts: Vec<Vec<Vec<f64>>> = ranges.iter().map(|&(lo, hi)| jitter(&s.slice(lo, hi))).collect();
+            (0..np)
+                .map(|p| parts.iter().flat_map(|j| j[p].iter().copied()).collect())
+                .collect()
+        }
+    };
     (0..np)
         .map(|p| {
             let shared: f64 = (0..np)

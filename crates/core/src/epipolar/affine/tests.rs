@@ -29,6 +29,7 @@ fn problem<'a>(a: &'a Sequence, b: &'a Sequence, weights: &'a [f64]) -> Problem<
         weights,
         model: CameraModel::Perspective,
         min_frames: 10.0,
+        stride: 1,
     }
 }
 
@@ -140,4 +141,32 @@ fn the_bracketed_search_finds_the_deeper_of_two_basins() {
         (g - 1.3).abs() > 0.1,
         "the case no longer needs the grid: golden alone found {g}"
     );
+}
+
+/// The overlap found from the line's ends is the frame-by-frame scan's, at whole and fractional
+/// offsets, rates either side of 1, edges exactly on a frame, and no overlap at all.
+#[test]
+fn the_overlap_from_the_line_is_the_scanned_one() {
+    let mut x: u64 = 7;
+    let mut next = || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for k in 0..20_000 {
+        let n = 1 + (next() * 300.0) as usize;
+        let m = 1 + (next() * 300.0) as usize;
+        let rate = [1.0, 0.5, 2.0, 1.2, 0.8333333333333334][k % 5] * (1.0 + (next() - 0.5) * 0.01 * (k % 3) as f64);
+        let offset = if k % 4 == 0 {
+            ((next() - 0.5) * 800.0).round()
+        } else {
+            (next() - 0.5) * 800.0
+        };
+        let t = AffineTime { offset, rate };
+        assert_eq!(t.overlap(n, m), t.overlap_scanned(n, m), "{t:?} n {n} m {m}");
+    }
+    let t = AffineTime {
+        offset: f64::NAN,
+        rate: 1.0,
+    };
+    assert_eq!(t.overlap(10, 10), None);
 }

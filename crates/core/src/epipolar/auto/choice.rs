@@ -88,11 +88,25 @@ pub enum TimeChoice {
     },
     /// The warp was asked for.
     WarpAsked,
-    /// `auto` on more frames than it searches the affine model on: the free warp over the full
-    /// overlap.
-    TooLong {
+    /// `auto` on more frames than it searches the affine model on whole
+    /// ([`AUTO_AFFINE_MAX_FRAMES`]): the affine search coarse to fine, its timing the line
+    /// through pieces of the overlap, kept since every piece lies within [`AUTO_WARP_FRAMES`]
+    /// of it.
+    Long {
         /// A's and B's frames together.
         frames: usize,
+        /// Pieces of the overlap.
+        pieces: usize,
+        /// The farthest piece's offset from the line, frames of B.
+        departure: f64,
+    },
+    /// `auto` on a long input whose pieces' offsets stray from their line by more than
+    /// [`AUTO_WARP_FRAMES`]: the timing is not a line, so the free warp over the full overlap.
+    LongNotLine {
+        /// A's and B's frames together.
+        frames: usize,
+        /// The farthest piece's offset from the line, frames of B.
+        departure: f64,
     },
     /// `auto` compared the affine fit with a free warp.
     Compared {
@@ -115,10 +129,21 @@ impl fmt::Display for TimeChoice {
                 rate_given
             }
             TimeChoice::WarpAsked => return f.write_str("warp asked for"),
-            TimeChoice::TooLong { frames } => {
+            TimeChoice::Long {
+                frames,
+                pieces,
+                departure,
+            } => {
+                write!(
+                    f,
+                    "{frames} frames in all: the affine search coarse to fine, its {pieces} pieces within {departure:.2} frames of the line"
+                )?;
+                None
+            }
+            TimeChoice::LongNotLine { frames, departure } => {
                 return write!(
                     f,
-                    "{frames} frames in all, more than the affine search's {AUTO_AFFINE_MAX_FRAMES}: the free warp over the full overlap"
+                    "{frames} frames in all: the affine search's pieces stray {departure:.1} frames from its line, so the free warp over the full overlap"
                 )
             }
             TimeChoice::Compared {
@@ -159,9 +184,10 @@ pub(super) fn consistency_ratio(scale: f64, [na, nb]: [f64; 2]) -> f64 {
         }
 }
 
-/// `auto` searches the affine time model only when A and B have at most this many frames
-/// together (about 3 minutes of each at 30 fps): its search tries every offset at every
-/// candidate rate, 470 s at 30,000 + 22,000 frames (docs/eval.md).
+/// `auto` searches the affine time model whole only when A and B have at most this many frames
+/// together (about 3 minutes of each at 30 fps), coarse to fine beyond
+/// ([`search_affine_time_long`]): the whole search tries every offset at every candidate rate,
+/// 470 s at 30,000 + 22,000 frames (docs/eval.md).
 pub const AUTO_AFFINE_MAX_FRAMES: usize = 12_000;
 
 /// A warp that fits at least as well as the affine line and strays from it by more than this
@@ -340,8 +366,21 @@ mod tests {
         );
         assert_eq!(TimeChoice::WarpAsked.to_string(), "warp asked for");
         assert_eq!(
-            TimeChoice::TooLong { frames: 13_000 }.to_string(),
-            "13000 frames in all, more than the affine search's 12000: the free warp over the full overlap"
+            TimeChoice::Long {
+                frames: 108_000,
+                pieces: 8,
+                departure: 0.0123
+            }
+            .to_string(),
+            "108000 frames in all: the affine search coarse to fine, its 8 pieces within 0.01 frames of the line"
+        );
+        assert_eq!(
+            TimeChoice::LongNotLine {
+                frames: 108_000,
+                departure: 7.25
+            }
+            .to_string(),
+            "108000 frames in all: the affine search's pieces stray 7.2 frames from its line, so the free warp over the full overlap"
         );
         assert!(!Verdict::AffineFits.uses_warp());
         assert!(Verdict::FullOverlapKept.uses_warp() && Verdict::WarpClearlyBetter.uses_warp());

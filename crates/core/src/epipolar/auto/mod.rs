@@ -271,9 +271,20 @@ fn run_working(
 ) -> Result<(Alignment, Geometry, Vec<f64>), CoreError> {
     let (e, rate, par) = (&p.method, p.rate, p.par);
     let (n, m) = (a_w.len(), b_w.len());
+    let t0 = std::time::Instant::now();
+    let tr = |what: &str| {
+        if std::env::var_os("VIEWSYNC_TRACE").is_some() {
+            eprintln!("run_working: {what} at {:.2} s", t0.elapsed().as_secs_f64());
+        }
+    };
     // The tracks' own frame-to-frame noise: the swap repair's jump threshold, and what a free
     // warp's residuals are held against in its confidence.
-    let noise = [track_noise(a_w), track_noise(b_w)];
+    let noise = match par {
+        Par::Seq => [track_noise(a_w), track_noise(b_w)],
+        Par::Rayon(_) => par
+            .install(|| rayon::join(|| track_noise(a_w), || track_noise(b_w)))
+            .into(),
+    };
     let params = EpipolarParams {
         penalty: e.prior,
         band: e.band,
@@ -288,36 +299,23 @@ fn run_working(
         starts: e.starts,
         par,
     };
-    // auto on long recordings: the affine search tries every offset at every candidate rate
-    // (minutes beyond this length), so the warp over the full overlap stands, said in a warning.
-    let too_long = e.time == TimeModel::Auto && n + m > AUTO_AFFINE_MAX_FRAMES;
+    // Long recordings: the affine search coarse to fine (the whole search tries every offset at
+    // every candidate rate, minutes beyond this length).
+    let long = n + m > AUTO_AFFINE_MAX_FRAMES;
     let timed = !p.subsequence
         && e.time != TimeModel::Warp
         && e.band.is_none()
-        && !too_long
         && (e.time == TimeModel::Affine || points.len() >= MIN_POINTS_ANCHOR_FREE);
     if !timed {
         let (_, r) = align_epipolar(a_w, b_w, anchors, &params)?;
-        // Only a long input that auto would otherwise have timed is said to be long.
-        let long_auto = too_long && points.len() >= MIN_POINTS_ANCHOR_FREE;
-        let choice = if long_auto {
-            Some(TimeChoice::TooLong { frames: n + m })
-        } else {
-            (e.time == TimeModel::Warp).then_some(TimeChoice::WarpAsked)
-        };
-        let warnings = if long_auto {
-            vec![Warning::LongInput { frames: n + m }]
-        } else {
-            Vec::new()
-        };
-        let asked = choice.map(|choice| TimeFit {
+        let asked = (e.time == TimeModel::Warp).then_some(TimeFit {
             model: TimeModel::Warp,
             offset: f64::NAN,
             rate: f64::NAN,
             offset_se: f64::NAN,
-            choice,
+            choice: TimeChoice::WarpAsked,
         });
-        return Ok(warp_output((a_w, b_w), r, asked, 0, warnings, noise, None));
+        return Ok(warp_output((a_w, b_w), r, asked, 0, Vec::new(), noise, None));
     }
     let groups = swap_groups(points);
     let aparams = AffineParams {
@@ -333,19 +331,40 @@ fn run_working(
     let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(noise[0]), p.continuity_gap);
     let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(noise[1]), p.continuity_gap);
     let continuity = fixed_a.len() + fixed_b.len();
+    tr("continuity");
     let mut repaired = Vec::new();
+    // A long input's first round, where the second starts from.
+    let mut long_start = None;
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
     for round in 0..2 {
-        let inputs = epipolar_inputs(&a_px, &b_px);
+        let inputs = epipolar_inputs_with(&a_px, &b_px, par);
+        tr("inputs");
         // The fit's diagnostics (standard errors, ambiguity) wait until it is kept: a first
         // round that repairs, or a warp chosen instead, discards it.
-        let search = search_affine_time(&inputs.a, &inputs.b, &aparams)?;
+        let search = if long {
+            search_affine_time_long_from(&inputs.a, &inputs.b, &aparams, long_start.as_ref())?
+        } else {
+            search_affine_time(&inputs.a, &inputs.b, &aparams)?
+        };
         let fit = search.fit().clone();
+        tr("search");
+        // A long input's pieces: the farthest one's offset from the line.
+        let departure = search.departures().iter().map(|d| d.1.abs()).fold(0.0, f64::max);
         // auto: the free warp over both whole tracks (full overlap, today's default) and, when
         // the affine overlap is partial, over that overlap. A partial overlap is accepted only
         // when the full-overlap warp explains the data clearly worse than the affine fit; then
         // affine against the warp on the overlap, by the same margin.
-        let (warp, why) = if e.time == TimeModel::Auto {
+        let (warp, why) = if e.time == TimeModel::Auto && long {
+            // Long: no free warp over every frame to compare with (it costs more than the
+            // search); the pieces' offsets are the evidence. Far from their line, the warp.
+            if departure > AUTO_WARP_FRAMES {
+                let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
+                let tf = rf.times.clone();
+                (Some((rf, tf)), Some(Verdict::WarpDeparts))
+            } else {
+                (None, None)
+            }
+        } else if e.time == TimeModel::Auto {
             let (_, rf) = align_epipolar(&a_px, &b_px, anchors, &params)?;
             let tf = rf.times.clone();
             // A warp whose residuals are within the tracks' own noise fits the motion, not the
@@ -422,8 +441,18 @@ fn run_working(
             (None, None)
         };
         let use_warp = why.is_some();
+        let pieces = search.departures().len();
         let choice = match &warp {
+            None if long && e.time == TimeModel::Auto => TimeChoice::Long {
+                frames: n + m,
+                pieces,
+                departure,
+            },
             None => TimeChoice::AffineAsked { rate_given: rate },
+            Some(_) if long => TimeChoice::LongNotLine {
+                frames: n + m,
+                departure,
+            },
             Some((r, _)) => TimeChoice::Compared {
                 affine_scale: fit.scale_px * to_units,
                 warp_scale: r.scale_px * to_units,
@@ -452,6 +481,7 @@ fn run_working(
             if !changed.is_empty() {
                 b_px = fixed;
                 repaired = changed;
+                long_start = search.long_start();
                 continue;
             }
         }
@@ -470,6 +500,11 @@ fn run_working(
             warnings.push(Warning::OverlapShort { fraction: short });
         }
         if use_warp {
+            if long {
+                warnings.push(Warning::NotAffine {
+                    strays_frames: departure,
+                });
+            }
             let (r, _) = warp.expect("warp chosen");
             let time = TimeFit {
                 model: TimeModel::Warp,
@@ -499,10 +534,12 @@ fn run_working(
             .map_or(0.0, |(_, t)| {
                 rms_departure(&fit, &observed_times(&fit, t, &a_px, &b_px))
             });
+        let diagnosed = search.diagnose();
+        tr("diagnose");
         return affine_output(
             &a_px,
             &b_px,
-            &search.diagnose(),
+            &diagnosed,
             strays,
             choice,
             continuity + repaired.len(),

@@ -18,11 +18,6 @@ pub enum Warning {
         /// Frames timed.
         timed: usize,
     },
-    /// More frames than `auto` searches the affine model on ([`AUTO_AFFINE_MAX_FRAMES`]).
-    LongInput {
-        /// A's and B's frames together.
-        frames: usize,
-    },
     /// The overlap is short against the shorter track.
     OverlapShort {
         /// The overlap, a fraction of the shorter track.
@@ -86,10 +81,6 @@ impl fmt::Display for Warning {
             Warning::FewFrames { timed } => write!(
                 f,
                 "few frames: {timed} frames are timed (at least {FEW_FRAMES} give a timing to rely on)"
-            ),
-            Warning::LongInput { frames } => write!(
-                f,
-                "long input: no affine time model or partial overlap was searched ({frames} frames); the time model affine searches them, slowly"
             ),
             Warning::OverlapShort { fraction } => {
                 write!(f, "overlap short: {:.0} % of the shorter track", 100.0 * fraction)
