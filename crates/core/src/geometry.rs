@@ -334,7 +334,7 @@ fn fit_fundamental_normalized(
 /// normalisation by `sqrt`, the moment matrix's upper triangle, a fixed-size eigensolver).
 /// Non-finite points are skipped in the normalisation, as there.
 pub fn fit_fundamental_fast(pairs: &[([f64; 2], [f64; 2])], weights: &[f64]) -> Matrix3<f64> {
-    let normalizer = |pick: fn(&([f64; 2], [f64; 2])) -> [f64; 2]| {
+    let normalizer = |pick: fn(&Pair) -> [f64; 2]| {
         let (mut cx, mut cy, mut k) = (0.0, 0.0, 0.0);
         for p in pairs.iter().map(pick).filter(|p| p[0].is_finite() && p[1].is_finite()) {
             cx += p[0];
@@ -763,7 +763,7 @@ mod tests {
                 .collect();
             let w: Vec<f64> = (0..pairs.len())
                 .map(|k| {
-                    if (k as u32 + seed) % 9 == 0 {
+                    if (k as u32 + seed).is_multiple_of(9) {
                         0.0
                     } else {
                         0.2 + ((k as u32 * seed) % 5) as f64

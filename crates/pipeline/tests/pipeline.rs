@@ -385,6 +385,97 @@ fn a_long_anchor_free_recording_starts_from_its_head() {
     assert!(acc >= 90.0, "{acc} % within 1 frame");
 }
 
+/// Two cameras of one event, 200 ppm apart, long enough that `auto` searches the affine model
+/// coarse to fine (more than 12,000 frames together); `cut`: B's camera stopped for that many
+/// frames halfway (its file goes on at the next frame held), so no line times it.
+fn long_event(cut: usize) -> (Track, Track, (f64, f64), viewsync_types::Mapping) {
+    let clips: Vec<Motion> = ["jump", "kick", "punch", "dance_a", "walk", "run", "crawl"]
+        .iter()
+        .map(|c| viewsync_io_free_motion(&format!("{}/../../data/motions/{c}.csv", env!("CARGO_MANIFEST_DIR"))))
+        .collect();
+    let motion = viewsync_synth::long::performance(&clips, 8_500, 4).unwrap();
+    let src = Source::Motion {
+        motion,
+        points: Vec::new(),
+    };
+    let c = synthesize(&SynthOptions {
+        affine: true,
+        rate: Some(1.0002),
+        ..SynthOptions::new(src, 4, 1.0)
+    })
+    .unwrap();
+    let b = if cut > 0 {
+        let half = c.b.len() / 2;
+        let (x, y) = (
+            c.b.frames_between(0, half - 1),
+            c.b.frames_between(half + cut, c.b.len() - 1),
+        );
+        let mut coords = x.coords.clone();
+        coords.extend_from_slice(&y.coords);
+        Track::new(
+            (0..(x.len() + y.len()) as i64).collect(),
+            c.b.points.clone(),
+            coords,
+            None,
+        )
+        .unwrap()
+    } else {
+        c.b.clone()
+    };
+    (c.a.clone(), b, c.affine.unwrap(), c.truth.clone())
+}
+
+#[test]
+fn a_long_recording_of_one_event_is_timed_by_a_line_coarse_to_fine() {
+    let (a, b, (offset, rate), truth) = long_event(0);
+    assert!(
+        a.len() + b.len() > viewsync_core::epipolar::AUTO_AFFINE_MAX_FRAMES,
+        "{} + {}",
+        a.len(),
+        b.len()
+    );
+    let out = align(&a, &b, None, &AlignOptions::default()).unwrap();
+    assert_eq!(
+        out.time_model(),
+        viewsync_core::epipolar::TimeModel::Affine,
+        "{}",
+        out.summary()
+    );
+    let reason = out.report().time_model_reason.unwrap_or_default();
+    assert!(reason.contains("coarse to fine"), "{reason}");
+    let (o, r) = out.line.unwrap();
+    // Within a quarter frame at both ends of the true overlap, the drift included.
+    for &i in [truth.frame_a[0], *truth.frame_a.last().unwrap()].iter() {
+        let err = (o + r * i as f64) - (offset + rate * i as f64);
+        assert!(
+            err.abs() <= 0.25,
+            "frame {i}: {err:+.3} frames (offset {o:.3} rate {r:.6}, truth {offset:.3} {rate:.6})"
+        );
+    }
+    assert!((r - rate).abs() < 2e-5, "rate {r} against {rate}");
+    assert!(out.confidence() > 0.9, "{}", out.summary());
+}
+
+#[test]
+fn a_long_recording_that_no_line_times_gets_the_warp() {
+    // B's camera stopped for 300 frames halfway: the pieces' offsets part by 300 frames.
+    let (a, b, ..) = long_event(300);
+    let out = align(&a, &b, None, &AlignOptions::default()).unwrap();
+    assert_eq!(
+        out.time_model(),
+        viewsync_core::epipolar::TimeModel::Warp,
+        "{}",
+        out.summary()
+    );
+    let reason = out.report().time_model_reason.unwrap_or_default();
+    assert!(reason.contains("stray"), "{reason}");
+    assert!(
+        out.warnings().iter().any(|w| matches!(w, Warning::NotAffine { .. })),
+        "{:?}",
+        out.warnings()
+    );
+}
+
 /// How far B→A, inverted, is from A→B: the mean and largest difference (frames of B) over
 /// A's frames of the sub-frame mappings.
 fn asymmetry(ab: &viewsync_types::Mapping, ba: &viewsync_types::Mapping) -> (f64, f64) {

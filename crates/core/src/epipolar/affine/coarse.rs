@@ -317,17 +317,11 @@ fn pyramid<'s>(
     weights: Vec<f64>,
     params: &AffineParams,
 ) -> Result<AffineSearch<'s>, CoreError> {
-    let trace = std::env::var_os("VIEWSYNC_TRACE").is_some();
-    let t_start = std::time::Instant::now();
     // Levels 1 … top (level 0 is a, b).
     let mut levels: Vec<(Sequence, Sequence)> = Vec::new();
     loop {
         let (x, y) = levels.last().map_or((a, b), |(x, y)| (x, y));
-        let top_frames: usize = std::env::var("VS_TOP")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(LONG_AFFINE_TOP_FRAMES);
-        if x.len() + y.len() <= top_frames || x.len() < 8 || y.len() < 8 {
+        if x.len() + y.len() <= LONG_AFFINE_TOP_FRAMES || x.len() < 8 || y.len() < 8 {
             break;
         }
         let next = (halve(x), halve(y));
@@ -338,17 +332,7 @@ fn pyramid<'s>(
     }
     let k = levels.len();
     let (ta, tb) = levels.last().map_or((a, b), |(x, y)| (x, y));
-    let top = search_affine_screened(ta, tb, params, std::env::var_os("VS_NOSCREEN").is_none())?;
-    if trace {
-        eprintln!(
-            "long affine: top level {k} ({} + {} frames) in {:.2} s: offset {:.3} rate {:.6}",
-            ta.len(),
-            tb.len(),
-            t_start.elapsed().as_secs_f64(),
-            top.fit.time.offset,
-            top.fit.time.rate
-        );
-    }
+    let top = search_affine_screened(ta, tb, params, true)?;
     let mut time = top.fit.time;
     let mut f = top.fit.f;
     let mut scale = top.scale;
@@ -371,17 +355,6 @@ fn pyramid<'s>(
             (time, f, departures) = (r.time, r.f, r.departures);
         }
         reach = (2.0 * LONG_REACH_OF_DEPARTURE * farthest(&departures)).clamp(LONG_PIECE_MIN_REACH, LONG_PIECE_REACH);
-        if trace {
-            eprintln!(
-                "long affine: level {level} ({} + {} frames) at {:.2} s: offset {:.3} rate {:.7} scale {scale:.3}, pieces within {:.3}",
-                x.len(),
-                y.len(),
-                t_start.elapsed().as_secs_f64(),
-                time.offset,
-                time.rate,
-                farthest(&departures)
-            );
-        }
     }
     // The top's candidates in level 0's frames, for the ambiguity.
     let lift = |t: AffineTime| (0..k).fold(t, |t, _| finer(t));

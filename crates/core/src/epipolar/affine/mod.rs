@@ -351,8 +351,6 @@ pub(super) fn search_affine_screened<'s>(
             }
         }
     }
-    let t_screen = std::time::Instant::now();
-    let ncands = cands.len();
     if screen {
         // The most moving points, on many frames: an F fitted to few frames fits any timing.
         let points = most_moving_points(a, SCREEN_POINTS);
@@ -398,13 +396,6 @@ pub(super) fn search_affine_screened<'s>(
             })
             .collect()
     });
-    if screen && std::env::var_os("VIEWSYNC_TRACE").is_some() {
-        eprintln!(
-            "screen {ncands} -> {} in {:.2} s",
-            cands.len(),
-            t_screen.elapsed().as_secs_f64()
-        );
-    }
     let mut best: Option<(f64, AffineTime, Matrix3<f64>)> = None;
     for (t, s) in cands.iter().zip(&scored) {
         if let Some((j, _, f)) = s {
@@ -433,11 +424,6 @@ pub(super) fn search_affine_screened<'s>(
         }
     }
     per_rate.sort_by(|x, y| x.0.total_cmp(&y.0));
-    if screen && std::env::var_os("VIEWSYNC_TRACE").is_some() {
-        for x in per_rate.iter().take(8) {
-            eprintln!("  rate {:.5} offset {:.1} robust {:.4}", x.1.rate, x.1.offset, x.0);
-        }
-    }
     let same = per_rate.iter().find(|x| x.1.rate == 1.0).copied();
     let others: Vec<_> = per_rate
         .iter()

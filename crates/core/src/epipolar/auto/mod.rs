@@ -271,12 +271,6 @@ fn run_working(
 ) -> Result<(Alignment, Geometry, Vec<f64>), CoreError> {
     let (e, rate, par) = (&p.method, p.rate, p.par);
     let (n, m) = (a_w.len(), b_w.len());
-    let t0 = std::time::Instant::now();
-    let tr = |what: &str| {
-        if std::env::var_os("VIEWSYNC_TRACE").is_some() {
-            eprintln!("run_working: {what} at {:.2} s", t0.elapsed().as_secs_f64());
-        }
-    };
     // The tracks' own frame-to-frame noise: the swap repair's jump threshold, and what a free
     // warp's residuals are held against in its confidence.
     let noise = match par {
@@ -331,14 +325,12 @@ fn run_working(
     let (a_px, fixed_a) = repair_swaps_continuity(a_w, &groups, jump(noise[0]), p.continuity_gap);
     let (mut b_px, fixed_b) = repair_swaps_continuity(b_w, &groups, jump(noise[1]), p.continuity_gap);
     let continuity = fixed_a.len() + fixed_b.len();
-    tr("continuity");
     let mut repaired = Vec::new();
     // A long input's first round, where the second starts from.
     let mut long_start = None;
     // Two rounds: fit, repair under the fit, refit (a second repair rarely finds more).
     for round in 0..2 {
         let inputs = epipolar_inputs_with(&a_px, &b_px, par);
-        tr("inputs");
         // The fit's diagnostics (standard errors, ambiguity) wait until it is kept: a first
         // round that repairs, or a warp chosen instead, discards it.
         let search = if long {
@@ -347,7 +339,6 @@ fn run_working(
             search_affine_time(&inputs.a, &inputs.b, &aparams)?
         };
         let fit = search.fit().clone();
-        tr("search");
         // A long input's pieces: the farthest one's offset from the line.
         let departure = search.departures().iter().map(|d| d.1.abs()).fold(0.0, f64::max);
         // auto: the free warp over both whole tracks (full overlap, today's default) and, when
@@ -535,7 +526,6 @@ fn run_working(
                 rms_departure(&fit, &observed_times(&fit, t, &a_px, &b_px))
             });
         let diagnosed = search.diagnose();
-        tr("diagnose");
         return affine_output(
             &a_px,
             &b_px,
