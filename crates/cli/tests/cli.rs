@@ -1149,6 +1149,8 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "1000",
         "--joints-sizes",
         "0",
+        "--long-event",
+        "0",
         "--no-apps",
         "--json",
         s(&json),
@@ -1186,6 +1188,33 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "{default}"
     );
     assert!(default["within_1"].as_f64().unwrap() >= 85.0, "{default}");
+}
+
+#[test]
+fn the_long_event_row_times_two_cameras_of_one_event_by_a_line() {
+    // A shorter event than the bench's 30 minutes (9 minutes a camera at 30 fps), the same row:
+    // affine, the line within a quarter frame of the truth at both ends of the overlap.
+    let dir = tmp();
+    let json = dir.path().join("bench.json");
+    let motions = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/motions");
+    run_ok(&[
+        "bench",
+        "--only-long-event",
+        "--long-event",
+        "16000",
+        "--motions",
+        s(&motions),
+        "--json",
+        s(&json),
+    ]);
+    let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let row = &rows.as_array().expect("rows")[0];
+    assert_eq!(row["frames_a"], 16000, "{row}");
+    assert_eq!(row["frames_b"], 16000, "{row}");
+    let note = row["note"].as_str().unwrap();
+    assert!(note.starts_with("affine") && note.contains("(within 0.25)"), "{row}");
+    assert!(row["within_1"].as_f64().unwrap() >= 99.0, "{row}");
+    assert!(row["peak_rss_mib"].as_f64().unwrap() > 0.0, "{row}");
 }
 
 /// The bundled real footage's tracks (copied from the shared data, with their licence).

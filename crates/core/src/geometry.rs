@@ -320,7 +320,13 @@ fn fit_fundamental_normalized(
     }
     let f = smallest_eigenvector(&nalgebra::DMatrix::from_column_slice(9, 9, mm.as_slice()));
     let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
-    let f = na.matrix().transpose() * enforce_rank2(&fhat) * nb.matrix();
+    denormalized(&fhat, na, nb)
+}
+
+/// `f̂` of normalised coordinates made rank 2 and taken back to the input coordinates
+/// (`F = T_aᵀ F̂ T_b`), unit Frobenius norm.
+fn denormalized(fhat: &Matrix3<f64>, na: &Normalizer, nb: &Normalizer) -> Matrix3<f64> {
+    let f = na.matrix().transpose() * enforce_rank2(fhat) * nb.matrix();
     let n = f.norm();
     if n > 0.0 {
         f / n
@@ -389,13 +395,7 @@ pub fn fit_fundamental_fast(pairs: &[([f64; 2], [f64; 2])], weights: &[f64]) -> 
     let c = eig.eigenvalues.iamin();
     let f = eig.eigenvectors.column(c);
     let fhat = Matrix3::new(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]);
-    let f = na.matrix().transpose() * enforce_rank2(&fhat) * nb.matrix();
-    let n = f.norm();
-    if n > 0.0 {
-        f / n
-    } else {
-        f
-    }
+    denormalized(&fhat, &na, &nb)
 }
 
 /// The camera model behind the epipolar geometry.

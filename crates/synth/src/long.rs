@@ -17,15 +17,7 @@ pub const BLEND_FRAMES: usize = 15;
 /// assert_eq!(long.n_frames, 10);
 /// ```
 pub fn chain(clips: &[Motion], frames: usize) -> Option<Motion> {
-    let first = clips.first()?;
-    let np = first.points.len();
-    if np == 0
-        || clips
-            .iter()
-            .any(|c| c.n_frames == 0 || c.points != first.points || c.xyz.len() != c.n_frames * np)
-    {
-        return None;
-    }
+    let (first, np) = clips_in_turn(clips)?;
     // Each clip centred on its mean floor position (x, y); heights kept.
     let centred: Vec<Vec<[f64; 3]>> = clips
         .iter()
@@ -47,6 +39,14 @@ pub fn chain(clips: &[Motion], frames: usize) -> Option<Motion> {
         points: first.points.clone(),
         xyz,
     })
+}
+
+/// The first clip and the points per frame, when every clip is whole and has its points.
+fn clips_in_turn(clips: &[Motion]) -> Option<(&Motion, usize)> {
+    let first = clips.first()?;
+    let np = first.points.len();
+    let whole = |c: &Motion| c.n_frames > 0 && c.points == first.points && c.xyz.len() == c.n_frames * np;
+    (np > 0 && clips.iter().all(whole)).then_some((first, np))
 }
 
 /// `clip`'s frames appended to `xyz` (frames of `np` points) until it holds `frames` frames, the
@@ -97,15 +97,7 @@ pub const PIECE_SPEEDS: (f64, f64) = (0.8, 1.25);
 /// ```
 pub fn performance(clips: &[Motion], frames: usize, seed: u64) -> Option<Motion> {
     use rand::{Rng, SeedableRng};
-    let first = clips.first()?;
-    let np = first.points.len();
-    if np == 0
-        || clips
-            .iter()
-            .any(|c| c.n_frames == 0 || c.points != first.points || c.xyz.len() != c.n_frames * np)
-    {
-        return None;
-    }
+    let (first, np) = clips_in_turn(clips)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut xyz: Vec<[f64; 3]> = Vec::with_capacity(frames * np);
     let mut last: Option<usize> = None;

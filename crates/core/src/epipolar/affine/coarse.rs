@@ -262,34 +262,10 @@ impl LongStart {
         params: &AffineParams,
         departures: Vec<(f64, f64)>,
     ) -> Result<AffineSearch<'s>, CoreError> {
-        let (n, m) = (a.len(), b.len());
-        let (time, scale) = (self.time, self.scale);
         let problem = level_problem(a, b, &weights, params);
-        let stride = problem.stride;
-        let relaxed = Problem {
-            min_frames: 0.0,
-            ..problem
-        };
-        let Scored { wide: j, f, d, .. } = problem
-            .evaluate(time, stride, scale, Some(self.f))
-            .or_else(|| relaxed.evaluate(time, stride, scale, Some(self.f)))
-            .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
-        let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
-        let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
-        let min_frames = problem.min_frames;
-        let fit = AffineFit {
-            time,
-            f,
-            overlap,
-            scale_px: (1.4826 * crate::stats::upper_median(&d).unwrap_or(scale)).max(MIN_SCALE_PX),
-            inlier_ratio: inliers as f64 / d.len().max(1) as f64,
-            pairs: d.len(),
-            objective: j,
-            offset_se: f64::NAN,
-            rate_se: f64::NAN,
-            ambiguity_ratio: f64::NAN,
-            rate_doubt: self.rate_doubt,
-        };
+        let (stride, min_frames, scale) = (problem.stride, problem.min_frames, self.scale);
+        let fit = problem.fit_at(self.time, scale, self.f, self.rate_doubt)?;
+        let f = fit.f;
         Ok(AffineSearch {
             a,
             b,

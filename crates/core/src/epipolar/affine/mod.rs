@@ -244,6 +244,44 @@ fn fine_objective(problem: &Problem, scale: f64, x: [f64; 2], f_init: &mut Matri
     }
 }
 
+impl Problem<'_> {
+    /// The fit at `time` (F refitted from `f` on A's frames strided by `stride`; the minimum
+    /// overlap relaxed where the timing was accepted on strided frames), its diagnostics not
+    /// yet computed.
+    pub(super) fn fit_at(
+        &self,
+        time: AffineTime,
+        scale: f64,
+        f: Matrix3<f64>,
+        rate_doubt: f64,
+    ) -> Result<AffineFit, CoreError> {
+        let relaxed = Problem {
+            min_frames: 0.0,
+            ..*self
+        };
+        let Scored { wide: j, f, d, .. } = self
+            .evaluate(time, self.stride, scale, Some(f))
+            .or_else(|| relaxed.evaluate(time, self.stride, scale, Some(f)))
+            .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
+        let (n, m) = (self.a.len(), self.b.len());
+        let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
+        let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
+        Ok(AffineFit {
+            time,
+            f,
+            overlap,
+            scale_px: (1.4826 * crate::stats::upper_median(&d).unwrap_or(scale)).max(MIN_SCALE_PX),
+            inlier_ratio: inliers as f64 / d.len().max(1) as f64,
+            pairs: d.len(),
+            objective: j,
+            offset_se: f64::NAN,
+            rate_se: f64::NAN,
+            ambiguity_ratio: f64::NAN,
+            rate_doubt,
+        })
+    }
+}
+
 /// The affine fit's search: the coarse search over integer offsets and candidate rates, the
 /// choice of the rate, and the fine search of `(offset, rate)`; see [`AffineSearch`].
 pub fn search_affine_time<'s>(
@@ -543,25 +581,7 @@ pub(super) fn search_affine_screened<'s>(
             rate: t0.rate,
         }
     };
-    let Scored { wide: j, f, d, .. } = problem
-        .evaluate(time, 1, scale, Some(f_cur))
-        .or_else(|| relaxed.evaluate(time, 1, scale, Some(f_cur)))
-        .ok_or(CoreError::InvalidOption("degenerate timing".into()))?;
-    let overlap = time.overlap(n, m).unwrap_or((0, n - 1));
-    let inliers = d.iter().filter(|&&x| x <= 3.0 * scale).count();
-    let fit = AffineFit {
-        time,
-        f,
-        overlap,
-        scale_px: (1.4826 * crate::stats::upper_median(&d).unwrap_or(scale)).max(MIN_SCALE_PX),
-        inlier_ratio: inliers as f64 / d.len().max(1) as f64,
-        pairs: d.len(),
-        objective: j,
-        offset_se: f64::NAN,
-        rate_se: f64::NAN,
-        ambiguity_ratio: f64::NAN,
-        rate_doubt,
-    };
+    let fit = problem.fit_at(time, scale, f_cur, rate_doubt)?;
     let stride = problem.stride;
     Ok(AffineSearch {
         a,

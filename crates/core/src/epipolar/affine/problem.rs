@@ -1,11 +1,8 @@
 //! The affine search's problem: candidate rates, the scored timings, the points' weights.
 use super::*;
 
-/// The candidate rates of the coarse search.
-pub(super) fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
-    if !given.is_empty() {
-        return given.to_vec();
-    }
+/// Rate 1, the nominal rate from the lengths, and every ratio of [`COMMON_FPS`], unsorted.
+fn ratios(n: usize, m: usize) -> Vec<f64> {
     let mut r = vec![1.0];
     if n > 1 && m > 1 {
         r.push((m - 1) as f64 / (n - 1) as f64);
@@ -15,6 +12,15 @@ pub(super) fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
             r.push(b / a);
         }
     }
+    r
+}
+
+/// The candidate rates of the coarse search.
+pub(super) fn candidate_rates(n: usize, m: usize, given: &[f64]) -> Vec<f64> {
+    if !given.is_empty() {
+        return given.to_vec();
+    }
+    let mut r = ratios(n, m);
     // Rates within 1 % of 1 (29.97 against 30) are 1 here: the free rate of the fine search
     // finds such drifts when the data ask for it.
     r.retain(|x| x.is_finite() && *x >= 1.0 / MAX_RATE && *x <= MAX_RATE && (*x == 1.0 || (x - 1.0).abs() > 0.01));
@@ -33,15 +39,7 @@ pub(super) fn candidate_rates_long(n: usize, m: usize, given: &[f64]) -> Vec<f64
     if !given.is_empty() {
         return given.to_vec();
     }
-    let mut r = vec![1.0];
-    if n > 1 && m > 1 {
-        r.push((m - 1) as f64 / (n - 1) as f64);
-    }
-    for a in COMMON_FPS {
-        for b in COMMON_FPS {
-            r.push(b / a);
-        }
-    }
+    let mut r = ratios(n, m);
     r.retain(|x| x.is_finite() && *x >= 1.0 / MAX_RATE && *x <= MAX_RATE);
     r.sort_by(f64::total_cmp);
     let merge = LONG_RATE_MERGE_FRAMES / n.min(m).max(1) as f64;
