@@ -1134,7 +1134,9 @@ fn coach_writes_a_report() {
 #[test]
 fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
     // Speed is not asserted (timings live in the bench's own output); the contract is that
-    // every fast kernel reports the same alignment as the reference run beside it.
+    // every fast kernel reports the same alignment as the reference run beside it. The video
+    // rows (a rendered clip tracked, pose on a real camera) only print: their commands have
+    // their own tests.
     let dir = tmp();
     let json = dir.path().join("bench.json");
     run_ok(&[
@@ -1152,6 +1154,7 @@ fn bench_runs_every_kernel_with_the_same_path_as_its_reference() {
         "--long-event",
         "0",
         "--no-apps",
+        "--no-video",
         "--json",
         s(&json),
     ]);

@@ -29,6 +29,9 @@ pub struct BenchArgs {
     /// Skip the applications' rows (recognize, sync, coach).
     #[arg(long)]
     pub no_apps: bool,
+    /// Skip the video rows (decoding and tracking a rendered clip; pose on the demo's camera).
+    #[arg(long)]
+    pub no_video: bool,
     /// Folder with the motion clips the 18-joint rows play in turn (as shared/data/motions).
     #[arg(long, default_value = "data/motions")]
     pub motions: PathBuf,
@@ -116,8 +119,10 @@ pub fn run(b: BenchArgs, threads: Option<usize>) -> Result<ExitCode> {
         outln!("\n{}", viewsync_lab::bench::table(&app_rows));
     }
     let rows: Vec<_> = rows.into_iter().chain(default_rows).chain(app_rows).collect();
-    bench_video(viewsync_core::par::available_cores())?;
-    bench_pose()?;
+    if !b.no_video {
+        bench_video(viewsync_core::par::available_cores())?;
+        bench_pose()?;
+    }
     if let Some(j) = &b.json {
         viewsync_io::atomic::write_bytes(j, serde_json::to_string_pretty(&rows)?.as_bytes())?;
     }
