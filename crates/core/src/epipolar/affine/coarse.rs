@@ -107,31 +107,17 @@ fn refine_level(problem: &Problem, time: AffineTime, f: Matrix3<f64>, scale: f64
                 let part = Problem {
                     a: &a,
                     min_frames: 0.8 * frames as f64,
+                    stride: (frames * a.n_points()).div_ceil(LONG_PIECE_MAX_PAIRS).max(1),
                     ..*problem
                 };
-                let stride = (frames * a.n_points()).div_ceil(LONG_PIECE_MAX_PAIRS).max(1);
                 // The piece's frame 0 is A's frame lo; F refitted from the last step's.
                 let at = time.at(lo as f64);
-                let mut fc = f;
-                let (o, j) = bracketed(
-                    |o| {
-                        let t = AffineTime {
-                            offset: o,
-                            rate: time.rate,
-                        };
-                        match part.evaluate(t, stride, scale, Some(fc)) {
-                            Some(sc) => {
-                                fc = sc.f;
-                                sc.wide
-                            }
-                            None => f64::INFINITY,
-                        }
-                    },
-                    at - reach,
-                    at + reach,
-                    LONG_PIECE_STEP,
-                    LONG_PIECE_ITERATIONS,
-                );
+                let start = AffineTime {
+                    offset: at,
+                    rate: time.rate,
+                };
+                let search = (LONG_PIECE_STEP, LONG_PIECE_ITERATIONS);
+                let (o, j, _) = part.offset_search(start, reach, scale, f, |s| s.wide, search);
                 j.is_finite().then(|| ((lo + hi) as f64 / 2.0, o - at))
             })
             .collect()

@@ -204,6 +204,27 @@ impl Problem<'_> {
         f: Matrix3<f64>,
         pick: fn(&Scored) -> f64,
     ) -> (f64, f64, Matrix3<f64>) {
+        self.offset_search(
+            time,
+            reach,
+            scale,
+            f,
+            pick,
+            (OFFSET_GRID_STEP, OFFSET_SEARCH_ITERATIONS),
+        )
+    }
+
+    /// [`Problem::offset_at_rate`] with the grid's step (frames) and the golden-section steps
+    /// given.
+    pub(super) fn offset_search(
+        &self,
+        time: AffineTime,
+        reach: f64,
+        scale: f64,
+        f: Matrix3<f64>,
+        pick: fn(&Scored) -> f64,
+        (step, iterations): (f64, usize),
+    ) -> (f64, f64, Matrix3<f64>) {
         let mut fc = f;
         let (o, j) = bracketed(
             |o| {
@@ -221,8 +242,8 @@ impl Problem<'_> {
             },
             time.offset - reach,
             time.offset + reach,
-            OFFSET_GRID_STEP,
-            OFFSET_SEARCH_ITERATIONS,
+            step,
+            iterations,
         );
         (o, j, fc)
     }
