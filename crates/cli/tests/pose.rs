@@ -314,6 +314,28 @@ fn entries(cache: &Path) -> Vec<PathBuf> {
 }
 
 #[test]
+fn the_automatic_choice_probes_the_others_and_keeps_the_ranking_s_first() {
+    // The performer followed on every frame, the bystander on every 5th: the keypoints written
+    // are those of following everyone (`--all-people`), to the byte.
+    let dir = tempfile::tempdir().unwrap();
+    let clip = data().join("cam02_first10.mp4");
+    let (a, b, all) = (
+        dir.path().join("a.csv"),
+        dir.path().join("b.csv"),
+        dir.path().join("all"),
+    );
+    std::fs::create_dir(&all).unwrap();
+    let probed = run(&["pose", s(&clip), "--no-cache", "-o", s(&a)]);
+    let said = String::from_utf8_lossy(&probed.stderr);
+    assert!(probed.status.success(), "{said}");
+    assert!(said.contains("1: probed on every 5th frame, motion at most"), "{said}");
+    let everyone = run(&["pose", s(&clip), "--no-cache", "--all-people", s(&all), "-o", s(&b)]);
+    let said_all = String::from_utf8_lossy(&everyone.stderr);
+    assert!(everyone.status.success() && !said_all.contains("probed"), "{said_all}");
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+#[test]
 fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
@@ -339,10 +361,6 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
         std::fs::read(out("b.csv")).unwrap()
     );
     assert!(hit_seconds < 2.0, "a cache hit took {hit_seconds:.2} s");
-    // Another person of the same video comes from the same entry (the ranking is cached).
-    let other = run_cached(&cache, &["pose", s(&clip), "--person", "1", "-o", s(&out("p1.csv"))]);
-    assert!(err(&other).contains("from the cache"), "{}", err(&other));
-    assert_eq!(entries(&cache).len(), 1);
     // --no-cache computes again.
     let fresh = run_cached(&cache, &["pose", s(&clip), "--no-cache", "-o", s(&out("c.csv"))]);
     assert!(
@@ -368,6 +386,32 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
         let next = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("g.csv"))]);
         assert!(err(&next).contains("from the cache"), "{}", err(&next));
     }
+    // The automatic choice probed the bystander: another person of the same video needs
+    // everyone followed (a second entry), which then serves every choice, the automatic one
+    // with the keypoints it had.
+    let other = run_cached(&cache, &["pose", s(&clip), "--person", "1", "-o", s(&out("p1.csv"))]);
+    assert!(
+        other.status.success() && !err(&other).contains("from the cache"),
+        "{}",
+        err(&other)
+    );
+    assert_eq!(entries(&cache).len(), 2);
+    let other = run_cached(&cache, &["pose", s(&clip), "--person", "1", "-o", s(&out("p1b.csv"))]);
+    assert!(err(&other).contains("from the cache"), "{}", err(&other));
+    assert_eq!(
+        std::fs::read(out("p1.csv")).unwrap(),
+        std::fs::read(out("p1b.csv")).unwrap()
+    );
+    let auto = run_cached(&cache, &["pose", s(&clip), "-o", s(&out("h.csv"))]);
+    assert!(
+        err(&auto).contains("from the cache") && !err(&auto).contains("probed"),
+        "{}",
+        err(&auto)
+    );
+    assert_eq!(
+        std::fs::read(out("a.csv")).unwrap(),
+        std::fs::read(out("h.csv")).unwrap()
+    );
     // A video changed after it was cached (the same frames remuxed: other bytes) has a new key.
     let copy = out("copy.mp4");
     let ff = std::process::Command::new("ffmpeg")
@@ -392,7 +436,7 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
         "{}",
         err(&changed)
     );
-    assert_eq!(entries(&cache).len(), 2);
+    assert_eq!(entries(&cache).len(), 3);
     // A cache folder that cannot be written: said, and the work done all the same.
     let blocked = out("not-a-folder");
     std::fs::write(&blocked, "x").unwrap();
@@ -402,7 +446,7 @@ fn keypoints_are_computed_once_and_a_changed_cache_or_video_is_recomputed() {
     assert_eq!(visible(&out("f.csv")), visible(&out("a.csv")));
     // `cache clear` empties it.
     let cleared = run_cached(&cache, &["cache", "clear"]);
-    assert!(String::from_utf8_lossy(&cleared.stdout).contains("removed 2 cached keypoint file(s)"));
+    assert!(String::from_utf8_lossy(&cleared.stdout).contains("removed 3 cached keypoint file(s)"));
     assert!(entries(&cache).is_empty());
 }
 

@@ -131,45 +131,8 @@ pub const MOTION_LAG: usize = 5;
 /// being carried along (walking by); dancing, lifting, jumping add a lot. Frames the person is
 /// not seen add nothing.
 pub fn motion(track: &Track) -> f64 {
-    let np = track.points.len();
     let lag = MOTION_LAG;
-    // The median displacement about the centre from row f to row g, over f's height.
-    let disp = |f: usize, g: usize| -> Option<f64> {
-        let (now, later) = (&track.coords[f * np..(f + 1) * np], &track.coords[g * np..(g + 1) * np]);
-        let both: Vec<([f64; 2], [f64; 2])> = now
-            .iter()
-            .zip(later)
-            .filter(|(p, q)| p[0].is_finite() && q[0].is_finite() && p[1].is_finite() && q[1].is_finite())
-            .map(|(p, q)| (*p, *q))
-            .collect();
-        if both.len() < MIN_MOTION_POINTS {
-            return None;
-        }
-        let (lo, hi) = both
-            .iter()
-            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), (p, _)| {
-                ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-            });
-        let height = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-        if height <= 0.0 {
-            return None;
-        }
-        // The centre of each frame: the median point, coordinate by coordinate.
-        let med = |v: Vec<f64>| viewsync_core::stats::median(&v).unwrap_or(0.0);
-        let c0 = [
-            med(both.iter().map(|b| b.0[0]).collect()),
-            med(both.iter().map(|b| b.0[1]).collect()),
-        ];
-        let c1 = [
-            med(both.iter().map(|b| b.1[0]).collect()),
-            med(both.iter().map(|b| b.1[1]).collect()),
-        ];
-        let d: Vec<f64> = both
-            .iter()
-            .map(|(p, q)| ((q[0] - c1[0]) - (p[0] - c0[0])).hypot((q[1] - c1[1]) - (p[1] - c0[1])) / height)
-            .collect();
-        viewsync_core::stats::median(&d)
-    };
+    let disp = |f: usize, g: usize| displacement(track, f, g);
     let mut total = 0.0;
     for f in 0..track.len().saturating_sub(lag) {
         if track.frames[f + lag] != track.frames[f] + lag as i64 {
@@ -182,6 +145,60 @@ pub fn motion(track: &Track) -> f64 {
         total += ((dl * dl - d1 * d1).max(0.0) / (l2 - 1.0)).sqrt();
     }
     total
+}
+
+/// An upper bound of [`motion`] from a probe: a track of every `stride`-th frame only (frames
+/// `k` with `k % stride == 0`). Each frame's speed `v` is at most `d(s) / s` (the jitter only adds
+/// to `d(s)`), so the sum over the clip is about `stride × Σ d(s) / s = Σ d(s)` over the probe's
+/// rows: a bystander's jitter counts in full (the bound of the demo's still bystanders is 1.6–3
+/// times their motion), a performer's motion hardly more than it is.
+pub fn motion_bound(track: &Track, stride: usize) -> f64 {
+    let s = stride.max(1) as i64;
+    (0..track.len().saturating_sub(1))
+        .filter(|&f| track.frames[f + 1] == track.frames[f] + s)
+        .filter_map(|f| displacement(track, f, f + 1))
+        .sum()
+}
+
+/// The median displacement of the points about the centre (the median point) from row `f` to
+/// row `g` of `track`, over row `f`'s height (the extent of its points); `None` with fewer than
+/// [`MIN_MOTION_POINTS`] points seen on both.
+fn displacement(track: &Track, f: usize, g: usize) -> Option<f64> {
+    let np = track.points.len();
+    let (now, later) = (&track.coords[f * np..(f + 1) * np], &track.coords[g * np..(g + 1) * np]);
+    let both: Vec<([f64; 2], [f64; 2])> = now
+        .iter()
+        .zip(later)
+        .filter(|(p, q)| p[0].is_finite() && q[0].is_finite() && p[1].is_finite() && q[1].is_finite())
+        .map(|(p, q)| (*p, *q))
+        .collect();
+    if both.len() < MIN_MOTION_POINTS {
+        return None;
+    }
+    let (lo, hi) = both
+        .iter()
+        .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), (p, _)| {
+            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+        });
+    let height = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    if height <= 0.0 {
+        return None;
+    }
+    // The centre of each frame: the median point, coordinate by coordinate.
+    let med = |v: Vec<f64>| viewsync_core::stats::median(&v).unwrap_or(0.0);
+    let c0 = [
+        med(both.iter().map(|b| b.0[0]).collect()),
+        med(both.iter().map(|b| b.0[1]).collect()),
+    ];
+    let c1 = [
+        med(both.iter().map(|b| b.1[0]).collect()),
+        med(both.iter().map(|b| b.1[1]).collect()),
+    ];
+    let d: Vec<f64> = both
+        .iter()
+        .map(|(p, q)| ((q[0] - c1[0]) - (p[0] - c0[0])).hypot((q[1] - c1[1]) - (p[1] - c0[1])) / height)
+        .collect();
+    viewsync_core::stats::median(&d)
 }
 
 /// The people of one camera side by side in one track: person `slots[s]`'s points named
@@ -1003,6 +1020,72 @@ mod tests {
             c[0] += 25.0 * (k / np) as f64;
         }
         assert!(motion(&carried) < 1e-9, "{}", motion(&carried));
+    }
+
+    /// A person of 6 points over `n` frames, four limbs swinging at `amp` pixels with a period of
+    /// `period` frames, each point jittered by up to `jitter` pixels (a fixed pseudo-random
+    /// sequence).
+    fn dancer(n: usize, amp: f64, period: f64, jitter: f64, seed: u64) -> Track {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut noise = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            jitter * (((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0)
+        };
+        let names: Vec<String> = (0..6).map(|i| format!("p{i}")).collect();
+        let coords = (0..n)
+            .flat_map(|f| {
+                let w = amp * (std::f64::consts::TAU * f as f64 / period).sin();
+                let base = [
+                    [0.0, 0.0],
+                    [20.0, 0.0],
+                    [w, 60.0],
+                    [20.0 - w, 60.0],
+                    [-w, 100.0],
+                    [20.0 + w, 100.0],
+                ];
+                base.map(|[x, y]| [x + noise(), y + noise()]).to_vec()
+            })
+            .collect();
+        Track::new((0..n as i64).collect(), names, coords, None).unwrap()
+    }
+
+    /// Every `stride`-th frame of `t` (a probe's track).
+    fn probe(t: &Track, stride: usize) -> Track {
+        let np = t.points.len();
+        let rows: Vec<usize> = (0..t.len()).filter(|&f| t.frames[f] % stride as i64 == 0).collect();
+        Track::new(
+            rows.iter().map(|&f| t.frames[f]).collect(),
+            t.points.clone(),
+            rows.iter()
+                .flat_map(|&f| t.coords[f * np..(f + 1) * np].to_vec())
+                .collect(),
+            None,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_probe_bounds_the_motion_from_above() {
+        // Dancers and still people with jitter, at several tempi: the bound from every 5th
+        // frame is at least the motion from every frame (within the sampling's few percent),
+        // and a still person's bound stays far below a dancer's motion.
+        for seed in 0..20 {
+            for (amp, period, jitter) in [(30.0, 40.0, 0.5), (15.0, 15.0, 2.0), (0.0, 30.0, 1.0), (2.0, 90.0, 3.0)] {
+                let t = dancer(300, amp, period, jitter, seed);
+                let (full, bound) = (motion(&t), motion_bound(&probe(&t, 5), 5));
+                assert!(
+                    bound >= 0.95 * full,
+                    "{amp} {period} {jitter}: bound {bound} < motion {full}"
+                );
+            }
+            let still = motion_bound(&probe(&dancer(300, 0.0, 30.0, 1.0, seed), 5), 5);
+            let dancing = motion(&dancer(300, 30.0, 40.0, 1.0, seed));
+            assert!(dancing > 3.0 * still, "{dancing} {still}");
+        }
+        // Frames not a stride apart are not a probe's rows.
+        assert_eq!(motion_bound(&probe(&dancer(300, 30.0, 40.0, 0.5, 1), 5), 7), 0.0);
     }
 
     #[test]

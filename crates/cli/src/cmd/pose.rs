@@ -179,10 +179,17 @@ fn say_people(video: &Path, out: &PoseOutput, asked: bool) {
                 out.people
                     .iter()
                     .enumerate()
-                    .map(|(i, p)| format!(
-                        "{i}: motion {:.2} body heights, seen on {} frames, first at x {:.0}..{:.0} y {:.0}..{:.0}",
-                        p.motion, p.frames_with_person, p.first_box[0], p.first_box[2], p.first_box[1], p.first_box[3]
-                    ))
+                    .map(|(i, p)| if p.probed > 1 {
+                        format!(
+                            "{i}: probed on every {}th frame, motion at most {:.2} body heights, seen on {} of those, first at x {:.0}..{:.0} y {:.0}..{:.0}",
+                            p.probed, p.motion, p.frames_with_person, p.first_box[0], p.first_box[2], p.first_box[1], p.first_box[3]
+                        )
+                    } else {
+                        format!(
+                            "{i}: motion {:.2} body heights, seen on {} frames, first at x {:.0}..{:.0} y {:.0}..{:.0}",
+                            p.motion, p.frames_with_person, p.first_box[0], p.first_box[2], p.first_box[1], p.first_box[3]
+                        )
+                    })
                     .collect::<Vec<_>>()
                     .join("; ")
             )

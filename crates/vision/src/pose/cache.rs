@@ -138,6 +138,12 @@ pub fn key(video: &Path, params: &PoseParams, python: &Path) -> Result<String, V
     Ok(hex(&h.finalize()))
 }
 
+/// The key of an entry that holds the first of the ranking alone, the others probed (an entry
+/// of `key`'s video and options that serves only the automatic choice).
+pub fn key_chosen(key: &str) -> String {
+    hex(&Sha256::digest(format!("{key}\nfollowed the first alone\n").as_bytes()))
+}
+
 #[derive(Serialize, Deserialize)]
 struct Entry {
     outputs: Vec<Output>,
@@ -170,6 +176,13 @@ struct Summary {
     active: usize,
     keyframes: usize,
     first_box: [u64; 4],
+    /// (Entries written before probes: followed on every frame.)
+    #[serde(default = "every_frame")]
+    probed: usize,
+}
+
+fn every_frame() -> usize {
+    1
 }
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -205,6 +218,7 @@ fn to_entry(outs: &[PoseOutput]) -> Entry {
                         active: p.active,
                         keyframes: p.keyframes,
                         first_box: p.first_box.map(f64::to_bits),
+                        probed: p.probed,
                     })
                     .collect(),
                 chosen: o.chosen,
@@ -243,6 +257,7 @@ fn from_entry(e: Entry) -> Result<Vec<PoseOutput>, String> {
                         active: p.active,
                         keyframes: p.keyframes,
                         first_box: p.first_box.map(f64::from_bits),
+                        probed: p.probed,
                     })
                     .collect(),
                 chosen: o.chosen,
@@ -330,6 +345,7 @@ mod tests {
                 active: 2,
                 keyframes: 3,
                 first_box: [1.0, 2.0, 3.0, f64::NAN],
+                probed: 1,
             }],
             chosen: 0,
             frames: 3,

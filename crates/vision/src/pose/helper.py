@@ -13,7 +13,9 @@
 #                                 decoder per segment) busy at a time. SPEC, a
 #                                 file: "person ID full" (the whole frame in video mode: the
 #                                 detector runs only when the landmark tracker loses the person),
-#                                 "person ID crop" (a square crop that follows them), "box ID
+#                                 "person ID crop" (a square crop that follows them), either
+#                                 with a stride S after it ("person ID full S": only frames
+#                                 k with k % S == 0 of each segment, a probe), "box ID
 #                                 frame x0 y0 x1 y1" (their boxes on the key frames) and "mask ID
 #                                 frame x0 y0 x1 y1" (another person's box, painted out of ID's
 #                                 crop)
@@ -21,6 +23,7 @@
 # Output lines: `meta W H FPS N`, `det KEYFRAME SOURCE x y v ...` (33 landmarks, pixels),
 # `f ID FRAME x y v ...` or `f ID FRAME none`, `stat NAME SECONDS` (where the time went),
 # `done`, `error MESSAGE`.
+import math
 import os
 import queue
 import sys
@@ -271,18 +274,19 @@ def interpolate(keyboxes, k):
 
 
 def read_spec(path):
-    """The people to follow: {id: (mode, keyboxes, {other: keyboxes})}, in the file's order."""
+    """The people to follow: {id: (mode, keyboxes, {other: keyboxes}, stride)}, in the file's
+    order."""
     people = {}
     with open(path) as f:
         for line in f:
             v = line.split()
-            if len(v) == 3 and v[0] == "person":
-                people[v[1]] = (v[2], [], {})
+            if len(v) in (3, 4) and v[0] == "person":
+                people[v[1]] = (v[2], [], {}, max(1, int(v[3])) if len(v) == 4 else 1)
             elif len(v) == 7 and v[0] == "box" and v[1] in people:
                 people[v[1]][1].append((int(v[2]), [float(x) for x in v[3:]]))
             elif len(v) == 8 and v[0] == "mask" and v[1] in people:
                 people[v[1]][2].setdefault(v[2], []).append((int(v[3]), [float(x) for x in v[4:]]))
-    for pid, (mode, keyboxes, _) in people.items():
+    for pid, (mode, keyboxes, _, _) in people.items():
         if mode == "crop" and not keyboxes:
             fail("no boxes for the crop of person %s" % pid)
     return people
@@ -310,10 +314,11 @@ def paint(crop, rect, cy, cx, value=None, source=None):
             crop[a:b, c:d] = source[a:b, c:d]
 
 
-def follower(pid, mode, keyboxes, others, w, h, q, stats):
+def follower(pid, mode, keyboxes, others, stride, w, h, q, stats):
     """One person through the frames of q, on a thread (one runtime of their own): at each
     segment's start the tracker starts again; the frames before the segment's first (its
-    warm-up) are followed but not said."""
+    warm-up) are followed but not said. A stride S > 1 (a probe) takes only the frames k with
+    k % S == 0."""
     est = mp_pose.Pose(
         static_image_mode=False,
         model_complexity=1,
@@ -332,6 +337,8 @@ def follower(pid, mode, keyboxes, others, w, h, q, stats):
             if started:
                 est.reset()
             started, first, last, lost = True, frame, None, 0
+            continue
+        if k % stride != 0:
             continue
         if lost >= LOST_PATIENCE and (lost - LOST_PATIENCE) % LOST_RETRY != 0:
             # Gone for a while (out of view, or a figure seen once): looked for again on every
@@ -467,8 +474,9 @@ def follow(path, every, spec_path, workers, stats):
     cap.release()
     segs = segments(n)
     # Runs of consecutive segments side by side when there are fewer people than workers, each
-    # run decoded once for all its people.
-    runs = min(max(1, workers // len(people)), len(segs))
+    # run decoded once for all its people (a probe counts for its share of the frames).
+    load = sum(1.0 / p[3] for p in people.values())
+    runs = min(max(1, math.ceil(workers / load - 1e-9)), len(segs))
     blocks = [segs[len(segs) * r // runs : len(segs) * (r + 1) // runs] for r in range(runs)]
     threads = []
     decoders = []
@@ -478,9 +486,11 @@ def follow(path, every, spec_path, workers, stats):
             target=block_frames, args=(path, block, lambda k: k % every == 0, queues, stats, "decode"), daemon=True
         )
         decoders.append(d)
-        for (pid, (mode, kb, others)), q in zip(people.items(), queues):
+        for (pid, (mode, kb, others, stride)), q in zip(people.items(), queues):
             threads.append(
-                threading.Thread(target=guarded(follower, q), args=(pid, mode, kb, others, w, h, q, stats), daemon=True)
+                threading.Thread(
+                    target=guarded(follower, q), args=(pid, mode, kb, others, stride, w, h, q, stats), daemon=True
+                )
             )
     for t in decoders + threads:
         t.start()

@@ -21,7 +21,12 @@
 //!    use both cores); a clip of 480 frames or more is cut into fixed segments (about 1800
 //!    frames, at least two, each started 30 frames early) that run side by side when there are
 //!    cores to spare ([`PoseParams::workers`]); a person gone for 8 frames is looked for on
-//!    every 4th only. The landmark model takes about 19 ms a person and frame on this machine's
+//!    every 4th only. Asked for the automatic choice alone ([`estimate`]), the key frames'
+//!    favourite is followed on every frame and the others are probed on every 5th: when none
+//!    of them could clearly move most (a bound of their motion,
+//!    [`viewsync_pipeline::people::motion_bound`]), the ranking of everyone would put the
+//!    favourite first, and its keypoints are those of following everyone, to the byte;
+//!    otherwise everyone is followed after all. The landmark model takes about 19 ms a person and frame on this machine's
 //!    cores, three quarters of the time: [`PoseStages`] says where the rest goes.
 //! 3. **Checking**: a frame whose landmarks are not where the person is (the tracker jumped to
 //!    someone else) is written as missing, as is every landmark whose visibility is below
@@ -247,6 +252,11 @@ pub struct PersonSummary {
     pub keyframes: usize,
     /// The box on the first key frame where the person is present.
     pub first_box: [f64; 4],
+    /// 1 when followed on every frame; `S` for a probe on every `S`-th frame only (the
+    /// favourite clearly first without them: `motion` is then an upper bound,
+    /// [`viewsync_pipeline::people::motion_bound`], and `frames_with_person` counts the probed
+    /// frames).
+    pub probed: usize,
 }
 
 /// The Python of the pose runtime: `$VIEWSYNC_POSE_PYTHON`, else the environment that
@@ -437,7 +447,9 @@ fn estimate_people(
     progress: &dyn Progress,
     all: bool,
 ) -> Result<Vec<PoseOutput>, VisionError> {
-    cached(video, params, progress)
+    // The automatic choice alone: the others only probed ([`PROBE_STRIDE`]).
+    let chosen_only = !all && params.person == PersonChoice::Auto;
+    cached(video, params, progress, chosen_only)
         .and_then(|ranked| timed(video, ranked))
         .and_then(|ranked| choose(ranked, &params.person, all))
         .map_err(|e| match e {
@@ -477,23 +489,39 @@ fn put_times(track: &mut Track, times: &[f64]) -> Result<(), VisionError> {
 }
 
 /// Everyone in the video, ranked: from the cache when it holds them, else computed (and kept).
-fn cached(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<Vec<PoseOutput>, VisionError> {
+/// `chosen_only`: the first of the ranking is enough (everyone's entry serves too; one with the
+/// others probed is kept under a key of its own).
+fn cached(
+    video: &Path,
+    params: &PoseParams,
+    progress: &dyn Progress,
+    chosen_only: bool,
+) -> Result<Vec<PoseOutput>, VisionError> {
     // Inputs the estimator refuses are refused by it, with its messages, before any hashing.
     let valid = params.every >= 1
         && (0.0..=1.0).contains(&params.min_visibility)
         && std::fs::metadata(video).is_ok_and(|m| m.is_file());
     let python = params.python.clone().or_else(|| runtime().ok());
     let (Some(dir), Some(python), true) = (cache::pose_dir(&params.cache), python, valid) else {
-        return estimate_inner(video, params, progress);
+        return estimate_inner(video, params, progress, chosen_only);
     };
     let key = cache::key(video, params, &python)?;
-    let replaced = match cache::read(&dir, &key) {
+    let mut replaced = match cache::read(&dir, &key) {
         Ok(Some(outs)) => return Ok(outs),
         Ok(None) => None,
         Err(why) => Some(why),
     };
-    let mut outs = estimate_inner(video, params, progress)?;
-    let status = match cache::write(&dir, &key, &outs) {
+    let key_chosen = cache::key_chosen(&key);
+    if chosen_only {
+        match cache::read(&dir, &key_chosen) {
+            Ok(Some(outs)) => return Ok(outs),
+            Ok(None) => {}
+            Err(why) => replaced = replaced.or(Some(why)),
+        }
+    }
+    let mut outs = estimate_inner(video, params, progress, chosen_only)?;
+    let probed = outs[0].people.iter().any(|p| p.probed > 1);
+    let status = match cache::write(&dir, if probed { &key_chosen } else { &key }, &outs) {
         Ok(()) => replaced.map_or(CacheStatus::Stored, CacheStatus::Replaced),
         Err(why) => CacheStatus::NotStored(why),
     };
@@ -548,8 +576,14 @@ pub const MIN_PRESENCE: f64 = 0.1;
 /// the keypoints both have) are on the same person.
 const SAME_PERSON_HEIGHTS: f64 = 0.1;
 
-/// Everyone in the video, ranked (the performer first).
-fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) -> Result<Vec<PoseOutput>, VisionError> {
+/// Everyone in the video, ranked (the performer first); `chosen_only`, the first alone when the
+/// others' probes say that they cannot be first.
+fn estimate_inner(
+    video: &Path,
+    params: &PoseParams,
+    progress: &dyn Progress,
+    chosen_only: bool,
+) -> Result<Vec<PoseOutput>, VisionError> {
     if params.every == 0 {
         return Err(VisionError::options("every", "must be at least 1"));
     }
@@ -618,196 +652,141 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
         )));
     }
     // 2. Follow each person (the ones ranked first on the key frames): one decoding of the
-    // video, a thread per person in the runtime.
+    // video, a thread per person in the runtime. Asked for the first of the ranking alone, the
+    // key frames' favourite is followed on every frame and the others probed on every
+    // PROBE_STRIDE-th: when the favourite clearly moves most even against the probes' bounds,
+    // the ranking of everyone would put them first too, and the others are not followed.
     let followed: Vec<usize> = (0..ranked.len().min(MAX_FOLLOWED)).collect();
+    let probing = chosen_only && params.every == 1 && followed.len() > 1;
+    let strides: Vec<usize> = followed
+        .iter()
+        .map(|&pi| if probing && pi != 0 { PROBE_STRIDE } else { 1 })
+        .collect();
     let frames_each = n_hint.div_ceil(params.every);
-    let total_work = (keys.len() * 10 + frames_each * followed.len()) as u64;
     let discover_seconds = clock.elapsed().as_secs_f64();
-    let spec_file =
-        tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
-    let mut spec = String::new();
-    // Per person: tracked on the whole frame, and each frame's landmarks.
-    let mut passes: Vec<(bool, Vec<Landmarks>)> = Vec::new();
-    for &pi in &followed {
-        let person = &ranked[pi];
-        // The whole frame when the tracker would find this person by itself (the whole-frame
-        // detection on every key frame where there was one); otherwise a crop follows them.
-        let whole_frame = person.whole_frame
-            && (0..dets.len())
-                .filter(|&i| dets[i].whole_frame)
-                .all(|i| person.detections.contains(&i));
-        if whole_frame {
-            spec.push_str(&format!("person {pi} full\n"));
-        } else {
-            spec.push_str(&format!("person {pi} crop\n"));
-            for (f, b) in person.boxes(&dets) {
-                spec.push_str(&format!("box {pi} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
-            }
-            // The others, painted out of the crop: the detector takes the most prominent person.
-            for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != pi) {
-                for (f, b) in other.boxes(&dets) {
-                    spec.push_str(&format!("mask {pi} {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
-                }
-            }
-        }
-        passes.push((whole_frame, Vec::new()));
-    }
-    std::fs::write(spec_file.path(), spec).map_err(|e| viewsync_io::IoError::io(spec_file.path(), e))?;
     let workers = if params.workers == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
         params.workers
     };
-    h.send(&format!(
-        "follow {} {} {workers}",
-        params.every,
-        spec_file.path().to_str().expect("temporary paths are UTF-8")
-    ))?;
-    let mut stages = PoseStages::default();
-    let mut done = 0u64;
-    while let Some(line) = h.next(progress)? {
-        let v: Vec<&str> = line.split_whitespace().collect();
-        match v.first().copied() {
-            Some("f") if v.len() >= 4 => {
-                let (Ok(id), Ok(k)) = (v[1].parse::<usize>(), v[2].parse::<usize>()) else {
-                    continue;
-                };
-                let Some(slot) = followed.iter().position(|&pi| pi == id) else {
-                    continue;
-                };
-                passes[slot].1.push((k, parse_landmarks(&v[3..])));
-                done += 1;
-                let at = keys.len() as u64 * 10 + done;
-                progress.set(at, total_work.max(at));
-            }
-            Some("stat") if v.len() == 3 => {
-                if let (Some(slot), Ok(x)) = (stages.slot(v[1]), v[2].parse::<f64>()) {
-                    *slot = x;
-                }
-            }
-            Some("done") => break,
-            _ => {}
-        }
-    }
-    if let Some(e) = h.last_error.take() {
-        h.kill();
-        return Err(VisionError::PoseRuntime(e));
-    }
-    if passes.iter().any(|(_, f)| f.is_empty()) {
-        h.kill();
-        return Err(VisionError::Input("no frame could be decoded".into()));
-    }
-    h.finish()?;
-    drop(spec_file);
-    // The segments of a long clip arrive side by side: in frame order again.
-    for (_, frames) in &mut passes {
-        frames.sort_by_key(|(k, _)| *k);
-        if frames.windows(2).any(|w| w[0].0 == w[1].0) {
-            return Err(VisionError::PoseRuntime("the pose runtime said a frame twice".into()));
-        }
-    }
-    let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
-    // 3. Check: landmarks away from the person's own path are someone else's; where two
-    // followers landed on the same person, the one whose path does not lead there loses it.
-    let mut kept: Vec<Vec<Option<Vec<[f64; 3]>>>> = passes
+    let whole_frame: Vec<bool> = followed
         .iter()
-        .zip(&followed)
-        .map(|((_, frames), &pi)| {
-            frames
-                .iter()
-                .map(|(k, lms)| {
-                    lms.clone().filter(|l| {
-                        ranked[pi]
-                            .box_at(&dets, *k)
-                            .is_none_or(|b| people::box_distance(&b, &people::bbox(l)) < people::LINK_HEIGHTS)
-                    })
-                })
-                .collect()
+        .map(|&pi| {
+            // The whole frame when the tracker would find this person by itself (the
+            // whole-frame detection on every key frame where there was one); otherwise a crop
+            // follows them.
+            ranked[pi].whole_frame
+                && (0..dets.len())
+                    .filter(|&i| dets[i].whole_frame)
+                    .all(|i| ranked[pi].detections.contains(&i))
         })
         .collect();
-    let frame_numbers: Vec<Vec<usize>> = passes.iter().map(|(_, f)| f.iter().map(|x| x.0).collect()).collect();
-    let paths: Vec<Vec<Option<[f64; 4]>>> = followed
-        .iter()
-        .zip(&frame_numbers)
-        .map(|(&pi, fr)| fr.iter().map(|&k| ranked[pi].box_at(&dets, k)).collect())
+    let mut run = FollowRun {
+        helper: &mut h,
+        ranked: &ranked,
+        dets: &dets,
+        every: params.every,
+        workers,
+        progress,
+        done: keys.len() as u64 * 10,
+        total: (keys.len() * 10) as u64 + strides.iter().map(|&s| frames_each.div_ceil(s) as u64).sum::<u64>(),
+        stages: PoseStages::default(),
+    };
+    let slots: Vec<(usize, bool, usize)> = (0..followed.len())
+        .map(|i| (followed[i], whole_frame[i], strides[i]))
         .collect();
-    people::separate(&mut kept, &paths, SAME_PERSON_HEIGHTS);
-    // 4. Write each person's track.
+    let mut passes: Vec<Vec<Landmarks>> = run.follow(&slots)?;
+    let mut probed: Vec<usize> = strides;
     let names: Vec<usize> = if params.all_landmarks {
         (0..33).collect()
     } else {
         COCO17.to_vec()
     };
-    let np = names.len();
-    let mut outs: Vec<(f64, PoseOutput)> = Vec::new();
-    for slot in 0..followed.len() {
-        let (whole_frame, frames) = &passes[slot];
-        let mut coords = Vec::with_capacity(frames.len() * np);
-        let mut conf = Vec::with_capacity(frames.len() * np);
-        let mut with_person = 0;
-        for lms in &kept[slot] {
-            match lms {
-                Some(l) => {
-                    with_person += 1;
-                    for &i in &names {
-                        let [x, y, vis] = l[i];
-                        let keep = vis >= params.min_visibility && x.is_finite() && y.is_finite();
-                        coords.push(if keep { [x, y] } else { [f64::NAN; 2] });
-                        conf.push(vis.clamp(0.0, 1.0));
-                    }
+    let need = presence_needed(frames_each);
+    let (mut outs, track_seconds) = loop {
+        if passes.iter().any(|f| f.is_empty()) {
+            run.helper.kill();
+            return Err(VisionError::Input("no frame could be decoded".into()));
+        }
+        let track_seconds = clock.elapsed().as_secs_f64() - discover_seconds;
+        let tracks = Tracks {
+            ranked: &ranked,
+            dets: &dets,
+            names: &names,
+            min_visibility: params.min_visibility,
+            fps: info.fps_known.then_some(fps),
+        }
+        .build(&followed, &passes, &probed)?;
+        let outs: Vec<(f64, PoseOutput)> = tracks
+            .into_iter()
+            .enumerate()
+            .map(|(slot, (motion, track, with_person))| {
+                let frames = track.len();
+                (
+                    motion,
+                    PoseOutput {
+                        track,
+                        people: Vec::new(),
+                        chosen: slot,
+                        frames,
+                        frames_with_person: with_person,
+                        fps,
+                        size: (w, hgt),
+                        whole_frame: whole_frame[slot],
+                        discover_seconds,
+                        track_seconds,
+                        stages: run.stages,
+                        cache: CacheStatus::Off,
+                    },
+                )
+            })
+            .collect();
+        // Probed: someone who could clearly move most (their bound at least the floor and
+        // MOTION_CLEAR times the favourite's motion), or a favourite too rarely found, and
+        // everyone is followed on every frame after all.
+        if probed.iter().any(|&s| s > 1) {
+            let seen: Vec<(f64, usize)> = (0..outs.len())
+                .map(|i| (outs[i].0, outs[i].1.frames_with_person * probed[i]))
+                .collect();
+            if !favourite_stays_first(seen[0], &seen[1..], need) {
+                let rest: Vec<(usize, bool, usize)> =
+                    (1..followed.len()).map(|i| (followed[i], whole_frame[i], 1)).collect();
+                run.total += (frames_each * rest.len()) as u64;
+                for (i, pass) in run.follow(&rest)?.into_iter().enumerate() {
+                    passes[i + 1] = pass;
                 }
-                None => {
-                    coords.extend(std::iter::repeat_n([f64::NAN; 2], np));
-                    conf.extend(std::iter::repeat_n(0.0, np));
-                }
+                probed = vec![1; followed.len()];
+                continue;
             }
         }
-        let mut track = Track::new(
-            frames.iter().map(|(k, _)| *k as i64).collect(),
-            names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
-            coords,
-            Some(conf),
-        )?;
-        // The container's frame rate times the track against another video's (a stream without
-        // one leaves it unknown).
-        if info.fps_known {
-            track.fps = Some(fps);
-        }
-        let motion = viewsync_pipeline::people::motion(&track);
-        outs.push((
-            motion,
-            PoseOutput {
-                track,
-                people: Vec::new(),
-                chosen: slot,
-                frames: frames.len(),
-                frames_with_person: with_person,
-                fps,
-                size: (w, hgt),
-                whole_frame: *whole_frame,
-                discover_seconds,
-                track_seconds,
-                stages,
-                cache: CacheStatus::Off,
-            },
-        ));
+        break (outs, track_seconds);
+    };
+    let stages = run.stages;
+    h.finish()?;
+    for o in &mut outs {
+        o.1.stages = stages;
+        o.1.track_seconds = track_seconds;
     }
     // Someone followed on too few frames is not a candidate (a figure the detector saw once,
     // that the tracker never finds): the first of the ranking always stays.
-    let need = ((MIN_PRESENCE * frames_each as f64).ceil() as usize)
-        .max(5)
-        .min(frames_each);
-    let best = outs.iter().map(|o| o.1.frames_with_person).max().unwrap_or(0);
-    outs.retain(|o| o.1.frames_with_person >= need || o.1.frames_with_person == best);
+    let best = outs
+        .iter()
+        .map(|o| o.1.frames_with_person * probed[o.1.chosen])
+        .max()
+        .unwrap_or(0);
+    outs.retain(|o| {
+        let seen = o.1.frames_with_person * probed[o.1.chosen];
+        seen >= need || seen == best
+    });
     // The ranking: the one who clearly moves most relative to their body first (by
     // `MOTION_CLEAR`, and at least `MOTION_FLOOR`); the others, and everyone when nobody
     // clearly moves most (a short clip, jitter correlated in time), in the key-frame ranking's
     // order (present and moving on most key frames, then the whole-frame tracker's, then the
-    // largest).
+    // largest). Probed, the favourite is first (nobody else could clearly move most).
     let order: Vec<usize> = {
         let mut o: Vec<usize> = (0..outs.len()).collect();
         let best = (0..outs.len()).max_by(|&x, &y| outs[x].0.total_cmp(&outs[y].0));
-        if let Some(b) = best {
+        if let (Some(b), false) = (best, probed.iter().any(|&s| s > 1)) {
             let clear =
                 outs[b].0 >= MOTION_FLOOR && (0..outs.len()).all(|i| i == b || outs[b].0 >= MOTION_CLEAR * outs[i].0);
             if clear {
@@ -820,7 +799,8 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     let summaries: Vec<PersonSummary> = order
         .iter()
         .map(|&i| {
-            let p = &ranked[followed[outs[i].1.chosen]];
+            let slot = outs[i].1.chosen;
+            let p = &ranked[followed[slot]];
             PersonSummary {
                 present: p.present,
                 active: p.active,
@@ -828,6 +808,7 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
                 first_box: p.boxes(&dets).first().map_or([f64::NAN; 4], |b| b.1),
                 motion: outs[i].0,
                 frames_with_person: outs[i].1.frames_with_person,
+                probed: probed[slot],
             }
         })
         .collect();
@@ -842,7 +823,210 @@ fn estimate_inner(video: &Path, params: &PoseParams, progress: &dyn Progress) ->
     if ranked_out[0].frames_with_person == 0 {
         return Err(VisionError::Target("nobody found: no person on any frame".into()));
     }
+    // A probe's keypoints are nobody's answer: the favourite alone is given.
+    if summaries.iter().any(|p| p.probed > 1) {
+        ranked_out.truncate(1);
+    }
     Ok(ranked_out)
+}
+
+/// Others probed on every this many frames while the favourite of the key frames is followed on
+/// every one (`estimate` of the automatic choice): a fifth of the work a person; the bound of a
+/// still bystander stays below the performer's motion (the demo's: 0.8–3.9 against 5.6–7.2).
+const PROBE_STRIDE: usize = 5;
+
+/// Whether the favourite of the key frames (its motion and the frames it was found on) is first
+/// of the ranking of everyone whatever the probed others' motion below their bounds (each its
+/// bound and its frames found times its stride): found often enough, and nobody else could
+/// clearly move most (a bound at least [`MOTION_FLOOR`] and [`MOTION_CLEAR`] times the
+/// favourite's motion). Nobody clearly first, the ranking keeps the key frames' order: the
+/// favourite first again.
+fn favourite_stays_first(favourite: (f64, usize), probes: &[(f64, usize)], need: usize) -> bool {
+    favourite.1 >= need
+        && probes
+            .iter()
+            .all(|&(bound, seen)| seen < need || bound < MOTION_FLOOR || bound < MOTION_CLEAR * favourite.0)
+}
+
+/// Frames a person must be found on (of `frames` followed) to be a candidate.
+fn presence_needed(frames: usize) -> usize {
+    ((MIN_PRESENCE * frames as f64).ceil() as usize).max(5).min(frames)
+}
+
+/// The followers' passes made tracks: [`Tracks::build`].
+struct Tracks<'a> {
+    ranked: &'a [Person],
+    dets: &'a [Detection],
+    names: &'a [usize],
+    min_visibility: f64,
+    fps: Option<f64>,
+}
+
+impl Tracks<'_> {
+    /// Each follower's track (`followed[s]`'s pass `passes[s]`, on every `probed[s]`-th frame):
+    /// landmarks away from the person's own path are someone else's, and where two followers
+    /// landed on the same person the one whose path does not lead there loses the frame
+    /// ([`people::separate`], on the frames both have). Per follower: its motion
+    /// ([`viewsync_pipeline::people::motion`], a probe's [`viewsync_pipeline::people::motion_bound`]),
+    /// the track, and the frames with the person.
+    fn build(
+        &self,
+        followed: &[usize],
+        passes: &[Vec<Landmarks>],
+        probed: &[usize],
+    ) -> Result<Vec<(f64, Track, usize)>, VisionError> {
+        let (ranked, dets) = (self.ranked, self.dets);
+        // Every frame any follower said, and each follower's landmarks there (None elsewhere).
+        let mut all: Vec<usize> = passes.iter().flatten().map(|x| x.0).collect();
+        all.sort_unstable();
+        all.dedup();
+        let mut kept: Vec<Vec<Option<Vec<[f64; 3]>>>> = passes
+            .iter()
+            .zip(followed)
+            .map(|(frames, &pi)| {
+                let mut row = vec![None; all.len()];
+                for (k, lms) in frames {
+                    let at = all.binary_search(k).expect("a frame said");
+                    row[at] = lms.clone().filter(|l| {
+                        ranked[pi]
+                            .box_at(dets, *k)
+                            .is_none_or(|b| people::box_distance(&b, &people::bbox(l)) < people::LINK_HEIGHTS)
+                    });
+                }
+                row
+            })
+            .collect();
+        let paths: Vec<Vec<Option<[f64; 4]>>> = followed
+            .iter()
+            .map(|&pi| all.iter().map(|&k| ranked[pi].box_at(dets, k)).collect())
+            .collect();
+        people::separate(&mut kept, &paths, SAME_PERSON_HEIGHTS);
+        let np = self.names.len();
+        let mut out = Vec::with_capacity(followed.len());
+        for slot in 0..followed.len() {
+            let frames: Vec<usize> = passes[slot].iter().map(|x| x.0).collect();
+            let mut coords = Vec::with_capacity(frames.len() * np);
+            let mut conf = Vec::with_capacity(frames.len() * np);
+            let mut with_person = 0;
+            for k in &frames {
+                match &kept[slot][all.binary_search(k).expect("a frame said")] {
+                    Some(l) => {
+                        with_person += 1;
+                        for &i in self.names {
+                            let [x, y, vis] = l[i];
+                            let keep = vis >= self.min_visibility && x.is_finite() && y.is_finite();
+                            coords.push(if keep { [x, y] } else { [f64::NAN; 2] });
+                            conf.push(vis.clamp(0.0, 1.0));
+                        }
+                    }
+                    None => {
+                        coords.extend(std::iter::repeat_n([f64::NAN; 2], np));
+                        conf.extend(std::iter::repeat_n(0.0, np));
+                    }
+                }
+            }
+            let mut track = Track::new(
+                frames.iter().map(|&k| k as i64).collect(),
+                self.names.iter().map(|&i| MEDIAPIPE_LANDMARKS[i].to_string()).collect(),
+                coords,
+                Some(conf),
+            )?;
+            // The container's frame rate times the track against another video's (a stream
+            // without one leaves it unknown).
+            track.fps = self.fps;
+            let motion = if probed[slot] > 1 {
+                viewsync_pipeline::people::motion_bound(&track, probed[slot])
+            } else {
+                viewsync_pipeline::people::motion(&track)
+            };
+            out.push((motion, track, with_person));
+        }
+        Ok(out)
+    }
+}
+
+/// One run of the helper's followers: `follow` sends a spec and reads the passes.
+struct FollowRun<'a> {
+    helper: &'a mut Helper,
+    ranked: &'a [Person],
+    dets: &'a [Detection],
+    every: usize,
+    workers: usize,
+    progress: &'a dyn Progress,
+    /// Work done and in all (the progress bar's units: a key frame 10, a person's frame 1).
+    done: u64,
+    total: u64,
+    stages: PoseStages,
+}
+
+impl FollowRun<'_> {
+    /// Follows `slots` (person index, on the whole frame, stride): each one's frames in order.
+    fn follow(&mut self, slots: &[(usize, bool, usize)]) -> Result<Vec<Vec<Landmarks>>, VisionError> {
+        let (ranked, dets) = (self.ranked, self.dets);
+        let mut spec = String::new();
+        for &(pi, whole_frame, stride) in slots {
+            if whole_frame {
+                spec.push_str(&format!("person {pi} full {stride}\n"));
+            } else {
+                spec.push_str(&format!("person {pi} crop {stride}\n"));
+                for (f, b) in ranked[pi].boxes(dets) {
+                    spec.push_str(&format!("box {pi} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+                }
+                // The others, painted out of the crop: the detector takes the most prominent
+                // person.
+                for (id, other) in ranked.iter().enumerate().filter(|(i, _)| *i != pi) {
+                    for (f, b) in other.boxes(dets) {
+                        spec.push_str(&format!("mask {pi} {id} {f} {} {} {} {}\n", b[0], b[1], b[2], b[3]));
+                    }
+                }
+            }
+        }
+        let spec_file =
+            tempfile::NamedTempFile::new().map_err(|e| viewsync_io::IoError::io(Path::new("(temporary)"), e))?;
+        std::fs::write(spec_file.path(), spec).map_err(|e| viewsync_io::IoError::io(spec_file.path(), e))?;
+        self.helper.send(&format!(
+            "follow {} {} {}",
+            self.every,
+            spec_file.path().to_str().expect("temporary paths are UTF-8"),
+            self.workers
+        ))?;
+        let mut passes: Vec<Vec<Landmarks>> = vec![Vec::new(); slots.len()];
+        while let Some(line) = self.helper.next(self.progress)? {
+            let v: Vec<&str> = line.split_whitespace().collect();
+            match v.first().copied() {
+                Some("f") if v.len() >= 4 => {
+                    let (Ok(id), Ok(k)) = (v[1].parse::<usize>(), v[2].parse::<usize>()) else {
+                        continue;
+                    };
+                    let Some(slot) = slots.iter().position(|s| s.0 == id) else {
+                        continue;
+                    };
+                    passes[slot].push((k, parse_landmarks(&v[3..])));
+                    self.done += 1;
+                    self.progress.set(self.done, self.total.max(self.done));
+                }
+                Some("stat") if v.len() == 3 => {
+                    if let (Some(slot), Ok(x)) = (self.stages.slot(v[1]), v[2].parse::<f64>()) {
+                        *slot = x;
+                    }
+                }
+                Some("done") => break,
+                _ => {}
+            }
+        }
+        if let Some(e) = self.helper.last_error.take() {
+            self.helper.kill();
+            return Err(VisionError::PoseRuntime(e));
+        }
+        // The segments of a long clip arrive side by side: in frame order again.
+        for frames in &mut passes {
+            frames.sort_by_key(|(k, _)| *k);
+            if frames.windows(2).any(|w| w[0].0 == w[1].0) {
+                return Err(VisionError::PoseRuntime("the pose runtime said a frame twice".into()));
+            }
+        }
+        Ok(passes)
+    }
 }
 
 #[cfg(test)]
@@ -857,6 +1041,23 @@ mod tests {
         let k = keyframes(100_000);
         assert_eq!(k.len(), MAX_KEYFRAMES);
         assert_eq!((k[0], *k.last().unwrap()), (0, 99_999));
+    }
+
+    #[test]
+    fn a_probe_that_could_move_most_has_everyone_followed() {
+        let need = presence_needed(600);
+        assert_eq!(need, 60);
+        // The demo's looped cam01 and cam04: the performer against a still bystander's bound,
+        // and against a figure's.
+        assert!(favourite_stays_first((5.89, 600), &[(0.87, 600)], need));
+        assert!(favourite_stays_first((5.65, 600), &[(3.00, 275)], need));
+        // A probe that may clearly move most, or a favourite found too rarely: everyone.
+        assert!(!favourite_stays_first((1.0, 600), &[(1.6, 600)], need));
+        assert!(!favourite_stays_first((5.0, 59), &[(0.1, 600)], need));
+        // Unless the probe itself is too rarely found, or its bound below the floor.
+        assert!(favourite_stays_first((1.0, 600), &[(1.6, 55)], need));
+        assert!(favourite_stays_first((0.05, 600), &[(0.15, 600)], need));
+        assert!(!favourite_stays_first((1.0, 600), &[(0.5, 600), (2.0, 600)], need));
     }
 
     #[test]

@@ -294,7 +294,7 @@ fn pyramid<'s>(
     }
     let k = levels.len();
     let (ta, tb) = levels.last().map_or((a, b), |(x, y)| (x, y));
-    let top = search_affine_screened(ta, tb, params, true)?;
+    let top = search_affine_screened(ta, tb, params, Search::LongTop)?;
     let mut time = top.fit.time;
     let mut f = top.fit.f;
     let mut scale = top.scale;

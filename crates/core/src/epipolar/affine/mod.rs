@@ -289,7 +289,23 @@ pub fn search_affine_time<'s>(
     b: &'s Sequence,
     params: &AffineParams,
 ) -> Result<AffineSearch<'s>, CoreError> {
-    search_affine_screened(a, b, params, false)
+    let screen = std::env::var("VIEWSYNC_SCREEN_MIN")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .is_some_and(|lo| a.len() + b.len() >= lo);
+    search_affine_screened(a, b, params, if screen { Search::Screened } else { Search::Whole })
+}
+
+/// How [`search_affine_screened`] scores the coarse candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Search {
+    /// Every candidate robustly.
+    Whole,
+    /// Every candidate cheaply, each rate's best local minima robustly; the rest as `Whole`.
+    Screened,
+    /// A long input's top: screened, every common frame-rate ratio, evaluations strided to a
+    /// bound on the pairs, no fine search (the levels below refine the timing).
+    LongTop,
 }
 
 /// Point pairs per candidate of the cheap screen of a long input's top ([`Problem::screen`]).
@@ -338,8 +354,9 @@ pub(super) fn search_affine_screened<'s>(
     a: &'s Sequence,
     b: &'s Sequence,
     params: &AffineParams,
-    screen: bool,
+    mode: Search,
 ) -> Result<AffineSearch<'s>, CoreError> {
+    let (screen, top) = (mode != Search::Whole, mode == Search::LongTop);
     let (n, m) = (a.len(), b.len());
     if n < 2 || m < 2 {
         return Err(CoreError::EmptySequence(if n < 2 { "A" } else { "B" }));
@@ -361,7 +378,7 @@ pub(super) fn search_affine_screened<'s>(
         model,
         min_frames,
         // A long input's top: every evaluation on all frames strided to a bound on the pairs.
-        stride: if screen {
+        stride: if top {
             (n * a.n_points()).div_ceil(SCREEN_TOP_MAX_PAIRS).max(1)
         } else {
             1
@@ -369,7 +386,7 @@ pub(super) fn search_affine_screened<'s>(
     };
     // Coarse: every integer offset at every candidate rate with enough overlap.
     let mut cands: Vec<AffineTime> = Vec::new();
-    let rates = if screen {
+    let rates = if top {
         candidate_rates_long(n, m, &params.rates)
     } else {
         candidate_rates(n, m, &params.rates)
@@ -536,7 +553,7 @@ pub(super) fn search_affine_screened<'s>(
     let drift_ok = |r: f64| (r / t0.rate - 1.0).abs() <= reach;
     let mut f_fixed = f_cur;
     // A long input's top: the levels below refine the timing (each within a few of its frames).
-    let (o_fixed, j_fixed) = if screen {
+    let (o_fixed, j_fixed) = if top {
         (t0.offset, objective([t0.offset, t0.rate], &mut f_fixed))
     } else {
         bracketed(
@@ -547,7 +564,7 @@ pub(super) fn search_affine_screened<'s>(
             FINE_OFFSET_ITERATIONS,
         )
     };
-    let (x, j_free) = if screen {
+    let (x, j_free) = if top {
         ([o_fixed, t0.rate], f64::INFINITY)
     } else {
         nelder_mead(
