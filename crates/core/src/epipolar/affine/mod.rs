@@ -142,7 +142,16 @@ pub struct AffineParams {
     pub rates: Vec<f64>,
     /// Threads.
     pub par: Par,
+    /// From this many frames in all (both sequences), the coarse search scores every candidate
+    /// cheaply first and only each rate's best local minima robustly ([`SCREEN_FROM_FRAMES`];
+    /// `usize::MAX`: every candidate robustly, the reference).
+    pub screen_from: usize,
 }
+
+/// Frames in all from which the coarse search is screened: beyond, the same fits as scoring
+/// every candidate (16 generated cases of 300–2500 frames a view, docs/eval.md) in a third of
+/// the time; below, on the demo's 100-frame real tracks, a cut case or two lost.
+pub const SCREEN_FROM_FRAMES: usize = 600;
 
 impl Default for AffineParams {
     fn default() -> Self {
@@ -151,6 +160,7 @@ impl Default for AffineParams {
             model: CameraModel::Perspective,
             rates: Vec::new(),
             par: Par::Seq,
+            screen_from: SCREEN_FROM_FRAMES,
         }
     }
 }
@@ -282,17 +292,15 @@ impl Problem<'_> {
     }
 }
 
-/// The affine fit's search: the coarse search over integer offsets and candidate rates, the
-/// choice of the rate, and the fine search of `(offset, rate)`; see [`AffineSearch`].
+/// The affine fit's search: the coarse search over integer offsets and candidate rates
+/// (screened from [`AffineParams::screen_from`] frames in all), the choice of the rate, and the
+/// fine search of `(offset, rate)`; see [`AffineSearch`].
 pub fn search_affine_time<'s>(
     a: &'s Sequence,
     b: &'s Sequence,
     params: &AffineParams,
 ) -> Result<AffineSearch<'s>, CoreError> {
-    let screen = std::env::var("VIEWSYNC_SCREEN_MIN")
-        .ok()
-        .and_then(|v| v.parse::<usize>().ok())
-        .is_some_and(|lo| a.len() + b.len() >= lo);
+    let screen = a.len().saturating_add(b.len()) >= params.screen_from;
     search_affine_screened(a, b, params, if screen { Search::Screened } else { Search::Whole })
 }
 
@@ -308,7 +316,8 @@ pub(super) enum Search {
     LongTop,
 }
 
-/// Point pairs per candidate of the cheap screen of a long input's top ([`Problem::screen`]).
+/// Point pairs per candidate of the cheap screen ([`Problem::screen`]: inputs from
+/// [`AffineParams::screen_from`] frames, a long input's top).
 const SCREEN_MAX_PAIRS: usize = 200;
 /// Point pairs per evaluation on all frames of a long input's top at most (its frames strided).
 const SCREEN_TOP_MAX_PAIRS: usize = 10_000;

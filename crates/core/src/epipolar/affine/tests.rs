@@ -170,3 +170,59 @@ fn the_overlap_from_the_line_is_the_scanned_one() {
     };
     assert_eq!(t.overlap(10, 10), None);
 }
+
+/// Two views of 10 points on a body that moves without repeating (incommensurate tempi and a
+/// drift), `n` frames, B `lag` frames behind A.
+fn long_views(n: usize, lag: usize) -> (Sequence, Sequence) {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let at = |f: usize, p: usize| {
+        let (u, s) = (p as f64, f as f64 * 0.07);
+        nalgebra::Vector3::new(
+            (u * 2.3 + s).sin() + 0.4 * (s * 0.37).sin() + 0.01 * s,
+            (u * 1.7 + 0.5 + 0.7 * s).cos() * (1.0 + 0.3 * (s * 0.23).cos()),
+            6.0 + (u * 0.9 + 0.41 * s).sin(),
+        )
+    };
+    for f in 0..n {
+        for p in 0..10 {
+            a.push(crate::epipolar::tests::two_views(at(f, p)).0);
+            b.push(crate::epipolar::tests::two_views(at(f + lag, p)).1);
+        }
+    }
+    (Sequence::new(10, a, None).unwrap(), Sequence::new(10, b, None).unwrap())
+}
+
+#[test]
+fn the_screened_search_finds_what_scoring_every_candidate_finds() {
+    // 320 frames a view (640 in all, screened by default): the same timing, F and objective as
+    // the reference that scores every candidate robustly, at one rate and at several.
+    let (a, b) = long_views(320, 7);
+    for rates in [vec![1.0], vec![1.0, 0.8, 1.25]] {
+        let screened = AffineParams {
+            rates: rates.clone(),
+            ..AffineParams::default()
+        };
+        assert!(a.len() + b.len() >= screened.screen_from);
+        let whole = AffineParams {
+            screen_from: usize::MAX,
+            ..screened.clone()
+        };
+        let (s, w) = (
+            search_affine_time(&a, &b, &screened).unwrap(),
+            search_affine_time(&a, &b, &whole).unwrap(),
+        );
+        assert!(
+            s.cands.len() < w.cands.len() / 10,
+            "{} of {}",
+            s.cands.len(),
+            w.cands.len()
+        );
+        let (s, w) = (s.fit(), w.fit());
+        assert_eq!((s.time, s.f, s.objective), (w.time, w.f, w.objective), "{rates:?}");
+        assert!(
+            (s.time.offset + 7.0).abs() < 0.05 && (s.time.rate - 1.0).abs() < 1e-3,
+            "{:?}",
+            s.time
+        );
+    }
+}

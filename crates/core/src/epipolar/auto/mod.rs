@@ -319,6 +319,7 @@ fn run_working(
         // search still frees it within a clock drift).
         rates: rate.into_iter().collect(),
         par,
+        ..AffineParams::default()
     };
     // Swaps within each track first (continuity), so the search sees the right labels.
     let jump = |noise: f64| SWAP_JUMP_SCALES * noise.max(SWAP_MIN_JUMP_PX);
