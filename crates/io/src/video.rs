@@ -27,6 +27,120 @@ use std::thread::JoinHandle;
 
 /// Frame rate assumed for a folder of frames (it has none of its own).
 pub const FOLDER_FPS: f64 = 30.0;
+
+/// A frame as H.264 holds it: 8-bit planar YUV 4:2:0 (ffmpeg's `yuv420p`), the Y plane then
+/// the U and V planes at half the width and height; even sizes only. Decoding to it and
+/// encoding from it skip two colour conversions in ffmpeg (a 1080×1920 camera decoded to
+/// 404×720 in 3.5 s of CPU per 600 frames against 4.4 s to RGB; a 808×1440 mosaic encoded in
+/// 3.6 s against 7.6 s).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Yuv420 {
+    width: u32,
+    height: u32,
+    data: Vec<u8>,
+}
+
+/// BT.601 studio-swing RGB → YCbCr, as ffmpeg's `rgb24` → `yuv420p` conversion (per pixel,
+/// before chroma subsampling).
+pub fn rgb_to_yuv([r, g, b]: [u8; 3]) -> [u8; 3] {
+    let (r, g, b) = (r as f64, g as f64, b as f64);
+    let y = 16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0;
+    let u = 128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0;
+    let v = 128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0;
+    [y, u, v].map(|c| c.round().clamp(0.0, 255.0) as u8)
+}
+
+/// The inverse of [`rgb_to_yuv`].
+pub fn yuv_to_rgb([y, u, v]: [u8; 3]) -> [u8; 3] {
+    let (y, u, v) = (1.164_383_56 * (y as f64 - 16.0), u as f64 - 128.0, v as f64 - 128.0);
+    let r = y + 1.596_026_79 * v;
+    let g = y - 0.391_762_29 * u - 0.812_967_65 * v;
+    let b = y + 2.017_232_14 * u;
+    [r, g, b].map(|c| c.round().clamp(0.0, 255.0) as u8)
+}
+
+impl Yuv420 {
+    /// A frame of one colour (`[y, u, v]`); `None` for an odd or zero size.
+    pub fn filled(width: u32, height: u32, [y, u, v]: [u8; 3]) -> Option<Self> {
+        if width == 0 || height == 0 || width % 2 == 1 || height % 2 == 1 {
+            return None;
+        }
+        let (luma, chroma) = ((width * height) as usize, (width * height / 4) as usize);
+        let mut data = vec![y; luma + 2 * chroma];
+        data[luma..luma + chroma].fill(u);
+        data[luma + chroma..].fill(v);
+        Some(Self { width, height, data })
+    }
+
+    /// Black (studio swing: Y 16, chroma 128).
+    pub fn black(width: u32, height: u32) -> Option<Self> {
+        Self::filled(width, height, [16, 128, 128])
+    }
+
+    /// Width and height.
+    pub fn dimensions(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// The three planes, mutable: Y (`width × height`), U and V (`width/2 × height/2` each).
+    pub fn planes_mut(&mut self) -> [&mut [u8]; 3] {
+        let luma = (self.width * self.height) as usize;
+        let (y, uv) = self.data.split_at_mut(luma);
+        let (u, v) = uv.split_at_mut(luma / 4);
+        [y, u, v]
+    }
+
+    /// The three planes.
+    pub fn planes(&self) -> [&[u8]; 3] {
+        let luma = (self.width * self.height) as usize;
+        let (y, uv) = self.data.split_at(luma);
+        let (u, v) = uv.split_at(luma / 4);
+        [y, u, v]
+    }
+
+    /// The bytes as `yuv420p` rawvideo holds them.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.data
+    }
+
+    /// From RGB (even sizes): each 2×2 block's chroma the mean of its pixels'.
+    pub fn from_rgb(img: &RgbImage) -> Option<Self> {
+        let (w, h) = img.dimensions();
+        let mut out = Self::black(w, h)?;
+        let cw = (w / 2) as usize;
+        let [yp, up, vp] = out.planes_mut();
+        for y in 0..h {
+            for x in 0..w {
+                let [l, _, _] = rgb_to_yuv(img.get_pixel(x, y).0);
+                yp[(y * w + x) as usize] = l;
+            }
+        }
+        for cy in 0..(h / 2) {
+            for cx in 0..(w / 2) {
+                let (mut su, mut sv) = (0u32, 0u32);
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let [_, u, v] = rgb_to_yuv(img.get_pixel(2 * cx + dx, 2 * cy + dy).0);
+                    su += u as u32;
+                    sv += v as u32;
+                }
+                up[cy as usize * cw + cx as usize] = ((su + 2) / 4) as u8;
+                vp[cy as usize * cw + cx as usize] = ((sv + 2) / 4) as u8;
+            }
+        }
+        Some(out)
+    }
+
+    /// To RGB, each pixel with its 2×2 block's chroma.
+    pub fn to_rgb(&self) -> RgbImage {
+        let (w, h) = (self.width, self.height);
+        let [yp, up, vp] = self.planes();
+        let cw = (w / 2) as usize;
+        RgbImage::from_fn(w, h, |x, y| {
+            let c = (y / 2) as usize * cw + (x / 2) as usize;
+            image::Rgb(yuv_to_rgb([yp[(y * w + x) as usize], up[c], vp[c]]))
+        })
+    }
+}
 /// x264 quality of written videos: visually lossless for our overlays and test scenes, at a
 /// fraction of the size of lossless coding.
 pub const H264_CRF: u32 = 18;
@@ -403,12 +517,14 @@ pub struct VideoReader {
     source: Source,
     decoded: usize,
     done: bool,
+    /// Frames come as [`Yuv420`] ([`VideoReader::open_scaled_yuv`]), not RGB.
+    yuv: bool,
 }
 
 impl VideoReader {
     /// Opens `path`: a video file (through ffmpeg) or a folder of PNG/JPEG frames.
     pub fn open(path: &Path) -> Result<Self, IoError> {
-        Self::open_as(path, probe(path)?, None)
+        Self::open_as(path, probe(path)?, None, false)
     }
 
     /// Opens `path` to return every frame scaled to `width × height` (bilinear): ffmpeg scales a
@@ -424,10 +540,22 @@ impl VideoReader {
                 "cannot scale frames to a size of 0",
             ));
         }
-        Self::open_as(path, info, Some((width, height)))
+        Self::open_as(path, info, Some((width, height)), false)
     }
 
-    fn open_as(path: &Path, info: VideoInfo, scaled: Option<(u32, u32)>) -> Result<Self, IoError> {
+    /// [`VideoReader::open_scaled`] returning [`Yuv420`] frames ([`VideoReader::read_yuv_into`]):
+    /// the decoder's own planes scaled, no conversion to RGB. Even sizes only.
+    pub fn open_scaled_yuv(path: &Path, info: VideoInfo, width: u32, height: u32) -> Result<Self, IoError> {
+        if width == 0 || height == 0 || width % 2 == 1 || height % 2 == 1 {
+            return Err(IoError::file(
+                &path.display().to_string(),
+                format!("cannot decode YUV 4:2:0 frames at {width}×{height} (even sizes only)"),
+            ));
+        }
+        Self::open_as(path, info, Some((width, height)), true)
+    }
+
+    fn open_as(path: &Path, info: VideoInfo, scaled: Option<(u32, u32)>, yuv: bool) -> Result<Self, IoError> {
         let size = scaled.unwrap_or((info.width, info.height));
         let source = if is_frame_folder(path) {
             Source::Folder {
@@ -449,7 +577,7 @@ impl VideoReader {
             if size != (info.width, info.height) {
                 cmd.args(["-vf", &format!("scale={}:{}:flags=fast_bilinear", size.0, size.1)]);
             }
-            cmd.args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+            cmd.args(["-f", "rawvideo", "-pix_fmt", if yuv { "yuv420p" } else { "rgb24" }, "-"])
                 .stdin(Stdio::null())
                 .stdout(Stdio::piped());
             let mut ff = Ffmpeg::start(cmd, path)?;
@@ -463,6 +591,7 @@ impl VideoReader {
             source,
             decoded: 0,
             done: false,
+            yuv,
         })
     }
 
@@ -487,12 +616,77 @@ impl VideoReader {
         Ok(self.read_into(&mut img)?.then_some(img))
     }
 
+    /// Decodes the next frame into `frame` (reused between calls; a reader of
+    /// [`VideoReader::open_scaled_yuv`]); `false` at the end.
+    pub fn read_yuv_into(&mut self, frame: &mut Yuv420) -> Result<bool, IoError> {
+        if !self.yuv {
+            return Err(IoError::file(
+                &self.path.display().to_string(),
+                "internal: a YUV frame read from an RGB reader",
+            ));
+        }
+        if frame.dimensions() != self.size {
+            *frame = Yuv420::black(self.size.0, self.size.1).expect("checked even at opening");
+        }
+        if matches!(self.source, Source::Folder { .. }) {
+            let mut rgb = RgbImage::new(self.size.0, self.size.1);
+            let got = self.read_frame(&mut rgb)?;
+            if got {
+                *frame = Yuv420::from_rgb(&rgb).expect("checked even at opening");
+            }
+            return Ok(got);
+        }
+        self.read_raw(&mut frame.data)
+    }
+
     /// Decodes the next frame into `img` (reused between calls); `false` at the end.
     pub fn read_into(&mut self, img: &mut RgbImage) -> Result<bool, IoError> {
+        if self.yuv {
+            return Err(IoError::file(
+                &self.path.display().to_string(),
+                "internal: an RGB frame read from a YUV reader",
+            ));
+        }
+        self.read_frame(img)
+    }
+
+    /// The next frame's bytes from the decoder's pipe into `buf` (its size the frame's).
+    fn read_raw(&mut self, buf: &mut [u8]) -> Result<bool, IoError> {
         if self.done {
             return Ok(false);
         }
-        let name = self.path.display().to_string();
+        let Source::Pipe { ff, out } = &mut self.source else {
+            return Ok(false);
+        };
+        let mut filled = 0;
+        while filled < buf.len() {
+            match out.read(&mut buf[filled..]) {
+                Ok(0) => break,
+                Ok(k) => filled += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(IoError::io(&self.path, e)),
+            }
+        }
+        if filled == 0 {
+            ff.finish(&self.path, "decode the video")?;
+            self.done = true;
+            Ok(false)
+        } else if filled < buf.len() {
+            ff.finish(&self.path, "decode the video")?;
+            Err(IoError::file(
+                &self.path.display().to_string(),
+                format!("frame {} is truncated", self.decoded),
+            ))
+        } else {
+            self.decoded += 1;
+            Ok(true)
+        }
+    }
+
+    fn read_frame(&mut self, img: &mut RgbImage) -> Result<bool, IoError> {
+        if self.done {
+            return Ok(false);
+        }
         let got = match &mut self.source {
             Source::Folder { files, next } => {
                 if *next >= files.len() {
@@ -523,29 +717,11 @@ impl VideoReader {
                     true
                 }
             }
-            Source::Pipe { ff, out } => {
+            Source::Pipe { .. } => {
                 if img.dimensions() != self.size {
                     *img = RgbImage::new(self.size.0, self.size.1);
                 }
-                let buf: &mut [u8] = img;
-                let mut filled = 0;
-                while filled < buf.len() {
-                    match out.read(&mut buf[filled..]) {
-                        Ok(0) => break,
-                        Ok(k) => filled += k,
-                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                        Err(e) => return Err(IoError::io(&self.path, e)),
-                    }
-                }
-                if filled == 0 {
-                    ff.finish(&self.path, "decode the video")?;
-                    false
-                } else if filled < buf.len() {
-                    ff.finish(&self.path, "decode the video")?;
-                    return Err(IoError::file(&name, format!("frame {} is truncated", self.decoded)));
-                } else {
-                    true
-                }
+                return self.read_raw(img);
             }
         };
         if got {
@@ -588,6 +764,8 @@ pub struct VideoWriter {
     size: (u32, u32),
     sink: Sink,
     written: usize,
+    /// Frames come as [`Yuv420`] ([`VideoWriter::create_yuv`]), not RGB.
+    yuv: bool,
 }
 
 /// How an H.264 file is encoded: the trade of encoding time for file size.
@@ -624,6 +802,29 @@ impl VideoWriter {
 
     /// [`VideoWriter::create`] with the encoder's trade of speed for size.
     pub fn create_with(path: &Path, width: u32, height: u32, fps: f64, encoding: Encoding) -> Result<Self, IoError> {
+        Self::create_as(path, width, height, fps, encoding, false)
+    }
+
+    /// [`VideoWriter::create_with`] taking [`Yuv420`] frames ([`VideoWriter::write_yuv`]): given
+    /// to the encoder as they are (even sizes only).
+    pub fn create_yuv(path: &Path, width: u32, height: u32, fps: f64, encoding: Encoding) -> Result<Self, IoError> {
+        if width % 2 == 1 || height % 2 == 1 {
+            return Err(IoError::file(
+                &path.display().to_string(),
+                format!("cannot write YUV 4:2:0 frames of {width}×{height} (even sizes only)"),
+            ));
+        }
+        Self::create_as(path, width, height, fps, encoding, true)
+    }
+
+    fn create_as(
+        path: &Path,
+        width: u32,
+        height: u32,
+        fps: f64,
+        encoding: Encoding,
+        yuv: bool,
+    ) -> Result<Self, IoError> {
         let name = path.display().to_string();
         if width == 0 || height == 0 {
             return Err(IoError::file(&name, "cannot write a video of size 0"));
@@ -663,7 +864,7 @@ impl VideoWriter {
                 "-f",
                 "rawvideo",
                 "-pix_fmt",
-                "rgb24",
+                if yuv { "yuv420p" } else { "rgb24" },
             ])
             .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
             .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
@@ -688,12 +889,55 @@ impl VideoWriter {
             size: (width, height),
             sink,
             written: 0,
+            yuv,
         })
+    }
+
+    /// Appends a frame (same size as every other) to a writer of [`VideoWriter::create_yuv`].
+    pub fn write_yuv(&mut self, frame: &Yuv420) -> Result<(), IoError> {
+        if !self.yuv || frame.dimensions() != self.size {
+            return Err(IoError::file(
+                &self.path.display().to_string(),
+                format!(
+                    "internal: a YUV frame of {}×{} written to a {}×{} {} video",
+                    frame.width,
+                    frame.height,
+                    self.size.0,
+                    self.size.1,
+                    if self.yuv { "YUV" } else { "RGB" }
+                ),
+            ));
+        }
+        match &mut self.sink {
+            Sink::Folder { .. } => {
+                self.yuv = false;
+                let done = self.write(&frame.to_rgb());
+                self.yuv = true;
+                return done;
+            }
+            Sink::Pipe { .. } => self.write_bytes(frame.as_bytes())?,
+        }
+        self.written += 1;
+        Ok(())
+    }
+
+    /// The bytes of one frame to the encoder.
+    fn write_bytes(&mut self, bytes: &[u8]) -> Result<(), IoError> {
+        if let Sink::Pipe { ff, input, .. } = &mut self.sink {
+            let w = input.as_mut().expect("open until finish");
+            if let Err(e) = w.write_all(bytes) {
+                // ffmpeg quit: its message says why.
+                drop(input.take());
+                ff.finish(&self.path, "encode the video")?;
+                return Err(IoError::io(&self.path, e));
+            }
+        }
+        Ok(())
     }
 
     /// Appends a frame (same size as every other).
     pub fn write(&mut self, frame: &RgbImage) -> Result<(), IoError> {
-        if frame.dimensions() != self.size {
+        if self.yuv || frame.dimensions() != self.size {
             return Err(IoError::file(
                 &self.path.display().to_string(),
                 format!(
@@ -712,15 +956,7 @@ impl VideoWriter {
                     .save(&f)
                     .map_err(|e| IoError::file(&self.path.display().to_string(), e.to_string()))?;
             }
-            Sink::Pipe { ff, input, .. } => {
-                let w = input.as_mut().expect("open until finish");
-                if let Err(e) = w.write_all(frame.as_raw()) {
-                    // ffmpeg quit: its message says why.
-                    drop(input.take());
-                    ff.finish(&self.path, "encode the video")?;
-                    return Err(IoError::io(&self.path, e));
-                }
-            }
+            Sink::Pipe { .. } => self.write_bytes(frame.as_raw())?,
         }
         self.written += 1;
         Ok(())
@@ -778,6 +1014,36 @@ pub fn write_image(path: &Path, img: &RgbImage) -> Result<(), IoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn yuv_and_rgb_convert_both_ways() {
+        // Every colour of a coarse cube there and back within two levels (studio swing keeps
+        // 219 and 224 levels of 256).
+        for r in (0..=255).step_by(15) {
+            for g in (0..=255).step_by(15) {
+                for b in (0..=255).step_by(15) {
+                    let back = yuv_to_rgb(rgb_to_yuv([r, g, b]));
+                    for (x, y) in back.iter().zip([r, g, b]) {
+                        assert!((*x as i32 - y as i32).abs() <= 2, "{:?} → {back:?}", [r, g, b]);
+                    }
+                }
+            }
+        }
+        assert_eq!(rgb_to_yuv([0, 0, 0]), [16, 128, 128]);
+        assert_eq!(rgb_to_yuv([255, 255, 255]), [235, 128, 128]);
+        // A frame of 2×2 blocks of one colour each: its planes and back, each block's colour.
+        let img = RgbImage::from_fn(6, 4, |x, y| image::Rgb([(x / 2 * 90) as u8, (y / 2 * 200) as u8, 77]));
+        let f = Yuv420::from_rgb(&img).unwrap();
+        assert_eq!(f.dimensions(), (6, 4));
+        assert_eq!(f.as_bytes().len(), 6 * 4 * 3 / 2);
+        for (p, q) in f.to_rgb().pixels().zip(img.pixels()) {
+            assert!(
+                p.0.iter().zip(q.0).all(|(a, b)| (*a as i32 - b as i32).abs() <= 1),
+                "{p:?} {q:?}"
+            );
+        }
+        assert!(Yuv420::black(5, 4).is_none() && Yuv420::black(4, 0).is_none());
+    }
 
     #[test]
     fn packet_times_are_put_in_presentation_order_and_checked() {

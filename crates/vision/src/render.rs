@@ -12,7 +12,7 @@ use crate::VisionError as AppError;
 use image::{imageops, Rgb, RgbImage};
 use std::path::{Path, PathBuf};
 use viewsync_io::path::{load_alignment, load_mapping};
-use viewsync_io::video::{probe, write_image, Encoding, VideoInfo, VideoReader, VideoWriter};
+use viewsync_io::video::{probe, rgb_to_yuv, write_image, Encoding, VideoInfo, VideoReader, VideoWriter, Yuv420};
 use viewsync_io::IoError;
 use viewsync_types::Track;
 
@@ -284,6 +284,114 @@ fn cell(frame: RgbImage, size: (u32, u32), label: &str, track: Option<(&Track, u
     img
 }
 
+/// [`ring`] on the planes of a [`Yuv420`] frame: the luma at full resolution, the chroma on its
+/// half-resolution grid (the ring's centre and radius halved).
+fn ring_yuv(img: &mut Yuv420, c: [f64; 2], r: f64, colour: [u8; 3]) {
+    let (w, h) = img.dimensions();
+    let yuv = rgb_to_yuv(colour);
+    let [yp, up, vp] = img.planes_mut();
+    let blend = |plane: &mut [u8], pw: u32, ph: u32, c: [f64; 2], r: f64, value: u8| {
+        let (pw, ph) = (pw as i64, ph as i64);
+        for y in ((c[1] - r - 2.0).floor() as i64).max(0)..=((c[1] + r + 2.0).ceil() as i64).min(ph - 1) {
+            for x in ((c[0] - r - 2.0).floor() as i64).max(0)..=((c[0] + r + 2.0).ceil() as i64).min(pw - 1) {
+                let d = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt();
+                let cover = (1.0 - (d - r).abs()).clamp(0.0, 1.0);
+                if cover > 0.0 {
+                    let p = &mut plane[(y * pw + x) as usize];
+                    *p = (*p as f64 * (1.0 - cover) + value as f64 * cover).round() as u8;
+                }
+            }
+        }
+    };
+    blend(yp, w, h, c, r, yuv[0]);
+    // A chroma sample sits at the centre of its 2×2 block of pixels.
+    let half = [(c[0] - 0.5) / 2.0, (c[1] - 0.5) / 2.0];
+    blend(up, w / 2, h / 2, half, r / 2.0, yuv[1]);
+    blend(vp, w / 2, h / 2, half, r / 2.0, yuv[2]);
+}
+
+/// [`cell`] of a [`Yuv420`] frame decoded at the cell's size: points drawn, the label bar
+/// darkened and its text drawn on the planes (the text rendered on black, its brightness the
+/// cover of white).
+fn cell_yuv(mut img: Yuv420, label: &str, track: Option<(&Track, usize)>, source_width: u32) -> Yuv420 {
+    let (w, h) = img.dimensions();
+    if let Some((t, f)) = track {
+        let scale = w as f64 / source_width.max(1) as f64;
+        if let Ok(row) = t.frames.binary_search(&(f as i64)) {
+            for p in 0..t.points.len() {
+                let c = t.at(row, p);
+                if c[0].is_finite() && c[1].is_finite() {
+                    let colour = POINT_COLOURS[p % POINT_COLOURS.len()];
+                    ring_yuv(
+                        &mut img,
+                        [c[0] * scale, c[1] * scale],
+                        OVERLAY_RADIUS * scale.max(0.5),
+                        colour,
+                    );
+                }
+            }
+        }
+    }
+    // The bar: RGB times 2/7 is Y, U and V moved to their black by 2/7 of their distance.
+    let bar_h = (LABEL_BAR.min(h) / 2 * 2) as usize;
+    let mut lettering = RgbImage::new(w, bar_h as u32);
+    text(&mut lettering, 6, 3, label, 15.0);
+    let cover = |x: usize, y: usize| lettering.get_pixel(x as u32, y as u32).0[0] as u32;
+    let (wu, cw) = (w as usize, w as usize / 2);
+    let [yp, up, vp] = img.planes_mut();
+    for y in 0..bar_h {
+        for x in 0..wu {
+            let p = &mut yp[y * wu + x];
+            let dark = 16 + (*p as u32).saturating_sub(16) * 2 / 7;
+            let a = cover(x, y);
+            *p = ((dark * (255 - a) + 235 * a + 127) / 255) as u8;
+        }
+    }
+    for cy in 0..bar_h / 2 {
+        for cx in 0..cw {
+            let a = (cover(2 * cx, 2 * cy)
+                + cover(2 * cx + 1, 2 * cy)
+                + cover(2 * cx, 2 * cy + 1)
+                + cover(2 * cx + 1, 2 * cy + 1)
+                + 2)
+                / 4;
+            for plane in [&mut *up, &mut *vp] {
+                let p = &mut plane[cy * cw + cx];
+                let dark = (128.0 + (*p as f64 - 128.0) * 2.0 / 7.0).round() as u32;
+                *p = ((dark * (255 - a) + 128 * a + 127) / 255) as u8;
+            }
+        }
+    }
+    img
+}
+
+/// [`mosaic`] of [`Yuv420`] cells (black where there is no cell), plane by plane, a row at a
+/// time.
+pub fn mosaic_yuv(cells: &[Yuv420], size: (u32, u32)) -> Yuv420 {
+    let (cols, rows) = grid(cells.len());
+    let mut out = Yuv420::black(cols * size.0, rows * size.1).expect("cells of even sizes");
+    let ow = (cols * size.0) as usize;
+    let mut dst = out.planes_mut();
+    for (k, c) in cells.iter().enumerate() {
+        let (x0, y0) = ((k as u32 % cols) * size.0, (k as u32 / cols) * size.1);
+        let (cw, ch) = c.dimensions();
+        let src = c.planes();
+        for (p, d) in dst.iter_mut().enumerate() {
+            // The chroma planes at half the width and height.
+            let sub = if p == 0 { 1 } else { 2 };
+            // A cell larger than its slot is cut to it, as `replace` does.
+            let (w, h) = (cw.min(size.0) as usize / sub, ch.min(size.1) as usize / sub);
+            let (stride, src_stride) = (ow / sub, cw as usize / sub);
+            let (x0, y0) = (x0 as usize / sub, y0 as usize / sub);
+            for y in 0..h {
+                let at = (y0 + y) * stride + x0;
+                d[at..at + w].copy_from_slice(&src[p][y * src_stride..y * src_stride + w]);
+            }
+        }
+    }
+    out
+}
+
 /// Grid layout of `n` cells: columns, rows.
 pub fn grid(n: usize) -> (u32, u32) {
     let cols = (n as f64).sqrt().ceil().max(1.0) as u32;
@@ -340,9 +448,9 @@ const ENCODE_AHEAD: usize = 4;
 /// Keeps a decoder positioned on the frame last asked for. The decoder runs on a thread of its
 /// own, [`DECODE_AHEAD`] frames ahead, so that the videos decode at once.
 struct Follower {
-    frames: Option<std::sync::mpsc::Receiver<Result<RgbImage, IoError>>>,
+    frames: Option<std::sync::mpsc::Receiver<Result<Yuv420, IoError>>>,
     thread: Option<std::thread::JoinHandle<()>>,
-    current: RgbImage,
+    current: Yuv420,
     /// Frames received so far.
     received: usize,
     name: PathBuf,
@@ -351,14 +459,17 @@ struct Follower {
 }
 
 impl Follower {
-    /// Decodes `path` at the cell size: the scaling happens in the decoder, beside this process.
+    /// Decodes `path` at the cell size, in YUV 4:2:0 as the video holds it: the scaling happens
+    /// in the decoder, beside this process, and no colour is converted.
     fn open(path: &Path, info: &VideoInfo, cell: (u32, u32)) -> Result<Self, AppError> {
-        let mut reader = VideoReader::open_scaled(path, info.clone(), cell.0, cell.1)?;
+        let mut reader = VideoReader::open_scaled_yuv(path, info.clone(), cell.0, cell.1)?;
         let width = reader.info().width;
+        let black = Yuv420::black(cell.0, cell.1).expect("cells of even sizes");
         let (tx, rx) = std::sync::mpsc::sync_channel(DECODE_AHEAD);
+        let first = black.clone();
         let thread = std::thread::spawn(move || loop {
-            let mut img = RgbImage::new(cell.0, cell.1);
-            let sent = match reader.read_into(&mut img) {
+            let mut img = first.clone();
+            let sent = match reader.read_yuv_into(&mut img) {
                 Ok(true) => tx.send(Ok(img)),
                 Ok(false) => break,
                 Err(e) => {
@@ -374,14 +485,14 @@ impl Follower {
         Ok(Self {
             frames: Some(rx),
             thread: Some(thread),
-            current: RgbImage::new(cell.0, cell.1),
+            current: black,
             received: 0,
             name: path.to_path_buf(),
             width,
         })
     }
 
-    fn goto(&mut self, k: usize) -> Result<&RgbImage, AppError> {
+    fn goto(&mut self, k: usize) -> Result<&Yuv420, AppError> {
         while self.received <= k {
             let next = self.frames.as_ref().and_then(|rx| rx.recv().ok());
             match next {
@@ -417,17 +528,17 @@ impl Drop for Follower {
 
 /// The mosaic's encoder on a thread of its own, [`ENCODE_AHEAD`] frames behind.
 struct Encoder {
-    frames: Option<std::sync::mpsc::SyncSender<RgbImage>>,
+    frames: Option<std::sync::mpsc::SyncSender<Yuv420>>,
     thread: Option<std::thread::JoinHandle<Result<VideoWriter, IoError>>>,
     written: usize,
 }
 
 impl Encoder {
     fn start(mut writer: VideoWriter) -> Self {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<RgbImage>(ENCODE_AHEAD);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Yuv420>(ENCODE_AHEAD);
         let thread = std::thread::spawn(move || {
             for img in rx {
-                writer.write(&img)?;
+                writer.write_yuv(&img)?;
             }
             Ok(writer)
         });
@@ -438,7 +549,7 @@ impl Encoder {
         }
     }
 
-    fn write(&mut self, img: RgbImage) -> Result<(), AppError> {
+    fn write(&mut self, img: Yuv420) -> Result<(), AppError> {
         let sent = self.frames.as_ref().is_some_and(|tx| tx.send(img).is_ok());
         if !sent {
             // The encoder stopped on an error: it is in the thread's result.
@@ -472,7 +583,7 @@ impl Drop for Encoder {
 
 /// A frame to show: its label, the image, the track to draw with the frame number, and the
 /// video's own width.
-type Shown<'a> = (String, RgbImage, Option<(&'a Track, usize)>, u32);
+type Shown<'a> = (String, Yuv420, Option<(&'a Track, usize)>, u32);
 
 /// Renders the synchronized mosaic and/or the key-frame strip; `progress(done, total)`.
 pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<RenderSummary, AppError> {
@@ -560,7 +671,7 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
                 MosaicSize::Preview => Encoding::Fastest,
                 _ => Encoding::Balanced,
             };
-            Some(Encoder::start(VideoWriter::create_with(
+            Some(Encoder::start(VideoWriter::create_yuv(
                 p,
                 cols * size.0,
                 rows * size.1,
@@ -605,18 +716,18 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
         }
         if let Some(w) = writer.as_mut() {
             // The decoded frames themselves become the cells, unless the strip needs them after.
-            let cells: Vec<RgbImage> = if key {
+            let cells: Vec<Yuv420> = if key {
                 frames
                     .iter()
-                    .map(|(l, f, t, w)| cell(f.clone(), size, l, *t, *w))
+                    .map(|(l, f, t, w)| cell_yuv(f.clone(), l, *t, *w))
                     .collect()
             } else {
                 std::mem::take(&mut frames)
                     .into_iter()
-                    .map(|(l, f, t, w)| cell(f, size, &l, t, w))
+                    .map(|(l, f, t, w)| cell_yuv(f, &l, t, w))
                     .collect()
             };
-            let m = mosaic(&cells, size);
+            let m = mosaic_yuv(&cells, size);
             out_size = m.dimensions();
             w.write(m)?;
         }
@@ -631,7 +742,7 @@ pub fn render(opts: &RenderOptions, progress: &dyn Fn(u64, u64)) -> Result<Rende
                         maps[k - 1].at(r).unwrap_or(0)
                     )
                 };
-                strip_cells[k].push(cell(f.clone(), thumb, &label, *t, *w));
+                strip_cells[k].push(cell(f.to_rgb(), thumb, &label, *t, *w));
             }
         }
         progress(r as u64 - first as u64 + 1, total);
@@ -682,6 +793,88 @@ mod tests {
         assert_eq!(cell_size(4, 1080, 1920, MosaicSize::Preview), (404, 720));
         // Small videos are never enlarged.
         assert_eq!(cell_size(3, 96, 72, MosaicSize::Preview), (96, 72));
+    }
+
+    #[test]
+    fn the_yuv_mosaic_is_the_rgb_mosaic() {
+        // Cells of 2×2 blocks of one colour (their chroma exact in 4:2:0), full and partial
+        // grids, cells smaller and larger than their slot: pasted in YUV then shown in RGB, the
+        // RGB mosaic of the cells shown in RGB, to the bit.
+        for n in 1..=7usize {
+            for (w, h) in [(6u32, 4u32), (8, 8), (14, 2)] {
+                let cells: Vec<Yuv420> = (0..n)
+                    .map(|k| {
+                        let (cw, ch) = match k % 3 {
+                            0 => (w, h),
+                            1 => (w - 2, h),
+                            _ => (w + 2, h + 2),
+                        };
+                        let rgb = RgbImage::from_fn(cw, ch, |x, y| {
+                            Rgb([(k * 40) as u8, (x / 2 * 37) as u8, (y / 2 * 59) as u8 + 1])
+                        });
+                        Yuv420::from_rgb(&rgb).unwrap()
+                    })
+                    .collect();
+                let rgb: Vec<RgbImage> = cells.iter().map(Yuv420::to_rgb).collect();
+                assert_eq!(
+                    mosaic_yuv(&cells, (w, h)).to_rgb(),
+                    mosaic(&rgb, (w, h)),
+                    "{n} cells of {w}×{h}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_yuv_cell_looks_like_the_rgb_cell() {
+        // A frame with points drawn, the bar and its label: made on the planes, then shown in
+        // RGB, against the RGB cell of the same frame as the encoder keeps it (4:2:0): the same
+        // within the rounding of the steps made on the planes.
+        let (w, h) = (120u32, 90u32);
+        let frame = RgbImage::from_fn(w, h, |x, y| {
+            Rgb([(x * 2) as u8, (y * 2) as u8, ((x + y) % 200) as u8 + 30])
+        });
+        let track = Track::new(
+            vec![3],
+            vec!["a".into(), "b".into()],
+            vec![[60.0, 120.0], [200.0, 120.0]],
+            None,
+        )
+        .unwrap();
+        // The RGB cell as the encoder stores it: in 4:2:0 too.
+        let want = cell(frame.clone(), (w, h), "cam01.mp4 · frame 3", Some((&track, 3)), 2 * w);
+        let want = Yuv420::from_rgb(&want).unwrap().to_rgb();
+        let got = cell_yuv(
+            Yuv420::from_rgb(&frame).unwrap(),
+            "cam01.mp4 · frame 3",
+            Some((&track, 3)),
+            2 * w,
+        )
+        .to_rgb();
+        let diffs: Vec<i32> = got
+            .pixels()
+            .zip(want.pixels())
+            .flat_map(|(p, q)| p.0.into_iter().zip(q.0).map(|(a, b)| (a as i32 - b as i32).abs()))
+            .collect();
+        let mean = diffs.iter().sum::<i32>() as f64 / diffs.len() as f64;
+        let mut sorted = diffs.clone();
+        sorted.sort_unstable();
+        let p99 = sorted[sorted.len() * 99 / 100];
+        assert!(mean < 2.0 && p99 <= 32, "mean {mean:.2}, 99th percentile {p99}");
+        // The ring is there (its colour at its top), and the label's letters (bright in the bar).
+        // (The track's pixels are a video twice the cell's width: the point at (30, 60), its
+        // ring 4.5 px, red, half covering (30, 56).)
+        let (top, under, drawn) = (
+            got.get_pixel(30, 56).0,
+            frame.get_pixel(30, 56).0,
+            want.get_pixel(30, 56).0,
+        );
+        assert_eq!(POINT_COLOURS[0], [240, 16, 16]);
+        assert!(
+            top[0] as i32 > under[0] as i32 + 40 && (top[0] as i32 - drawn[0] as i32).abs() < 60,
+            "{top:?} {under:?} {drawn:?}"
+        );
+        assert!((0..w).any(|x| (0..LABEL_BAR).any(|y| got.get_pixel(x, y).0[0] > 200)));
     }
 
     /// The plain mosaic: every cell pasted pixel by pixel.
