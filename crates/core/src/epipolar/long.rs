@@ -109,31 +109,58 @@ pub fn most_moving_points(a: &Sequence, k: usize) -> Vec<usize> {
     if p <= k {
         return (0..p).collect();
     }
-    let mut spread: Vec<(f64, usize)> = (0..p)
-        .map(|q| {
-            let (xs, ys) = a.point_track(q);
-            let ok: Vec<(f64, f64)> = xs
-                .iter()
-                .zip(&ys)
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(&x, &y)| (x, y))
-                .collect();
-            if ok.is_empty() {
-                return (0.0, q);
-            }
-            let k = ok.len() as f64;
-            let (mx, my) = (
-                ok.iter().map(|v| v.0).sum::<f64>() / k,
-                ok.iter().map(|v| v.1).sum::<f64>() / k,
-            );
-            let v = ok.iter().map(|v| (v.0 - mx).powi(2) + (v.1 - my).powi(2)).sum::<f64>() / k;
-            (v, q)
-        })
-        .collect();
+    let mut spread: Vec<(f64, usize)> = (0..p).map(|q| (spread_of(a, q).0, q)).collect();
     spread.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
     let mut keep: Vec<usize> = spread[..k].iter().map(|v| v.1).collect();
     keep.sort_unstable();
     keep
+}
+
+/// [`most_moving_points`] among the points seen in both sequences on at least half as many
+/// frames as each one's best-seen point (a person followed in one camera and missing in the
+/// other has no pairs), the others after them; in index order.
+pub fn most_moving_points_seen(a: &Sequence, b: &Sequence, k: usize) -> Vec<usize> {
+    let p = a.n_points().min(b.n_points());
+    if p <= k {
+        return (0..p).collect();
+    }
+    let seen_a: Vec<usize> = (0..p).map(|q| spread_of(a, q).1).collect();
+    let seen_b: Vec<usize> = (0..p).map(|q| spread_of(b, q).1).collect();
+    let (best_a, best_b) = (
+        seen_a.iter().copied().max().unwrap_or(0),
+        seen_b.iter().copied().max().unwrap_or(0),
+    );
+    let mut order: Vec<(bool, f64, usize)> = (0..p)
+        .map(|q| {
+            let seen = 2 * seen_a[q] >= best_a && 2 * seen_b[q] >= best_b && seen_a[q] > 0 && seen_b[q] > 0;
+            (seen, spread_of(a, q).0, q)
+        })
+        .collect();
+    order.sort_by(|x, y| y.0.cmp(&x.0).then(y.1.total_cmp(&x.1)).then(x.2.cmp(&y.2)));
+    let mut keep: Vec<usize> = order[..k].iter().map(|v| v.2).collect();
+    keep.sort_unstable();
+    keep
+}
+
+/// Point `q`'s mean squared distance from its mean position in `a`, and the frames it is seen.
+fn spread_of(a: &Sequence, q: usize) -> (f64, usize) {
+    let (xs, ys) = a.point_track(q);
+    let ok: Vec<(f64, f64)> = xs
+        .iter()
+        .zip(&ys)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(&x, &y)| (x, y))
+        .collect();
+    if ok.is_empty() {
+        return (0.0, 0);
+    }
+    let k = ok.len() as f64;
+    let (mx, my) = (
+        ok.iter().map(|v| v.0).sum::<f64>() / k,
+        ok.iter().map(|v| v.1).sum::<f64>() / k,
+    );
+    let v = ok.iter().map(|v| (v.0 - mx).powi(2) + (v.1 - my).powi(2)).sum::<f64>() / k;
+    (v, ok.len())
 }
 
 /// The path DTW finds under `f` from the top of the pyramid down to the full grid, and the

@@ -417,7 +417,7 @@ pub(super) fn search_affine_screened<'s>(
     }
     if screen {
         // The most moving points, on many frames: an F fitted to few frames fits any timing.
-        let points = most_moving_points(a, SCREEN_POINTS);
+        let points = crate::epipolar::long::most_moving_points_seen(a, b, SCREEN_POINTS);
         let screen_stride = (n * points.len()).div_ceil(SCREEN_MAX_PAIRS).max(1);
         // Every other offset screened (the basin is wider than a frame); each kept minimum
         // scored with its neighbours.
@@ -436,6 +436,12 @@ pub(super) fn search_affine_screened<'s>(
                 .collect()
         });
         let kept = screened(&cands, &cheap);
+        // Nothing the screen could score (too few pairs on its points): every candidate, robustly.
+        let kept = if kept.is_empty() {
+            (0..cands.len()).collect()
+        } else {
+            kept
+        };
         let all = &cands;
         let mut near: Vec<usize> = kept
             .iter()

@@ -226,3 +226,39 @@ fn the_screened_search_finds_what_scoring_every_candidate_finds() {
         );
     }
 }
+
+#[test]
+fn the_screen_scores_points_that_both_views_see() {
+    // A's most moving points missing from B (a person followed in one camera only, in a joint
+    // track): the screen takes points both views see, and finds what the whole search finds.
+    let (a, b) = long_views(320, 7);
+    let gone = crate::epipolar::long::most_moving_points(&a, 6);
+    let np = b.n_points();
+    let mut coords = b.coords().to_vec();
+    for f in 0..b.len() {
+        for &p in &gone {
+            coords[f * np + p] = [f64::NAN; 2];
+        }
+    }
+    let b = Sequence::new(np, coords, None).unwrap();
+    let seen = crate::epipolar::long::most_moving_points_seen(&a, &b, 6);
+    // (10 points, 6 gone: the 4 both see come first.)
+    assert!(
+        (0..np).filter(|p| !gone.contains(p)).all(|p| seen.contains(&p)),
+        "{seen:?} {gone:?}"
+    );
+    let screened = AffineParams {
+        rates: vec![1.0],
+        ..AffineParams::default()
+    };
+    let whole = AffineParams {
+        screen_from: usize::MAX,
+        ..screened.clone()
+    };
+    let (s, w) = (
+        search_affine_time(&a, &b, &screened).unwrap(),
+        search_affine_time(&a, &b, &whole).unwrap(),
+    );
+    assert_eq!(s.fit().time, w.fit().time);
+    assert!((s.fit().time.offset + 7.0).abs() < 0.05, "{:?}", s.fit().time);
+}
