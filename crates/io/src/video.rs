@@ -908,16 +908,22 @@ impl VideoWriter {
                 ),
             ));
         }
-        match &mut self.sink {
-            Sink::Folder { .. } => {
-                self.yuv = false;
-                let done = self.write(&frame.to_rgb());
-                self.yuv = true;
-                return done;
-            }
+        match &self.sink {
+            Sink::Folder { .. } => self.write_png(&frame.to_rgb())?,
             Sink::Pipe { .. } => self.write_bytes(frame.as_bytes())?,
         }
         self.written += 1;
+        Ok(())
+    }
+
+    /// One frame of a frame folder, numbered by the frames written so far.
+    fn write_png(&self, frame: &RgbImage) -> Result<(), IoError> {
+        if let Sink::Folder { tmp } = &self.sink {
+            let f = tmp.path().join(format!("frame_{:06}.png", self.written));
+            frame
+                .save(&f)
+                .map_err(|e| IoError::file(&self.path.display().to_string(), e.to_string()))?;
+        }
         Ok(())
     }
 
@@ -949,13 +955,8 @@ impl VideoWriter {
                 ),
             ));
         }
-        match &mut self.sink {
-            Sink::Folder { tmp } => {
-                let f = tmp.path().join(format!("frame_{:06}.png", self.written));
-                frame
-                    .save(&f)
-                    .map_err(|e| IoError::file(&self.path.display().to_string(), e.to_string()))?;
-            }
+        match &self.sink {
+            Sink::Folder { .. } => self.write_png(frame)?,
             Sink::Pipe { .. } => self.write_bytes(frame.as_raw())?,
         }
         self.written += 1;

@@ -231,40 +231,58 @@ fn bar(img: &mut RgbImage, height: u32) {
     }
 }
 
-/// A ring of radius `r` around `c`.
-fn ring(img: &mut RgbImage, c: [f64; 2], r: f64, colour: [u8; 3]) {
-    let (w, h) = (img.width() as i64, img.height() as i64);
+/// Each pixel of a `w × h` image a ring of radius `r` around `c` covers, with its cover in
+/// 0..1 (antialiased: one pixel wide).
+fn ring_cover(c: [f64; 2], r: f64, (w, h): (u32, u32), mut at: impl FnMut(u32, u32, f64)) {
+    let (w, h) = (w as i64, h as i64);
     for y in ((c[1] - r - 2.0).floor() as i64).max(0)..=((c[1] + r + 2.0).ceil() as i64).min(h - 1) {
         for x in ((c[0] - r - 2.0).floor() as i64).max(0)..=((c[0] + r + 2.0).ceil() as i64).min(w - 1) {
             let d = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt();
             let cover = (1.0 - (d - r).abs()).clamp(0.0, 1.0);
             if cover > 0.0 {
-                let p = img.get_pixel_mut(x as u32, y as u32);
-                for k in 0..3 {
-                    p.0[k] = (p.0[k] as f64 * (1.0 - cover) + colour[k] as f64 * cover).round() as u8;
-                }
+                at(x as u32, y as u32, cover);
             }
         }
     }
 }
 
-/// Draws a track's points of frame number `frame` (scaled by `scale`).
-fn overlay(img: &mut RgbImage, track: &Track, frame: usize, scale: f64) {
+/// `v` blended towards `to` by `cover`.
+fn blend(v: u8, to: u8, cover: f64) -> u8 {
+    (v as f64 * (1.0 - cover) + to as f64 * cover).round() as u8
+}
+
+/// A ring of radius `r` around `c`.
+fn ring(img: &mut RgbImage, c: [f64; 2], r: f64, colour: [u8; 3]) {
+    let size = img.dimensions();
+    ring_cover(c, r, size, |x, y, cover| {
+        let p = img.get_pixel_mut(x, y);
+        for k in 0..3 {
+            p.0[k] = blend(p.0[k], colour[k], cover);
+        }
+    });
+}
+
+/// Each point of a track's frame number `frame` (scaled by `scale`): its position, the ring's
+/// radius and its colour.
+fn track_points(track: &Track, frame: usize, scale: f64, mut draw: impl FnMut([f64; 2], f64, [u8; 3])) {
     let Ok(row) = track.frames.binary_search(&(frame as i64)) else {
         return;
     };
     for p in 0..track.points.len() {
         let c = track.at(row, p);
         if c[0].is_finite() && c[1].is_finite() {
-            let colour = POINT_COLOURS[p % POINT_COLOURS.len()];
-            ring(
-                img,
+            draw(
                 [c[0] * scale, c[1] * scale],
                 OVERLAY_RADIUS * scale.max(0.5),
-                colour,
+                POINT_COLOURS[p % POINT_COLOURS.len()],
             );
         }
     }
+}
+
+/// Draws a track's points of frame number `frame` (scaled by `scale`).
+fn overlay(img: &mut RgbImage, track: &Track, frame: usize, scale: f64) {
+    track_points(track, frame, scale, |c, r, colour| ring(img, c, r, colour));
 }
 
 /// One labelled cell: `frame` scaled to `size`, points drawn, label bar on top. The frame may
@@ -290,24 +308,17 @@ fn ring_yuv(img: &mut Yuv420, c: [f64; 2], r: f64, colour: [u8; 3]) {
     let (w, h) = img.dimensions();
     let yuv = rgb_to_yuv(colour);
     let [yp, up, vp] = img.planes_mut();
-    let blend = |plane: &mut [u8], pw: u32, ph: u32, c: [f64; 2], r: f64, value: u8| {
-        let (pw, ph) = (pw as i64, ph as i64);
-        for y in ((c[1] - r - 2.0).floor() as i64).max(0)..=((c[1] + r + 2.0).ceil() as i64).min(ph - 1) {
-            for x in ((c[0] - r - 2.0).floor() as i64).max(0)..=((c[0] + r + 2.0).ceil() as i64).min(pw - 1) {
-                let d = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt();
-                let cover = (1.0 - (d - r).abs()).clamp(0.0, 1.0);
-                if cover > 0.0 {
-                    let p = &mut plane[(y * pw + x) as usize];
-                    *p = (*p as f64 * (1.0 - cover) + value as f64 * cover).round() as u8;
-                }
-            }
-        }
-    };
-    blend(yp, w, h, c, r, yuv[0]);
+    ring_cover(c, r, (w, h), |x, y, cover| {
+        let p = &mut yp[(y * w + x) as usize];
+        *p = blend(*p, yuv[0], cover);
+    });
     // A chroma sample sits at the centre of its 2×2 block of pixels.
     let half = [(c[0] - 0.5) / 2.0, (c[1] - 0.5) / 2.0];
-    blend(up, w / 2, h / 2, half, r / 2.0, yuv[1]);
-    blend(vp, w / 2, h / 2, half, r / 2.0, yuv[2]);
+    ring_cover(half, r / 2.0, (w / 2, h / 2), |x, y, cover| {
+        let k = (y * (w / 2) + x) as usize;
+        up[k] = blend(up[k], yuv[1], cover);
+        vp[k] = blend(vp[k], yuv[2], cover);
+    });
 }
 
 /// [`cell`] of a [`Yuv420`] frame decoded at the cell's size: points drawn, the label bar
@@ -317,20 +328,7 @@ fn cell_yuv(mut img: Yuv420, label: &str, track: Option<(&Track, usize)>, source
     let (w, h) = img.dimensions();
     if let Some((t, f)) = track {
         let scale = w as f64 / source_width.max(1) as f64;
-        if let Ok(row) = t.frames.binary_search(&(f as i64)) {
-            for p in 0..t.points.len() {
-                let c = t.at(row, p);
-                if c[0].is_finite() && c[1].is_finite() {
-                    let colour = POINT_COLOURS[p % POINT_COLOURS.len()];
-                    ring_yuv(
-                        &mut img,
-                        [c[0] * scale, c[1] * scale],
-                        OVERLAY_RADIUS * scale.max(0.5),
-                        colour,
-                    );
-                }
-            }
-        }
+        track_points(t, f, scale, |c, r, colour| ring_yuv(&mut img, c, r, colour));
     }
     // The bar: RGB times 2/7 is Y, U and V moved to their black by 2/7 of their distance.
     let bar_h = (LABEL_BAR.min(h) / 2 * 2) as usize;

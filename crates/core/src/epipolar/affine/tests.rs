@@ -192,25 +192,30 @@ fn long_views(n: usize, lag: usize) -> (Sequence, Sequence) {
     (Sequence::new(10, a, None).unwrap(), Sequence::new(10, b, None).unwrap())
 }
 
+/// The search at `rates` with the default screen, and scoring every candidate (the reference).
+fn screened_and_whole<'s>(a: &'s Sequence, b: &'s Sequence, rates: &[f64]) -> (AffineSearch<'s>, AffineSearch<'s>) {
+    let screened = AffineParams {
+        rates: rates.to_vec(),
+        ..AffineParams::default()
+    };
+    let whole = AffineParams {
+        screen_from: usize::MAX,
+        ..screened.clone()
+    };
+    (
+        search_affine_time(a, b, &screened).unwrap(),
+        search_affine_time(a, b, &whole).unwrap(),
+    )
+}
+
 #[test]
 fn the_screened_search_finds_what_scoring_every_candidate_finds() {
     // 320 frames a view (640 in all, screened by default): the same timing, F and objective as
     // the reference that scores every candidate robustly, at one rate and at several.
     let (a, b) = long_views(320, 7);
     for rates in [vec![1.0], vec![1.0, 0.8, 1.25]] {
-        let screened = AffineParams {
-            rates: rates.clone(),
-            ..AffineParams::default()
-        };
-        assert!(a.len() + b.len() >= screened.screen_from);
-        let whole = AffineParams {
-            screen_from: usize::MAX,
-            ..screened.clone()
-        };
-        let (s, w) = (
-            search_affine_time(&a, &b, &screened).unwrap(),
-            search_affine_time(&a, &b, &whole).unwrap(),
-        );
+        assert!(a.len() + b.len() >= AffineParams::default().screen_from);
+        let (s, w) = screened_and_whole(&a, &b, &rates);
         assert!(
             s.cands.len() < w.cands.len() / 10,
             "{} of {}",
@@ -247,18 +252,7 @@ fn the_screen_scores_points_that_both_views_see() {
         (0..np).filter(|p| !gone.contains(p)).all(|p| seen.contains(&p)),
         "{seen:?} {gone:?}"
     );
-    let screened = AffineParams {
-        rates: vec![1.0],
-        ..AffineParams::default()
-    };
-    let whole = AffineParams {
-        screen_from: usize::MAX,
-        ..screened.clone()
-    };
-    let (s, w) = (
-        search_affine_time(&a, &b, &screened).unwrap(),
-        search_affine_time(&a, &b, &whole).unwrap(),
-    );
+    let (s, w) = screened_and_whole(&a, &b, &[1.0]);
     assert_eq!(s.fit().time, w.fit().time);
     assert!((s.fit().time.offset + 7.0).abs() < 0.05, "{:?}", s.fit().time);
 }
